@@ -1,0 +1,82 @@
+//! The flags of every command, apart from what the commands do.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand};
+use submerge::descriptors::Metric;
+use submerge::input::TimeUnit;
+use submerge::input::ground_truth::GtFormat;
+
+/// How much of a multimap SLAM run could place recognition join, and how much of it correctly?
+#[derive(Debug, Parser)]
+#[command(name = "submerge", version, about, long_about = None)]
+pub struct Cli {
+    /// Worker threads (default: RAYON_NUM_THREADS, else all cores).
+    #[arg(long, global = true)]
+    pub threads: Option<usize>,
+    /// The command.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The commands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Precision-coverage curves and AUC of joining rules on one run.
+    Evaluate(EvaluateArgs),
+}
+
+/// `submerge evaluate`.
+#[derive(Debug, Args)]
+pub struct EvaluateArgs {
+    /// Multimap trajectory: a tum-submap file (t tx ty tz qx qy qz qw submap) or a folder
+    /// with one trajectory file per submap (id = the number in the file name).
+    #[arg(long, value_name = "PATH")]
+    pub slam: PathBuf,
+    /// Time unit of the trajectory (default: ns when any timestamp exceeds 1e10, else s).
+    #[arg(long, value_name = "s|ns")]
+    pub slam_time_unit: Option<TimeUnit>,
+    /// Ground truth of the run.
+    #[arg(long, value_name = "PATH")]
+    pub gt: PathBuf,
+    /// Ground-truth format: tum, euroc, kitti, nclt, newer-college (default: detected).
+    #[arg(long, value_name = "F")]
+    pub gt_format: Option<GtFormat>,
+    /// KITTI times file (default: times.txt beside the poses).
+    #[arg(long, value_name = "PATH")]
+    pub gt_times: Option<PathBuf>,
+    /// Descriptors of VPR methods as NAME=PATH (.npy rows in frame order, or .npz with
+    /// descriptors and timestamps); several may follow one flag.
+    #[arg(long, value_name = "NAME=PATH", num_args = 1..)]
+    pub descriptors: Vec<String>,
+    /// Rules, comma-separated: time, vpr, comb1, comb2, comb:TAU_TIME,F_TIME,F_VPR.
+    #[arg(long, default_value = "time,vpr,comb1,comb2")]
+    pub rules: String,
+    /// Descriptor distance.
+    #[arg(long, default_value = "cosine", value_name = "cosine|euclidean")]
+    pub metric: Metric,
+    /// Ground-truth place radius in metres (strict <).
+    #[arg(long, default_value_t = 10.0, value_name = "M")]
+    pub eps_dist: f64,
+    /// Ground-truth orientation difference in degrees (strict <).
+    #[arg(long, default_value_t = 20.0, value_name = "DEG")]
+    pub eps_rot: f64,
+    /// Nearest ground-truth sample tolerance, seconds.
+    #[arg(long, default_value_t = 0.02, value_name = "S")]
+    pub t_max_diff: f64,
+    /// Interpolate ground truth when both bracketing samples are within this, seconds.
+    #[arg(long, default_value_t = 0.1, value_name = "S")]
+    pub gt_max_gap: f64,
+    /// Timestamps of every input image, tracked or not: adds the tracked fraction.
+    #[arg(long, value_name = "PATH")]
+    pub frame_times: Option<PathBuf>,
+    /// Write the results as JSON to this file.
+    #[arg(long, value_name = "PATH")]
+    pub json: Option<PathBuf>,
+    /// Write results.json and one CSV per curve into this folder.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// No progress bars.
+    #[arg(long, short)]
+    pub quiet: bool,
+}

@@ -1,0 +1,29 @@
+//! The command line: parse the flags, run the command, print one clear line on error.
+
+mod args;
+mod evaluate;
+mod progress;
+
+use clap::Parser;
+
+use args::{Cli, Command};
+
+/// Runs the command line and turns errors into one line on stderr and exit status 1.
+pub fn main() -> std::process::ExitCode {
+    let cli = Cli::parse();
+    if let Some(n) = cli.threads {
+        // Only fails when a pool already exists, which cannot happen this early.
+        let _ = rayon::ThreadPoolBuilder::new().num_threads(n).build_global();
+    }
+    let result = match &cli.command {
+        Command::Evaluate(a) => evaluate::run(a),
+    };
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            let msg = format!("{e:#}").replace('\n', " ");
+            eprintln!("error: {msg}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,8 @@
+//! Submap distance matrices: `S_time` from the time intervals of the submaps, `S_vpr` from
+//! the descriptors of their frames.
+
+pub mod time;
+pub mod vpr;
+
+pub use time::time_distances;
+pub use vpr::{VprDistances, vpr_distances};

@@ -1,0 +1,238 @@
+//! The whole pipeline for one run: frames with ground truth, submaps, `S_time`, `S_vpr` per
+//! descriptor, `A_gt` and its reachability classes, and for every rule the curve and its AUC.
+
+use ndarray::Array2;
+
+use crate::descriptors::{DescriptorMatrix, Metric};
+use crate::distances::{VprDistances, time_distances, vpr_distances};
+use crate::error::{Error, Result};
+use crate::geometry::Pose;
+use crate::ground_truth::{AdjacencyParams, AssociationParams, associate, gt_adjacency};
+use crate::input::descriptors::{DescriptorFile, rows_for_frames};
+use crate::input::ground_truth::GroundTruth;
+use crate::input::trajectory::MultimapTrajectory;
+use crate::progress::Progress;
+use crate::rules::{DEFAULT_RULES, Rule};
+use crate::submaps::Submaps;
+use crate::sweep::curve::Edge;
+use crate::sweep::{Curve, components, sweep};
+
+/// The parameters of an evaluation; `Default` gives the paper's.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EvaluateOptions {
+    /// The rules to evaluate, in output order.
+    pub rules: Vec<Rule>,
+    /// The descriptor distance.
+    pub metric: Metric,
+    /// `eps_dist` and `eps_rot` of the ground-truth adjacency.
+    pub adjacency: AdjacencyParams,
+    /// The tolerances of the ground-truth association.
+    pub association: AssociationParams,
+}
+
+impl Default for EvaluateOptions {
+    fn default() -> Self {
+        EvaluateOptions {
+            rules: DEFAULT_RULES.to_vec(),
+            metric: Metric::Cosine,
+            adjacency: AdjacencyParams::default(),
+            association: AssociationParams::default(),
+        }
+    }
+}
+
+/// The frames of a run that take part in the evaluation, each with its ground-truth pose.
+#[derive(Debug, Clone)]
+pub struct Run {
+    /// Timestamps in seconds, ascending.
+    pub timestamps: Vec<f64>,
+    /// The SLAM submap id of each frame.
+    pub submap_labels: Vec<i64>,
+    /// The ground-truth pose of each frame.
+    pub gt_poses: Vec<Pose>,
+}
+
+/// One VPR method's descriptors for the frames of a [`Run`].
+#[derive(Debug, Clone)]
+pub struct NamedDescriptors<'a> {
+    /// The method's name, as given on the command line.
+    pub name: String,
+    /// The descriptor matrix.
+    pub matrix: &'a DescriptorMatrix,
+    /// The descriptor row of each frame of the run.
+    pub rows: Vec<usize>,
+}
+
+/// The curve of one rule with one descriptor (none for `time`).
+#[derive(Debug, Clone)]
+pub struct RuleResult {
+    /// The rule.
+    pub rule: Rule,
+    /// The descriptor's name; `None` for rules that use no descriptors.
+    pub descriptor: Option<String>,
+    /// Area under the curve.
+    pub auc: f64,
+    /// The precision-coverage curve.
+    pub curve: Curve,
+}
+
+/// Everything the pipeline computed for a run.
+#[derive(Debug, Clone)]
+pub struct Evaluation {
+    /// The submaps of the evaluated frames.
+    pub submaps: Submaps,
+    /// `S_time`.
+    pub s_time: Array2<f64>,
+    /// `S_vpr` of each descriptor, in the order given.
+    pub s_vpr: Vec<(String, VprDistances)>,
+    /// `A_gt`.
+    pub a_gt: Array2<bool>,
+    /// The `R_gt` class (connected component of `A_gt`) of each submap.
+    pub gt_class: Vec<usize>,
+    /// One result per rule and descriptor: rules in the order given, and for each rule
+    /// that uses descriptors, the descriptors in the order given.
+    pub results: Vec<RuleResult>,
+}
+
+/// The edges of `rule` between all submap pairs `i < j`, with their activation thresholds.
+pub fn rule_edges(rule: &Rule, s_time: &Array2<f64>, s_vpr: Option<&Array2<f64>>) -> Vec<Edge> {
+    let m = s_time.nrows();
+    let mut edges = Vec::with_capacity(m * m.saturating_sub(1) / 2);
+    for a in 0..m {
+        for b in a + 1..m {
+            let v = s_vpr.map_or(f64::NAN, |s| s[[a, b]]);
+            edges.push(Edge {
+                activation: rule.activation(s_time[[a, b]], v),
+                a,
+                b,
+            });
+        }
+    }
+    edges
+}
+
+/// Runs the pipeline on the frames of `run` with the given descriptors.
+pub fn evaluate_run(
+    run: &Run,
+    descriptors: &[NamedDescriptors<'_>],
+    options: &EvaluateOptions,
+    progress: &dyn Progress,
+) -> Result<Evaluation> {
+    let n = run.timestamps.len();
+    if run.submap_labels.len() != n || run.gt_poses.len() != n {
+        return Err(Error::Invalid(
+            "every frame needs a timestamp, a submap id and a ground-truth pose".into(),
+        ));
+    }
+    let submaps = Submaps::new(&run.timestamps, &run.submap_labels);
+    if submaps.len() < 2 {
+        return Err(Error::Invalid(format!(
+            "the run has {} submap{} with ground truth: at least two are needed to evaluate joining",
+            submaps.len(),
+            if submaps.len() == 1 { "" } else { "s" }
+        )));
+    }
+    if options.rules.iter().any(Rule::uses_descriptors) && descriptors.is_empty() {
+        return Err(Error::Invalid(
+            "the rules vpr and comb need descriptors: give --descriptors NAME=PATH".into(),
+        ));
+    }
+    let s_time = time_distances(&submaps);
+    let a_gt = gt_adjacency(&run.gt_poses, &submaps, &options.adjacency);
+    let gt_class = components(&a_gt);
+    let mut s_vpr = Vec::with_capacity(descriptors.len());
+    for d in descriptors {
+        let v = vpr_distances(d.matrix, &d.rows, &submaps, options.metric, progress)
+            .map_err(|e| Error::Invalid(format!("descriptors {}: {e}", d.name)))?;
+        s_vpr.push((d.name.clone(), v));
+    }
+    let mut results = Vec::new();
+    for rule in &options.rules {
+        let runs: Vec<(Option<String>, Option<&Array2<f64>>)> = if rule.uses_descriptors() {
+            s_vpr
+                .iter()
+                .map(|(name, v)| (Some(name.clone()), Some(&v.distances)))
+                .collect()
+        } else {
+            vec![(None, None)]
+        };
+        for (descriptor, s) in runs {
+            let edges = rule_edges(rule, &s_time, s);
+            let curve = sweep(&submaps.weights, &gt_class, &edges);
+            results.push(RuleResult {
+                rule: *rule,
+                descriptor,
+                auc: curve.auc(),
+                curve,
+            });
+        }
+    }
+    Ok(Evaluation {
+        submaps,
+        s_time,
+        s_vpr,
+        a_gt,
+        gt_class,
+        results,
+    })
+}
+
+/// The frames of a trajectory that have ground truth, ready for [`evaluate_run`], with the
+/// descriptor rows of each descriptor file for those frames.
+#[derive(Debug, Clone)]
+pub struct Prepared {
+    /// The frames with ground truth.
+    pub run: Run,
+    /// Frames in the trajectory.
+    pub frames_total: usize,
+    /// Frames left out because no ground truth lies close enough in time.
+    pub frames_without_gt: usize,
+    /// For each descriptor file, the row of each frame of `run`.
+    pub rows: Vec<Vec<usize>>,
+}
+
+/// Associates ground truth with the trajectory's frames, keeps the frames that have it, and
+/// matches every descriptor file to those frames.
+pub fn prepare(
+    trajectory: &MultimapTrajectory,
+    gt: &GroundTruth,
+    gt_label: &str,
+    descriptor_files: &[&DescriptorFile],
+    association: &AssociationParams,
+) -> Result<Prepared> {
+    let times = trajectory.timestamps();
+    let poses = associate(gt, &times, association);
+    let kept: Vec<usize> = (0..times.len()).filter(|&i| poses[i].is_some()).collect();
+    if kept.is_empty() {
+        let span = |v: &[f64]| {
+            format!(
+                "{:.3} .. {:.3} s",
+                v.first().copied().unwrap_or(f64::NAN),
+                v.last().copied().unwrap_or(f64::NAN)
+            )
+        };
+        return Err(Error::Invalid(format!(
+            "{gt_label}: the ground truth covers none of the {} frames (ground truth {}, frames {}); \
+             check that both use the same clock and unit",
+            times.len(),
+            span(&gt.timestamps),
+            span(&times)
+        )));
+    }
+    let mut rows = Vec::with_capacity(descriptor_files.len());
+    for file in descriptor_files {
+        let all = rows_for_frames(file, &times)?;
+        rows.push(kept.iter().map(|&i| all[i]).collect());
+    }
+    let run = Run {
+        timestamps: kept.iter().map(|&i| times[i]).collect(),
+        submap_labels: kept.iter().map(|&i| trajectory.frames[i].submap).collect(),
+        gt_poses: kept.iter().map(|&i| poses[i].expect("kept")).collect(),
+    };
+    Ok(Prepared {
+        run,
+        frames_total: times.len(),
+        frames_without_gt: times.len() - kept.len(),
+        rows,
+    })
+}

@@ -1,0 +1,90 @@
+//! Ground-truth adjacency `A_gt`: submaps `i` and `j` are adjacent when some frame of `i` and
+//! some frame of `j` are closer than `eps_dist` (ground-truth positions, strict `<`) and
+//! their ground-truth orientations differ by less than `eps_rot` (the angle of
+//! `R_a^T R_b`, strict `<`). The close pairs come from a k-d tree radius search, so the
+//! cost grows with the number of close pairs, not with `N^2`.
+
+use kiddo::{ImmutableKdTree, SquaredEuclidean};
+use ndarray::Array2;
+use rayon::prelude::*;
+
+use crate::geometry::Pose;
+use crate::submaps::Submaps;
+
+/// The place thresholds of the ground truth.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AdjacencyParams {
+    /// Largest distance (exclusive) between frames at the same place, metres (default 10).
+    pub eps_dist: f64,
+    /// Largest orientation difference (exclusive), degrees (default 20).
+    pub eps_rot_deg: f64,
+}
+
+impl Default for AdjacencyParams {
+    fn default() -> Self {
+        AdjacencyParams {
+            eps_dist: 10.0,
+            eps_rot_deg: 20.0,
+        }
+    }
+}
+
+impl AdjacencyParams {
+    /// True when two ground-truth poses show the same place.
+    pub fn same_place(&self, a: &Pose, b: &Pose) -> bool {
+        (a.translation - b.translation).norm_squared() < self.eps_dist * self.eps_dist
+            && a.rotation_angle_to(b) < self.eps_rot_deg.to_radians()
+    }
+}
+
+/// `A_gt` (M x M, symmetric, diagonal true) from the ground-truth pose of every frame.
+pub fn gt_adjacency(poses: &[Pose], submaps: &Submaps, params: &AdjacencyParams) -> Array2<bool> {
+    let m = submaps.len();
+    let mut adjacency = Array2::from_elem((m, m), false);
+    for j in 0..m {
+        adjacency[[j, j]] = true;
+    }
+    if poses.is_empty() || m < 2 {
+        return adjacency;
+    }
+    let points: Vec<[f64; 3]> = poses
+        .iter()
+        .map(|p| [p.translation.x, p.translation.y, p.translation.z])
+        .collect();
+    let tree: ImmutableKdTree<f64, 3> =
+        ImmutableKdTree::new_from_slice(&points).expect("k-d tree over finite positions");
+    let radius2 = params.eps_dist * params.eps_dist;
+    let of = &submaps.of_frame;
+    let chunk = 1024;
+    let found: Vec<Vec<(usize, usize)>> = (0..poses.len())
+        .collect::<Vec<_>>()
+        .par_chunks(chunk)
+        .map(|frames| {
+            let mut local = std::collections::BTreeSet::new();
+            for &a in frames {
+                let neighbours = tree
+                    .query(&points[a])
+                    .within::<SquaredEuclidean<f64>>(radius2)
+                    .exclusive_boundaries()
+                    .unsorted()
+                    .execute();
+                for n in neighbours {
+                    let b = n.item as usize;
+                    if b <= a || of[a] == of[b] {
+                        continue;
+                    }
+                    let key = (of[a].min(of[b]), of[a].max(of[b]));
+                    if !local.contains(&key) && params.same_place(&poses[a], &poses[b]) {
+                        local.insert(key);
+                    }
+                }
+            }
+            local.into_iter().collect()
+        })
+        .collect();
+    for (i, j) in found.into_iter().flatten() {
+        adjacency[[i, j]] = true;
+        adjacency[[j, i]] = true;
+    }
+    adjacency
+}

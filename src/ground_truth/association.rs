@@ -1,0 +1,94 @@
+//! Association of ground-truth poses with SLAM frames by timestamp.
+//!
+//! For a frame at time `t`, with `g0 <= t <= g1` the two bracketing ground-truth samples:
+//! when both lie within `max_gap` of `t`, the pose is interpolated (linear in position,
+//! slerp in orientation); otherwise the nearer of the two is taken when it lies within
+//! `max_diff` of `t`; otherwise the frame has no ground truth.
+
+use crate::geometry::Pose;
+use crate::input::ground_truth::GroundTruth;
+
+/// Tolerances of the association, in seconds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AssociationParams {
+    /// Interpolate when both bracketing samples lie within this of the frame (default 0.1 s).
+    pub max_gap: f64,
+    /// Otherwise take the nearest sample when it lies within this (default 0.02 s).
+    pub max_diff: f64,
+}
+
+impl Default for AssociationParams {
+    fn default() -> Self {
+        AssociationParams {
+            max_gap: 0.1,
+            max_diff: 0.02,
+        }
+    }
+}
+
+/// The ground-truth pose of every frame (`None` where there is none).
+pub fn associate(gt: &GroundTruth, times: &[f64], params: &AssociationParams) -> Vec<Option<Pose>> {
+    times.iter().map(|&t| pose_at(gt, t, params)).collect()
+}
+
+fn pose_at(gt: &GroundTruth, t: f64, params: &AssociationParams) -> Option<Pose> {
+    let ts = &gt.timestamps;
+    let k = ts.partition_point(|&s| s < t);
+    if k < ts.len() && ts[k] == t {
+        return Some(gt.poses[k]);
+    }
+    let before = k.checked_sub(1);
+    let after = (k < ts.len()).then_some(k);
+    if let (Some(a), Some(b)) = (before, after)
+        && t - ts[a] <= params.max_gap
+        && ts[b] - t <= params.max_gap
+    {
+        let s = (t - ts[a]) / (ts[b] - ts[a]);
+        return Some(gt.poses[a].interpolate(&gt.poses[b], s));
+    }
+    [before, after]
+        .into_iter()
+        .flatten()
+        .filter(|&i| (ts[i] - t).abs() <= params.max_diff)
+        .min_by(|&i, &j| (ts[i] - t).abs().total_cmp(&(ts[j] - t).abs()))
+        .map(|i| gt.poses[i])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Vector3;
+
+    fn gt(times: &[f64]) -> GroundTruth {
+        GroundTruth {
+            timestamps: times.to_vec(),
+            poses: times
+                .iter()
+                .map(|&t| Pose {
+                    translation: Vector3::new(t * 10.0, 0.0, 0.0),
+                    rotation: nalgebra::UnitQuaternion::identity(),
+                })
+                .collect(),
+            skipped_rows: 0,
+        }
+    }
+
+    #[test]
+    fn interpolates_nearest_or_none() {
+        let g = gt(&[0.0, 0.1, 1.0]);
+        let p = AssociationParams::default();
+        let x = |o: Option<Pose>| o.map(|p| p.translation.x);
+        // bracketed within 0.1 s on both sides: interpolated
+        assert!((x(pose_at(&g, 0.05, &p)).unwrap() - 0.5).abs() < 1e-12);
+        // exact hit
+        assert_eq!(x(pose_at(&g, 0.1, &p)), Some(1.0));
+        // gap of 0.9 s: nearest within 0.02 s
+        assert_eq!(x(pose_at(&g, 0.115, &p)), Some(1.0));
+        assert_eq!(x(pose_at(&g, 0.985, &p)), Some(10.0));
+        // nothing within 0.02 s
+        assert_eq!(x(pose_at(&g, 0.5, &p)), None);
+        // before the first and after the last sample
+        assert_eq!(x(pose_at(&g, -0.01, &p)), Some(0.0));
+        assert_eq!(x(pose_at(&g, 1.05, &p)), None);
+    }
+}

@@ -1,0 +1,186 @@
+//! Descriptor files: a `.npy` matrix (one row per trajectory frame, in time order), or an
+//! `.npz` archive with arrays `descriptors` (N x D) and `timestamps` (N, seconds or
+//! nanoseconds), matched to the frames by timestamp.
+
+use std::fs::File;
+use std::io::BufReader;
+use std::path::{Path, PathBuf};
+
+use super::npy::{read_matrix, read_vector_f64};
+use super::{SAME_IMAGE_TOLERANCE, TimeUnit};
+use crate::descriptors::DescriptorMatrix;
+use crate::error::{Error, Result};
+
+/// The contents of one descriptor file.
+#[derive(Debug, Clone)]
+pub struct DescriptorFile {
+    /// Where it was read from.
+    pub path: PathBuf,
+    /// One descriptor per row.
+    pub matrix: DescriptorMatrix,
+    /// The timestamp of each row in seconds (`.npz` only).
+    pub timestamps: Option<Vec<f64>>,
+}
+
+/// Reads a `.npy` or `.npz` descriptor file and checks that every value is finite.
+pub fn read_descriptor_file(path: &Path) -> Result<DescriptorFile> {
+    let file = File::open(path).map_err(|e| Error::io(path, "read", e))?;
+    let mut reader = BufReader::new(file);
+    let mut magic = [0u8; 4];
+    {
+        use std::io::{Read, Seek, SeekFrom};
+        let n = reader.read(&mut magic).map_err(|e| Error::io(path, "read", e))?;
+        reader
+            .seek(SeekFrom::Start(0))
+            .map_err(|e| Error::io(path, "read", e))?;
+        if n < 4 {
+            return Err(Error::file(
+                path,
+                "expected a NumPy .npy or .npz file, found a file of fewer than 4 bytes",
+            ));
+        }
+    }
+    let name = path.display().to_string();
+    let (matrix, timestamps) = if &magic == b"PK\x03\x04" {
+        read_npz(path, reader)?
+    } else {
+        (read_matrix(&mut reader, &name)?, None)
+    };
+    if let Some((r, c)) = matrix.first_non_finite() {
+        return Err(Error::file(
+            path,
+            format!(
+                "row {r}, column {c}: expected finite descriptor values, found NaN or infinity"
+            ),
+        ));
+    }
+    Ok(DescriptorFile {
+        path: path.to_path_buf(),
+        matrix,
+        timestamps,
+    })
+}
+
+fn read_npz(
+    path: &Path,
+    reader: BufReader<File>,
+) -> Result<(DescriptorMatrix, Option<Vec<f64>>)> {
+    let mut archive = zip::ZipArchive::new(reader).map_err(|e| {
+        Error::file(
+            path,
+            format!("expected a NumPy .npz archive, found a broken zip file ({e})"),
+        )
+    })?;
+    let names: Vec<String> = archive.file_names().map(str::to_string).collect();
+    let find = |key: &str| {
+        names
+            .iter()
+            .find(|n| n.as_str() == format!("{key}.npy") || n.as_str() == key)
+            .cloned()
+    };
+    let (Some(desc_name), Some(time_name)) = (find("descriptors"), find("timestamps")) else {
+        return Err(Error::file(
+            path,
+            format!(
+                "expected arrays 'descriptors' and 'timestamps' in the archive, found {:?}",
+                names
+                    .iter()
+                    .map(|n| n.trim_end_matches(".npy"))
+                    .collect::<Vec<_>>()
+            ),
+        ));
+    };
+    let member_label = |m: &str| format!("{}[{}]", path.display(), m.trim_end_matches(".npy"));
+    let matrix = {
+        let mut entry = archive
+            .by_name(&desc_name)
+            .map_err(|e| Error::file(path, format!("cannot open {desc_name}: {e}")))?;
+        read_matrix(&mut entry, &member_label(&desc_name))?
+    };
+    let raw_times = {
+        let mut entry = archive
+            .by_name(&time_name)
+            .map_err(|e| Error::file(path, format!("cannot open {time_name}: {e}")))?;
+        read_vector_f64(&mut entry, &member_label(&time_name))?
+    };
+    if raw_times.len() != matrix.rows() {
+        return Err(Error::file(
+            path,
+            format!(
+                "expected one timestamp per descriptor row ({}), found {} timestamps",
+                matrix.rows(),
+                raw_times.len()
+            ),
+        ));
+    }
+    if let Some(i) = raw_times.iter().position(|t| !t.is_finite()) {
+        return Err(Error::file(
+            path,
+            format!("timestamps[{i}]: expected a finite timestamp, found {}", raw_times[i]),
+        ));
+    }
+    let unit = TimeUnit::detect(&raw_times);
+    let times = raw_times.iter().map(|&t| unit.to_seconds(t)).collect();
+    Ok((matrix, Some(times)))
+}
+
+/// The descriptor row of every trajectory frame (`frame_times` ascending, seconds): row `i`
+/// for frame `i` of a `.npy` file, the row with the nearest timestamp (within 1 ms) for an
+/// `.npz` file.
+pub fn rows_for_frames(file: &DescriptorFile, frame_times: &[f64]) -> Result<Vec<usize>> {
+    let rows = file.matrix.rows();
+    let Some(times) = &file.timestamps else {
+        if rows != frame_times.len() {
+            return Err(Error::file(
+                &file.path,
+                format!(
+                    "expected one descriptor row per trajectory frame ({} frames), found {rows} rows; \
+                     rows must follow the frames in time order (or use an .npz with timestamps)",
+                    frame_times.len()
+                ),
+            ));
+        }
+        return Ok((0..rows).collect());
+    };
+    let mut order: Vec<usize> = (0..rows).collect();
+    order.sort_by(|&a, &b| times[a].total_cmp(&times[b]).then(a.cmp(&b)));
+    for w in order.windows(2) {
+        if times[w[0]] == times[w[1]] {
+            return Err(Error::file(
+                &file.path,
+                format!(
+                    "rows {} and {} have the same timestamp {} s",
+                    w[0].min(w[1]),
+                    w[0].max(w[1]),
+                    times[w[0]]
+                ),
+            ));
+        }
+    }
+    let sorted: Vec<f64> = order.iter().map(|&r| times[r]).collect();
+    let mut out = Vec::with_capacity(frame_times.len());
+    let mut missing = Vec::new();
+    for &t in frame_times {
+        let k = sorted.partition_point(|&s| s < t);
+        let best = [k.checked_sub(1), (k < sorted.len()).then_some(k)]
+            .into_iter()
+            .flatten()
+            .min_by(|&a, &b| (sorted[a] - t).abs().total_cmp(&(sorted[b] - t).abs()));
+        match best {
+            Some(b) if (sorted[b] - t).abs() <= SAME_IMAGE_TOLERANCE => out.push(order[b]),
+            _ => missing.push(t),
+        }
+    }
+    if !missing.is_empty() {
+        return Err(Error::file(
+            &file.path,
+            format!(
+                "expected a descriptor for every trajectory frame, found none within 1 ms for {} of {} frames (the first at t = {} s)",
+                missing.len(),
+                frame_times.len(),
+                missing[0]
+            ),
+        ));
+    }
+    Ok(out)
+}

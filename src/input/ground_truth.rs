@@ -1,0 +1,324 @@
+//! Ground-truth trajectories in the layouts of the common datasets, read into one form:
+//! timestamps in seconds, ascending, with a pose each.
+//!
+//! | format | layout |
+//! |---|---|
+//! | `tum` | `timestamp tx ty tz qx qy qz qw`, seconds |
+//! | `euroc` | `timestamp[ns], px, py, pz, qw, qx, qy, qz, ...` (the 17-column `state_groundtruth_estimate0/data.csv` and ORB-SLAM3's 8-column `EuRoC_left_cam` files; extra columns ignored) |
+//! | `kitti` | 12 numbers per line (row-major 3x4 `[R|t]`), plus a times file (seconds, one per line) |
+//! | `nclt` | `utime[us],x,y,z,roll,pitch,yaw`, `R = Rz(yaw)Ry(pitch)Rx(roll)`; rows with NaN are skipped |
+//! | `newer-college` | `sec,nsec,x,y,z,qx,qy,qz,qw` |
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+use std::str::FromStr;
+
+use super::text::{Record, header_text, read_text, records};
+use super::trajectory::parse_tum_fields;
+use crate::error::{Error, Result};
+use crate::geometry::Pose;
+
+/// A ground-truth file layout.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GtFormat {
+    /// TUM RGB-D: `timestamp tx ty tz qx qy qz qw` in seconds.
+    Tum,
+    /// EuRoC: nanoseconds, position, quaternion `w x y z`, extra columns ignored.
+    Euroc,
+    /// KITTI odometry: 3x4 pose matrices, with timestamps from a separate times file.
+    Kitti,
+    /// NCLT: microseconds, position, roll, pitch, yaw.
+    Nclt,
+    /// Newer College: seconds, nanoseconds, position, quaternion `x y z w`.
+    NewerCollege,
+}
+
+impl GtFormat {
+    /// The name used on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            GtFormat::Tum => "tum",
+            GtFormat::Euroc => "euroc",
+            GtFormat::Kitti => "kitti",
+            GtFormat::Nclt => "nclt",
+            GtFormat::NewerCollege => "newer-college",
+        }
+    }
+}
+
+impl fmt::Display for GtFormat {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for GtFormat {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s.to_ascii_lowercase().as_str() {
+            "tum" => Ok(GtFormat::Tum),
+            "euroc" | "euroc-left-cam" | "euroc_left_cam" => Ok(GtFormat::Euroc),
+            "kitti" => Ok(GtFormat::Kitti),
+            "nclt" => Ok(GtFormat::Nclt),
+            "newer-college" | "newer_college" | "newercollege" => Ok(GtFormat::NewerCollege),
+            _ => Err(format!(
+                "unknown ground-truth format {s:?}: expected tum, euroc, kitti, nclt or newer-college"
+            )),
+        }
+    }
+}
+
+/// A ground-truth trajectory: ascending, distinct timestamps in seconds, one pose each.
+#[derive(Debug, Clone, Default)]
+pub struct GroundTruth {
+    /// Timestamps in seconds, strictly ascending.
+    pub timestamps: Vec<f64>,
+    /// The pose at each timestamp.
+    pub poses: Vec<Pose>,
+    /// Rows left out because they held no pose (NaN rows of NCLT).
+    pub skipped_rows: usize,
+}
+
+impl GroundTruth {
+    /// Builds a ground truth from samples in any order; fails on a repeated timestamp.
+    pub fn from_samples(path: &Path, mut samples: Vec<(f64, Pose, usize)>) -> Result<Self> {
+        if samples.is_empty() {
+            return Err(Error::file(
+                path,
+                "expected ground-truth poses, found no data lines",
+            ));
+        }
+        samples.sort_by(|a, b| a.0.total_cmp(&b.0));
+        for w in samples.windows(2) {
+            if w[0].0 == w[1].0 {
+                return Err(Error::line(
+                    path,
+                    w[1].2,
+                    format!(
+                        "duplicate timestamp {} s: the same as line {}",
+                        w[1].0, w[0].2
+                    ),
+                ));
+            }
+        }
+        Ok(GroundTruth {
+            timestamps: samples.iter().map(|s| s.0).collect(),
+            poses: samples.iter().map(|s| s.1).collect(),
+            skipped_rows: 0,
+        })
+    }
+
+    /// The number of poses.
+    pub fn len(&self) -> usize {
+        self.timestamps.len()
+    }
+
+    /// True when there are no poses.
+    pub fn is_empty(&self) -> bool {
+        self.timestamps.is_empty()
+    }
+
+    /// The length of the path through all positions, in metres.
+    pub fn path_length(&self) -> f64 {
+        self.poses
+            .windows(2)
+            .map(|w| (w[1].translation - w[0].translation).norm())
+            .sum()
+    }
+}
+
+/// Reads ground truth in `format`, or in the format detected from the file when `None`.
+/// `times` is the KITTI times file; when absent, `times.txt` beside the poses is used.
+pub fn read_ground_truth(
+    path: &Path,
+    format: Option<GtFormat>,
+    times: Option<&Path>,
+) -> Result<(GroundTruth, GtFormat)> {
+    let text = read_text(path)?;
+    let format = match format {
+        Some(f) => f,
+        None => detect_format(path, &text)?,
+    };
+    let gt = match format {
+        GtFormat::Tum => parse_tum(path, &text)?,
+        GtFormat::Euroc => parse_euroc(path, &text)?,
+        GtFormat::Kitti => {
+            let times_path = match times {
+                Some(t) => t.to_path_buf(),
+                None => kitti_times_beside(path)?,
+            };
+            parse_kitti(path, &text, &times_path)?
+        }
+        GtFormat::Nclt => parse_nclt(path, &text)?,
+        GtFormat::NewerCollege => parse_newer_college(path, &text)?,
+    };
+    Ok((gt, format))
+}
+
+fn kitti_times_beside(path: &Path) -> Result<PathBuf> {
+    let candidate = path
+        .parent()
+        .unwrap_or(Path::new("."))
+        .join("times.txt");
+    if candidate.is_file() {
+        Ok(candidate)
+    } else {
+        Err(Error::file(
+            path,
+            "KITTI poses carry no timestamps: give the sequence's times.txt with --gt-times",
+        ))
+    }
+}
+
+/// Detects the layout of a ground-truth file from its header and its first data line.
+pub fn detect_format(path: &Path, text: &str) -> Result<GtFormat> {
+    let header = header_text(text).to_ascii_lowercase();
+    if header.contains("q_rs_w") || header.contains("[ns]") {
+        return Ok(GtFormat::Euroc);
+    }
+    if header.contains("nsec") {
+        return Ok(GtFormat::NewerCollege);
+    }
+    if header.contains("utime") || header.contains("roll") {
+        return Ok(GtFormat::Nclt);
+    }
+    let recs = records(text);
+    let Some(first) = recs.first() else {
+        return Err(Error::file(
+            path,
+            "expected ground-truth poses, found no data lines",
+        ));
+    };
+    let value = |i: usize| first.fields.get(i).and_then(|f| f.parse::<f64>().ok());
+    let integral = |i: usize| value(i).is_some_and(|v| v.fract() == 0.0);
+    let n = first.fields.len();
+    let detected = match n {
+        12 => Some(GtFormat::Kitti),
+        7 => Some(GtFormat::Nclt),
+        9 if integral(0) && integral(1) && value(1).is_some_and(|v| (0.0..1e9).contains(&v)) => {
+            Some(GtFormat::NewerCollege)
+        }
+        8 if value(0).is_some_and(|v| v > super::NANOSECOND_THRESHOLD) => Some(GtFormat::Euroc),
+        8 => Some(GtFormat::Tum),
+        n if n >= 17 && value(0).is_some_and(|v| v > super::NANOSECOND_THRESHOLD) => {
+            Some(GtFormat::Euroc)
+        }
+        _ => None,
+    };
+    detected.ok_or_else(|| {
+        Error::line(
+            path,
+            first.line,
+            format!(
+                "cannot tell the ground-truth format from a line of {n} fields: give --gt-format tum|euroc|kitti|nclt|newer-college"
+            ),
+        )
+    })
+}
+
+fn bad_quaternion(path: &Path, rec: &Record<'_>) -> Error {
+    Error::line(
+        path,
+        rec.line,
+        "expected a unit quaternion, found one of zero norm",
+    )
+}
+
+fn parse_tum(path: &Path, text: &str) -> Result<GroundTruth> {
+    let mut samples = Vec::new();
+    for rec in records(text) {
+        rec.expect_exactly(path, 8, "TUM: timestamp tx ty tz qx qy qz qw")?;
+        let (t, pose) = parse_tum_fields(path, &rec)?;
+        samples.push((t, pose, rec.line));
+    }
+    GroundTruth::from_samples(path, samples)
+}
+
+fn parse_euroc(path: &Path, text: &str) -> Result<GroundTruth> {
+    let mut samples = Vec::new();
+    for rec in records(text) {
+        rec.expect_at_least(path, 8, "EuRoC: timestamp[ns], px, py, pz, qw, qx, qy, qz")?;
+        let [t, x, y, z, qw, qx, qy, qz] = rec.numbers(
+            path,
+            0,
+            ["timestamp [ns]", "px", "py", "pz", "qw", "qx", "qy", "qz"],
+        )?;
+        let pose =
+            Pose::from_wxyz([x, y, z], [qw, qx, qy, qz]).ok_or_else(|| bad_quaternion(path, &rec))?;
+        samples.push((t * 1e-9, pose, rec.line));
+    }
+    GroundTruth::from_samples(path, samples)
+}
+
+fn parse_kitti(path: &Path, text: &str, times_path: &Path) -> Result<GroundTruth> {
+    let times_text = read_text(times_path)?;
+    let times: Vec<(f64, usize)> = records(&times_text)
+        .iter()
+        .map(|r| Ok((r.number(times_path, 0, "time [s]")?, r.line)))
+        .collect::<Result<_>>()?;
+    let poses = records(text);
+    if poses.len() != times.len() {
+        return Err(Error::file(
+            path,
+            format!(
+                "expected as many poses as timestamps in {} ({}), found {}",
+                times_path.display(),
+                times.len(),
+                poses.len()
+            ),
+        ));
+    }
+    let mut samples = Vec::with_capacity(poses.len());
+    for (rec, (t, _)) in poses.iter().zip(times) {
+        rec.expect_exactly(path, 12, "KITTI: a row-major 3x4 pose matrix")?;
+        let mut m = [0.0; 12];
+        for (k, v) in m.iter_mut().enumerate() {
+            *v = rec.number(path, k, "pose matrix entry")?;
+        }
+        let pose = Pose::from_matrix_3x4(&m)
+            .ok_or_else(|| Error::line(path, rec.line, "expected a rotation matrix"))?;
+        samples.push((t, pose, rec.line));
+    }
+    GroundTruth::from_samples(path, samples)
+}
+
+fn parse_nclt(path: &Path, text: &str) -> Result<GroundTruth> {
+    let mut samples = Vec::new();
+    let mut skipped = 0;
+    for rec in records(text) {
+        rec.expect_at_least(path, 7, "NCLT: utime, x, y, z, roll, pitch, yaw")?;
+        let utime = rec.number(path, 0, "utime [us]")?;
+        let mut v = [0.0; 6];
+        let names = ["x", "y", "z", "roll", "pitch", "yaw"];
+        for k in 0..6 {
+            v[k] = rec.number_or_nan(path, k + 1, names[k])?;
+        }
+        if v.iter().any(|x| x.is_nan()) {
+            skipped += 1;
+            continue;
+        }
+        let pose = Pose::from_roll_pitch_yaw([v[0], v[1], v[2]], v[3], v[4], v[5]).ok_or_else(
+            || Error::line(path, rec.line, "expected finite positions and angles"),
+        )?;
+        samples.push((utime * 1e-6, pose, rec.line));
+    }
+    let mut gt = GroundTruth::from_samples(path, samples)?;
+    gt.skipped_rows = skipped;
+    Ok(gt)
+}
+
+fn parse_newer_college(path: &Path, text: &str) -> Result<GroundTruth> {
+    let mut samples = Vec::new();
+    for rec in records(text) {
+        rec.expect_at_least(path, 9, "Newer College: sec, nsec, x, y, z, qx, qy, qz, qw")?;
+        let [sec, nsec, x, y, z, qx, qy, qz, qw] = rec.numbers(
+            path,
+            0,
+            ["sec", "nsec", "x", "y", "z", "qx", "qy", "qz", "qw"],
+        )?;
+        let pose =
+            Pose::from_wxyz([x, y, z], [qw, qx, qy, qz]).ok_or_else(|| bad_quaternion(path, &rec))?;
+        samples.push((sec + nsec * 1e-9, pose, rec.line));
+    }
+    GroundTruth::from_samples(path, samples)
+}

@@ -1,0 +1,32 @@
+//! # submerge
+//!
+//! How much of a multimap SLAM run could place recognition join, and how much of that
+//! joining would be right? `submerge` implements the evaluation of Weißflog, Schubert,
+//! Protzel and Neubert, "Towards Revisiting Visual Place Recognition for Joining Submaps in
+//! Multimap SLAM" (TAROS 2024).
+//!
+//! The pipeline, one module per stage:
+//! - [`input`]: the multimap trajectory, ground truth, descriptors, image timestamps;
+//! - [`descriptors`]: descriptor matrices and the metric between them;
+//! - [`submaps`]: frames grouped by submap, with weights and time intervals;
+//! - [`distances`]: the submap distance matrices `S_time` and `S_vpr`;
+//! - [`ground_truth`]: timestamp association and the ground-truth adjacency `A_gt`;
+//! - [`rules`]: the `time`, `vpr` and combined rules and the activation threshold of each edge;
+//! - [`sweep`]: reachability by union-find, weighted coverage and precision, the curve, AUC;
+//! - [`evaluate`]: the whole pipeline for a run and a set of descriptors;
+//! - [`report`]: JSON, CSV and text outputs, written atomically.
+
+pub mod descriptors;
+pub mod distances;
+pub mod error;
+pub mod evaluate;
+pub mod geometry;
+pub mod ground_truth;
+pub mod input;
+pub mod progress;
+pub mod report;
+pub mod rules;
+pub mod submaps;
+pub mod sweep;
+
+pub use error::{Error, Result};

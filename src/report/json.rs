@@ -1,0 +1,129 @@
+//! The `--json` document of `evaluate`:
+//! `{"frames": N, "submaps": M, ..., "results": [{"rule", "descriptor", "auc", "curve":
+//! [{"threshold", "coverage", "precision"}]}]}`, with a `-inf` threshold written as `null`.
+
+use serde::Serialize;
+
+use crate::evaluate::{EvaluateOptions, Evaluation};
+use crate::sweep::Curve;
+
+/// The whole document.
+#[derive(Debug, Clone, Serialize)]
+pub struct EvaluationJson {
+    /// Frames evaluated (those with ground truth).
+    pub frames: usize,
+    /// Submaps evaluated.
+    pub submaps: usize,
+    /// Frames in the trajectory.
+    pub frames_total: usize,
+    /// Frames left out for lack of ground truth.
+    pub frames_without_gt: usize,
+    /// Fraction of images tracked, when the image timestamps were given.
+    pub tracked_fraction: Option<f64>,
+    /// The SLAM ids of the submaps, in index order.
+    pub submap_ids: Vec<i64>,
+    /// `w_j` of each submap.
+    pub submap_frames: Vec<u64>,
+    /// The parameters used.
+    pub parameters: ParametersJson,
+    /// One entry per rule and descriptor.
+    pub results: Vec<ResultJson>,
+}
+
+/// The parameters of the evaluation.
+#[derive(Debug, Clone, Serialize)]
+pub struct ParametersJson {
+    /// Descriptor metric.
+    pub metric: String,
+    /// `eps_dist` in metres.
+    pub eps_dist: f64,
+    /// `eps_rot` in degrees.
+    pub eps_rot: f64,
+    /// Nearest-sample tolerance of the ground-truth association, seconds.
+    pub t_max_diff: f64,
+    /// Interpolation gap of the ground-truth association, seconds.
+    pub gt_max_gap: f64,
+}
+
+/// One rule with one descriptor.
+#[derive(Debug, Clone, Serialize)]
+pub struct ResultJson {
+    /// The rule's name (`time`, `vpr`, `comb1`, `comb2`, `comb:T,F,F`).
+    pub rule: String,
+    /// The descriptor's name, `null` for `time`.
+    pub descriptor: Option<String>,
+    /// Area under the curve.
+    pub auc: f64,
+    /// The points of the curve.
+    pub curve: Vec<PointJson>,
+}
+
+/// One curve point.
+#[derive(Debug, Clone, Serialize)]
+pub struct PointJson {
+    /// The threshold; `null` for `-inf`.
+    pub threshold: Option<f64>,
+    /// Coverage.
+    pub coverage: f64,
+    /// Precision.
+    pub precision: f64,
+}
+
+/// The points of a curve as JSON values.
+pub fn curve_json(curve: &Curve) -> Vec<PointJson> {
+    curve
+        .points
+        .iter()
+        .map(|p| PointJson {
+            threshold: p.threshold.is_finite().then_some(p.threshold),
+            coverage: p.coverage,
+            precision: p.precision,
+        })
+        .collect()
+}
+
+impl EvaluationJson {
+    /// The document for an evaluation.
+    pub fn new(
+        evaluation: &Evaluation,
+        options: &EvaluateOptions,
+        frames_total: usize,
+        frames_without_gt: usize,
+        tracked_fraction: Option<f64>,
+    ) -> Self {
+        let s = &evaluation.submaps;
+        EvaluationJson {
+            frames: s.frame_count(),
+            submaps: s.len(),
+            frames_total,
+            frames_without_gt,
+            tracked_fraction,
+            submap_ids: s.ids.clone(),
+            submap_frames: s.weights.clone(),
+            parameters: ParametersJson {
+                metric: options.metric.to_string(),
+                eps_dist: options.adjacency.eps_dist,
+                eps_rot: options.adjacency.eps_rot_deg,
+                t_max_diff: options.association.max_diff,
+                gt_max_gap: options.association.max_gap,
+            },
+            results: evaluation
+                .results
+                .iter()
+                .map(|r| ResultJson {
+                    rule: r.rule.to_string(),
+                    descriptor: r.descriptor.clone(),
+                    auc: r.auc,
+                    curve: curve_json(&r.curve),
+                })
+                .collect(),
+        }
+    }
+
+    /// The document as pretty-printed JSON text, ending in a newline.
+    pub fn to_text(&self) -> String {
+        let mut s = serde_json::to_string_pretty(self).expect("JSON of plain values");
+        s.push('\n');
+        s
+    }
+}

@@ -1,0 +1,72 @@
+//! The table printed on stdout: AUC per rule (rows) and descriptor (columns).
+
+use crate::evaluate::Evaluation;
+
+/// Facts about the run shown above the table.
+#[derive(Debug, Clone, Default)]
+pub struct RunSummary {
+    /// Frames in the trajectory.
+    pub frames_total: usize,
+    /// Frames without ground truth.
+    pub frames_without_gt: usize,
+    /// Tracked fraction of the images, when known.
+    pub tracked_fraction: Option<f64>,
+}
+
+/// The readable summary: frames, submaps, tracked fraction, and the AUC table.
+pub fn auc_table(evaluation: &Evaluation, summary: &RunSummary) -> String {
+    let s = &evaluation.submaps;
+    let mut out = format!(
+        "frames: {} evaluated ({} in the trajectory, {} without ground truth)\nsubmaps: {}\n",
+        s.frame_count(),
+        summary.frames_total,
+        summary.frames_without_gt,
+        s.len()
+    );
+    if let Some(t) = summary.tracked_fraction {
+        out.push_str(&format!("tracked: {:.1}% of the images\n", 100.0 * t));
+    }
+    let mut descriptors: Vec<&str> = Vec::new();
+    let mut rules: Vec<String> = Vec::new();
+    for r in &evaluation.results {
+        if let Some(d) = &r.descriptor
+            && !descriptors.contains(&d.as_str())
+        {
+            descriptors.push(d);
+        }
+        let name = r.rule.to_string();
+        if !rules.contains(&name) {
+            rules.push(name);
+        }
+    }
+    let columns: Vec<&str> = if descriptors.is_empty() {
+        vec!["-"]
+    } else {
+        descriptors.clone()
+    };
+    let w0 = rules.iter().map(|r| r.len()).max().unwrap_or(4).max(4);
+    let widths: Vec<usize> = columns.iter().map(|c| c.len().max(6)).collect();
+    out.push_str(&format!("\nAUC (precision over coverage)\n{:<w0$}", "rule"));
+    for (c, w) in columns.iter().zip(&widths) {
+        out.push_str(&format!("  {c:>w$}"));
+    }
+    out.push('\n');
+    for rule in &rules {
+        out.push_str(&format!("{rule:<w0$}"));
+        for (c, w) in columns.iter().zip(&widths) {
+            let value = evaluation.results.iter().find(|r| {
+                r.rule.to_string() == *rule
+                    && (r.descriptor.is_none() || r.descriptor.as_deref() == Some(*c))
+            });
+            match value {
+                Some(r) => out.push_str(&format!("  {:>w$.4}", r.auc)),
+                None => out.push_str(&format!("  {:>w$}", "-")),
+            }
+        }
+        out.push('\n');
+    }
+    if evaluation.results.iter().any(|r| r.descriptor.is_none()) && !descriptors.is_empty() {
+        out.push_str("(time uses no descriptors: its AUC is the same in every column)\n");
+    }
+    out
+}
