@@ -56,7 +56,10 @@ impl Pose {
     /// A pose from a position and roll, pitch, yaw (radians) with
     /// `R = Rz(yaw) * Ry(pitch) * Rx(roll)` (the NCLT convention).
     pub fn from_roll_pitch_yaw(t: [f64; 3], roll: f64, pitch: f64, yaw: f64) -> Option<Self> {
-        if t.iter().chain([roll, pitch, yaw].iter()).any(|v| !v.is_finite()) {
+        if t.iter()
+            .chain([roll, pitch, yaw].iter())
+            .any(|v| !v.is_finite())
+        {
             return None;
         }
         Some(Pose {

@@ -28,6 +28,7 @@ pub enum Command {
 
 /// `submerge evaluate`.
 #[derive(Debug, Args)]
+#[command(allow_negative_numbers = true)]
 pub struct EvaluateArgs {
     /// Multimap trajectory: a tum-submap file (t tx ty tz qx qy qz qw submap) or a folder
     /// with one trajectory file per submap (id = the number in the file name).

@@ -88,6 +88,13 @@ pub fn run(a: &EvaluateArgs) -> Result<()> {
             gt.skipped_rows
         );
     }
+    if let Some(first) = gt.duplicate_rows.first() {
+        eprintln!(
+            "warning: {}: {} rows repeat an earlier timestamp and were skipped (the first at line {first})",
+            a.gt.display(),
+            gt.duplicate_rows.len()
+        );
+    }
     let files = named
         .iter()
         .map(|(_, p)| read_descriptor_file(p))
@@ -148,7 +155,11 @@ pub fn run(a: &EvaluateArgs) -> Result<()> {
     Ok(())
 }
 
-fn write_out_dir(dir: &Path, json: &str, evaluation: &submerge::evaluate::Evaluation) -> Result<()> {
+fn write_out_dir(
+    dir: &Path,
+    json: &str,
+    evaluation: &submerge::evaluate::Evaluation,
+) -> Result<()> {
     std::fs::create_dir_all(dir)
         .with_context(|| format!("{}: cannot create the folder", dir.display()))?;
     write_atomic(&dir.join("results.json"), json.as_bytes())?;

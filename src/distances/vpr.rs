@@ -31,18 +31,72 @@ pub struct VprDistances {
     pub pairs: Array2<(usize, usize)>,
 }
 
-/// A candidate minimum of one submap pair: (distance, frame in the lower submap, frame in
-/// the higher submap).
+/// A candidate minimum of one submap pair: (screening key, frame in the lower submap,
+/// frame in the higher submap). The key is the distance from the matrix product for the
+/// cosine metric and its square for the Euclidean one.
 type Candidate = (f64, usize, usize);
 
-fn better(a: &Candidate, b: &Candidate) -> bool {
-    a.0.total_cmp(&b.0)
-        .then(a.1.cmp(&b.1))
-        .then(a.2.cmp(&b.2))
-        .is_lt()
+/// At most this many candidates per submap pair are refined (the smallest keys, then the
+/// earliest frame pairs); more only occur for many identical descriptors.
+const MAX_CANDIDATES: usize = 16;
+
+fn order(a: &Candidate, b: &Candidate) -> std::cmp::Ordering {
+    a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2))
+}
+
+/// The candidates of one submap pair whose key lies within `window` of the smallest key
+/// seen: every frame pair that could be the exact minimum once rounding is accounted for.
+#[derive(Debug, Clone, Default)]
+struct Window {
+    best: f64,
+    items: Vec<Candidate>,
+}
+
+impl Window {
+    fn new() -> Self {
+        Window {
+            best: f64::INFINITY,
+            items: Vec::new(),
+        }
+    }
+
+    fn push(&mut self, c: Candidate, window: f64) {
+        if c.0 > self.best + window {
+            return;
+        }
+        if c.0 < self.best {
+            self.best = c.0;
+            let limit = self.best + window;
+            self.items.retain(|x| x.0 <= limit);
+        }
+        self.items.push(c);
+        if self.items.len() >= 4 * MAX_CANDIDATES {
+            self.items.sort_by(order);
+            self.items.truncate(MAX_CANDIDATES);
+        }
+    }
+
+    fn merge(&mut self, other: Window, window: f64) {
+        for c in other.items {
+            self.push(c, window);
+        }
+    }
+
+    fn finish(mut self, window: f64) -> Vec<Candidate> {
+        let limit = self.best + window;
+        self.items.retain(|x| x.0 <= limit);
+        self.items.sort_by(order);
+        self.items.truncate(MAX_CANDIDATES);
+        self.items
+    }
 }
 
 /// Computes `S_vpr` for the frames of `submaps`; frame `f` has descriptor row `rows[f]`.
+///
+/// The matrix products screen the frame pairs; every pair within the products' rounding
+/// bound of a submap pair's smallest value is then measured exactly with
+/// [`Metric::distance`], and the smallest exact distance (earliest frame pair on ties) is
+/// taken. The result is therefore the minimum of [`Metric::distance`] over all frame pairs.
 pub fn vpr_distances(
     descriptors: &DescriptorMatrix,
     rows: &[usize],
@@ -55,9 +109,7 @@ pub fn vpr_distances(
     let dim = descriptors.dim();
     assert_eq!(rows.len(), n, "one descriptor row per frame");
     if dim == 0 {
-        return Err(Error::Invalid(
-            "descriptors have 0 dimensions".to_string(),
-        ));
+        return Err(Error::Invalid("descriptors have 0 dimensions".to_string()));
     }
     // Position p in the grouped order holds frame order[p].
     let frame_at = &submaps.order;
@@ -72,6 +124,12 @@ pub fn vpr_distances(
             rows[frame_at[p]]
         )));
     }
+    // Rounding bound of a key from the products, with a wide safety factor.
+    let scale = match metric {
+        Metric::Cosine => 1.0,
+        Metric::Euclidean => 2.0 * norms.iter().fold(0.0f64, |a, &b| a.max(b * b)),
+    };
+    let window = 16.0 * (dim as f64 + 4.0) * f64::EPSILON * scale;
     let tiles = n.div_ceil(TILE);
     let mut tile_pairs = Vec::new();
     for a in 0..tiles {
@@ -96,13 +154,17 @@ pub fn vpr_distances(
         }
         buf
     };
-    let partials: Vec<Vec<(usize, usize, Candidate)>> = tile_pairs
+    let partials: Vec<Vec<(usize, usize, Window)>> = tile_pairs
         .par_iter()
         .map(|&(a, b)| {
             let (ra, rb) = (tile_range(a, n), tile_range(b, n));
             let (ma, mb) = (ra.len(), rb.len());
             let buf_a = load(ra.clone());
-            let buf_b = if a == b { buf_a.clone() } else { load(rb.clone()) };
+            let buf_b = if a == b {
+                buf_a.clone()
+            } else {
+                load(rb.clone())
+            };
             let mut dots = vec![0.0f64; ma * mb];
             // SAFETY: the pointers address buffers of exactly ma*dim, mb*dim and ma*mb
             // elements with the strides given (row-major A, B read as its transpose).
@@ -127,7 +189,7 @@ pub fn vpr_distances(
             let (sa0, sa1) = (sub_at[ra.start], sub_at[ra.end - 1]);
             let (sb0, sb1) = (sub_at[rb.start], sub_at[rb.end - 1]);
             let (wa, wb) = (sa1 - sa0 + 1, sb1 - sb0 + 1);
-            let mut local: Vec<Option<Candidate>> = vec![None; wa * wb];
+            let mut local: Vec<Window> = vec![Window::new(); wa * wb];
             for r in 0..ma {
                 let pr = ra.start + r;
                 let si = sub_at[pr];
@@ -138,51 +200,57 @@ pub fn vpr_distances(
                         continue;
                     }
                     let dot = dots[r * mb + c];
-                    let d = match metric {
+                    let key = match metric {
                         Metric::Cosine => 1.0 - dot,
                         Metric::Euclidean => {
-                            (norms[pr] * norms[pr] + norms[pc] * norms[pc] - 2.0 * dot)
-                                .max(0.0)
-                                .sqrt()
+                            norms[pr] * norms[pr] + norms[pc] * norms[pc] - 2.0 * dot
                         }
                     };
-                    let cand = (d, frame_at[pr], frame_at[pc]);
-                    let slot = &mut local[(si - sa0) * wb + (sj - sb0)];
-                    if slot.as_ref().is_none_or(|s| better(&cand, s)) {
-                        *slot = Some(cand);
-                    }
+                    local[(si - sa0) * wb + (sj - sb0)]
+                        .push((key, frame_at[pr], frame_at[pc]), window);
                 }
             }
             progress.advance(1);
             local
                 .into_iter()
                 .enumerate()
-                .filter_map(|(k, c)| c.map(|c| (sa0 + k / wb, sb0 + k % wb, c)))
+                .filter(|(_, w)| !w.items.is_empty())
+                .map(|(k, w)| (sa0 + k / wb, sb0 + k % wb, w))
                 .collect()
         })
         .collect();
     progress.finish();
-    let mut best: Vec<Option<Candidate>> = vec![None; m * m];
-    for (i, j, cand) in partials.into_iter().flatten() {
-        let slot = &mut best[i * m + j];
-        if slot.as_ref().is_none_or(|s| better(&cand, s)) {
-            *slot = Some(cand);
-        }
+    let mut best: Vec<Window> = vec![Window::new(); m * m];
+    for (i, j, w) in partials.into_iter().flatten() {
+        best[i * m + j].merge(w, window);
     }
     let mut distances = Array2::zeros((m, m));
     let mut pairs = Array2::from_elem((m, m), (usize::MAX, usize::MAX));
-    for i in 0..m {
-        for j in i + 1..m {
-            let (_, fa, fb) = best[i * m + j].expect("every submap pair has frames");
-            let d = metric.distance(
-                &descriptors.row_f64(rows[fa]),
-                &descriptors.row_f64(rows[fb]),
-            );
-            distances[[i, j]] = d;
-            distances[[j, i]] = d;
-            pairs[[i, j]] = (fa, fb);
-            pairs[[j, i]] = (fb, fa);
-        }
+    let upper: Vec<(usize, usize)> = (0..m)
+        .flat_map(|i| (i + 1..m).map(move |j| (i, j)))
+        .collect();
+    let candidates: Vec<Vec<Candidate>> = best.into_iter().map(|w| w.finish(window)).collect();
+    let exact: Vec<Candidate> = upper
+        .par_iter()
+        .map(|&(i, j)| {
+            candidates[i * m + j]
+                .iter()
+                .map(|&(_, fa, fb)| {
+                    let d = metric.distance(
+                        &descriptors.row_f64(rows[fa]),
+                        &descriptors.row_f64(rows[fb]),
+                    );
+                    (d, fa, fb)
+                })
+                .min_by(order)
+                .expect("every submap pair has frames")
+        })
+        .collect();
+    for (&(i, j), &(d, fa, fb)) in upper.iter().zip(&exact) {
+        distances[[i, j]] = d;
+        distances[[j, i]] = d;
+        pairs[[i, j]] = (fa, fb);
+        pairs[[j, i]] = (fb, fa);
     }
     Ok(VprDistances { distances, pairs })
 }

@@ -70,6 +70,7 @@ mod tests {
                 })
                 .collect(),
             skipped_rows: 0,
+            duplicate_rows: Vec::new(),
         }
     }
 

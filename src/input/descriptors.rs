@@ -29,7 +29,9 @@ pub fn read_descriptor_file(path: &Path) -> Result<DescriptorFile> {
     let mut magic = [0u8; 4];
     {
         use std::io::{Read, Seek, SeekFrom};
-        let n = reader.read(&mut magic).map_err(|e| Error::io(path, "read", e))?;
+        let n = reader
+            .read(&mut magic)
+            .map_err(|e| Error::io(path, "read", e))?;
         reader
             .seek(SeekFrom::Start(0))
             .map_err(|e| Error::io(path, "read", e))?;
@@ -61,10 +63,7 @@ pub fn read_descriptor_file(path: &Path) -> Result<DescriptorFile> {
     })
 }
 
-fn read_npz(
-    path: &Path,
-    reader: BufReader<File>,
-) -> Result<(DescriptorMatrix, Option<Vec<f64>>)> {
+fn read_npz(path: &Path, reader: BufReader<File>) -> Result<(DescriptorMatrix, Option<Vec<f64>>)> {
     let mut archive = zip::ZipArchive::new(reader).map_err(|e| {
         Error::file(
             path,
@@ -116,7 +115,10 @@ fn read_npz(
     if let Some(i) = raw_times.iter().position(|t| !t.is_finite()) {
         return Err(Error::file(
             path,
-            format!("timestamps[{i}]: expected a finite timestamp, found {}", raw_times[i]),
+            format!(
+                "timestamps[{i}]: expected a finite timestamp, found {}",
+                raw_times[i]
+            ),
         ));
     }
     let unit = TimeUnit::detect(&raw_times);

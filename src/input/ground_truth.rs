@@ -77,10 +77,14 @@ pub struct GroundTruth {
     pub poses: Vec<Pose>,
     /// Rows left out because they held no pose (NaN rows of NCLT).
     pub skipped_rows: usize,
+    /// Rows left out because an earlier row has the same timestamp (the first is kept; the
+    /// TUM RGB-D ground truth of fr2/desk has one such pair).
+    pub duplicate_rows: Vec<usize>,
 }
 
 impl GroundTruth {
-    /// Builds a ground truth from samples in any order; fails on a repeated timestamp.
+    /// Builds a ground truth from samples `(time, pose, line)` in any order; of samples with
+    /// the same timestamp the one on the earliest line is kept.
     pub fn from_samples(path: &Path, mut samples: Vec<(f64, Pose, usize)>) -> Result<Self> {
         if samples.is_empty() {
             return Err(Error::file(
@@ -88,23 +92,21 @@ impl GroundTruth {
                 "expected ground-truth poses, found no data lines",
             ));
         }
-        samples.sort_by(|a, b| a.0.total_cmp(&b.0));
-        for w in samples.windows(2) {
-            if w[0].0 == w[1].0 {
-                return Err(Error::line(
-                    path,
-                    w[1].2,
-                    format!(
-                        "duplicate timestamp {} s: the same as line {}",
-                        w[1].0, w[0].2
-                    ),
-                ));
+        samples.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.2.cmp(&b.2)));
+        let mut duplicate_rows = Vec::new();
+        samples.dedup_by(|later, earlier| {
+            let same = later.0 == earlier.0;
+            if same {
+                duplicate_rows.push(later.2);
             }
-        }
+            same
+        });
+        duplicate_rows.sort_unstable();
         Ok(GroundTruth {
             timestamps: samples.iter().map(|s| s.0).collect(),
             poses: samples.iter().map(|s| s.1).collect(),
             skipped_rows: 0,
+            duplicate_rows,
         })
     }
 
@@ -156,10 +158,7 @@ pub fn read_ground_truth(
 }
 
 fn kitti_times_beside(path: &Path) -> Result<PathBuf> {
-    let candidate = path
-        .parent()
-        .unwrap_or(Path::new("."))
-        .join("times.txt");
+    let candidate = path.parent().unwrap_or(Path::new(".")).join("times.txt");
     if candidate.is_file() {
         Ok(candidate)
     } else {
@@ -243,8 +242,8 @@ fn parse_euroc(path: &Path, text: &str) -> Result<GroundTruth> {
             0,
             ["timestamp [ns]", "px", "py", "pz", "qw", "qx", "qy", "qz"],
         )?;
-        let pose =
-            Pose::from_wxyz([x, y, z], [qw, qx, qy, qz]).ok_or_else(|| bad_quaternion(path, &rec))?;
+        let pose = Pose::from_wxyz([x, y, z], [qw, qx, qy, qz])
+            .ok_or_else(|| bad_quaternion(path, &rec))?;
         samples.push((t * 1e-9, pose, rec.line));
     }
     GroundTruth::from_samples(path, samples)
@@ -297,9 +296,8 @@ fn parse_nclt(path: &Path, text: &str) -> Result<GroundTruth> {
             skipped += 1;
             continue;
         }
-        let pose = Pose::from_roll_pitch_yaw([v[0], v[1], v[2]], v[3], v[4], v[5]).ok_or_else(
-            || Error::line(path, rec.line, "expected finite positions and angles"),
-        )?;
+        let pose = Pose::from_roll_pitch_yaw([v[0], v[1], v[2]], v[3], v[4], v[5])
+            .ok_or_else(|| Error::line(path, rec.line, "expected finite positions and angles"))?;
         samples.push((utime * 1e-6, pose, rec.line));
     }
     let mut gt = GroundTruth::from_samples(path, samples)?;
@@ -316,8 +314,8 @@ fn parse_newer_college(path: &Path, text: &str) -> Result<GroundTruth> {
             0,
             ["sec", "nsec", "x", "y", "z", "qx", "qy", "qz", "qw"],
         )?;
-        let pose =
-            Pose::from_wxyz([x, y, z], [qw, qx, qy, qz]).ok_or_else(|| bad_quaternion(path, &rec))?;
+        let pose = Pose::from_wxyz([x, y, z], [qw, qx, qy, qz])
+            .ok_or_else(|| bad_quaternion(path, &rec))?;
         samples.push((sec + nsec * 1e-9, pose, rec.line));
     }
     GroundTruth::from_samples(path, samples)

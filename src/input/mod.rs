@@ -31,10 +31,7 @@ pub enum TimeUnit {
 impl TimeUnit {
     /// The unit of a set of raw timestamps: nanoseconds when any exceeds 1e10, else seconds.
     pub fn detect<'a>(values: impl IntoIterator<Item = &'a f64>) -> TimeUnit {
-        if values
-            .into_iter()
-            .any(|v| v.abs() > NANOSECOND_THRESHOLD)
-        {
+        if values.into_iter().any(|v| v.abs() > NANOSECOND_THRESHOLD) {
             TimeUnit::Nanoseconds
         } else {
             TimeUnit::Seconds

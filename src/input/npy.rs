@@ -138,25 +138,37 @@ pub fn read_matrix<R: Read>(reader: &mut R, name: &str) -> Result<DescriptorMatr
             header.descr
         ))
     })?;
-    let count = rows.checked_mul(cols).ok_or_else(|| {
-        Error::Invalid(format!("{name}: shape {rows} x {cols} is too large"))
-    })?;
+    let count = rows
+        .checked_mul(cols)
+        .ok_or_else(|| Error::Invalid(format!("{name}: shape {rows} x {cols} is too large")))?;
     let bytes = count.saturating_mul(dtype.size);
     let storage = match dtype.size {
         2 => {
             let data = read_exact_data(reader, name, bytes)?;
             let v = decode::<_, 2>(&data, dtype.big_endian, f16::from_le_bytes);
-            Storage::F16(if header.fortran { to_row_major(v, rows, cols) } else { v })
+            Storage::F16(if header.fortran {
+                to_row_major(v, rows, cols)
+            } else {
+                v
+            })
         }
         4 => {
             let data = read_exact_data(reader, name, bytes)?;
             let v = decode::<_, 4>(&data, dtype.big_endian, f32::from_le_bytes);
-            Storage::F32(if header.fortran { to_row_major(v, rows, cols) } else { v })
+            Storage::F32(if header.fortran {
+                to_row_major(v, rows, cols)
+            } else {
+                v
+            })
         }
         8 => {
             let data = read_exact_data(reader, name, bytes)?;
             let v = decode::<_, 8>(&data, dtype.big_endian, f64::from_le_bytes);
-            Storage::F64(if header.fortran { to_row_major(v, rows, cols) } else { v })
+            Storage::F64(if header.fortran {
+                to_row_major(v, rows, cols)
+            } else {
+                v
+            })
         }
         _ => {
             return Err(Error::Invalid(format!(
@@ -243,7 +255,10 @@ mod tests {
 
     #[test]
     fn big_endian_float64_and_half() {
-        let data: Vec<u8> = [1.5f64, -2.0].iter().flat_map(|v| v.to_be_bytes()).collect();
+        let data: Vec<u8> = [1.5f64, -2.0]
+            .iter()
+            .flat_map(|v| v.to_be_bytes())
+            .collect();
         let bytes = npy_bytes(">f8", false, "(1, 2)", &data);
         let m = read_matrix(&mut bytes.as_slice(), "x.npy").unwrap();
         assert_eq!(m.row_f64(0), vec![1.5, -2.0]);

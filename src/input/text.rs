@@ -46,7 +46,10 @@ pub fn records(text: &str) -> Vec<Record<'_>> {
         if out.is_empty() && is_header(&fields) {
             continue;
         }
-        out.push(Record { line: i + 1, fields });
+        out.push(Record {
+            line: i + 1,
+            fields,
+        });
     }
     out
 }

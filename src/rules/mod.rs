@@ -32,6 +32,8 @@ pub struct Combined {
     pub f_time: f64,
     /// ... the VPR threshold is relaxed to `f_vpr * tau`.
     pub f_vpr: f64,
+    /// The paper's name for these parameters (`comb1`, `comb2`), when given by that name.
+    pub preset: Option<&'static str>,
 }
 
 /// `comb1` of the paper: (2 s, 10, 2).
@@ -39,6 +41,7 @@ pub const COMB1: Combined = Combined {
     tau_time: 2.0,
     f_time: 10.0,
     f_vpr: 2.0,
+    preset: Some("comb1"),
 };
 
 /// `comb2` of the paper: (0.5 s, 10, 4).
@@ -46,6 +49,7 @@ pub const COMB2: Combined = Combined {
     tau_time: 0.5,
     f_time: 10.0,
     f_vpr: 4.0,
+    preset: Some("comb2"),
 };
 
 /// The rules evaluated when none are named: `time,vpr,comb1,comb2`.
@@ -128,8 +132,9 @@ impl fmt::Display for Rule {
         match self {
             Rule::Time => f.write_str("time"),
             Rule::Vpr => f.write_str("vpr"),
-            Rule::Combined(c) if *c == COMB1 => f.write_str("comb1"),
-            Rule::Combined(c) if *c == COMB2 => f.write_str("comb2"),
+            Rule::Combined(Combined {
+                preset: Some(name), ..
+            }) => f.write_str(name),
             Rule::Combined(c) => write!(f, "comb:{},{},{}", c.tau_time, c.f_time, c.f_vpr),
         }
     }
@@ -167,6 +172,7 @@ impl FromStr for Rule {
                     tau_time: v[0],
                     f_time: v[1],
                     f_vpr: v[2],
+                    preset: None,
                 }))
             }
         }
@@ -181,7 +187,11 @@ mod tests {
     fn parses_lists_with_comb_triples() {
         let rules = Rule::parse_list("time,vpr,comb1,comb2,comb:2,10,2,comb:1.5,3,4").unwrap();
         assert_eq!(rules.len(), 6);
-        assert_eq!(rules[4], Rule::Combined(COMB1));
+        assert_eq!(rules[4].to_string(), "comb:2,10,2");
+        assert_eq!(
+            rules[4].activation(5.0, 0.5),
+            Rule::Combined(COMB1).activation(5.0, 0.5)
+        );
         assert_eq!(rules[5].to_string(), "comb:1.5,3,4");
         assert!(Rule::parse_list("comb:1,2").is_err());
         assert!(Rule::parse_list("bogus").is_err());

@@ -1,0 +1,294 @@
+//! The command line: one clear line on bad input, no output file left behind, the same
+//! bytes on every run and for any thread count.
+
+use std::path::{Path, PathBuf};
+
+use crate::util::{run_err, run_ok, s, stderr, write, write_npy_f64};
+
+/// A small valid run: 3 submaps, 9 frames, TUM ground truth, 2-D descriptors.
+fn small_run(dir: &Path) -> (PathBuf, PathBuf, PathBuf) {
+    let mut slam = String::new();
+    let mut gt = String::new();
+    let mut desc = Vec::new();
+    for k in 0..9 {
+        let t = k as f64 * 0.5 + if k >= 3 { 2.0 } else { 0.0 } + if k >= 6 { 2.0 } else { 0.0 };
+        slam.push_str(&format!("{t} 0 0 0 0 0 0 1 {}\n", k / 3));
+        let x = [0.0, 1.0, 2.0, 30.0, 31.0, 32.0, 2.5, 3.0, 60.0][k];
+        gt.push_str(&format!("{t} {x} 0 0 0 0 0 1\n"));
+        desc.push(vec![1.0, k as f64 * 0.1 + 0.05]);
+    }
+    (
+        write(dir, "slam.txt", &slam),
+        write(dir, "gt.txt", &gt),
+        write_npy_f64(dir, "d.npy", &desc),
+    )
+}
+
+fn evaluate_args<'a>(slam: &'a Path, gt: &'a Path, desc: &'a str) -> Vec<&'a str> {
+    vec![
+        "evaluate",
+        "--slam",
+        s(slam),
+        "--gt",
+        s(gt),
+        "--descriptors",
+        desc,
+    ]
+}
+
+/// Runs a failing evaluate and checks the one-line message and that --json was not written.
+fn expect_error(dir: &Path, args: Vec<&str>, needle: &str) {
+    let json = dir.join("should-not-exist.json");
+    let mut args: Vec<String> = args.iter().map(|a| a.to_string()).collect();
+    args.extend(["--json".to_string(), s(&json).to_string()]);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let out = run_err(&args);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
+    assert!(err.starts_with("error: "), "{err}");
+    assert!(err.contains(needle), "expected {needle:?} in {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(!json.exists(), "no output file after a failure");
+}
+
+#[test]
+fn json_is_byte_identical_across_runs_and_threads() {
+    let dir = tempfile::tempdir().unwrap();
+    let (slam, gt, desc) = small_run(dir.path());
+    let spec = format!("d={}", s(&desc));
+    let mut outputs = Vec::new();
+    for threads in ["1", "2", "2"] {
+        let json = dir.path().join(format!("r{}.json", outputs.len()));
+        let mut args = evaluate_args(&slam, &gt, &spec);
+        args.extend(["--threads", threads, "--json", s(&json)]);
+        run_ok(&args);
+        outputs.push(std::fs::read(&json).unwrap());
+    }
+    assert_eq!(outputs[0], outputs[1]);
+    assert_eq!(outputs[1], outputs[2]);
+    let v: serde_json::Value = serde_json::from_slice(&outputs[0]).unwrap();
+    assert_eq!(v["frames"], 9);
+    assert_eq!(v["submaps"], 3);
+    assert_eq!(v["results"].as_array().unwrap().len(), 4);
+}
+
+#[test]
+fn an_earlier_output_survives_a_failed_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let (slam, gt, desc) = small_run(dir.path());
+    let json = dir.path().join("out.json");
+    std::fs::write(&json, "earlier result").unwrap();
+    let missing = format!("d={}", s(&dir.path().join("missing.npy")));
+    let mut args = evaluate_args(&slam, &gt, &missing);
+    args.extend(["--json", s(&json)]);
+    run_err(&args);
+    assert_eq!(std::fs::read_to_string(&json).unwrap(), "earlier result");
+    let spec = format!("d={}", s(&desc));
+    let mut args = evaluate_args(&slam, &gt, &spec);
+    args.extend(["--json", s(&json)]);
+    run_ok(&args);
+    assert!(std::fs::read_to_string(&json).unwrap().starts_with('{'));
+    let leftovers: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().contains(".tmp"))
+        .collect();
+    assert!(leftovers.is_empty(), "no temporary files left");
+}
+
+#[test]
+fn bad_inputs_get_one_clear_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (slam, gt, desc) = small_run(d);
+    let spec = format!("d={}", s(&desc));
+
+    // a missing trajectory
+    let missing = d.join("nope.txt");
+    expect_error(
+        d,
+        evaluate_args(&missing, &gt, &spec),
+        "nope.txt: cannot read",
+    );
+
+    // a malformed line
+    let bad = write(d, "bad.txt", "0 0 0 0 0 0 0 1 0\n1 0 zero 0 0 0 0 1 1\n");
+    expect_error(
+        d,
+        evaluate_args(&bad, &gt, &spec),
+        "bad.txt:2: column 3 (ty): expected a number, found \"zero\"",
+    );
+
+    // an empty file
+    let empty = write(d, "empty.txt", "");
+    expect_error(d, evaluate_args(&empty, &gt, &spec), "no data lines");
+
+    // a single submap
+    let one = write(d, "one.txt", "0 0 0 0 0 0 0 1 4\n0.5 0 0 0 0 0 0 1 4\n");
+    let one_desc = write_npy_f64(d, "one.npy", &[vec![1.0], vec![2.0]]);
+    let one_spec = format!("d={}", s(&one_desc));
+    expect_error(
+        d,
+        evaluate_args(&one, &gt, &one_spec),
+        "at least two are needed",
+    );
+
+    // duplicate timestamps
+    let dup = write(d, "dup.txt", "0 0 0 0 0 0 0 1 0\n0 0 0 0 0 0 0 1 1\n");
+    expect_error(
+        d,
+        evaluate_args(&dup, &gt, &spec),
+        "dup.txt:2: duplicate timestamp",
+    );
+
+    // descriptor rows that do not match the frames
+    let short = write_npy_f64(d, "short.npy", &vec![vec![1.0, 0.0]; 5]);
+    let short_spec = format!("d={}", s(&short));
+    expect_error(
+        d,
+        evaluate_args(&slam, &gt, &short_spec),
+        "short.npy: expected one descriptor row per trajectory frame (9 frames), found 5 rows",
+    );
+
+    // NaN descriptors
+    let mut rows = vec![vec![1.0, 0.5]; 9];
+    rows[4][1] = f64::NAN;
+    let nan = write_npy_f64(d, "nan.npy", &rows);
+    let nan_spec = format!("d={}", s(&nan));
+    expect_error(
+        d,
+        evaluate_args(&slam, &gt, &nan_spec),
+        "nan.npy: row 4, column 1",
+    );
+
+    // an all-zero descriptor under the cosine metric
+    let mut rows = vec![vec![1.0, 0.5]; 9];
+    rows[2] = vec![0.0, 0.0];
+    let zero = write_npy_f64(d, "zero.npy", &rows);
+    let zero_spec = format!("d={}", s(&zero));
+    expect_error(
+        d,
+        evaluate_args(&slam, &gt, &zero_spec),
+        "row 2 is all zeros",
+    );
+    // ... which the euclidean metric accepts
+    let mut args = evaluate_args(&slam, &gt, &zero_spec);
+    args.extend(["--metric", "euclidean"]);
+    run_ok(&args);
+
+    // a file that is not NumPy, and a truncated one
+    let text = write(d, "text.npy", "just some text\n");
+    let text_spec = format!("d={}", s(&text));
+    expect_error(
+        d,
+        evaluate_args(&slam, &gt, &text_spec),
+        "expected a NumPy .npy array",
+    );
+    let full = std::fs::read(&desc).unwrap();
+    let cut = d.join("cut.npy");
+    std::fs::write(&cut, &full[..full.len() - 8]).unwrap();
+    let cut_spec = format!("d={}", s(&cut));
+    expect_error(d, evaluate_args(&slam, &gt, &cut_spec), "truncated");
+
+    // ground truth on another clock
+    let far = write(d, "far.txt", "1000 0 0 0 0 0 0 1\n1001 0 0 0 0 0 0 1\n");
+    expect_error(
+        d,
+        evaluate_args(&slam, &far, &spec),
+        "covers none of the 9 frames",
+    );
+
+    // bad parameters and rules
+    let mut args = evaluate_args(&slam, &gt, &spec);
+    args.extend(["--rules", "time,sometimes"]);
+    expect_error(d, args, "unknown rule \"sometimes\"");
+    let mut args = evaluate_args(&slam, &gt, &spec);
+    args.extend(["--eps-dist", "-1"]);
+    expect_error(d, args, "--eps-dist: expected a positive number");
+    let mut args = evaluate_args(&slam, &gt, "=x.npy");
+    args.extend(["--rules", "vpr"]);
+    expect_error(d, args, "expected NAME=PATH");
+
+    // an output path that cannot be written
+    let json = d.join("no-such-folder/out.json");
+    let mut args = evaluate_args(&slam, &gt, &spec);
+    args.extend(["--json", s(&json)]);
+    let out = run_err(&args);
+    assert!(
+        stderr(&out).contains("out.json: cannot write"),
+        "{}",
+        stderr(&out)
+    );
+}
+
+#[test]
+fn partial_ground_truth_warns_with_counts_and_tracked_fraction() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (slam, _, desc) = small_run(d);
+    // ground truth for the first six frames only
+    let mut gt = String::new();
+    for k in 0..6 {
+        let t = k as f64 * 0.5 + if k >= 3 { 2.0 } else { 0.0 };
+        gt.push_str(&format!("{t} {k} 0 0 0 0 0 1\n"));
+    }
+    let gt = write(d, "part.txt", &gt);
+    let images: String = (0..36).map(|k| format!("{}\n", k as f64 * 0.25)).collect();
+    let images = write(d, "times.txt", &images);
+    let json = d.join("o.json");
+    let spec = format!("d={}", s(&desc));
+    let mut args = evaluate_args(&slam, &gt, &spec);
+    args.extend(["--frame-times", s(&images), "--json", s(&json)]);
+    let out = crate::util::submerge().args(&args).output().unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("warning: 3 of 9 frames have no ground truth"),
+        "{}",
+        stderr(&out)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("tracked: 25.0% of the images"), "{stdout}");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(v["frames"], 6);
+    assert_eq!(v["frames_total"], 9);
+    assert_eq!(v["frames_without_gt"], 3);
+    assert_eq!(v["submaps"], 2);
+    assert_eq!(v["tracked_fraction"], 0.25);
+}
+
+#[test]
+fn time_rule_alone_needs_no_descriptors() {
+    let dir = tempfile::tempdir().unwrap();
+    let (slam, gt, _) = small_run(dir.path());
+    let json = dir.path().join("t.json");
+    run_ok(&[
+        "evaluate",
+        "--slam",
+        s(&slam),
+        "--gt",
+        s(&gt),
+        "--json",
+        s(&json),
+    ]);
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let results = v["results"].as_array().unwrap();
+    assert_eq!(results.len(), 1);
+    assert_eq!(results[0]["rule"], "time");
+    let out = run_err(&[
+        "evaluate",
+        "--slam",
+        s(&slam),
+        "--gt",
+        s(&gt),
+        "--rules",
+        "vpr",
+    ]);
+    assert!(
+        stderr(&out).contains("need descriptors"),
+        "{}",
+        stderr(&out)
+    );
+}

@@ -1,0 +1,328 @@
+//! The readers on small files in the real layouts of each format.
+
+use std::path::Path;
+
+use half::f16;
+use ndarray::{Array1, Array2, ShapeBuilder};
+use ndarray_npy::NpzWriter;
+use submerge::input::TimeUnit;
+use submerge::input::descriptors::{read_descriptor_file, rows_for_frames};
+use submerge::input::frame_times::read_frame_times;
+use submerge::input::ground_truth::{GtFormat, read_ground_truth};
+use submerge::input::trajectory::read_multimap;
+
+use crate::util::write;
+
+#[test]
+fn tum_submap_in_any_order_with_commas_and_comments() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = write(
+        dir.path(),
+        "slam.txt",
+        "# timestamp tx ty tz qx qy qz qw submap\n\
+         2.5, 1, 2, 3, 0, 0, 0, 1, 7\n\
+         \n\
+         1.0 0 0 0 0 0 0 1 -3\n\
+         2.0 0 0 0 0 0 0.7071068 0.7071068 7\n",
+    );
+    let t = read_multimap(&p, None).unwrap();
+    let times: Vec<f64> = t.frames.iter().map(|f| f.timestamp).collect();
+    assert_eq!(times, vec![1.0, 2.0, 2.5]);
+    let ids: Vec<i64> = t.frames.iter().map(|f| f.submap).collect();
+    assert_eq!(ids, vec![-3, 7, 7]);
+    assert_eq!(t.frames[2].pose.translation.z, 3.0);
+}
+
+#[test]
+fn tum_submap_errors_name_the_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = write(dir.path(), "a.txt", "1 0 0 0 0 0 0 1 0\n2 0 0 0 0 0 0 1\n");
+    let e = read_multimap(&p, None).unwrap_err().to_string();
+    assert!(
+        e.ends_with(
+            "a.txt:2: expected timestamp tx ty tz qx qy qz qw submap (9 fields), found 8 fields"
+        ),
+        "{e}"
+    );
+    let p = write(
+        dir.path(),
+        "b.txt",
+        "1 0 0 0 0 0 0 1 0\n1 0 0 0 0 0 0 1 1\n",
+    );
+    let e = read_multimap(&p, None).unwrap_err().to_string();
+    assert!(
+        e.contains("b.txt:2: duplicate timestamp 1") && e.contains("b.txt:1"),
+        "{e}"
+    );
+    let p = write(dir.path(), "c.txt", "1 0 0 0 0 0 0 1 x\n");
+    let e = read_multimap(&p, None).unwrap_err().to_string();
+    assert!(
+        e.contains("c.txt:1: column 9 (submap): expected an integer submap id"),
+        "{e}"
+    );
+    let p = write(dir.path(), "d.txt", "1 0 0 0 0 0 0 0 1\n");
+    let e = read_multimap(&p, None).unwrap_err().to_string();
+    assert!(e.contains("d.txt:1: expected a unit quaternion"), "{e}");
+    let p = write(dir.path(), "e.txt", "# nothing\n");
+    let e = read_multimap(&p, None).unwrap_err().to_string();
+    assert!(e.contains("no data lines"), "{e}");
+}
+
+#[test]
+fn folder_of_orbslam3_euroc_files_in_nanoseconds() {
+    let dir = tempfile::tempdir().unwrap();
+    let maps = dir.path().join("maps");
+    // ORB-SLAM3's EuRoC writer: 1e9*t with six decimals, then x y z qx qy qz qw
+    write(
+        &maps,
+        "f_map_3.txt",
+        "1403636580863555584.000000 0.1 0.2 0.3 0 0 0 1\n1403636580913555456.000000 0.1 0.2 0.3 0 0 0 1\n",
+    );
+    write(
+        &maps,
+        "f_map_12.txt",
+        "1403636579763555584.000000 1 2 3 0 0 0 1\n",
+    );
+    let t = read_multimap(&maps, None).unwrap();
+    assert_eq!(t.frames.len(), 3);
+    assert_eq!(t.frames[0].submap, 12);
+    assert!((t.frames[0].timestamp - 1_403_636_579.763_555_6).abs() < 1e-6);
+    assert_eq!(t.frames[1].submap, 3);
+    assert!((t.frames[2].timestamp - t.frames[1].timestamp - 0.05).abs() < 1e-6);
+    // seconds forced: the raw values are kept
+    let t = read_multimap(&maps, Some(TimeUnit::Seconds)).unwrap();
+    assert!(t.frames[0].timestamp > 1e18);
+    // a relative clock starting at 0 (KITTI) stays in seconds
+    let rel = dir.path().join("rel");
+    write(&rel, "map0.txt", "0.0 0 0 0 0 0 0 1\n0.1 0 0 0 0 0 0 1\n");
+    write(&rel, "map1.txt", "5.0 0 0 0 0 0 0 1\n");
+    let t = read_multimap(&rel, None).unwrap();
+    assert_eq!(t.frames.last().unwrap().timestamp, 5.0);
+    // names without a number, and two files with one number
+    write(&rel, "notes.txt", "0.2 0 0 0 0 0 0 1\n");
+    let e = read_multimap(&rel, None).unwrap_err().to_string();
+    assert!(
+        e.contains("notes.txt: expected a number in the file name"),
+        "{e}"
+    );
+    std::fs::remove_file(rel.join("notes.txt")).unwrap();
+    write(&rel, "map01.txt", "0.3 0 0 0 0 0 0 1\n");
+    let e = read_multimap(&rel, None).unwrap_err().to_string();
+    assert!(e.contains("submap id 1 is also the id of"), "{e}");
+}
+
+#[test]
+fn nclt_ground_truth_with_nan_rows_and_rpy() {
+    let dir = tempfile::tempdir().unwrap();
+    // groundtruth_<date>.csv: utime,x,y,z,roll,pitch,yaw; no header, a NaN row
+    let p = write(
+        dir.path(),
+        "groundtruth_2012-01-08.csv",
+        "1326030975726043,nan,nan,nan,nan,nan,nan\n\
+         1326030975826043,-0.0135,0.0110,-0.0097,0.0210,-0.0060,1.25\n\
+         1326030975926043,0.5,0.25,0.0,0.0,0.0,-3.0\n",
+    );
+    let (gt, fmt) = read_ground_truth(&p, None, None).unwrap();
+    assert_eq!(fmt, GtFormat::Nclt);
+    assert_eq!(gt.len(), 2);
+    assert_eq!(gt.skipped_rows, 1);
+    assert!((gt.timestamps[0] - 1_326_030_975.826_043).abs() < 1e-6);
+    let expected = nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::z_axis(), 1.25)
+        * nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::y_axis(), -0.0060)
+        * nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::x_axis(), 0.0210);
+    let got = gt.poses[0].rotation.to_rotation_matrix();
+    assert!((got.matrix() - expected.matrix()).abs().max() < 1e-12);
+    assert_eq!(gt.poses[1].translation.x, 0.5);
+}
+
+#[test]
+fn newer_college_ground_truth() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = write(
+        dir.path(),
+        "registered_poses.csv",
+        "#sec,nsec,x,y,z,qx,qy,qz,qw\n\
+         1583836591,152386000,-0.0024,0.0021,0.0007,0.0,0.0,0.0,1.0\n\
+         1583836591,252385000,0.1,0.2,0.3,0.0,0.0,0.7071068,0.7071068\n",
+    );
+    let (gt, fmt) = read_ground_truth(&p, None, None).unwrap();
+    assert_eq!(fmt, GtFormat::NewerCollege);
+    assert_eq!(gt.len(), 2);
+    assert!((gt.timestamps[1] - 1_583_836_591.252_385).abs() < 1e-6);
+    assert!((gt.poses[1].rotation.angle() - std::f64::consts::FRAC_PI_2).abs() < 1e-6);
+    // the same rows without the header are still recognised
+    let p = write(
+        dir.path(),
+        "nc.csv",
+        "1583836591,152386000,-0.0024,0.0021,0.0007,0.0,0.0,0.0,1.0\n",
+    );
+    assert_eq!(
+        read_ground_truth(&p, None, None).unwrap().1,
+        GtFormat::NewerCollege
+    );
+}
+
+#[test]
+fn format_detection_and_explicit_formats() {
+    let dir = tempfile::tempdir().unwrap();
+    let tum = write(
+        dir.path(),
+        "gt.txt",
+        "1.0 0 0 0 0 0 0 1\n2.0 1 0 0 0 0 0 1\n",
+    );
+    assert_eq!(
+        read_ground_truth(&tum, None, None).unwrap().1,
+        GtFormat::Tum
+    );
+    let euroc = write(
+        dir.path(),
+        "data.csv",
+        "#timestamp [ns],p_RS_R_x [m],p_RS_R_y [m],p_RS_R_z [m],q_RS_w [],q_RS_x [],q_RS_y [],q_RS_z []\n\
+         1403636580863555584,1,2,3,1,0,0,0\n",
+    );
+    let (gt, f) = read_ground_truth(&euroc, None, None).unwrap();
+    assert_eq!(f, GtFormat::Euroc);
+    assert_eq!(gt.poses[0].translation.y, 2.0);
+    // an unknown layout asks for --gt-format
+    let odd = write(dir.path(), "odd.txt", "1 2 3 4 5\n");
+    let e = read_ground_truth(&odd, None, None).unwrap_err().to_string();
+    assert!(e.contains("--gt-format"), "{e}");
+    // KITTI poses need times
+    let kitti = write(dir.path(), "k/00.txt", "1 0 0 0 0 1 0 0 0 0 1 0\n");
+    let e = read_ground_truth(&kitti, None, None)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("--gt-times"), "{e}");
+    let times = write(dir.path(), "k/t.txt", "0.0\n0.1\n");
+    let e = read_ground_truth(&kitti, Some(GtFormat::Kitti), Some(&times))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("expected as many poses as timestamps"), "{e}");
+    // duplicate ground-truth timestamps: the earliest line is kept, the others reported
+    let dup = write(
+        dir.path(),
+        "dup.txt",
+        "2.0 5 0 0 0 0 0 1\n1.0 0 0 0 0 0 0 1\n1.0 1 0 0 0 0 0 1\n",
+    );
+    let (gt, _) = read_ground_truth(&dup, None, None).unwrap();
+    assert_eq!(gt.timestamps, vec![1.0, 2.0]);
+    assert_eq!(gt.poses[0].translation.x, 0.0);
+    assert_eq!(gt.duplicate_rows, vec![3]);
+    assert!("bogus".parse::<GtFormat>().is_err());
+}
+
+fn write_half_npy(path: &Path, rows: usize, cols: usize, values: &[f32]) {
+    let dict = format!("{{'descr': '<f2', 'fortran_order': False, 'shape': ({rows}, {cols}), }}");
+    let mut header = dict.into_bytes();
+    let pad = (64 - (10 + header.len() + 1) % 64) % 64;
+    header.extend(std::iter::repeat_n(b' ', pad));
+    header.push(b'\n');
+    let mut out = b"\x93NUMPY\x01\x00".to_vec();
+    out.extend((header.len() as u16).to_le_bytes());
+    out.extend(header);
+    for v in values {
+        out.extend(f16::from_f32(*v).to_le_bytes());
+    }
+    std::fs::write(path, out).unwrap();
+}
+
+#[test]
+fn descriptors_npy_orders_and_types() {
+    let dir = tempfile::tempdir().unwrap();
+    let c = Array2::from_shape_fn((3, 2), |(i, j)| (10 * i + j) as f32);
+    let f = Array2::from_shape_fn((3, 2).f(), |(i, j)| (10 * i + j) as f64);
+    ndarray_npy::write_npy(dir.path().join("c.npy"), &c).unwrap();
+    ndarray_npy::write_npy(dir.path().join("f.npy"), &f).unwrap();
+    write_half_npy(
+        &dir.path().join("h.npy"),
+        3,
+        2,
+        &[0.0, 1.0, 10.0, 11.0, 20.0, 21.0],
+    );
+    for name in ["c.npy", "f.npy", "h.npy"] {
+        let d = read_descriptor_file(&dir.path().join(name)).unwrap();
+        assert_eq!((d.matrix.rows(), d.matrix.dim()), (3, 2), "{name}");
+        assert_eq!(d.matrix.row_f64(2), vec![20.0, 21.0], "{name}");
+        assert!(d.timestamps.is_none());
+        let e = rows_for_frames(&d, &[0.0, 1.0]).unwrap_err().to_string();
+        assert!(
+            e.contains("expected one descriptor row per trajectory frame (2 frames), found 3 rows"),
+            "{e}"
+        );
+    }
+    let bad = Array2::from_shape_vec((2, 2), vec![1.0f32, f32::NAN, 0.0, 1.0]).unwrap();
+    ndarray_npy::write_npy(dir.path().join("nan.npy"), &bad).unwrap();
+    let e = read_descriptor_file(&dir.path().join("nan.npy"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("nan.npy: row 0, column 1: expected finite descriptor values"),
+        "{e}"
+    );
+    let ints = Array2::from_shape_vec((1, 2), vec![1i32, 2]).unwrap();
+    ndarray_npy::write_npy(dir.path().join("int.npy"), &ints).unwrap();
+    let e = read_descriptor_file(&dir.path().join("int.npy"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("found dtype <i4"), "{e}");
+}
+
+#[test]
+fn descriptors_npz_matched_by_timestamp() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("d.npz");
+    let mut npz = NpzWriter::new(std::fs::File::create(&p).unwrap());
+    // rows in another order than the frames, timestamps in ns, one extra image
+    let desc = Array2::from_shape_vec((4, 1), vec![3.0f32, 1.0, 2.0, 9.0]).unwrap();
+    let times = Array1::from(vec![
+        3_000_000_100i64 + 1_400_000_000_000_000_000,
+        1_000_000_000 + 1_400_000_000_000_000_000,
+        2_000_000_300 + 1_400_000_000_000_000_000,
+        9_000_000_000 + 1_400_000_000_000_000_000,
+    ]);
+    npz.add_array("descriptors", &desc).unwrap();
+    npz.add_array("timestamps", &times).unwrap();
+    npz.finish().unwrap();
+    let d = read_descriptor_file(&p).unwrap();
+    let base = 1_400_000_000.0;
+    let frames = [base + 1.0, base + 2.0, base + 3.0];
+    let rows = rows_for_frames(&d, &frames).unwrap();
+    assert_eq!(rows, vec![1, 2, 0]);
+    let e = rows_for_frames(&d, &[base + 1.0, base + 4.0])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("found none within 1 ms for 1 of 2 frames"),
+        "{e}"
+    );
+    // an archive without timestamps
+    let q = dir.path().join("bad.npz");
+    let mut npz = NpzWriter::new(std::fs::File::create(&q).unwrap());
+    npz.add_array("descriptors", &desc).unwrap();
+    npz.finish().unwrap();
+    let e = read_descriptor_file(&q).unwrap_err().to_string();
+    assert!(
+        e.contains("expected arrays 'descriptors' and 'timestamps'"),
+        "{e}"
+    );
+}
+
+#[test]
+fn frame_time_lists() {
+    let dir = tempfile::tempdir().unwrap();
+    let ns = write(
+        dir.path(),
+        "MH01.txt",
+        "1403636579763555584\n1403636579813555456\n",
+    );
+    let t = read_frame_times(&ns).unwrap();
+    assert!((t[1] - t[0] - 0.05).abs() < 1e-6);
+    let kitti = write(dir.path(), "times.txt", "0.000000e+00\n1.037359e-01\n");
+    assert_eq!(read_frame_times(&kitti).unwrap()[1], 0.1037359);
+    let rgb = write(
+        dir.path(),
+        "rgb.txt",
+        "# color images\n1311868164.363181 rgb/1311868164.363181.png\n",
+    );
+    assert_eq!(read_frame_times(&rgb).unwrap(), vec![1311868164.363181]);
+}

@@ -1,0 +1,10 @@
+//! Integration tests of submerge, one topic per file (the layout of ripgrep's tests).
+
+mod cli;
+mod formats;
+mod hand_example;
+mod literal;
+mod properties;
+mod random_cases;
+mod real_data;
+mod util;

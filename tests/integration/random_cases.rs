@@ -1,0 +1,179 @@
+//! The fast pipeline against the literal implementation on many random small runs, with
+//! exact ties between distances, overlapping submaps, time gaps on the rules' boundaries
+//! and always-on edges of the combined rules.
+
+use nalgebra::{UnitQuaternion, Vector3};
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+use submerge::descriptors::Metric;
+use submerge::distances::vpr_distances;
+use submerge::evaluate::{EvaluateOptions, NamedDescriptors, evaluate_run};
+use submerge::geometry::Pose;
+use submerge::ground_truth::{AdjacencyParams, gt_adjacency};
+use submerge::progress::NoProgress;
+use submerge::rules::Rule;
+use submerge::submaps::Submaps;
+
+use crate::literal::{Case, literal_curve, literal_matrices};
+
+/// A random run of `m` submaps with up to `max_frames` frames each.
+pub fn random_case(seed: u64, max_submaps: usize, max_frames: usize, dim: usize) -> Case {
+    let mut rng = StdRng::seed_from_u64(seed);
+    let m = rng.gen_range(2..=max_submaps);
+    let gaps = [0.0, 0.3, 0.5, 1.0, 1.5, 2.0, 3.0, 5.0, 19.5, 20.0, 30.0];
+    let pool: Vec<Vec<f64>> = (0..5)
+        .map(|_| (0..dim).map(|_| rng.gen_range(1..4) as f64).collect())
+        .collect();
+    let tied = rng.gen_bool(0.5);
+    let mut labels_pool: Vec<i64> = Vec::new();
+    while labels_pool.len() < m {
+        let l = rng.gen_range(-1000..1000);
+        if !labels_pool.contains(&l) {
+            labels_pool.push(l);
+        }
+    }
+    let mut times = Vec::new();
+    let mut labels = Vec::new();
+    let mut t = rng.gen_range(0.0..100.0);
+    for &label in &labels_pool {
+        let k = rng.gen_range(1..=max_frames);
+        for _ in 0..k {
+            times.push(t);
+            labels.push(label);
+            t += 0.5;
+        }
+        t += gaps[rng.gen_range(0..gaps.len())] - 0.5;
+        t += 1e-3; // distinct timestamps even for a zero gap
+    }
+    let n = times.len();
+    // Sometimes interleave: swap the labels of a few frames (overlapping intervals).
+    if rng.gen_bool(0.3) {
+        for _ in 0..rng.gen_range(1..4) {
+            let (a, b) = (rng.gen_range(0..n), rng.gen_range(0..n));
+            labels.swap(a, b);
+        }
+    }
+    let descriptors: Vec<Vec<f64>> = (0..n)
+        .map(|_| {
+            if tied {
+                pool[rng.gen_range(0..pool.len())].clone()
+            } else {
+                (0..dim).map(|_| rng.gen_range(-1.0..1.0)).collect()
+            }
+        })
+        .collect();
+    let yaws = [0.0f64, 10.0, 15.0, 25.0, 90.0, 180.0];
+    let mut poses = Vec::new();
+    let mut pos = Vector3::new(0.0, 0.0, 0.0);
+    for _ in 0..n {
+        if rng.gen_bool(0.2) {
+            pos = Vector3::new(rng.gen_range(0.0..40.0), rng.gen_range(0.0..40.0), 0.0);
+        } else {
+            pos += Vector3::new(rng.gen_range(-3.0..3.0), rng.gen_range(-3.0..3.0), 0.0);
+        }
+        let yaw = yaws[rng.gen_range(0..yaws.len())] + rng.gen_range(-2.0..2.0);
+        poses.push(Pose {
+            translation: pos,
+            rotation: UnitQuaternion::from_euler_angles(0.0, 0.0, yaw.to_radians()),
+        });
+    }
+    Case {
+        times,
+        labels,
+        poses,
+        descriptors,
+    }
+}
+
+fn rules() -> Vec<Rule> {
+    Rule::parse_list("time,vpr,comb1,comb2,comb:1,3,1.5,comb:0.3,5,3").unwrap()
+}
+
+#[test]
+fn fast_pipeline_equals_literal_on_random_runs() {
+    let mut compared = 0;
+    for seed in 0..120u64 {
+        let case = random_case(seed, 7, 6, 3);
+        let metric = if seed % 2 == 0 {
+            Metric::Cosine
+        } else {
+            Metric::Euclidean
+        };
+        let matrix = case.matrix();
+        let rows: Vec<usize> = (0..case.times.len()).collect();
+        let named = [NamedDescriptors {
+            name: "d".into(),
+            matrix: &matrix,
+            rows,
+        }];
+        let options = EvaluateOptions {
+            rules: rules(),
+            metric,
+            ..EvaluateOptions::default()
+        };
+        let eval = evaluate_run(&case.run(), &named, &options, &NoProgress).unwrap();
+        for (rule, result) in options.rules.iter().zip(&eval.results) {
+            let (points, auc) = literal_curve(&case, rule, metric, 10.0, 20.0);
+            let fast = &result.curve.points;
+            assert_eq!(
+                fast.len(),
+                points.len(),
+                "seed {seed} rule {rule}: {fast:?} vs {points:?}"
+            );
+            for (f, l) in fast.iter().zip(&points) {
+                match l.threshold {
+                    None => assert_eq!(f.threshold, f64::NEG_INFINITY, "seed {seed} {rule}"),
+                    Some(t) => assert!(
+                        (f.threshold - t).abs() <= 1e-12 * (1.0 + t.abs()),
+                        "seed {seed} {rule}: {} vs {t}",
+                        f.threshold
+                    ),
+                }
+                assert!(
+                    (f.coverage - l.coverage).abs() < 1e-12,
+                    "seed {seed} {rule}"
+                );
+                assert!(
+                    (f.precision - l.precision).abs() < 1e-12,
+                    "seed {seed} {rule}"
+                );
+            }
+            assert!((result.auc - auc).abs() < 1e-12, "seed {seed} {rule}");
+            compared += 1;
+        }
+    }
+    assert_eq!(compared, 120 * 6);
+}
+
+#[test]
+fn blocked_distances_and_kd_tree_equal_dense_across_tiles() {
+    // More frames than one tile, so submaps straddle tile boundaries.
+    for seed in [1u64, 2] {
+        let case = random_case(seed + 1000, 12, 90, 8);
+        assert!(case.times.len() > 300, "{} frames", case.times.len());
+        let submaps = Submaps::new(&case.times, &case.labels);
+        let matrix = case.matrix();
+        let rows: Vec<usize> = (0..case.times.len()).collect();
+        for metric in [Metric::Cosine, Metric::Euclidean] {
+            let fast = vpr_distances(&matrix, &rows, &submaps, metric, &NoProgress).unwrap();
+            let (labels, _, _, s_vpr, a_gt) = literal_matrices(&case, metric, 10.0, 20.0);
+            let lit_index = |id: i64| labels.iter().position(|&l| l == id).unwrap();
+            let gt = gt_adjacency(&case.poses, &submaps, &AdjacencyParams::default());
+            for i in 0..submaps.len() {
+                for j in 0..submaps.len() {
+                    let (li, lj) = (lit_index(submaps.ids[i]), lit_index(submaps.ids[j]));
+                    if i != j {
+                        let d = fast.distances[[i, j]];
+                        assert!((d - s_vpr[li][lj]).abs() < 1e-12, "{metric} {i} {j}");
+                        let (a, b) = fast.pairs[[i, j]];
+                        assert_eq!(submaps.of_frame[a], i);
+                        assert_eq!(submaps.of_frame[b], j);
+                        let direct = metric.distance(&case.descriptors[a], &case.descriptors[b]);
+                        assert_eq!(direct, d);
+                    }
+                    assert_eq!(gt[[i, j]], a_gt[li][lj], "A_gt {i} {j}");
+                }
+            }
+        }
+    }
+}

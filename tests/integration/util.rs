@@ -1,0 +1,79 @@
+//! Helpers shared by the integration tests.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use ndarray::Array2;
+
+/// A file of `../shared/data`, or `None` (with a note on stderr) when the folder is absent,
+/// as it is in a user's clone.
+pub fn shared_data(rel: &str) -> Option<PathBuf> {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/data")
+        .join(rel);
+    if p.exists() {
+        Some(p)
+    } else {
+        eprintln!(
+            "skipped: {} is missing (../shared/data is only present in the project's CI)",
+            p.display()
+        );
+        None
+    }
+}
+
+/// Writes `text` to `dir/name` and returns the path.
+pub fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    if let Some(parent) = p.parent() {
+        std::fs::create_dir_all(parent).unwrap();
+    }
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// Writes an `f64` matrix as `.npy`.
+pub fn write_npy_f64(dir: &Path, name: &str, rows: &[Vec<f64>]) -> PathBuf {
+    let dim = rows.first().map_or(0, |r| r.len());
+    let a = Array2::from_shape_fn((rows.len(), dim), |(i, j)| rows[i][j]);
+    let p = dir.join(name);
+    ndarray_npy::write_npy(&p, &a).unwrap();
+    p
+}
+
+/// The submerge binary.
+pub fn submerge() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_submerge"))
+}
+
+/// Runs submerge with `args`, asserting success; returns stdout.
+pub fn run_ok(args: &[&str]) -> String {
+    let out = submerge().args(args).output().unwrap();
+    assert!(
+        out.status.success(),
+        "submerge {args:?} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
+/// Runs submerge with `args`, asserting failure; returns the output.
+pub fn run_err(args: &[&str]) -> Output {
+    let out = submerge().args(args).output().unwrap();
+    assert!(
+        !out.status.success(),
+        "submerge {args:?} should have failed; stdout: {}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    out
+}
+
+/// Stderr as text.
+pub fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+/// The path as a `&str`.
+pub fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
