@@ -1,6 +1,8 @@
 //! The whole pipeline for one run: frames with ground truth, submaps, `S_time`, `S_vpr` per
 //! descriptor, `A_gt` and its reachability classes, and for every rule the curve and its AUC.
 
+use std::path::PathBuf;
+
 use ndarray::Array2;
 
 use crate::descriptors::{DescriptorMatrix, Metric};
@@ -8,9 +10,11 @@ use crate::distances::{VprDistances, time_distances, vpr_distances};
 use crate::error::{Error, Result};
 use crate::geometry::Pose;
 use crate::ground_truth::{AdjacencyParams, AssociationParams, associate, gt_adjacency};
-use crate::input::descriptors::{DescriptorFile, rows_for_frames};
-use crate::input::ground_truth::GroundTruth;
-use crate::input::trajectory::MultimapTrajectory;
+use crate::input::TimeUnit;
+use crate::input::descriptors::{DescriptorFile, read_descriptor_file, rows_for_frames};
+use crate::input::frame_times::{read_frame_times, tracked_fraction};
+use crate::input::ground_truth::{GroundTruth, GtFormat, read_ground_truth};
+use crate::input::trajectory::{MultimapTrajectory, read_multimap};
 use crate::progress::Progress;
 use crate::rules::{DEFAULT_RULES, Rule};
 use crate::submaps::Submaps;
@@ -189,6 +193,8 @@ pub struct Prepared {
     pub frames_without_gt: usize,
     /// For each descriptor file, the row of each frame of `run`.
     pub rows: Vec<Vec<usize>>,
+    /// The SLAM pose (in its submap's frame) of each frame of `run`.
+    pub slam_poses: Vec<Pose>,
 }
 
 /// Associates ground truth with the trajectory's frames, keeps the frames that have it, and
@@ -234,5 +240,117 @@ pub fn prepare(
         frames_total: times.len(),
         frames_without_gt: times.len() - kept.len(),
         rows,
+        slam_poses: kept.iter().map(|&i| trajectory.frames[i].pose).collect(),
+    })
+}
+
+/// Where the inputs of one run are, as the command line and `experiments.toml` name them.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RunFiles {
+    /// The multimap trajectory (file or folder).
+    pub slam: PathBuf,
+    /// Overrides the detection of the trajectory's time unit.
+    pub slam_time_unit: Option<TimeUnit>,
+    /// The ground truth.
+    pub gt: PathBuf,
+    /// Its format (detected when `None`).
+    pub gt_format: Option<GtFormat>,
+    /// The KITTI times file.
+    pub gt_times: Option<PathBuf>,
+    /// The descriptor files, by method name.
+    pub descriptors: Vec<(String, PathBuf)>,
+    /// Timestamps of every image, for the tracked fraction.
+    pub frame_times: Option<PathBuf>,
+}
+
+/// The evaluation of a run read from files, with what was read.
+#[derive(Debug, Clone)]
+pub struct FileEvaluation {
+    /// The pipeline's results.
+    pub evaluation: Evaluation,
+    /// The evaluated frames and their descriptor rows.
+    pub prepared: Prepared,
+    /// The ground truth as read.
+    pub gt: GroundTruth,
+    /// The tracked fraction of the images, when their timestamps were given.
+    pub tracked_fraction: Option<f64>,
+    /// Warnings for the user (frames without ground truth, skipped rows).
+    pub warnings: Vec<String>,
+}
+
+/// Reads the inputs of a run and evaluates it.
+pub fn evaluate_files(
+    files: &RunFiles,
+    options: &EvaluateOptions,
+    progress: &dyn Progress,
+) -> Result<FileEvaluation> {
+    let mut warnings = Vec::new();
+    for (k, (name, _)) in files.descriptors.iter().enumerate() {
+        if files.descriptors[..k].iter().any(|(n, _)| n == name) {
+            return Err(Error::Invalid(format!(
+                "descriptors: the name {name:?} is given twice"
+            )));
+        }
+    }
+    let trajectory = read_multimap(&files.slam, files.slam_time_unit)?;
+    let (gt, _) = read_ground_truth(&files.gt, files.gt_format, files.gt_times.as_deref())?;
+    if gt.skipped_rows > 0 {
+        warnings.push(format!(
+            "{}: {} rows without a pose (NaN) were skipped",
+            files.gt.display(),
+            gt.skipped_rows
+        ));
+    }
+    if let Some(first) = gt.duplicate_rows.first() {
+        warnings.push(format!(
+            "{}: {} rows repeat an earlier timestamp and were skipped (the first at line {first})",
+            files.gt.display(),
+            gt.duplicate_rows.len()
+        ));
+    }
+    let descriptor_files = files
+        .descriptors
+        .iter()
+        .map(|(_, p)| read_descriptor_file(p))
+        .collect::<Result<Vec<_>>>()?;
+    let refs: Vec<&DescriptorFile> = descriptor_files.iter().collect();
+    let prepared = prepare(
+        &trajectory,
+        &gt,
+        &files.gt.display().to_string(),
+        &refs,
+        &options.association,
+    )?;
+    if prepared.frames_without_gt > 0 {
+        warnings.push(format!(
+            "{} of {} frames have no ground truth within {} s and are left out",
+            prepared.frames_without_gt, prepared.frames_total, options.association.max_diff
+        ));
+    }
+    let tracked_fraction = match &files.frame_times {
+        Some(p) => Some(tracked_fraction(
+            &read_frame_times(p)?,
+            &trajectory.timestamps(),
+        )),
+        None => None,
+    };
+    let named: Vec<NamedDescriptors<'_>> = files
+        .descriptors
+        .iter()
+        .zip(&descriptor_files)
+        .zip(&prepared.rows)
+        .map(|(((name, _), file), rows)| NamedDescriptors {
+            name: name.clone(),
+            matrix: &file.matrix,
+            rows: rows.clone(),
+        })
+        .collect();
+    let evaluation = evaluate_run(&prepared.run, &named, options, progress)?;
+    Ok(FileEvaluation {
+        evaluation,
+        prepared,
+        gt,
+        tracked_fraction,
+        warnings,
     })
 }

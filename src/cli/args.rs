@@ -50,9 +50,10 @@ pub struct EvaluateArgs {
     /// descriptors and timestamps); several may follow one flag.
     #[arg(long, value_name = "NAME=PATH", num_args = 1..)]
     pub descriptors: Vec<String>,
-    /// Rules, comma-separated: time, vpr, comb1, comb2, comb:TAU_TIME,F_TIME,F_VPR.
-    #[arg(long, default_value = "time,vpr,comb1,comb2")]
-    pub rules: String,
+    /// Rules, comma-separated: time, vpr, comb1, comb2, comb:TAU_TIME,F_TIME,F_VPR
+    /// [default: time,vpr,comb1,comb2; time alone without descriptors].
+    #[arg(long, value_name = "RULES")]
+    pub rules: Option<String>,
     /// Descriptor distance.
     #[arg(long, default_value = "cosine", value_name = "cosine|euclidean")]
     pub metric: Metric,

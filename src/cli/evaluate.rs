@@ -3,17 +3,13 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use submerge::evaluate::{EvaluateOptions, NamedDescriptors, evaluate_run, prepare};
+use submerge::evaluate::{EvaluateOptions, RunFiles, evaluate_files};
 use submerge::ground_truth::{AdjacencyParams, AssociationParams};
-use submerge::input::descriptors::read_descriptor_file;
-use submerge::input::frame_times::{read_frame_times, tracked_fraction};
-use submerge::input::ground_truth::read_ground_truth;
-use submerge::input::trajectory::read_multimap;
 use submerge::report::csv::{curve_csv, curve_file_name};
 use submerge::report::json::EvaluationJson;
 use submerge::report::table::{RunSummary, auc_table};
 use submerge::report::write_atomic;
-use submerge::rules::Rule;
+use submerge::rules::{DEFAULT_RULES, Rule};
 
 use super::args::EvaluateArgs;
 use super::progress::Bar;
@@ -45,7 +41,10 @@ fn check_positive(name: &str, v: f64) -> Result<()> {
 
 /// Runs `evaluate`.
 pub fn run(a: &EvaluateArgs) -> Result<()> {
-    let mut rules = Rule::parse_list(&a.rules).map_err(anyhow::Error::msg)?;
+    let mut rules = match &a.rules {
+        Some(r) => Rule::parse_list(r).map_err(anyhow::Error::msg)?,
+        None => DEFAULT_RULES.to_vec(),
+    };
     check_positive("--eps-dist", a.eps_dist)?;
     check_positive("--eps-rot", a.eps_rot)?;
     if !(a.t_max_diff >= 0.0 && a.gt_max_gap >= 0.0) {
@@ -56,13 +55,8 @@ pub fn run(a: &EvaluateArgs) -> Result<()> {
         .iter()
         .map(|s| parse_named(s))
         .collect::<Result<_>>()?;
-    for (k, (name, _)) in named.iter().enumerate() {
-        if named[..k].iter().any(|(n, _)| n == name) {
-            bail!("--descriptors: the name {name:?} is given twice");
-        }
-    }
     if named.is_empty() {
-        if a.rules != "time,vpr,comb1,comb2" && rules.iter().any(Rule::uses_descriptors) {
+        if a.rules.is_some() && rules.iter().any(Rule::uses_descriptors) {
             bail!("the rules vpr and comb need descriptors: give --descriptors NAME=PATH");
         }
         rules.retain(|r| !r.uses_descriptors());
@@ -79,61 +73,27 @@ pub fn run(a: &EvaluateArgs) -> Result<()> {
             max_diff: a.t_max_diff,
         },
     };
-    let trajectory = read_multimap(&a.slam, a.slam_time_unit)?;
-    let (gt, _format) = read_ground_truth(&a.gt, a.gt_format, a.gt_times.as_deref())?;
-    if gt.skipped_rows > 0 {
-        eprintln!(
-            "warning: {}: {} rows without a pose (NaN) were skipped",
-            a.gt.display(),
-            gt.skipped_rows
-        );
-    }
-    if let Some(first) = gt.duplicate_rows.first() {
-        eprintln!(
-            "warning: {}: {} rows repeat an earlier timestamp and were skipped (the first at line {first})",
-            a.gt.display(),
-            gt.duplicate_rows.len()
-        );
-    }
-    let files = named
-        .iter()
-        .map(|(_, p)| read_descriptor_file(p))
-        .collect::<submerge::Result<Vec<_>>>()?;
-    let file_refs: Vec<_> = files.iter().collect();
-    let prepared = prepare(
-        &trajectory,
-        &gt,
-        &a.gt.display().to_string(),
-        &file_refs,
-        &options.association,
-    )?;
-    if prepared.frames_without_gt > 0 {
-        eprintln!(
-            "warning: {} of {} frames have no ground truth within {} s and are left out",
-            prepared.frames_without_gt, prepared.frames_total, a.t_max_diff
-        );
-    }
-    let tracked = match &a.frame_times {
-        Some(p) => Some(tracked_fraction(
-            &read_frame_times(p)?,
-            &trajectory.timestamps(),
-        )),
-        None => None,
+    let files = RunFiles {
+        slam: a.slam.clone(),
+        slam_time_unit: a.slam_time_unit,
+        gt: a.gt.clone(),
+        gt_format: a.gt_format,
+        gt_times: a.gt_times.clone(),
+        descriptors: named,
+        frame_times: a.frame_times.clone(),
     };
-    let descriptors: Vec<NamedDescriptors<'_>> = named
-        .iter()
-        .zip(&files)
-        .zip(&prepared.rows)
-        .map(|(((name, _), file), rows)| NamedDescriptors {
-            name: name.clone(),
-            matrix: &file.matrix,
-            rows: rows.clone(),
-        })
-        .collect();
     let bar = Bar::new(a.quiet);
-    let evaluation = evaluate_run(&prepared.run, &descriptors, &options, &bar)?;
+    let result = evaluate_files(&files, &options, &bar)?;
+    for w in &result.warnings {
+        eprintln!("warning: {w}");
+    }
+    let (evaluation, prepared, tracked) = (
+        &result.evaluation,
+        &result.prepared,
+        result.tracked_fraction,
+    );
     let doc = EvaluationJson::new(
-        &evaluation,
+        evaluation,
         &options,
         prepared.frames_total,
         prepared.frames_without_gt,
@@ -141,7 +101,7 @@ pub fn run(a: &EvaluateArgs) -> Result<()> {
     );
     let text = doc.to_text();
     if let Some(dir) = &a.out {
-        write_out_dir(dir, &text, &evaluation)?;
+        write_out_dir(dir, &text, evaluation)?;
     }
     if let Some(path) = &a.json {
         write_atomic(path, text.as_bytes())?;
@@ -151,7 +111,7 @@ pub fn run(a: &EvaluateArgs) -> Result<()> {
         frames_without_gt: prepared.frames_without_gt,
         tracked_fraction: tracked,
     };
-    print!("{}", auc_table(&evaluation, &summary));
+    print!("{}", auc_table(evaluation, &summary));
     Ok(())
 }
 
