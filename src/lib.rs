@@ -26,6 +26,7 @@ pub mod input;
 pub mod progress;
 pub mod report;
 pub mod rules;
+pub mod simulate;
 pub mod submaps;
 pub mod sweep;
 

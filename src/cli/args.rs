@@ -24,6 +24,81 @@ pub struct Cli {
 pub enum Command {
     /// Precision-coverage curves and AUC of joining rules on one run.
     Evaluate(EvaluateArgs),
+    /// Simulate multimap SLAM sessions (or tracking losses over a real ground truth).
+    Simulate(SimulateArgs),
+    /// Evaluate every dataset of an experiments.toml: tables, figures, report.html.
+    Report(ReportArgs),
+    /// The whole pipeline on the built-in simulated campus dataset.
+    Demo(DemoArgs),
+}
+
+/// `submerge simulate`.
+#[derive(Debug, Args)]
+pub struct SimulateArgs {
+    /// Folder to write the sessions and experiments.toml into.
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Number of sessions over the campus.
+    #[arg(long, default_value_t = 5)]
+    pub sessions: usize,
+    /// Seed: the same seed gives the same files.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Camera frames per second.
+    #[arg(long, default_value_t = 2.0)]
+    pub fps: f64,
+    /// Shortest session, minutes.
+    #[arg(long, default_value_t = 40.0)]
+    pub min_minutes: f64,
+    /// Longest session, minutes.
+    #[arg(long, default_value_t = 80.0)]
+    pub max_minutes: f64,
+    /// Simulate tracking losses and descriptors over this real ground truth instead.
+    #[arg(long, value_name = "PATH")]
+    pub from_gt: Option<PathBuf>,
+    /// Format of --from-gt (default: detected).
+    #[arg(long, value_name = "F")]
+    pub gt_format: Option<GtFormat>,
+    /// KITTI times file of --from-gt.
+    #[arg(long, value_name = "PATH")]
+    pub gt_times: Option<PathBuf>,
+    /// Name of the --from-gt session (default: the ground truth's folder and file name).
+    #[arg(long)]
+    pub name: Option<String>,
+}
+
+/// `submerge report`.
+#[derive(Debug, Args)]
+pub struct ReportArgs {
+    /// The experiments file.
+    #[arg(long, value_name = "PATH")]
+    pub config: PathBuf,
+    /// Output folder.
+    #[arg(long, value_name = "DIR", default_value = "submerge-report")]
+    pub out: PathBuf,
+    /// Title of report.html.
+    #[arg(long, default_value = "submerge report")]
+    pub title: String,
+    /// No progress bars.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+/// `submerge demo`.
+#[derive(Debug, Args)]
+pub struct DemoArgs {
+    /// Output folder (the simulated data go into DIR/data).
+    #[arg(long, value_name = "DIR", default_value = "submerge-demo")]
+    pub out: PathBuf,
+    /// Number of simulated sessions.
+    #[arg(long, default_value_t = 5)]
+    pub sessions: usize,
+    /// Seed of the simulation.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// No progress bars.
+    #[arg(long, short)]
+    pub quiet: bool,
 }
 
 /// `submerge evaluate`.

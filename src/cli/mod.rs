@@ -3,6 +3,8 @@
 mod args;
 mod evaluate;
 mod progress;
+mod report;
+mod simulate;
 
 use clap::Parser;
 
@@ -19,6 +21,9 @@ pub fn main() -> std::process::ExitCode {
     }
     let result = match &cli.command {
         Command::Evaluate(a) => evaluate::run(a),
+        Command::Simulate(a) => simulate::run(a),
+        Command::Report(a) => report::run(a),
+        Command::Demo(a) => report::demo(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

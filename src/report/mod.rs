@@ -2,8 +2,13 @@
 //! atomically (a temporary file in the same folder, then a rename).
 
 pub mod atomic;
+pub mod build;
 pub mod csv;
+pub mod experiments;
+pub mod figures;
+pub mod html;
 pub mod json;
+pub mod summary;
 pub mod table;
 
 pub use atomic::write_atomic;

@@ -7,4 +7,5 @@ mod literal;
 mod properties;
 mod random_cases;
 mod real_data;
+mod simulate_report;
 mod util;

@@ -1,0 +1,75 @@
+//! `submerge report` and `submerge demo`.
+
+use std::path::Path;
+use std::time::Instant;
+
+use anyhow::Result;
+use submerge::report::build::build_report;
+use submerge::report::experiments::read_experiments;
+use submerge::simulate::write::write_dataset;
+use submerge::simulate::{SimulationConfig, simulate_campus};
+
+use super::args::{DemoArgs, ReportArgs};
+use super::progress::Bar;
+
+fn report(config: &Path, out: &Path, title: &str, note: Option<&str>, quiet: bool) -> Result<()> {
+    let experiments = read_experiments(config)?;
+    let bar = Bar::new(quiet);
+    let output = build_report(&experiments, out, title, note, &bar)?;
+    for w in &output.warnings {
+        eprintln!("warning: {w}");
+    }
+    print!("{}", output.summary.markdown());
+    println!(
+        "\nwrote {} files into {}; open {}",
+        output.files.len(),
+        out.display(),
+        out.join("report.html").display()
+    );
+    Ok(())
+}
+
+/// Runs `report`.
+pub fn run(a: &ReportArgs) -> Result<()> {
+    report(&a.config, &a.out, &a.title, None, a.quiet)
+}
+
+/// Runs `demo`: simulate the built-in campus sessions, then report on them.
+pub fn demo(a: &DemoArgs) -> Result<()> {
+    let start = Instant::now();
+    let data = a.out.join("data");
+    eprintln!(
+        "simulating {} sessions of a robot on a campus (simulated data, not a real recording) ...",
+        a.sessions
+    );
+    let sessions = simulate_campus(&SimulationConfig {
+        sessions: a.sessions.max(1),
+        seed: a.seed,
+        ..SimulationConfig::default()
+    });
+    let truths = write_dataset(&data, &sessions)?;
+    for t in &truths {
+        eprintln!(
+            "  {}: {} images, {:.1}% tracked, {} submaps",
+            t.name,
+            t.images,
+            100.0 * t.tracked_fraction,
+            t.submaps
+        );
+    }
+    eprintln!("evaluating time, vpr, comb1 and comb2 with three simulated VPR methods ...");
+    report(
+        &data.join("experiments.toml"),
+        &a.out,
+        "submerge demo: joining submaps of a simulated campus",
+        Some(
+            "All data on this page are SIMULATED by submerge: a robot driving a generated campus \
+             road network in several sessions, tracking losses drawn from a model, and three \
+             made-up VPR methods (sim-strong, sim-medium, sim-weak) drawn from a place-appearance \
+             model. The numbers show what submerge computes, not how real methods perform.",
+        ),
+        a.quiet,
+    )?;
+    eprintln!("done in {:.1} s", start.elapsed().as_secs_f64());
+    Ok(())
+}

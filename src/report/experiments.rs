@@ -1,0 +1,181 @@
+//! `experiments.toml`: the datasets (trajectory, ground truth, descriptors) and the rules a
+//! report evaluates. Paths are relative to the file's folder.
+//!
+//! ```toml
+//! rules = ["time", "vpr", "comb1", "comb2"]   # optional, this is the default
+//! metric = "cosine"                           # optional
+//! eps_dist = 10.0                             # optional
+//! eps_rot = 20.0                              # optional
+//!
+//! [[dataset]]
+//! name = "2012-01-08"
+//! slam = "nclt/2012-01-08/orbslam3_maps/"
+//! gt = "nclt/groundtruth_2012-01-08.csv"
+//! gt_format = "nclt"                          # optional: detected
+//! frame_times = "nclt/2012-01-08/times.txt"   # optional: tracked fraction
+//! [dataset.descriptors]
+//! netvlad = "nclt/2012-01-08/netvlad.npy"
+//! ```
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+use crate::descriptors::Metric;
+use crate::error::{Error, Result};
+use crate::evaluate::{EvaluateOptions, RunFiles};
+use crate::input::text::read_text;
+use crate::rules::{DEFAULT_RULES, Rule};
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ExperimentsFile {
+    rules: Option<Vec<String>>,
+    metric: Option<String>,
+    eps_dist: Option<f64>,
+    eps_rot: Option<f64>,
+    t_max_diff: Option<f64>,
+    gt_max_gap: Option<f64>,
+    #[serde(default, rename = "dataset")]
+    datasets: Vec<DatasetFile>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct DatasetFile {
+    name: String,
+    slam: String,
+    gt: String,
+    gt_format: Option<String>,
+    gt_times: Option<String>,
+    slam_time_unit: Option<String>,
+    frame_times: Option<String>,
+    #[serde(default)]
+    descriptors: BTreeMap<String, String>,
+}
+
+/// One dataset of an experiment.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Dataset {
+    /// The dataset's name (a column of the table).
+    pub name: String,
+    /// Its input files.
+    pub files: RunFiles,
+}
+
+/// A parsed `experiments.toml`.
+#[derive(Debug, Clone)]
+pub struct Experiments {
+    /// The options every dataset is evaluated with.
+    pub options: EvaluateOptions,
+    /// The datasets, in file order.
+    pub datasets: Vec<Dataset>,
+}
+
+/// Reads and checks an `experiments.toml`.
+pub fn read_experiments(path: &Path) -> Result<Experiments> {
+    let text = read_text(path)?;
+    let file: ExperimentsFile = toml::from_str(&text).map_err(|e| {
+        let msg = e.message().to_string();
+        // An unknown key is reported against its whole table: find the key's own line.
+        let key_line = msg
+            .strip_prefix("unknown field `")
+            .and_then(|rest| rest.split('`').next())
+            .and_then(|key| {
+                text.lines().position(|l| {
+                    l.trim_start()
+                        .strip_prefix(key)
+                        .is_some_and(|r| r.trim_start().starts_with('='))
+                })
+            })
+            .map(|k| k + 1);
+        let line = key_line.or_else(|| {
+            e.span()
+                .map(|s| text[..s.start.min(text.len())].lines().count().max(1))
+        });
+        match line {
+            Some(l) => Error::line(path, l, msg),
+            None => Error::file(path, msg),
+        }
+    })?;
+    let base = path.parent().unwrap_or(Path::new("."));
+    let resolve = |p: &str| -> PathBuf { base.join(p) };
+    let bad = |what: String| Error::file(path, what);
+    let mut options = EvaluateOptions::default();
+    if let Some(rules) = &file.rules {
+        options.rules = rules
+            .iter()
+            .map(|r| r.parse::<Rule>())
+            .collect::<std::result::Result<_, _>>()
+            .map_err(bad)?;
+        if options.rules.is_empty() {
+            options.rules = DEFAULT_RULES.to_vec();
+        }
+    }
+    if let Some(m) = &file.metric {
+        options.metric = m.parse::<Metric>().map_err(bad)?;
+    }
+    for (name, value, slot) in [
+        ("eps_dist", file.eps_dist, &mut options.adjacency.eps_dist),
+        ("eps_rot", file.eps_rot, &mut options.adjacency.eps_rot_deg),
+        (
+            "t_max_diff",
+            file.t_max_diff,
+            &mut options.association.max_diff,
+        ),
+        (
+            "gt_max_gap",
+            file.gt_max_gap,
+            &mut options.association.max_gap,
+        ),
+    ] {
+        if let Some(v) = value {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(bad(format!(
+                    "{name}: expected a non-negative number, found {v}"
+                )));
+            }
+            *slot = v;
+        }
+    }
+    if file.datasets.is_empty() {
+        return Err(bad(
+            "expected at least one [[dataset]] with name, slam, gt and descriptors".into(),
+        ));
+    }
+    let mut datasets = Vec::new();
+    for d in &file.datasets {
+        if datasets.iter().any(|x: &Dataset| x.name == d.name) {
+            return Err(bad(format!("dataset name {:?} is used twice", d.name)));
+        }
+        let files = RunFiles {
+            slam: resolve(&d.slam),
+            slam_time_unit: d
+                .slam_time_unit
+                .as_deref()
+                .map(str::parse)
+                .transpose()
+                .map_err(bad)?,
+            gt: resolve(&d.gt),
+            gt_format: d
+                .gt_format
+                .as_deref()
+                .map(str::parse)
+                .transpose()
+                .map_err(bad)?,
+            gt_times: d.gt_times.as_deref().map(resolve),
+            descriptors: d
+                .descriptors
+                .iter()
+                .map(|(k, v)| (k.clone(), resolve(v)))
+                .collect(),
+            frame_times: d.frame_times.as_deref().map(resolve),
+        };
+        datasets.push(Dataset {
+            name: d.name.clone(),
+            files,
+        });
+    }
+    Ok(Experiments { options, datasets })
+}
