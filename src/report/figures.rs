@@ -135,9 +135,17 @@ impl Draw for Curves {
                 )),
             }
             .map_err(err)?;
-            series
-                .label(label.as_str())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], style));
+            // two strokes in the legend, so that dashed rules look dashed there too
+            let (a, b) = match dash {
+                None => ((0, 11), (11, 22)),
+                Some((size, _)) if *size >= 8 => ((0, 9), (13, 22)),
+                Some(_) => ((0, 4), (9, 13)),
+            };
+            series.label(label.as_str()).legend(move |(x, y)| {
+                EmptyElement::at((x, y))
+                    + PathElement::new(vec![(a.0, 0), (a.1, 0)], style)
+                    + PathElement::new(vec![(b.0, 0), (b.1, 0)], style)
+            });
         }
         chart
             .configure_series_labels()

@@ -50,14 +50,14 @@ pub fn default_methods() -> Vec<MethodSpec> {
             dim: 128,
             noise: 0.45,
             condition: 0.5,
-            aliasing: 0.6,
+            aliasing: 0.75,
         },
         MethodSpec {
             name: "sim-weak".into(),
             dim: 64,
-            noise: 0.7,
+            noise: 0.9,
             condition: 0.8,
-            aliasing: 0.85,
+            aliasing: 0.95,
         },
     ]
 }
@@ -101,16 +101,16 @@ impl PlaceModel {
         }
     }
 
-    /// The campus appearance: 4 m length scale, and four junction areas that look like
-    /// four others.
+    /// The campus appearance: 4 m length scale, and (up to) fourteen junction areas of
+    /// radius 35 m that look like others.
     pub fn campus(seed: u64, net: &RoadNetwork) -> Self {
         let mut model = PlaceModel::new(seed ^ 0xA11A5, 4.0, 1.5);
         let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5EED);
-        for _ in 0..6 {
+        for _ in 0..14 {
             let a = net.nodes[rng.gen_range(0..net.nodes.len())];
             let b = net.nodes[rng.gen_range(0..net.nodes.len())];
             if a != b {
-                model.aliases.push((a, b, 30.0));
+                model.aliases.push((a, b, 35.0));
             }
         }
         model

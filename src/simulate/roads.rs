@@ -23,10 +23,10 @@ pub struct RoadNetwork {
     pub hard_zones: Vec<([f64; 2], f64)>,
 }
 
-/// A 9 x 6 grid of junctions 80 m apart (jittered by up to 8 m), a quarter of the roads
+/// A 12 x 8 grid of junctions 90 m apart (jittered by up to 8 m), a quarter of the roads
 /// removed while keeping the network connected, and three hard zones.
 pub fn campus<R: Rng>(rng: &mut R) -> RoadNetwork {
-    let (nx, ny, spacing) = (9usize, 6usize, 80.0);
+    let (nx, ny, spacing) = (12usize, 8usize, 90.0);
     let nodes: Vec<[f64; 2]> = (0..ny)
         .flat_map(|j| (0..nx).map(move |i| (i, j)))
         .map(|(i, j)| {
