@@ -219,26 +219,27 @@ pub fn read_vector_f64<R: Read>(reader: &mut R, name: &str) -> Result<Vec<f64>> 
     Ok(values)
 }
 
+/// The bytes of an `.npy` file (format 1.0): `descr` is the NumPy type string (`<f4`),
+/// `shape` a Python tuple (`(2, 3)`), `data` the raw elements in the stated order.
+pub fn npy_bytes(descr: &str, fortran: bool, shape: &str, data: &[u8]) -> Vec<u8> {
+    let dict = format!(
+        "{{'descr': '{descr}', 'fortran_order': {}, 'shape': {shape}, }}",
+        if fortran { "True" } else { "False" }
+    );
+    let mut header = dict.into_bytes();
+    let pad = (64 - (10 + header.len() + 1) % 64) % 64;
+    header.extend(std::iter::repeat_n(b' ', pad));
+    header.push(b'\n');
+    let mut out = b"\x93NUMPY\x01\x00".to_vec();
+    out.extend((header.len() as u16).to_le_bytes());
+    out.extend(header);
+    out.extend(data);
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn npy_bytes(descr: &str, fortran: bool, shape: &str, data: &[u8]) -> Vec<u8> {
-        let dict = format!(
-            "{{'descr': '{descr}', 'fortran_order': {}, 'shape': {shape}, }}",
-            if fortran { "True" } else { "False" }
-        );
-        let mut header = dict.into_bytes();
-        let total = 10 + header.len() + 1;
-        let pad = (64 - total % 64) % 64;
-        header.extend(std::iter::repeat_n(b' ', pad));
-        header.push(b'\n');
-        let mut out = b"\x93NUMPY\x01\x00".to_vec();
-        out.extend((header.len() as u16).to_le_bytes());
-        out.extend(header);
-        out.extend(data);
-        out
-    }
 
     #[test]
     fn fortran_order_is_transposed() {

@@ -90,34 +90,27 @@ fn is_header(fields: &[&str]) -> bool {
 impl Record<'_> {
     /// Checks that the record has at least `n` fields; `what` describes the expected layout.
     pub fn expect_at_least(&self, path: &Path, n: usize, what: &str) -> Result<()> {
-        if self.fields.len() < n {
-            return Err(Error::line(
-                path,
-                self.line,
-                format!(
-                    "expected {what} ({n} fields), found {} field{}",
-                    self.fields.len(),
-                    if self.fields.len() == 1 { "" } else { "s" }
-                ),
-            ));
-        }
-        Ok(())
+        self.expect_fields(path, n, what, self.fields.len() >= n)
     }
 
     /// Checks that the record has exactly `n` fields.
     pub fn expect_exactly(&self, path: &Path, n: usize, what: &str) -> Result<()> {
-        if self.fields.len() != n {
-            return Err(Error::line(
-                path,
-                self.line,
-                format!(
-                    "expected {what} ({n} fields), found {} field{}",
-                    self.fields.len(),
-                    if self.fields.len() == 1 { "" } else { "s" }
-                ),
-            ));
+        self.expect_fields(path, n, what, self.fields.len() == n)
+    }
+
+    fn expect_fields(&self, path: &Path, n: usize, what: &str, ok: bool) -> Result<()> {
+        if ok {
+            return Ok(());
         }
-        Ok(())
+        let found = self.fields.len();
+        Err(Error::line(
+            path,
+            self.line,
+            format!(
+                "expected {what} ({n} fields), found {found} field{}",
+                if found == 1 { "" } else { "s" }
+            ),
+        ))
     }
 
     /// Parses field `index` (0-based) as a finite number; `name` is the column's name.

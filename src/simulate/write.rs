@@ -11,6 +11,7 @@ use serde::Serialize;
 use super::Session;
 use crate::error::{Error, Result};
 use crate::geometry::Pose;
+use crate::input::npy::npy_bytes;
 use crate::report::write_atomic;
 
 /// What the simulator generated for a session, for checking what `evaluate` reports.
@@ -43,19 +44,8 @@ fn tum_line(out: &mut String, t: f64, p: &Pose) {
 
 /// The `.npy` bytes of a row-major `f32` matrix.
 pub fn npy_f32(rows: usize, cols: usize, data: &[f32]) -> Vec<u8> {
-    let dict = format!("{{'descr': '<f4', 'fortran_order': False, 'shape': ({rows}, {cols}), }}");
-    let mut header = dict.into_bytes();
-    let pad = (64 - (10 + header.len() + 1) % 64) % 64;
-    header.extend(std::iter::repeat_n(b' ', pad));
-    header.push(b'\n');
-    let mut out = b"\x93NUMPY\x01\x00".to_vec();
-    out.extend((header.len() as u16).to_le_bytes());
-    out.extend(header);
-    out.reserve(data.len() * 4);
-    for v in data {
-        out.extend(v.to_le_bytes());
-    }
-    out
+    let bytes: Vec<u8> = data.iter().flat_map(|v| v.to_le_bytes()).collect();
+    npy_bytes("<f4", false, &format!("({rows}, {cols})"), &bytes)
 }
 
 /// Writes one session into `dir` (created if needed).

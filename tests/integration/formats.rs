@@ -9,6 +9,7 @@ use submerge::input::TimeUnit;
 use submerge::input::descriptors::{read_descriptor_file, rows_for_frames};
 use submerge::input::frame_times::read_frame_times;
 use submerge::input::ground_truth::{GtFormat, read_ground_truth};
+use submerge::input::npy::npy_bytes;
 use submerge::input::trajectory::read_multimap;
 
 use crate::util::write;
@@ -212,18 +213,12 @@ fn format_detection_and_explicit_formats() {
 }
 
 fn write_half_npy(path: &Path, rows: usize, cols: usize, values: &[f32]) {
-    let dict = format!("{{'descr': '<f2', 'fortran_order': False, 'shape': ({rows}, {cols}), }}");
-    let mut header = dict.into_bytes();
-    let pad = (64 - (10 + header.len() + 1) % 64) % 64;
-    header.extend(std::iter::repeat_n(b' ', pad));
-    header.push(b'\n');
-    let mut out = b"\x93NUMPY\x01\x00".to_vec();
-    out.extend((header.len() as u16).to_le_bytes());
-    out.extend(header);
-    for v in values {
-        out.extend(f16::from_f32(*v).to_le_bytes());
-    }
-    std::fs::write(path, out).unwrap();
+    let data: Vec<u8> = values
+        .iter()
+        .flat_map(|v| f16::from_f32(*v).to_le_bytes())
+        .collect();
+    let bytes = npy_bytes("<f2", false, &format!("({rows}, {cols})"), &data);
+    std::fs::write(path, bytes).unwrap();
 }
 
 #[test]
