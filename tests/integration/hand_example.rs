@@ -113,6 +113,19 @@ fn expected() -> Vec<(&'static str, Vec<Point>, f64)> {
     ]
 }
 
+/// Asserts that a curve and its AUC are the expected ones, to rounding.
+fn check(rule: &str, got: &[Point], got_auc: f64, points: &[Point], auc: f64) {
+    assert_eq!(got.len(), points.len(), "{rule}: {got:?}");
+    for (g, e) in got.iter().zip(points) {
+        assert_eq!(g.0, e.0, "{rule}");
+        assert!(
+            (g.1 - e.1).abs() < 1e-15 && (g.2 - e.2).abs() < 1e-15,
+            "{rule}: {g:?} vs {e:?}"
+        );
+    }
+    assert!((got_auc - auc).abs() < 1e-15, "{rule}: {got_auc} vs {auc}");
+}
+
 #[test]
 fn matrices_points_and_auc_by_hand() {
     let case = case();
@@ -176,19 +189,7 @@ fn matrices_points_and_auc_by_hand() {
                 )
             })
             .collect();
-        assert_eq!(got.len(), points.len(), "{rule}: {got:?}");
-        for (g, e) in got.iter().zip(points) {
-            assert_eq!(g.0, e.0, "{rule}");
-            assert!(
-                (g.1 - e.1).abs() < 1e-15 && (g.2 - e.2).abs() < 1e-15,
-                "{rule}: {g:?} vs {e:?}"
-            );
-        }
-        assert!(
-            (result.auc - auc).abs() < 1e-15,
-            "{rule}: {} vs {auc}",
-            result.auc
-        );
+        check(rule, &got, result.auc, points, *auc);
     }
 }
 
@@ -245,14 +246,19 @@ fn the_same_through_the_command_line() {
         } else {
             assert_eq!(r["descriptor"], "hand");
         }
-        assert!((r["auc"].as_f64().unwrap() - auc).abs() < 1e-15);
-        let curve = r["curve"].as_array().unwrap();
-        assert_eq!(curve.len(), points.len());
-        for (c, e) in curve.iter().zip(points) {
-            assert_eq!(c["threshold"].as_f64(), e.0, "{rule}");
-            assert!((c["coverage"].as_f64().unwrap() - e.1).abs() < 1e-15);
-            assert!((c["precision"].as_f64().unwrap() - e.2).abs() < 1e-15);
-        }
+        let got: Vec<Point> = r["curve"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|c| {
+                (
+                    c["threshold"].as_f64(),
+                    c["coverage"].as_f64().unwrap(),
+                    c["precision"].as_f64().unwrap(),
+                )
+            })
+            .collect();
+        check(rule, &got, r["auc"].as_f64().unwrap(), points, *auc);
     }
     // --out holds the same JSON and one CSV per curve
     assert_eq!(
