@@ -29,5 +29,6 @@ pub mod rules;
 pub mod simulate;
 pub mod submaps;
 pub mod sweep;
+pub mod vpr_eval;
 
 pub use error::{Error, Result};

@@ -6,6 +6,7 @@ use clap::{Args, Parser, Subcommand};
 use submerge::descriptors::Metric;
 use submerge::input::TimeUnit;
 use submerge::input::ground_truth::GtFormat;
+use submerge::vpr_eval::{Layout, Mode, Thresholds};
 
 /// How much of a multimap SLAM run could place recognition join, and how much of it correctly?
 #[derive(Debug, Parser)]
@@ -30,6 +31,58 @@ pub enum Command {
     Report(ReportArgs),
     /// The whole pipeline on the built-in simulated campus dataset.
     Demo(DemoArgs),
+    /// Frame-level precision-recall of VPR methods (the VPR tutorial's metrics).
+    VprEval(VprEvalArgs),
+}
+
+/// `submerge vpr-eval`.
+#[derive(Debug, Args)]
+#[command(allow_negative_numbers = true)]
+pub struct VprEvalArgs {
+    /// Similarity matrices as NAME=PATH (.npy, higher = more similar); several may follow.
+    #[arg(long, value_name = "NAME=PATH", num_args = 1..)]
+    pub similarity: Vec<String>,
+    /// The matrices hold distances (lower = more similar): they are negated.
+    #[arg(long)]
+    pub distance: bool,
+    /// Database descriptors as NAME=PATH (.npy or .npz, rows = image order); several may follow.
+    #[arg(long, value_name = "NAME=PATH", num_args = 1..)]
+    pub database: Vec<String>,
+    /// Query descriptors, one file per --database method in the same order.
+    #[arg(long, value_name = "PATH", num_args = 1..)]
+    pub queries: Vec<PathBuf>,
+    /// Ground truth: VPR-Bench CSV (query,matching_references) or a boolean .npy in the
+    /// matrix's layout.
+    #[arg(long, value_name = "PATH")]
+    pub gt: PathBuf,
+    /// Soft ground truth (entries neither true nor false), same formats.
+    #[arg(long, value_name = "PATH")]
+    pub gt_soft: Option<PathBuf>,
+    /// Layout of the matrix files.
+    #[arg(
+        long,
+        default_value = "query-by-db",
+        value_name = "query-by-db|db-by-query"
+    )]
+    pub layout: Layout,
+    /// multi: every entry is a decision; single: the best database entry per query.
+    #[arg(long, default_value = "multi", value_name = "multi|single")]
+    pub mode: Mode,
+    /// exact (every distinct value) or N (the tutorial's N linearly spaced thresholds).
+    #[arg(long, default_value = "exact", value_name = "exact|N")]
+    pub thresholds: Thresholds,
+    /// The K of Recall@K, comma-separated.
+    #[arg(long, default_value = "1,5,10", value_delimiter = ',')]
+    pub k: Vec<usize>,
+    /// Also report precision and recall at this threshold.
+    #[arg(long, value_name = "T")]
+    pub at: Option<f64>,
+    /// Write the results as JSON.
+    #[arg(long, value_name = "PATH")]
+    pub json: Option<PathBuf>,
+    /// Draw the PR curves of all methods (.png or .svg).
+    #[arg(long, value_name = "PATH")]
+    pub plot: Option<PathBuf>,
 }
 
 /// `submerge simulate`.

@@ -5,6 +5,7 @@ mod evaluate;
 mod progress;
 mod report;
 mod simulate;
+mod vpr_eval;
 
 use clap::Parser;
 
@@ -24,6 +25,7 @@ pub fn main() -> std::process::ExitCode {
         Command::Simulate(a) => simulate::run(a),
         Command::Report(a) => report::run(a),
         Command::Demo(a) => report::demo(a),
+        Command::VprEval(a) => vpr_eval::run(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

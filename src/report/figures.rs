@@ -101,6 +101,7 @@ type CurveLine = (String, Vec<(f64, f64)>, RGBColor, Option<(u32, u32)>);
 struct Curves {
     title: String,
     lines: Vec<CurveLine>,
+    x_desc: &'static str,
 }
 
 impl Draw for Curves {
@@ -115,7 +116,7 @@ impl Draw for Curves {
             .map_err(err)?;
         chart
             .configure_mesh()
-            .x_desc("coverage")
+            .x_desc(self.x_desc)
             .y_desc("precision")
             .label_style(("sans-serif", 15))
             .axis_desc_style(("sans-serif", 17))
@@ -202,6 +203,7 @@ pub fn curves_figure(dataset: &str, fe: &FileEvaluation) -> Result<Figure> {
         &Curves {
             title: format!("{dataset}: precision over coverage"),
             lines,
+            x_desc: "coverage",
         },
         (900, 650),
         format!("curves_{dataset}"),
@@ -559,6 +561,35 @@ pub fn matrices_figure(dataset: &str, fe: &FileEvaluation) -> Result<Figure> {
             "{dataset}: S, A, R and R_gt of {label} at tau = {threshold}, submaps in time order"
         ),
     )
+}
+
+/// A method's name, AUC and (recall, precision) points.
+pub type PrLine = (String, f64, Vec<(f64, f64)>);
+
+/// Precision-recall curves of several methods in one figure (the paper's Fig. 2); each
+/// curve starts at the prepended `(R = 0, P = 1)`.
+pub fn pr_figure(title: &str, methods: &[PrLine]) -> Result<Figure> {
+    let lines = methods
+        .iter()
+        .enumerate()
+        .map(|(k, (name, auc, pts))| {
+            let mut p = vec![(0.0, 1.0)];
+            p.extend(pts.iter().copied());
+            (format!("{name} (AUC {auc:.3})"), p, color(k), None)
+        })
+        .collect();
+    let mut fig = render(
+        &Curves {
+            title: title.to_string(),
+            lines,
+            x_desc: "recall",
+        },
+        (900, 650),
+        "pr".into(),
+        title.to_string(),
+    )?;
+    fig.caption = format!("{title}: precision over recall");
+    Ok(fig)
 }
 
 struct Bars {

@@ -9,3 +9,4 @@ mod random_cases;
 mod real_data;
 mod simulate_report;
 mod util;
+mod vpr_eval;

@@ -1,0 +1,172 @@
+//! Frame-level evaluation of VPR descriptors with the metrics of Schubert et al., "Visual
+//! Place Recognition: A Tutorial" (2023), as the paper uses them (its section 3.2, Fig. 2).
+//!
+//! A similarity matrix `S[db, query]` (higher = more similar) is judged against a boolean
+//! ground truth `GT[db, query]`, optionally with a soft ground truth: entries that are true
+//! only in the soft GT are set to the smallest similarity of the matrix, as the tutorial's
+//! code does, so they take part in no decision but the one at the lowest threshold.
+//! - `multi` mode: every (database, query) entry is a decision; positives = true entries.
+//! - `single` mode: each query's best database entry (the first on ties) is its decision;
+//!   positives = queries with at least one true match.
+//! - The precision-recall curve at thresholds `S >= t`: over every distinct value (exact),
+//!   or at the tutorial's `N` linearly spaced values from max to min; `(R = 0, P = 1)` is
+//!   prepended for the AUC (trapezoid rule) and for R@100P (the largest recall with
+//!   precision exactly 1).
+//! - Recall@K over the queries with at least one true match: a hit when a true match is
+//!   among the K most similar entries (on ties the later database index ranks first, as a
+//!   stable ascending sort read from its end does).
+
+pub mod ground_truth;
+pub mod pr;
+pub mod recall_at_k;
+
+use std::fmt;
+use std::str::FromStr;
+
+use ndarray::Array2;
+
+use crate::error::{Error, Result};
+pub use pr::{Decisions, PrPoint};
+
+/// How a matrix file is laid out.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Layout {
+    /// Rows are queries, columns database images (VPR-Bench's layout); the default.
+    #[default]
+    QueryByDb,
+    /// Rows are database images, columns queries (the tutorial's layout).
+    DbByQuery,
+}
+
+impl FromStr for Layout {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "query-by-db" => Ok(Layout::QueryByDb),
+            "db-by-query" => Ok(Layout::DbByQuery),
+            _ => Err(format!(
+                "unknown layout {s:?}: expected query-by-db or db-by-query"
+            )),
+        }
+    }
+}
+
+/// Which decisions are counted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Mode {
+    /// Every (database, query) entry.
+    #[default]
+    Multi,
+    /// The best database entry of each query.
+    Single,
+}
+
+impl FromStr for Mode {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "multi" => Ok(Mode::Multi),
+            "single" => Ok(Mode::Single),
+            _ => Err(format!("unknown mode {s:?}: expected multi or single")),
+        }
+    }
+}
+
+impl fmt::Display for Mode {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Mode::Multi => "multi",
+            Mode::Single => "single",
+        })
+    }
+}
+
+/// The thresholds of the curve.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Thresholds {
+    /// Every distinct similarity value.
+    #[default]
+    Exact,
+    /// `N` linearly spaced values from the largest to the smallest similarity.
+    Linear(usize),
+}
+
+impl FromStr for Thresholds {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        if s == "exact" {
+            return Ok(Thresholds::Exact);
+        }
+        match s.parse::<usize>() {
+            Ok(n) if n >= 2 => Ok(Thresholds::Linear(n)),
+            _ => Err(format!(
+                "--thresholds {s:?}: expected exact or a number of thresholds >= 2"
+            )),
+        }
+    }
+}
+
+/// Everything computed for one similarity matrix.
+#[derive(Debug, Clone, PartialEq)]
+pub struct VprResult {
+    /// Area under the precision-recall curve.
+    pub auc: f64,
+    /// Largest recall with precision 1.
+    pub r_at_100p: f64,
+    /// Recall@K for each K asked (`None` when no query has a true match).
+    pub recall_at_k: Vec<(usize, Option<f64>)>,
+    /// The curve, without the prepended `(R = 0, P = 1)`.
+    pub curve: Vec<PrPoint>,
+    /// Precision and recall at a chosen threshold.
+    pub at_threshold: Option<PrPoint>,
+}
+
+/// Evaluates `s[db, query]` against `gt` (and `soft`), all of the same shape.
+pub fn evaluate_matrix(
+    s: &Array2<f64>,
+    gt: &Array2<bool>,
+    soft: Option<&Array2<bool>>,
+    mode: Mode,
+    thresholds: Thresholds,
+    ks: &[usize],
+    at: Option<f64>,
+) -> Result<VprResult> {
+    if s.dim() != gt.dim() || soft.is_some_and(|x| x.dim() != s.dim()) {
+        return Err(Error::Invalid(format!(
+            "the similarity matrix is {} x {} (database x query) but the ground truth is {} x {}",
+            s.nrows(),
+            s.ncols(),
+            gt.nrows(),
+            gt.ncols()
+        )));
+    }
+    if s.is_empty() {
+        return Err(Error::Invalid("the similarity matrix is empty".into()));
+    }
+    if let Some(((r, c), v)) = s.indexed_iter().find(|(_, v)| !v.is_finite()) {
+        return Err(Error::Invalid(format!(
+            "similarity [{r}, {c}] (database, query) is {v}: expected finite values"
+        )));
+    }
+    let masked = pr::mask_soft(s, gt, soft);
+    let decisions = Decisions::new(&masked, gt, mode);
+    if decisions.positives == 0 {
+        return Err(Error::Invalid(
+            "the ground truth has no true match: recall is undefined".into(),
+        ));
+    }
+    let curve = match thresholds {
+        Thresholds::Exact => decisions.exact_curve(),
+        Thresholds::Linear(n) => decisions.linear_curve(n),
+    };
+    Ok(VprResult {
+        auc: pr::auc(&curve),
+        r_at_100p: pr::r_at_100p(&curve),
+        recall_at_k: ks
+            .iter()
+            .map(|&k| (k, recall_at_k::recall_at_k(&masked, gt, k)))
+            .collect(),
+        at_threshold: at.map(|t| decisions.at(t)),
+        curve,
+    })
+}
