@@ -100,7 +100,7 @@ fn result_json(name: &str, r: &VprResult) -> Value {
 
 /// Runs `vpr-eval`.
 pub fn run(a: &VprEvalArgs) -> Result<()> {
-    if a.k.iter().any(|&k| k == 0) {
+    if a.k.contains(&0) {
         bail!("--k: expected positive integers");
     }
     if let Some(p) = &a.plot
@@ -144,7 +144,7 @@ pub fn run(a: &VprEvalArgs) -> Result<()> {
             None => None,
         };
         let r = evaluate_matrix(s, &gt, soft.as_ref(), a.mode, a.thresholds, &a.k, a.at)
-            .with_context(|| format!("{name}"))?;
+            .with_context(|| name.to_string())?;
         results.push((name.clone(), r));
     }
     println!(
