@@ -52,9 +52,33 @@ pub struct VprEvalArgs {
     #[arg(long, value_name = "PATH", num_args = 1..)]
     pub queries: Vec<PathBuf>,
     /// Ground truth: VPR-Bench CSV (query,matching_references) or a boolean .npy in the
-    /// matrix's layout.
+    /// matrix's layout; with --slam, the ground-truth trajectory (any evaluate format).
     #[arg(long, value_name = "PATH")]
     pub gt: PathBuf,
+    /// One sequence against itself: its trajectory (as evaluate reads it) ...
+    #[arg(long, value_name = "PATH")]
+    pub slam: Option<PathBuf>,
+    /// ... and its descriptors as NAME=PATH (rows in frame order, or .npz with timestamps).
+    #[arg(long, value_name = "NAME=PATH", num_args = 1..)]
+    pub descriptors: Vec<String>,
+    /// Ground-truth format with --slam (default: detected).
+    #[arg(long, value_name = "F")]
+    pub gt_format: Option<GtFormat>,
+    /// KITTI times file with --slam.
+    #[arg(long, value_name = "PATH")]
+    pub gt_times: Option<PathBuf>,
+    /// With --slam: pairs closer in time than this (seconds) are left out.
+    #[arg(long, default_value_t = 30.0, value_name = "S")]
+    pub exclude_window: f64,
+    /// With --slam: a true match is closer than this (metres, strict <).
+    #[arg(long, default_value_t = 10.0, value_name = "M")]
+    pub eps_dist: f64,
+    /// With --slam: ... and turned by less than this (degrees, strict <).
+    #[arg(long, default_value_t = 20.0, value_name = "DEG")]
+    pub eps_rot: f64,
+    /// With --slam: the descriptor metric (similarity = cosine, or minus the distance).
+    #[arg(long, default_value = "cosine", value_name = "cosine|euclidean")]
+    pub metric: Metric,
     /// Soft ground truth (entries neither true nor false), same formats.
     #[arg(long, value_name = "PATH")]
     pub gt_soft: Option<PathBuf>,

@@ -4,16 +4,24 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use ndarray::Array2;
-use serde_json::{Map, Value, json};
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+use submerge::evaluate::prepare;
+use submerge::ground_truth::{AdjacencyParams, AssociationParams};
 use submerge::input::descriptors::read_descriptor_file;
+use submerge::input::ground_truth::read_ground_truth;
 use submerge::input::npy::read_matrix;
+use submerge::input::trajectory::read_multimap;
 use submerge::report::figures::{PrLine, pr_figure};
-use submerge::report::write_atomic;
+use submerge::report::{write_atomic, write_atomic_with};
 use submerge::vpr_eval::ground_truth::read_vpr_ground_truth;
-use submerge::vpr_eval::{Layout, VprResult, evaluate_matrix};
+use submerge::vpr_eval::sequence::{SequenceParams, evaluate_sequence};
+use submerge::vpr_eval::{Layout, PrPoint, VprResult, evaluate_matrix, snap};
 
 use super::args::VprEvalArgs;
 use super::evaluate::parse_named;
+use super::progress::Bar;
 
 /// A similarity matrix `s[db, query]`.
 fn read_similarity(path: &PathBuf, layout: Layout, distance: bool) -> Result<Array2<f64>> {
@@ -74,28 +82,156 @@ fn descriptor_similarity(db: &PathBuf, queries: &PathBuf) -> Result<Array2<f64>>
     };
     let a = unit(&d.matrix, db)?;
     let b = unit(&q.matrix, queries)?;
-    Ok(a.dot(&b.t()))
+    Ok(a.dot(&b.t()).mapv(snap))
 }
 
-fn result_json(name: &str, r: &VprResult) -> Value {
-    let mut rk = Map::new();
-    for (k, v) in &r.recall_at_k {
-        rk.insert(k.to_string(), v.map_or(Value::Null, |x| json!(x)));
+/// A curve serialised point by point, without a copy.
+struct CurveOut<'a>(&'a [PrPoint]);
+
+impl Serialize for CurveOut<'_> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeSeq;
+        let mut seq = s.serialize_seq(Some(self.0.len()))?;
+        for p in self.0 {
+            seq.serialize_element(&PointOut::from(p))?;
+        }
+        seq.end()
     }
-    let mut out = json!({
-        "name": name,
-        "auc": r.auc,
-        "r_at_100p": r.r_at_100p,
-        "recall_at_k": Value::Object(rk),
-        "curve": r.curve.iter().map(|p| json!({
-            "threshold": p.threshold, "precision": p.precision, "recall": p.recall
-        })).collect::<Vec<_>>(),
-    });
-    if let Some(p) = r.at_threshold {
-        out["at_threshold"] =
-            json!({"threshold": p.threshold, "precision": p.precision, "recall": p.recall});
+}
+
+#[derive(Serialize)]
+struct PointOut {
+    threshold: f64,
+    precision: f64,
+    recall: f64,
+}
+
+impl From<&PrPoint> for PointOut {
+    fn from(p: &PrPoint) -> Self {
+        PointOut {
+            threshold: p.threshold,
+            precision: p.precision,
+            recall: p.recall,
+        }
+    }
+}
+
+#[derive(Serialize)]
+struct MethodOut<'a> {
+    name: &'a str,
+    auc: f64,
+    r_at_100p: f64,
+    recall_at_k: BTreeMap<String, Option<f64>>,
+    curve: CurveOut<'a>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    at_threshold: Option<PointOut>,
+}
+
+impl<'a> MethodOut<'a> {
+    fn new(name: &'a str, r: &'a VprResult) -> Self {
+        MethodOut {
+            name,
+            auc: r.auc,
+            r_at_100p: r.r_at_100p,
+            recall_at_k: r
+                .recall_at_k
+                .iter()
+                .map(|(k, v)| (k.to_string(), *v))
+                .collect(),
+            curve: CurveOut(&r.curve),
+            at_threshold: r.at_threshold.as_ref().map(PointOut::from),
+        }
+    }
+}
+
+/// The `--json` document: the first method's results at the top level (the shape SPEC.md
+/// gives), and with several methods all of them under `methods`.
+#[derive(Serialize)]
+struct Doc<'a> {
+    #[serde(flatten)]
+    first: MethodOut<'a>,
+    mode: String,
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    methods: Vec<MethodOut<'a>>,
+}
+
+/// At most about 4,000 points of a curve, for drawing only: a point is kept when recall or
+/// precision moved by at least 1/4,000 since the last kept one.
+fn thin(curve: &[PrPoint]) -> Vec<(f64, f64)> {
+    let mut out: Vec<(f64, f64)> = Vec::new();
+    for (k, p) in curve.iter().enumerate() {
+        let keep = match out.last() {
+            None => true,
+            Some(&(r, q)) => {
+                k + 1 == curve.len()
+                    || (p.recall - r).abs() >= 2.5e-4
+                    || (p.precision - q).abs() >= 2.5e-4
+            }
+        };
+        if keep {
+            out.push((p.recall, p.precision));
+        }
     }
     out
+}
+
+/// One sequence against itself, for every descriptor file.
+fn sequence(a: &VprEvalArgs, slam: &std::path::Path) -> Result<Vec<(String, VprResult)>> {
+    if a.descriptors.is_empty() {
+        bail!("--slam needs --descriptors NAME=PATH");
+    }
+    let trajectory = read_multimap(slam, None)?;
+    let (gt, _) = read_ground_truth(&a.gt, a.gt_format, a.gt_times.as_deref())?;
+    let named: Vec<(String, PathBuf)> = a
+        .descriptors
+        .iter()
+        .map(|s| parse_named(s))
+        .collect::<Result<_>>()?;
+    let files = named
+        .iter()
+        .map(|(_, p)| read_descriptor_file(p))
+        .collect::<submerge::Result<Vec<_>>>()?;
+    let refs: Vec<_> = files.iter().collect();
+    let prepared = prepare(
+        &trajectory,
+        &gt,
+        &a.gt.display().to_string(),
+        &refs,
+        &AssociationParams::default(),
+    )?;
+    if prepared.frames_without_gt > 0 {
+        eprintln!(
+            "warning: {} of {} frames have no ground truth and are left out",
+            prepared.frames_without_gt, prepared.frames_total
+        );
+    }
+    let params = SequenceParams {
+        exclude_window: a.exclude_window,
+        adjacency: AdjacencyParams {
+            eps_dist: a.eps_dist,
+            eps_rot_deg: a.eps_rot,
+        },
+        metric: a.metric,
+    };
+    let bar = Bar::new(false);
+    let mut out = Vec::new();
+    for (((name, _), file), rows) in named.iter().zip(&files).zip(&prepared.rows) {
+        let r = evaluate_sequence(
+            &prepared.run.timestamps,
+            &prepared.run.gt_poses,
+            &file.matrix,
+            rows,
+            &params,
+            a.mode,
+            a.thresholds,
+            &a.k,
+            a.at,
+            &bar,
+        )
+        .with_context(|| name.clone())?;
+        out.push((name.clone(), r));
+    }
+    Ok(out)
 }
 
 /// Runs `vpr-eval`.
@@ -107,6 +243,10 @@ pub fn run(a: &VprEvalArgs) -> Result<()> {
         && !matches!(p.extension().and_then(|e| e.to_str()), Some("png" | "svg"))
     {
         bail!("--plot {}: expected a .png or .svg file name", p.display());
+    }
+    let mut results: Vec<(String, VprResult)> = Vec::new();
+    if let Some(slam) = &a.slam {
+        results = sequence(a, slam)?;
     }
     let mut matrices: Vec<(String, Array2<f64>)> = Vec::new();
     for spec in &a.similarity {
@@ -124,8 +264,10 @@ pub fn run(a: &VprEvalArgs) -> Result<()> {
         let (name, path) = parse_named(spec)?;
         matrices.push((name, descriptor_similarity(&path, q)?));
     }
-    if matrices.is_empty() {
-        bail!("give --similarity NAME=PATH or --database NAME=PATH --queries PATH");
+    if matrices.is_empty() && results.is_empty() {
+        bail!(
+            "give --similarity NAME=PATH, --database NAME=PATH --queries PATH, or --slam PATH --descriptors NAME=PATH"
+        );
     }
     // descriptor matrices are computed db x query already
     let layout_of = |k: usize| {
@@ -135,7 +277,6 @@ pub fn run(a: &VprEvalArgs) -> Result<()> {
             Layout::DbByQuery
         }
     };
-    let mut results = Vec::new();
     for (k, (name, s)) in matrices.iter().enumerate() {
         let (n_db, n_q) = s.dim();
         let gt = read_vpr_ground_truth(&a.gt, layout_of(k), n_db, n_q)?;
@@ -165,23 +306,24 @@ pub fn run(a: &VprEvalArgs) -> Result<()> {
         println!("{name:<16} {:>8.4} {:>8.4} {rk}", r.auc, r.r_at_100p);
     }
     if let Some(path) = &a.json {
-        let mut doc = result_json(&results[0].0, &results[0].1);
-        doc["mode"] = json!(a.mode.to_string());
-        doc["methods"] = Value::Array(results.iter().map(|(n, r)| result_json(n, r)).collect());
-        let mut text = serde_json::to_string_pretty(&doc)?;
-        text.push('\n');
-        write_atomic(path, text.as_bytes())?;
+        let doc = Doc {
+            first: MethodOut::new(&results[0].0, &results[0].1),
+            mode: a.mode.to_string(),
+            methods: if results.len() > 1 {
+                results.iter().map(|(n, r)| MethodOut::new(n, r)).collect()
+            } else {
+                Vec::new()
+            },
+        };
+        write_atomic_with(path, |w| {
+            serde_json::to_writer_pretty(&mut *w, &doc).map_err(std::io::Error::other)?;
+            w.write_all(b"\n")
+        })?;
     }
     if let Some(path) = &a.plot {
         let methods: Vec<PrLine> = results
             .iter()
-            .map(|(n, r)| {
-                (
-                    n.clone(),
-                    r.auc,
-                    r.curve.iter().map(|p| (p.recall, p.precision)).collect(),
-                )
-            })
+            .map(|(n, r)| (n.clone(), r.auc, thin(&r.curve)))
             .collect();
         let fig = pr_figure(&format!("precision-recall ({} mode)", a.mode), &methods)?;
         if path.extension().and_then(|e| e.to_str()) == Some("svg") {

@@ -165,27 +165,7 @@ pub fn vpr_distances(
             } else {
                 load(rb.clone())
             };
-            let mut dots = vec![0.0f64; ma * mb];
-            // SAFETY: the pointers address buffers of exactly ma*dim, mb*dim and ma*mb
-            // elements with the strides given (row-major A, B read as its transpose).
-            unsafe {
-                matrixmultiply::dgemm(
-                    ma,
-                    dim,
-                    mb,
-                    1.0,
-                    buf_a.as_ptr(),
-                    dim as isize,
-                    1,
-                    buf_b.as_ptr(),
-                    1,
-                    dim as isize,
-                    0.0,
-                    dots.as_mut_ptr(),
-                    mb as isize,
-                    1,
-                );
-            }
+            let dots = tile_dots(&buf_a, &buf_b, ma, mb, dim);
             let (sa0, sa1) = (sub_at[ra.start], sub_at[ra.end - 1]);
             let (sb0, sb1) = (sub_at[rb.start], sub_at[rb.end - 1]);
             let (wa, wb) = (sa1 - sa0 + 1, sb1 - sb0 + 1);
@@ -255,6 +235,34 @@ pub fn vpr_distances(
     Ok(VprDistances { distances, pairs })
 }
 
-fn tile_range(t: usize, n: usize) -> std::ops::Range<usize> {
+/// The rows of tile `t` of `n` rows.
+pub(crate) fn tile_range(t: usize, n: usize) -> std::ops::Range<usize> {
     t * TILE..((t + 1) * TILE).min(n)
+}
+
+/// `A B^T` (row-major, `ma x mb`) of two row-major tiles of `dim` columns.
+pub(crate) fn tile_dots(a: &[f64], b: &[f64], ma: usize, mb: usize, dim: usize) -> Vec<f64> {
+    assert!(a.len() >= ma * dim && b.len() >= mb * dim, "tile buffers");
+    let mut dots = vec![0.0f64; ma * mb];
+    // SAFETY: the pointers address buffers of at least ma*dim, mb*dim and ma*mb elements
+    // with the strides given (row-major A, B read as its transpose).
+    unsafe {
+        matrixmultiply::dgemm(
+            ma,
+            dim,
+            mb,
+            1.0,
+            a.as_ptr(),
+            dim as isize,
+            1,
+            b.as_ptr(),
+            1,
+            dim as isize,
+            0.0,
+            dots.as_mut_ptr(),
+            mb as isize,
+            1,
+        );
+    }
+    dots
 }

@@ -11,4 +11,4 @@ pub mod json;
 pub mod summary;
 pub mod table;
 
-pub use atomic::write_atomic;
+pub use atomic::{write_atomic, write_atomic_with};

@@ -19,6 +19,7 @@
 pub mod ground_truth;
 pub mod pr;
 pub mod recall_at_k;
+pub mod sequence;
 
 use std::fmt;
 use std::str::FromStr;
@@ -27,6 +28,34 @@ use ndarray::Array2;
 
 use crate::error::{Error, Result};
 pub use pr::{Decisions, PrPoint};
+
+#[cfg(test)]
+mod tests {
+    use super::snap;
+
+    #[test]
+    fn snapping_joins_rounding_twins_only() {
+        assert_eq!(snap(1.0000000000000002), 1.0);
+        assert_eq!(snap(0.9999999999999998), 1.0);
+        assert_eq!(snap(-0.9999999999999998), -1.0);
+        assert_ne!(snap(0.999999999), snap(0.999999998));
+        assert!((snap(0.123456789) - 0.123456789).abs() < 1e-12);
+    }
+}
+
+/// Rounds a similarity computed from descriptors to 40 significant bits (a relative step
+/// of about 1e-12). Values that are equal in exact arithmetic, such as those of duplicate
+/// descriptors, then stay equal whatever order the products summed in; real differences
+/// between descriptors are far larger than the step.
+pub fn snap(v: f64) -> f64 {
+    if v == 0.0 || !v.is_finite() {
+        return v;
+    }
+    const DROP: u32 = 12;
+    let bits = v.to_bits();
+    let rounded = (bits + (1u64 << (DROP - 1))) & !((1u64 << DROP) - 1);
+    f64::from_bits(rounded)
+}
 
 /// How a matrix file is laid out.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

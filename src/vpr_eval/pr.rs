@@ -47,7 +47,7 @@ pub struct Decisions {
 impl Decisions {
     /// The decisions of `s[db, query]` (already masked) in `mode`.
     pub fn new(s: &Array2<f64>, gt: &Array2<bool>, mode: Mode) -> Self {
-        let mut items: Vec<(f64, bool)> = match mode {
+        let items: Vec<(f64, bool)> = match mode {
             Mode::Multi => s.iter().zip(gt.iter()).map(|(&v, &g)| (v, g)).collect(),
             Mode::Single => (0..s.ncols())
                 .map(|q| {
@@ -69,6 +69,11 @@ impl Decisions {
                 .filter(|&q| gt.column(q).iter().any(|&g| g))
                 .count(),
         };
+        Decisions::from_items(items, positives)
+    }
+
+    /// Decisions from (similarity, is true) items in any order and the number of positives.
+    pub fn from_items(mut items: Vec<(f64, bool)>, positives: usize) -> Self {
         items.sort_by(|a, b| b.0.total_cmp(&a.0));
         let mut true_before = Vec::with_capacity(items.len() + 1);
         true_before.push(0);
@@ -82,7 +87,8 @@ impl Decisions {
         }
     }
 
-    fn point(&self, threshold: f64, taken: usize) -> PrPoint {
+    /// The state after the first `taken` decisions, at `threshold`.
+    pub fn point(&self, threshold: f64, taken: usize) -> PrPoint {
         let tp = self.true_before[taken];
         PrPoint {
             threshold,

@@ -583,3 +583,316 @@ fn descriptors_give_cosine_similarities() {
     // query 1 ([0.1, 3]) is closest to db 1 ([0, 1]), not to its match db 2
     assert_eq!(a["recall_at_k"]["1"], 0.5);
 }
+
+mod sequence {
+    //! One sequence against itself: the streaming pass against all pairs, literally.
+
+    use nalgebra::{UnitQuaternion, Vector3};
+    use rand::rngs::StdRng;
+    use rand::{Rng, SeedableRng};
+    use submerge::descriptors::{DescriptorMatrix, Metric};
+    use submerge::geometry::Pose;
+    use submerge::ground_truth::AdjacencyParams;
+    use submerge::progress::NoProgress;
+    use submerge::vpr_eval::sequence::{SequenceParams, evaluate_sequence};
+    use submerge::vpr_eval::{Mode, Thresholds};
+
+    struct Seq {
+        times: Vec<f64>,
+        poses: Vec<Pose>,
+        desc: Vec<Vec<f64>>,
+    }
+
+    fn random_sequence(seed: u64, n: usize) -> Seq {
+        let mut rng = StdRng::seed_from_u64(seed);
+        let pool: Vec<Vec<f64>> = (0..6)
+            .map(|_| (0..4).map(|_| rng.gen_range(1..5) as f64).collect())
+            .collect();
+        let tied = seed.is_multiple_of(2);
+        let mut pos = Vector3::zeros();
+        let mut yaw: f64 = 0.0;
+        let (mut times, mut poses, mut desc) = (Vec::new(), Vec::new(), Vec::new());
+        for k in 0..n {
+            if rng.gen_bool(0.05) {
+                pos = Vector3::new(rng.gen_range(0.0..30.0), rng.gen_range(0.0..30.0), 0.0);
+                yaw = [0.0, 0.3, 3.0][rng.gen_range(0..3)];
+            } else {
+                pos += Vector3::new(yaw.cos(), yaw.sin(), 0.0) * rng.gen_range(0.0..2.0);
+            }
+            times.push(k as f64 * 2.0);
+            poses.push(Pose {
+                translation: pos,
+                rotation: UnitQuaternion::from_euler_angles(0.0, 0.0, yaw),
+            });
+            desc.push(if tied {
+                pool[rng.gen_range(0..pool.len())].clone()
+            } else {
+                vec![
+                    pos.x / 10.0 + rng.gen_range(-0.3..0.3),
+                    pos.y / 10.0,
+                    yaw.cos(),
+                    yaw.sin() + 2.0,
+                ]
+            });
+        }
+        Seq { times, poses, desc }
+    }
+
+    /// The cosine similarity, rounded as the library rounds computed similarities.
+    fn cosine(a: &[f64], b: &[f64]) -> f64 {
+        let dot: f64 = a.iter().zip(b).map(|(x, y)| x * y).sum();
+        let na = a.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let nb = b.iter().map(|x| x * x).sum::<f64>().sqrt();
+        submerge::vpr_eval::snap(dot / (na * nb))
+    }
+
+    /// (AUC, R@100P, all points (threshold, precision, recall)) over every pair, literally.
+    fn brute_multi(s: &Seq, p: &SequenceParams) -> (f64, f64, Vec<(f64, f64, f64)>) {
+        let n = s.times.len();
+        let mut items = Vec::new();
+        for i in 0..n {
+            for j in i + 1..n {
+                if s.times[j] - s.times[i] < p.exclude_window {
+                    continue;
+                }
+                let t = p.adjacency.same_place(&s.poses[i], &s.poses[j]);
+                items.push((cosine(&s.desc[i], &s.desc[j]), t));
+            }
+        }
+        let positives = items.iter().filter(|x| x.1).count();
+        // every distinct value, with the counts of the pairs at or above it
+        items.sort_by(|a, b| b.0.total_cmp(&a.0));
+        let mut curve = Vec::new();
+        let (mut tp, mut fp) = (0usize, 0usize);
+        for (k, &(v, t)) in items.iter().enumerate() {
+            if t {
+                tp += 1;
+            } else {
+                fp += 1;
+            }
+            if items.get(k + 1).is_none_or(|next| next.0 != v) {
+                curve.push((
+                    v,
+                    tp as f64 / (tp + fp) as f64,
+                    tp as f64 / positives as f64,
+                ));
+            }
+        }
+        let mut auc = 0.0;
+        let (mut r0, mut p0, mut r100) = (0.0, 1.0, 0.0f64);
+        for &(_, pr, r) in &curve {
+            auc += (r - r0) * (pr + p0) / 2.0;
+            (r0, p0) = (r, pr);
+            if pr == 1.0 {
+                r100 = r100.max(r);
+            }
+        }
+        (auc, r100, curve)
+    }
+
+    #[test]
+    fn streaming_equals_all_pairs() {
+        for seed in (0..24u64).rev() {
+            let n = if seed < 4 {
+                300 + 100 * seed as usize
+            } else {
+                40 + 5 * seed as usize
+            };
+            let s = random_sequence(seed, n);
+            let matrix = DescriptorMatrix::from_rows_f64(&s.desc).unwrap();
+            let rows: Vec<usize> = (0..n).collect();
+            let params = SequenceParams {
+                exclude_window: 20.0,
+                adjacency: AdjacencyParams::default(),
+                metric: Metric::Cosine,
+            };
+            let r = evaluate_sequence(
+                &s.times,
+                &s.poses,
+                &matrix,
+                &rows,
+                &params,
+                Mode::Multi,
+                Thresholds::Exact,
+                &[1, 3],
+                Some(0.9),
+                &NoProgress,
+            )
+            .unwrap();
+            let (auc, r100, curve) = brute_multi(&s, &params);
+            if std::env::var("DEBUG_SEQ").is_ok() {
+                eprintln!(
+                    "fast {:?}",
+                    r.curve
+                        .iter()
+                        .map(|p| (p.threshold, p.precision, p.recall))
+                        .collect::<Vec<_>>()
+                );
+                eprintln!("full {curve:?}");
+            }
+            assert!(
+                (r.auc - auc).abs() < 1e-12,
+                "seed {seed}: {} vs {auc}",
+                r.auc
+            );
+            assert_eq!(r.r_at_100p, r100, "seed {seed}");
+            // every kept point is a point of the full curve
+            for p in &r.curve {
+                assert!(
+                    curve.iter().any(|c| (c.0 - p.threshold).abs() < 1e-12
+                        && c.1 == p.precision
+                        && c.2 == p.recall),
+                    "seed {seed}: {p:?}"
+                );
+            }
+            assert_eq!(r.curve.last().unwrap().recall, 1.0);
+            // single mode and Recall@K, literally
+            let mut single = Vec::new();
+            let mut hits = [0usize; 2];
+            let mut queries = 0;
+            for q in 0..n {
+                let mut cands: Vec<(f64, usize)> = (0..n)
+                    .filter(|&d| d != q && (s.times[d] - s.times[q]).abs() >= params.exclude_window)
+                    .map(|d| (cosine(&s.desc[d], &s.desc[q]), d))
+                    .collect();
+                if cands.is_empty() {
+                    continue;
+                }
+                let truth = |d: usize| params.adjacency.same_place(&s.poses[q], &s.poses[d]);
+                let has = cands.iter().any(|&(_, d)| truth(d));
+                let best = cands
+                    .iter()
+                    .copied()
+                    .fold(None, |b: Option<(f64, usize)>, c| match b {
+                        Some(b) if b.0 >= c.0 => Some(b),
+                        _ => Some(c),
+                    })
+                    .unwrap();
+                single.push((best.0, truth(best.1)));
+                if has {
+                    queries += 1;
+                    cands.sort_by(|a, b| b.0.total_cmp(&a.0).then(b.1.cmp(&a.1)));
+                    for (h, k) in hits.iter_mut().zip([1, 3]) {
+                        if cands.iter().take(k).any(|&(_, d)| truth(d)) {
+                            *h += 1;
+                        }
+                    }
+                }
+            }
+            for (h, (k, v)) in hits.iter().zip(&r.recall_at_k) {
+                assert_eq!(*v, Some(*h as f64 / queries as f64), "seed {seed} R@{k}");
+            }
+            let rs = evaluate_sequence(
+                &s.times,
+                &s.poses,
+                &matrix,
+                &rows,
+                &params,
+                Mode::Single,
+                Thresholds::Exact,
+                &[1],
+                None,
+                &NoProgress,
+            )
+            .unwrap();
+            let dec = submerge::vpr_eval::Decisions::from_items(single, queries);
+            let want = submerge::vpr_eval::pr::auc(&dec.exact_curve());
+            assert!((rs.auc - want).abs() < 1e-12, "seed {seed} single");
+            // N thresholds: the same as the full curve's counts at those thresholds
+            let rl = evaluate_sequence(
+                &s.times,
+                &s.poses,
+                &matrix,
+                &rows,
+                &params,
+                Mode::Multi,
+                Thresholds::Linear(9),
+                &[1],
+                None,
+                &NoProgress,
+            )
+            .unwrap();
+            assert_eq!(rl.curve.len(), 9);
+            let (hi, lo) = (curve[0].0, curve.last().unwrap().0);
+            assert!(
+                (rl.curve[0].threshold - hi).abs() < 1e-12
+                    && (rl.curve[8].threshold - lo).abs() < 1e-12
+            );
+            for p in &rl.curve {
+                // the state at p.threshold is that of the lowest full-curve threshold >= it
+                let c = curve
+                    .iter()
+                    .rev()
+                    .find(|c| c.0 >= p.threshold - 1e-12)
+                    .unwrap();
+                assert_eq!((p.precision, p.recall), (c.1, c.2), "seed {seed}");
+            }
+        }
+    }
+}
+
+#[test]
+fn one_sequence_against_itself_through_the_command_line() {
+    use submerge::simulate::write::write_dataset;
+    use submerge::simulate::{SimulationConfig, simulate_campus};
+    let dir = tempfile::tempdir().unwrap();
+    let sessions = simulate_campus(&SimulationConfig {
+        sessions: 1,
+        seed: 2,
+        fps: 1.0,
+        minutes: (70.0, 70.0),
+        ..SimulationConfig::default()
+    });
+    write_dataset(dir.path(), &sessions).unwrap();
+    let sd = dir.path().join("session-1");
+    let json = dir.path().join("seq.json");
+    let png = dir.path().join("seq.svg");
+    let strong = format!("strong={}", s(&sd.join("descriptors/sim-strong.npy")));
+    let weak = format!("weak={}", s(&sd.join("descriptors/sim-weak.npy")));
+    let stdout = run_ok(&[
+        "vpr-eval",
+        "--slam",
+        s(&sd.join("slam.txt")),
+        "--gt",
+        s(&sd.join("gt.txt")),
+        "--descriptors",
+        &strong,
+        &weak,
+        "--exclude-window",
+        "30",
+        "--json",
+        s(&json),
+        "--plot",
+        s(&png),
+    ]);
+    assert!(
+        stdout.contains("strong") && stdout.contains("weak"),
+        "{stdout}"
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let (a, b) = (
+        v["methods"][0]["auc"].as_f64().unwrap(),
+        v["methods"][1]["auc"].as_f64().unwrap(),
+    );
+    assert!(a > b, "the strong method beats the weak one: {a} vs {b}");
+    assert!(v["r_at_100p"].as_f64().unwrap() <= 1.0);
+    assert!(std::fs::read_to_string(&png).unwrap().contains("<svg"));
+    // a window longer than the run leaves no decision
+    let out = run_err(&[
+        "vpr-eval",
+        "--slam",
+        s(&sd.join("slam.txt")),
+        "--gt",
+        s(&sd.join("gt.txt")),
+        "--descriptors",
+        &strong,
+        "--exclude-window",
+        "100000",
+    ]);
+    assert!(
+        stderr(&out).contains("recall is undefined"),
+        "{}",
+        stderr(&out)
+    );
+}
