@@ -67,6 +67,15 @@ pub struct VprEvalArgs {
     /// KITTI times file with --slam.
     #[arg(long, value_name = "PATH")]
     pub gt_times: Option<PathBuf>,
+    /// Two sequences: the query trajectory (with --slam as the database) ...
+    #[arg(long, value_name = "PATH")]
+    pub query_slam: Option<PathBuf>,
+    /// ... its ground truth (any evaluate format, detected) ...
+    #[arg(long, value_name = "PATH")]
+    pub query_gt: Option<PathBuf>,
+    /// ... and its descriptor files, one per --descriptors method in the same order.
+    #[arg(long, value_name = "PATH", num_args = 1..)]
+    pub query_descriptors: Vec<PathBuf>,
     /// With --slam: pairs closer in time than this (seconds) are left out.
     #[arg(long, default_value_t = 30.0, value_name = "S")]
     pub exclude_window: f64,

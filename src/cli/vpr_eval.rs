@@ -16,7 +16,7 @@ use submerge::input::trajectory::read_multimap;
 use submerge::report::figures::{PrLine, pr_figure};
 use submerge::report::{write_atomic, write_atomic_with};
 use submerge::vpr_eval::ground_truth::read_vpr_ground_truth;
-use submerge::vpr_eval::sequence::{SequenceParams, evaluate_sequence};
+use submerge::vpr_eval::sequence::{SequenceParams, evaluate_sequence, two_sequences};
 use submerge::vpr_eval::{Layout, PrPoint, VprResult, evaluate_matrix, snap};
 
 use super::args::VprEvalArgs;
@@ -175,42 +175,89 @@ fn thin(curve: &[PrPoint]) -> Vec<(f64, f64)> {
     out
 }
 
-/// One sequence against itself, for every descriptor file.
-fn sequence(a: &VprEvalArgs, slam: &std::path::Path) -> Result<Vec<(String, VprResult)>> {
-    if a.descriptors.is_empty() {
-        bail!("--slam needs --descriptors NAME=PATH");
-    }
+/// A trajectory's frames with ground truth, and its descriptor files matched to them.
+fn load_sequence(
+    slam: &std::path::Path,
+    gt_path: &std::path::Path,
+    format: Option<submerge::input::ground_truth::GtFormat>,
+    times: Option<&std::path::Path>,
+    descriptors: &[PathBuf],
+) -> Result<(
+    submerge::evaluate::Prepared,
+    Vec<submerge::input::descriptors::DescriptorFile>,
+)> {
     let trajectory = read_multimap(slam, None)?;
-    let (gt, _) = read_ground_truth(&a.gt, a.gt_format, a.gt_times.as_deref())?;
-    let named: Vec<(String, PathBuf)> = a
-        .descriptors
+    let (gt, _) = read_ground_truth(gt_path, format, times)?;
+    let files = descriptors
         .iter()
-        .map(|s| parse_named(s))
-        .collect::<Result<_>>()?;
-    let files = named
-        .iter()
-        .map(|(_, p)| read_descriptor_file(p))
+        .map(|p| read_descriptor_file(p))
         .collect::<submerge::Result<Vec<_>>>()?;
     let refs: Vec<_> = files.iter().collect();
     let prepared = prepare(
         &trajectory,
         &gt,
-        &a.gt.display().to_string(),
+        &gt_path.display().to_string(),
         &refs,
         &AssociationParams::default(),
     )?;
     if prepared.frames_without_gt > 0 {
         eprintln!(
-            "warning: {} of {} frames have no ground truth and are left out",
-            prepared.frames_without_gt, prepared.frames_total
+            "warning: {}: {} of {} frames have no ground truth and are left out",
+            slam.display(),
+            prepared.frames_without_gt,
+            prepared.frames_total
         );
+    }
+    Ok((prepared, files))
+}
+
+/// One sequence against itself (or against a query sequence), for every descriptor file.
+fn sequence(a: &VprEvalArgs, slam: &std::path::Path) -> Result<Vec<(String, VprResult)>> {
+    if a.descriptors.is_empty() {
+        bail!("--slam needs --descriptors NAME=PATH");
+    }
+    let named: Vec<(String, PathBuf)> = a
+        .descriptors
+        .iter()
+        .map(|s| parse_named(s))
+        .collect::<Result<_>>()?;
+    let db_paths: Vec<PathBuf> = named.iter().map(|(_, p)| p.clone()).collect();
+    let (prepared, files) =
+        load_sequence(slam, &a.gt, a.gt_format, a.gt_times.as_deref(), &db_paths)?;
+    let adjacency = AdjacencyParams {
+        eps_dist: a.eps_dist,
+        eps_rot_deg: a.eps_rot,
+    };
+    if let Some(qslam) = &a.query_slam {
+        let qgt = a
+            .query_gt
+            .as_ref()
+            .context("--query-slam needs --query-gt")?;
+        if a.query_descriptors.len() != named.len() {
+            bail!(
+                "--query-descriptors: expected one file per --descriptors method ({}), found {}",
+                named.len(),
+                a.query_descriptors.len()
+            );
+        }
+        let (qprep, qfiles) = load_sequence(qslam, qgt, None, None, &a.query_descriptors)?;
+        let mut out = Vec::new();
+        for (k, (name, _)) in named.iter().enumerate() {
+            let (s, gt) = two_sequences(
+                (&prepared.run.gt_poses, &files[k].matrix, &prepared.rows[k]),
+                (&qprep.run.gt_poses, &qfiles[k].matrix, &qprep.rows[k]),
+                &adjacency,
+                a.metric,
+            )?;
+            let r = evaluate_matrix(&s, &gt, None, a.mode, a.thresholds, &a.k, a.at)
+                .with_context(|| name.clone())?;
+            out.push((name.clone(), r));
+        }
+        return Ok(out);
     }
     let params = SequenceParams {
         exclude_window: a.exclude_window,
-        adjacency: AdjacencyParams {
-            eps_dist: a.eps_dist,
-            eps_rot_deg: a.eps_rot,
-        },
+        adjacency,
         metric: a.metric,
     };
     let bar = Bar::new(false);

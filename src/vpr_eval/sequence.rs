@@ -533,6 +533,84 @@ pub fn evaluate_sequence(
     })
 }
 
+/// Two sequences, database and queries, from descriptors and ground-truth poses: the dense
+/// similarity matrix `s[db, query]` (cosine similarity, or minus the Euclidean distance,
+/// rounded by [`snap`]) and the ground truth (positions closer than `eps_dist`,
+/// orientations closer than `eps_rot`), for [`super::evaluate_matrix`]. The matrix has
+/// `n_db x n_query` entries.
+pub fn two_sequences(
+    db: (&[Pose], &DescriptorMatrix, &[usize]),
+    queries: (&[Pose], &DescriptorMatrix, &[usize]),
+    adjacency: &AdjacencyParams,
+    metric: Metric,
+) -> Result<(ndarray::Array2<f64>, ndarray::Array2<bool>)> {
+    let (dp, dm, dr) = db;
+    let (qp, qm, qr) = queries;
+    if dm.dim() != qm.dim() {
+        return Err(Error::Invalid(format!(
+            "the database descriptors have {} dimensions, the queries {}",
+            dm.dim(),
+            qm.dim()
+        )));
+    }
+    let gather = |m: &DescriptorMatrix, rows: &[usize]| -> Result<ndarray::Array2<f64>> {
+        let mut a = ndarray::Array2::zeros((rows.len(), m.dim()));
+        for (k, &r) in rows.iter().enumerate() {
+            let mut row = m.row_f64(r);
+            if metric == Metric::Cosine {
+                let n = row.iter().map(|x| x * x).sum::<f64>().sqrt();
+                if n == 0.0 {
+                    return Err(Error::Invalid(format!(
+                        "descriptor row {r} is all zeros: the cosine similarity is undefined for it"
+                    )));
+                }
+                row.iter_mut().for_each(|x| *x /= n);
+            }
+            a.row_mut(k).assign(&ndarray::ArrayView1::from(&row));
+        }
+        Ok(a)
+    };
+    let a = gather(dm, dr)?;
+    let b = gather(qm, qr)?;
+    let dots = a.dot(&b.t());
+    let s = match metric {
+        Metric::Cosine => dots.mapv(snap),
+        Metric::Euclidean => {
+            let na: Vec<f64> = a.rows().into_iter().map(|r| r.dot(&r)).collect();
+            let nb: Vec<f64> = b.rows().into_iter().map(|r| r.dot(&r)).collect();
+            ndarray::Array2::from_shape_fn(dots.dim(), |(i, j)| {
+                snap(-(na[i] + nb[j] - 2.0 * dots[[i, j]]).max(0.0).sqrt())
+            })
+        }
+    };
+    let mut gt = ndarray::Array2::from_elem((dp.len(), qp.len()), false);
+    if !dp.is_empty() {
+        let points: Vec<[f64; 3]> = dp
+            .iter()
+            .map(|p| [p.translation.x, p.translation.y, p.translation.z])
+            .collect();
+        let tree: ImmutableKdTree<f64, 3> =
+            ImmutableKdTree::new_from_slice(&points).expect("k-d tree over finite positions");
+        let r2 = adjacency.eps_dist * adjacency.eps_dist;
+        for (q, p) in qp.iter().enumerate() {
+            let t = p.translation;
+            for n in tree
+                .query(&[t.x, t.y, t.z])
+                .within::<SquaredEuclidean<f64>>(r2)
+                .exclusive_boundaries()
+                .unsorted()
+                .execute()
+            {
+                let d = n.item as usize;
+                if adjacency.same_place(&dp[d], p) {
+                    gt[[d, q]] = true;
+                }
+            }
+        }
+    }
+    Ok((s, gt))
+}
+
 #[cfg(test)]
 mod tests {
     use super::ValueIndex;

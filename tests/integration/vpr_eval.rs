@@ -896,3 +896,88 @@ fn one_sequence_against_itself_through_the_command_line() {
         stderr(&out)
     );
 }
+
+#[test]
+fn two_sequences_database_and_queries() {
+    use submerge::evaluate::prepare;
+    use submerge::ground_truth::{AdjacencyParams, AssociationParams};
+    use submerge::input::descriptors::read_descriptor_file;
+    use submerge::input::ground_truth::read_ground_truth;
+    use submerge::input::trajectory::read_multimap;
+    use submerge::simulate::write::write_dataset;
+    use submerge::simulate::{SimulationConfig, simulate_campus};
+    use submerge::vpr_eval::sequence::two_sequences;
+    let dir = tempfile::tempdir().unwrap();
+    let sessions = simulate_campus(&SimulationConfig {
+        sessions: 2,
+        seed: 6,
+        fps: 0.25,
+        minutes: (80.0, 80.0),
+        ..SimulationConfig::default()
+    });
+    write_dataset(dir.path(), &sessions).unwrap();
+    let load = |name: &str| {
+        let sd = dir.path().join(name);
+        let t = read_multimap(&sd.join("slam.txt"), None).unwrap();
+        let (g, _) = read_ground_truth(&sd.join("gt.txt"), None, None).unwrap();
+        let f = read_descriptor_file(&sd.join("descriptors/sim-medium.npy")).unwrap();
+        let p = prepare(&t, &g, "gt", &[&f], &AssociationParams::default()).unwrap();
+        (p, f)
+    };
+    let (dbp, dbf) = load("session-1");
+    let (qp, qf) = load("session-2");
+    let adj = AdjacencyParams::default();
+    let (s_mat, gt) = two_sequences(
+        (&dbp.run.gt_poses, &dbf.matrix, &dbp.rows[0]),
+        (&qp.run.gt_poses, &qf.matrix, &qp.rows[0]),
+        &adj,
+        submerge::descriptors::Metric::Cosine,
+    )
+    .unwrap();
+    // the ground truth and similarities, pair by pair
+    for d in (0..s_mat.nrows()).step_by(7) {
+        for q in (0..s_mat.ncols()).step_by(5) {
+            let want = adj.same_place(&dbp.run.gt_poses[d], &qp.run.gt_poses[q]);
+            assert_eq!(gt[[d, q]], want);
+            let a = dbf.matrix.row_f64(dbp.rows[0][d]);
+            let b = qf.matrix.row_f64(qp.rows[0][q]);
+            let cos = 1.0 - submerge::descriptors::Metric::Cosine.distance(&a, &b);
+            assert!((s_mat[[d, q]] - cos).abs() < 1e-9);
+        }
+    }
+    assert!(gt.iter().any(|&g| g), "the sessions share places");
+    let r = evaluate_matrix(
+        &s_mat,
+        &gt,
+        None,
+        Mode::Multi,
+        Thresholds::Exact,
+        &[1, 5, 10],
+        None,
+    )
+    .unwrap();
+    let json = dir.path().join("two.json");
+    let s1 = dir.path().join("session-1");
+    let s2 = dir.path().join("session-2");
+    run_ok(&[
+        "vpr-eval",
+        "--slam",
+        s(&s1.join("slam.txt")),
+        "--gt",
+        s(&s1.join("gt.txt")),
+        "--descriptors",
+        &format!("m={}", s(&s1.join("descriptors/sim-medium.npy"))),
+        "--query-slam",
+        s(&s2.join("slam.txt")),
+        "--query-gt",
+        s(&s2.join("gt.txt")),
+        "--query-descriptors",
+        s(&s2.join("descriptors/sim-medium.npy")),
+        "--json",
+        s(&json),
+    ]);
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(v["auc"].as_f64().unwrap(), r.auc);
+    assert_eq!(v["recall_at_k"]["5"].as_f64(), r.recall_at_k[1].1);
+}
