@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use ndarray::Array2;
 
 use crate::descriptors::{DescriptorMatrix, Metric};
-use crate::distances::{VprDistances, time_distances, vpr_distances};
+use crate::distances::{Screening, VprDistances, time_distances, vpr_distances_with};
 use crate::error::{Error, Result};
 use crate::geometry::Pose;
 use crate::ground_truth::{AdjacencyParams, AssociationParams, associate, gt_adjacency};
@@ -32,6 +32,9 @@ pub struct EvaluateOptions {
     pub adjacency: AdjacencyParams,
     /// The tolerances of the ground-truth association.
     pub association: AssociationParams,
+    /// The precision of the products that screen frame pairs for `S_vpr` (the result is
+    /// the same either way).
+    pub screening: Screening,
 }
 
 impl Default for EvaluateOptions {
@@ -41,6 +44,7 @@ impl Default for EvaluateOptions {
             metric: Metric::Cosine,
             adjacency: AdjacencyParams::default(),
             association: AssociationParams::default(),
+            screening: Screening::default(),
         }
     }
 }
@@ -146,8 +150,15 @@ pub fn evaluate_run(
     let gt_class = components(&a_gt);
     let mut s_vpr = Vec::with_capacity(descriptors.len());
     for d in descriptors {
-        let v = vpr_distances(d.matrix, &d.rows, &submaps, options.metric, progress)
-            .map_err(|e| Error::Invalid(format!("descriptors {}: {e}", d.name)))?;
+        let v = vpr_distances_with(
+            d.matrix,
+            &d.rows,
+            &submaps,
+            options.metric,
+            options.screening,
+            progress,
+        )
+        .map_err(|e| Error::Invalid(format!("descriptors {}: {e}", d.name)))?;
         s_vpr.push((d.name.clone(), v));
     }
     let mut results = Vec::new();

@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand};
 use submerge::descriptors::Metric;
+use submerge::distances::Screening;
 use submerge::input::TimeUnit;
 use submerge::input::ground_truth::GtFormat;
 use submerge::vpr_eval::{Layout, Mode, Thresholds};
@@ -239,6 +240,10 @@ pub struct EvaluateArgs {
     /// Write results.json and one CSV per curve into this folder.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// Precision of the products that screen frame pairs for S_vpr; the result is the
+    /// same either way (for benchmarks).
+    #[arg(long, default_value = "f32", value_name = "f32|f64")]
+    pub screening: Screening,
     /// No progress bars.
     #[arg(long, short)]
     pub quiet: bool,

@@ -72,6 +72,7 @@ pub fn run(a: &EvaluateArgs) -> Result<()> {
             max_gap: a.gt_max_gap,
             max_diff: a.t_max_diff,
         },
+        screening: a.screening,
     };
     let files = RunFiles {
         slam: a.slam.clone(),

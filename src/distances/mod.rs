@@ -5,4 +5,4 @@ pub mod time;
 pub mod vpr;
 
 pub use time::time_distances;
-pub use vpr::{VprDistances, vpr_distances};
+pub use vpr::{Screening, VprDistances, vpr_distances, vpr_distances_with};

@@ -36,9 +36,41 @@ pub struct VprDistances {
 /// cosine metric and its square for the Euclidean one.
 type Candidate = (f64, usize, usize);
 
-/// At most this many candidates per submap pair are refined (the smallest keys, then the
-/// earliest frame pairs); more only occur for many identical descriptors.
-const MAX_CANDIDATES: usize = 16;
+/// The precision of the matrix products that screen the frame pairs. The result is the
+/// same either way (every candidate within the products' rounding bound is measured
+/// exactly); `F32` runs about twice as fast, `F64` has a narrower window and so fewer
+/// candidates to measure.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Screening {
+    /// Single-precision products (the default).
+    #[default]
+    F32,
+    /// Double-precision products.
+    F64,
+}
+
+impl std::str::FromStr for Screening {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "f32" => Ok(Screening::F32),
+            "f64" => Ok(Screening::F64),
+            _ => Err(format!(
+                "unknown screening precision {s:?}: expected f32 or f64"
+            )),
+        }
+    }
+}
+
+impl Screening {
+    /// Machine epsilon of the products.
+    fn epsilon(self) -> f64 {
+        match self {
+            Screening::F32 => f64::from(f32::EPSILON),
+            Screening::F64 => f64::EPSILON,
+        }
+    }
+}
 
 fn order(a: &Candidate, b: &Candidate) -> std::cmp::Ordering {
     a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2))
@@ -70,10 +102,6 @@ impl Window {
             self.items.retain(|x| x.0 <= limit);
         }
         self.items.push(c);
-        if self.items.len() >= 4 * MAX_CANDIDATES {
-            self.items.sort_by(order);
-            self.items.truncate(MAX_CANDIDATES);
-        }
     }
 
     fn merge(&mut self, other: Window, window: f64) {
@@ -86,7 +114,6 @@ impl Window {
         let limit = self.best + window;
         self.items.retain(|x| x.0 <= limit);
         self.items.sort_by(order);
-        self.items.truncate(MAX_CANDIDATES);
         self.items
     }
 }
@@ -96,12 +123,32 @@ impl Window {
 /// The matrix products screen the frame pairs; every pair within the products' rounding
 /// bound of a submap pair's smallest value is then measured exactly with
 /// [`Metric::distance`], and the smallest exact distance (earliest frame pair on ties) is
-/// taken. The result is therefore the minimum of [`Metric::distance`] over all frame pairs.
+/// taken. The result is therefore the minimum of [`Metric::distance`] over all frame pairs,
+/// whatever the [`Screening`] precision (single precision here).
 pub fn vpr_distances(
     descriptors: &DescriptorMatrix,
     rows: &[usize],
     submaps: &Submaps,
     metric: Metric,
+    progress: &dyn Progress,
+) -> Result<VprDistances> {
+    vpr_distances_with(
+        descriptors,
+        rows,
+        submaps,
+        metric,
+        Screening::default(),
+        progress,
+    )
+}
+
+/// [`vpr_distances`] with the precision of the screening products chosen.
+pub fn vpr_distances_with(
+    descriptors: &DescriptorMatrix,
+    rows: &[usize],
+    submaps: &Submaps,
+    metric: Metric,
+    screening: Screening,
     progress: &dyn Progress,
 ) -> Result<VprDistances> {
     let n = submaps.frame_count();
@@ -124,12 +171,14 @@ pub fn vpr_distances(
             rows[frame_at[p]]
         )));
     }
-    // Rounding bound of a key from the products, with a wide safety factor.
+    // Two keys from the products differ from their exact values by at most
+    // (dim + 2) * epsilon * scale together (the rounding of the inputs and of a dot product
+    // of dim terms); the window is four times that.
     let scale = match metric {
         Metric::Cosine => 1.0,
         Metric::Euclidean => 2.0 * norms.iter().fold(0.0f64, |a, &b| a.max(b * b)),
     };
-    let window = 16.0 * (dim as f64 + 4.0) * f64::EPSILON * scale;
+    let window = 4.0 * (dim as f64 + 4.0) * screening.epsilon() * scale;
     let tiles = n.div_ceil(TILE);
     let mut tile_pairs = Vec::new();
     for a in 0..tiles {
@@ -165,7 +214,17 @@ pub fn vpr_distances(
             } else {
                 load(rb.clone())
             };
-            let dots = tile_dots(&buf_a, &buf_b, ma, mb, dim);
+            let dots = match screening {
+                Screening::F64 => tile_dots(&buf_a, &buf_b, ma, mb, dim),
+                Screening::F32 => {
+                    let a32: Vec<f32> = buf_a.iter().map(|&x| x as f32).collect();
+                    let b32: Vec<f32> = buf_b.iter().map(|&x| x as f32).collect();
+                    tile_dots_f32(&a32, &b32, ma, mb, dim)
+                        .into_iter()
+                        .map(f64::from)
+                        .collect()
+                }
+            };
             let (sa0, sa1) = (sub_at[ra.start], sub_at[ra.end - 1]);
             let (sb0, sb1) = (sub_at[rb.start], sub_at[rb.end - 1]);
             let (wa, wb) = (sa1 - sa0 + 1, sb1 - sb0 + 1);
@@ -238,6 +297,32 @@ pub fn vpr_distances(
 /// The rows of tile `t` of `n` rows.
 pub(crate) fn tile_range(t: usize, n: usize) -> std::ops::Range<usize> {
     t * TILE..((t + 1) * TILE).min(n)
+}
+
+/// `A B^T` in single precision (row-major, `ma x mb`) of two row-major tiles.
+fn tile_dots_f32(a: &[f32], b: &[f32], ma: usize, mb: usize, dim: usize) -> Vec<f32> {
+    assert!(a.len() >= ma * dim && b.len() >= mb * dim, "tile buffers");
+    let mut dots = vec![0.0f32; ma * mb];
+    // SAFETY: as in `tile_dots`.
+    unsafe {
+        matrixmultiply::sgemm(
+            ma,
+            dim,
+            mb,
+            1.0,
+            a.as_ptr(),
+            dim as isize,
+            1,
+            b.as_ptr(),
+            1,
+            dim as isize,
+            0.0,
+            dots.as_mut_ptr(),
+            mb as isize,
+            1,
+        );
+    }
+    dots
 }
 
 /// `A B^T` (row-major, `ma x mb`) of two row-major tiles of `dim` columns.

@@ -177,3 +177,65 @@ fn blocked_distances_and_kd_tree_equal_dense_across_tiles() {
         }
     }
 }
+
+#[test]
+fn single_and_double_precision_screening_give_the_same_bits() {
+    use submerge::descriptors::DescriptorMatrix;
+    use submerge::distances::{Screening, vpr_distances_with};
+    // 512-D descriptors in clusters of near-duplicates (differences of 1e-5, far inside the
+    // single-precision window), so that many candidates must be measured exactly
+    let mut rng = StdRng::seed_from_u64(77);
+    let centres: Vec<Vec<f64>> = (0..6)
+        .map(|_| (0..512).map(|_| rng.gen_range(-1.0..1.0)).collect())
+        .collect();
+    let n = 700;
+    let rows: Vec<Vec<f64>> = (0..n)
+        .map(|_| {
+            let c = &centres[rng.gen_range(0..centres.len())];
+            c.iter().map(|x| x + rng.gen_range(-1e-5..1e-5)).collect()
+        })
+        .collect();
+    let times: Vec<f64> = (0..n).map(|k| k as f64).collect();
+    let labels: Vec<i64> = (0..n).map(|k| (k / 37) as i64).collect();
+    let submaps = Submaps::new(&times, &labels);
+    let matrix = DescriptorMatrix::from_rows_f64(&rows).unwrap();
+    let order: Vec<usize> = (0..n).collect();
+    for metric in [Metric::Cosine, Metric::Euclidean] {
+        let a = vpr_distances_with(
+            &matrix,
+            &order,
+            &submaps,
+            metric,
+            Screening::F32,
+            &NoProgress,
+        )
+        .unwrap();
+        let b = vpr_distances_with(
+            &matrix,
+            &order,
+            &submaps,
+            metric,
+            Screening::F64,
+            &NoProgress,
+        )
+        .unwrap();
+        assert_eq!(a.distances, b.distances, "{metric}");
+        assert_eq!(a.pairs, b.pairs, "{metric}");
+        // and both are the minimum of the direct formula over all pairs
+        for i in 0..submaps.len() {
+            for j in i + 1..submaps.len() {
+                let mut best = (f64::INFINITY, 0, 0);
+                for &fa in submaps.frames_of(i) {
+                    for &fb in submaps.frames_of(j) {
+                        let d = metric.distance(&rows[fa], &rows[fb]);
+                        if d < best.0 {
+                            best = (d, fa, fb);
+                        }
+                    }
+                }
+                assert_eq!(a.distances[[i, j]], best.0, "{metric} {i} {j}");
+                assert_eq!(a.pairs[[i, j]], (best.1, best.2), "{metric} {i} {j}");
+            }
+        }
+    }
+}
