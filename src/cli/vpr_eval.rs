@@ -7,6 +7,7 @@ use ndarray::Array2;
 use std::collections::BTreeMap;
 
 use serde::Serialize;
+use submerge::descriptors::Metric;
 use submerge::evaluate::prepare;
 use submerge::ground_truth::{AdjacencyParams, AssociationParams};
 use submerge::input::descriptors::read_descriptor_file;
@@ -16,8 +17,10 @@ use submerge::input::trajectory::read_multimap;
 use submerge::report::figures::{PrLine, pr_figure};
 use submerge::report::{write_atomic, write_atomic_with};
 use submerge::vpr_eval::ground_truth::read_vpr_ground_truth;
-use submerge::vpr_eval::sequence::{SequenceParams, evaluate_sequence, two_sequences};
-use submerge::vpr_eval::{Layout, PrPoint, VprResult, evaluate_matrix, snap};
+use submerge::vpr_eval::sequence::{
+    SequenceParams, evaluate_sequence, similarity_matrix, two_sequences,
+};
+use submerge::vpr_eval::{Layout, PrPoint, VprResult, evaluate_matrix};
 
 use super::args::VprEvalArgs;
 use super::evaluate::parse_named;
@@ -51,38 +54,15 @@ fn read_similarity(path: &PathBuf, layout: Layout, distance: bool) -> Result<Arr
 }
 
 /// Cosine similarities `s[db, query]` of two descriptor files.
-fn descriptor_similarity(db: &PathBuf, queries: &PathBuf) -> Result<Array2<f64>> {
+fn descriptor_similarity(db: &std::path::Path, queries: &std::path::Path) -> Result<Array2<f64>> {
     let d = read_descriptor_file(db)?;
     let q = read_descriptor_file(queries)?;
-    if d.matrix.dim() != q.matrix.dim() {
-        bail!(
-            "{} has {}-D descriptors but {} has {}-D",
-            db.display(),
-            d.matrix.dim(),
-            queries.display(),
-            q.matrix.dim()
-        );
-    }
-    let unit = |m: &submerge::descriptors::DescriptorMatrix, p: &PathBuf| -> Result<Array2<f64>> {
-        let mut a = Array2::zeros((m.rows(), m.dim()));
-        for r in 0..m.rows() {
-            let row = m.row_f64(r);
-            let n = row.iter().map(|x| x * x).sum::<f64>().sqrt();
-            if n == 0.0 {
-                bail!(
-                    "{}: row {r} is all zeros: its cosine similarity is undefined",
-                    p.display()
-                );
-            }
-            for (c, v) in row.iter().enumerate() {
-                a[[r, c]] = v / n;
-            }
-        }
-        Ok(a)
-    };
-    let a = unit(&d.matrix, db)?;
-    let b = unit(&q.matrix, queries)?;
-    Ok(a.dot(&b.t()).mapv(snap))
+    let (dr, qr): (Vec<usize>, Vec<usize>) = (
+        (0..d.matrix.rows()).collect(),
+        (0..q.matrix.rows()).collect(),
+    );
+    similarity_matrix((&d.matrix, &dr), (&q.matrix, &qr), Metric::Cosine)
+        .with_context(|| format!("{} against {}", db.display(), queries.display()))
 }
 
 /// A curve serialised point by point, without a copy.

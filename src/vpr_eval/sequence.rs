@@ -327,6 +327,22 @@ pub fn evaluate_sequence(
         }
         mask
     };
+    // every decision of tile pair (a, b): frames i < j far enough apart, their similarity,
+    // and whether they are a true pair
+    let decisions_of = |a: usize, b: usize, visit: &mut dyn FnMut(usize, usize, f64, bool)| {
+        let (ra, rb, dots) = tile(a, b);
+        let mb = rb.len();
+        let mask = truth_mask(&ra, &rb);
+        for i in ra.clone() {
+            for j in rb.clone() {
+                if j <= i || !far(i, j) {
+                    continue;
+                }
+                let e = (i - ra.start) * mb + (j - rb.start);
+                visit(i, j, similarity(dots[e], i, j), mask[e]);
+            }
+        }
+    };
     // 2. the similarities of the true pairs, from the tiles that hold them
     let mut with_true: Vec<(usize, usize)> = true_of
         .iter()
@@ -376,42 +392,32 @@ pub fn evaluate_sequence(
         .map(|pairs| {
             let mut acc = Acc::new(u.len(), n);
             for &(a, b) in pairs {
-                let (ra, rb, dots) = tile(a, b);
-                let mb = rb.len();
-                let mask = truth_mask(&ra, &rb);
-                for i in ra.clone() {
-                    for j in rb.clone() {
-                        if j <= i || !far(i, j) {
-                            continue;
+                decisions_of(a, b, &mut |i, j, v, truth| {
+                    acc.max = acc.max.max(v);
+                    acc.min = acc.min.min(v);
+                    for (q, d) in [(j, i), (i, j)] {
+                        let c = (v, d);
+                        if acc.best[q].is_none_or(|x| best_order(&c, &x).is_lt()) {
+                            acc.best[q] = Some(c);
                         }
-                        let e = (i - ra.start) * mb + (j - rb.start);
-                        let v = similarity(dots[e], i, j);
-                        acc.max = acc.max.max(v);
-                        acc.min = acc.min.min(v);
-                        for (q, d) in [(j, i), (i, j)] {
-                            let c = (v, d);
-                            if acc.best[q].is_none_or(|x| best_order(&c, &x).is_lt()) {
-                                acc.best[q] = Some(c);
-                            }
-                            if has_true[q] {
-                                push_top(&mut acc.top[q], c, kmax);
-                            }
-                        }
-                        if mask[e] {
-                            continue;
-                        }
-                        acc.negatives += 1;
-                        if at.is_some_and(|t| v >= t) {
-                            acc.neg_at += 1;
-                        }
-                        let (ge, gt) = index.ranks(&u, v);
-                        acc.ge[ge] += 1;
-                        acc.gt[gt] += 1;
-                        if ge == gt {
-                            acc.min_above[ge] = acc.min_above[ge].min(v);
+                        if has_true[q] {
+                            push_top(&mut acc.top[q], c, kmax);
                         }
                     }
-                }
+                    if truth {
+                        return;
+                    }
+                    acc.negatives += 1;
+                    if at.is_some_and(|t| v >= t) {
+                        acc.neg_at += 1;
+                    }
+                    let (ge, gt) = index.ranks(&u, v);
+                    acc.ge[ge] += 1;
+                    acc.gt[gt] += 1;
+                    if ge == gt {
+                        acc.min_above[ge] = acc.min_above[ge].min(v);
+                    }
+                });
                 progress.advance(1);
             }
             acc
@@ -487,19 +493,11 @@ pub fn evaluate_sequence(
                         .map(|pairs| {
                             let mut h = vec![0u64; ts.len() + 1];
                             for &(a, b) in pairs {
-                                let (ra, rb, dots) = tile(a, b);
-                                let mb = rb.len();
-                                let mask = truth_mask(&ra, &rb);
-                                for i in ra.clone() {
-                                    for j in rb.clone() {
-                                        let e = (i - ra.start) * mb + (j - rb.start);
-                                        if j <= i || !far(i, j) || mask[e] {
-                                            continue;
-                                        }
-                                        let v = similarity(dots[e], i, j);
+                                decisions_of(a, b, &mut |_, _, v, truth| {
+                                    if !truth {
                                         h[ts.partition_point(|&t| t > v)] += 1;
                                     }
-                                }
+                                });
                             }
                             h
                         })
@@ -533,19 +531,14 @@ pub fn evaluate_sequence(
     })
 }
 
-/// Two sequences, database and queries, from descriptors and ground-truth poses: the dense
-/// similarity matrix `s[db, query]` (cosine similarity, or minus the Euclidean distance,
-/// rounded by [`snap`]) and the ground truth (positions closer than `eps_dist`,
-/// orientations closer than `eps_rot`), for [`super::evaluate_matrix`]. The matrix has
-/// `n_db x n_query` entries.
-pub fn two_sequences(
-    db: (&[Pose], &DescriptorMatrix, &[usize]),
-    queries: (&[Pose], &DescriptorMatrix, &[usize]),
-    adjacency: &AdjacencyParams,
+/// The dense similarity matrix `s[db, query]` of two sets of descriptor rows: the cosine
+/// similarity, or minus the Euclidean distance, rounded by [`snap`].
+pub fn similarity_matrix(
+    db: (&DescriptorMatrix, &[usize]),
+    queries: (&DescriptorMatrix, &[usize]),
     metric: Metric,
-) -> Result<(ndarray::Array2<f64>, ndarray::Array2<bool>)> {
-    let (dp, dm, dr) = db;
-    let (qp, qm, qr) = queries;
+) -> Result<ndarray::Array2<f64>> {
+    let ((dm, dr), (qm, qr)) = (db, queries);
     if dm.dim() != qm.dim() {
         return Err(Error::Invalid(format!(
             "the database descriptors have {} dimensions, the queries {}",
@@ -573,7 +566,7 @@ pub fn two_sequences(
     let a = gather(dm, dr)?;
     let b = gather(qm, qr)?;
     let dots = a.dot(&b.t());
-    let s = match metric {
+    Ok(match metric {
         Metric::Cosine => dots.mapv(snap),
         Metric::Euclidean => {
             let na: Vec<f64> = a.rows().into_iter().map(|r| r.dot(&r)).collect();
@@ -582,7 +575,23 @@ pub fn two_sequences(
                 snap(-(na[i] + nb[j] - 2.0 * dots[[i, j]]).max(0.0).sqrt())
             })
         }
-    };
+    })
+}
+
+/// Two sequences, database and queries, from descriptors and ground-truth poses: the dense
+/// similarity matrix `s[db, query]` (cosine similarity, or minus the Euclidean distance,
+/// rounded by [`snap`]) and the ground truth (positions closer than `eps_dist`,
+/// orientations closer than `eps_rot`), for [`super::evaluate_matrix`]. The matrix has
+/// `n_db x n_query` entries.
+pub fn two_sequences(
+    db: (&[Pose], &DescriptorMatrix, &[usize]),
+    queries: (&[Pose], &DescriptorMatrix, &[usize]),
+    adjacency: &AdjacencyParams,
+    metric: Metric,
+) -> Result<(ndarray::Array2<f64>, ndarray::Array2<bool>)> {
+    let (dp, dm, dr) = db;
+    let (qp, qm, qr) = queries;
+    let s = similarity_matrix((dm, dr), (qm, qr), metric)?;
     let mut gt = ndarray::Array2::from_elem((dp.len(), qp.len()), false);
     if !dp.is_empty() {
         let points: Vec<[f64; 3]> = dp
