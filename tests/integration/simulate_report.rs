@@ -83,14 +83,7 @@ fn simulation_is_deterministic_and_seeded() {
 fn method_quality_orders_the_vpr_rule() {
     // the strong method must beat the weak one on average over sessions
     let dir = tempfile::tempdir().unwrap();
-    let sessions = simulate_campus(&SimulationConfig {
-        sessions: 3,
-        seed: 4,
-        fps: 1.0,
-        minutes: (30.0, 40.0),
-        ..SimulationConfig::default()
-    });
-    write_dataset(dir.path(), &sessions).unwrap();
+    crate::util::simulated(dir.path(), 3, 4, 1.0, (30.0, 40.0));
     let experiments = read_experiments(&dir.path().join("experiments.toml")).unwrap();
     let (mut strong, mut weak) = (0.0, 0.0);
     for d in &experiments.datasets {

@@ -77,3 +77,17 @@ pub fn stderr(out: &Output) -> String {
 pub fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }
+
+/// Simulates campus sessions and writes them (with `experiments.toml`) into `dir`.
+pub fn simulated(dir: &Path, sessions: usize, seed: u64, fps: f64, minutes: (f64, f64)) {
+    use submerge::simulate::write::write_dataset;
+    use submerge::simulate::{SimulationConfig, simulate_campus};
+    let sessions = simulate_campus(&SimulationConfig {
+        sessions,
+        seed,
+        fps,
+        minutes,
+        ..SimulationConfig::default()
+    });
+    write_dataset(dir, &sessions).unwrap();
+}

@@ -833,17 +833,8 @@ mod sequence {
 
 #[test]
 fn one_sequence_against_itself_through_the_command_line() {
-    use submerge::simulate::write::write_dataset;
-    use submerge::simulate::{SimulationConfig, simulate_campus};
     let dir = tempfile::tempdir().unwrap();
-    let sessions = simulate_campus(&SimulationConfig {
-        sessions: 1,
-        seed: 2,
-        fps: 1.0,
-        minutes: (70.0, 70.0),
-        ..SimulationConfig::default()
-    });
-    write_dataset(dir.path(), &sessions).unwrap();
+    crate::util::simulated(dir.path(), 1, 2, 1.0, (70.0, 70.0));
     let sd = dir.path().join("session-1");
     let json = dir.path().join("seq.json");
     let png = dir.path().join("seq.svg");
@@ -904,18 +895,9 @@ fn two_sequences_database_and_queries() {
     use submerge::input::descriptors::read_descriptor_file;
     use submerge::input::ground_truth::read_ground_truth;
     use submerge::input::trajectory::read_multimap;
-    use submerge::simulate::write::write_dataset;
-    use submerge::simulate::{SimulationConfig, simulate_campus};
     use submerge::vpr_eval::sequence::two_sequences;
     let dir = tempfile::tempdir().unwrap();
-    let sessions = simulate_campus(&SimulationConfig {
-        sessions: 2,
-        seed: 6,
-        fps: 0.25,
-        minutes: (80.0, 80.0),
-        ..SimulationConfig::default()
-    });
-    write_dataset(dir.path(), &sessions).unwrap();
+    crate::util::simulated(dir.path(), 2, 6, 0.25, (80.0, 80.0));
     let load = |name: &str| {
         let sd = dir.path().join(name);
         let t = read_multimap(&sd.join("slam.txt"), None).unwrap();
