@@ -15,7 +15,7 @@ use crate::input::descriptors::{DescriptorFile, read_descriptor_file, rows_for_f
 use crate::input::frame_times::{read_frame_times, tracked_fraction};
 use crate::input::ground_truth::{GroundTruth, GtFormat, read_ground_truth};
 use crate::input::trajectory::{MultimapTrajectory, read_multimap};
-use crate::progress::Progress;
+use crate::progress::{Progress, timed};
 use crate::rules::{DEFAULT_RULES, Rule};
 use crate::submaps::Submaps;
 use crate::sweep::curve::Edge;
@@ -145,22 +145,27 @@ pub fn evaluate_run(
             "the rules vpr and comb need descriptors: give --descriptors NAME=PATH".into(),
         ));
     }
-    let s_time = time_distances(&submaps);
-    let a_gt = gt_adjacency(&run.gt_poses, &submaps, &options.adjacency);
+    let s_time = timed(progress, "S_time", || time_distances(&submaps));
+    let a_gt = timed(progress, "ground-truth adjacency", || {
+        gt_adjacency(&run.gt_poses, &submaps, &options.adjacency)
+    });
     let gt_class = components(&a_gt);
     let mut s_vpr = Vec::with_capacity(descriptors.len());
     for d in descriptors {
-        let v = vpr_distances_with(
-            d.matrix,
-            &d.rows,
-            &submaps,
-            options.metric,
-            options.screening,
-            progress,
-        )
+        let v = timed(progress, &format!("S_vpr {}", d.name), || {
+            vpr_distances_with(
+                d.matrix,
+                &d.rows,
+                &submaps,
+                options.metric,
+                options.screening,
+                progress,
+            )
+        })
         .map_err(|e| Error::Invalid(format!("descriptors {}: {e}", d.name)))?;
         s_vpr.push((d.name.clone(), v));
     }
+    let sweep_start = std::time::Instant::now();
     let mut results = Vec::new();
     for rule in &options.rules {
         let runs: Vec<(Option<String>, Option<&Array2<f64>>)> = if rule.uses_descriptors() {
@@ -182,6 +187,7 @@ pub fn evaluate_run(
             });
         }
     }
+    progress.timed("rules and sweep", sweep_start.elapsed().as_secs_f64());
     Ok(Evaluation {
         submaps,
         s_time,
@@ -303,8 +309,12 @@ pub fn evaluate_files(
             )));
         }
     }
-    let trajectory = read_multimap(&files.slam, files.slam_time_unit)?;
-    let (gt, _) = read_ground_truth(&files.gt, files.gt_format, files.gt_times.as_deref())?;
+    let trajectory = timed(progress, "read trajectory", || {
+        read_multimap(&files.slam, files.slam_time_unit)
+    })?;
+    let (gt, _) = timed(progress, "read ground truth", || {
+        read_ground_truth(&files.gt, files.gt_format, files.gt_times.as_deref())
+    })?;
     if gt.skipped_rows > 0 {
         warnings.push(format!(
             "{}: {} rows without a pose (NaN) were skipped",
@@ -319,19 +329,23 @@ pub fn evaluate_files(
             gt.duplicate_rows.len()
         ));
     }
-    let descriptor_files = files
-        .descriptors
-        .iter()
-        .map(|(_, p)| read_descriptor_file(p))
-        .collect::<Result<Vec<_>>>()?;
+    let descriptor_files = timed(progress, "read descriptors", || {
+        files
+            .descriptors
+            .iter()
+            .map(|(_, p)| read_descriptor_file(p))
+            .collect::<Result<Vec<_>>>()
+    })?;
     let refs: Vec<&DescriptorFile> = descriptor_files.iter().collect();
-    let prepared = prepare(
-        &trajectory,
-        &gt,
-        &files.gt.display().to_string(),
-        &refs,
-        &options.association,
-    )?;
+    let prepared = timed(progress, "associate ground truth", || {
+        prepare(
+            &trajectory,
+            &gt,
+            &files.gt.display().to_string(),
+            &refs,
+            &options.association,
+        )
+    })?;
     if prepared.frames_without_gt > 0 {
         warnings.push(format!(
             "{} of {} frames have no ground truth within {} s and are left out",

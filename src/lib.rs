@@ -15,7 +15,9 @@
 //! - [`sweep`]: reachability by union-find, weighted coverage and precision, the curve, AUC;
 //! - [`evaluate`]: the whole pipeline for a run and a set of descriptors;
 //! - [`report`]: JSON, CSV and text outputs, written atomically.
+//! - [`bench`]: generated inputs of any size and the timings of a run, for `submerge bench`.
 
+pub mod bench;
 pub mod descriptors;
 pub mod distances;
 pub mod error;

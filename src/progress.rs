@@ -9,6 +9,16 @@ pub trait Progress: Sync {
     fn advance(&self, _n: u64) {}
     /// The stage is over.
     fn finish(&self) {}
+    /// A step of the pipeline named `name` took `seconds` (for `--timings`).
+    fn timed(&self, _name: &str, _seconds: f64) {}
+}
+
+/// Runs `f` and reports its wall-clock time as step `name` to `progress`.
+pub fn timed<T>(progress: &dyn Progress, name: &str, f: impl FnOnce() -> T) -> T {
+    let start = std::time::Instant::now();
+    let out = f();
+    progress.timed(name, start.elapsed().as_secs_f64());
+    out
 }
 
 /// Progress that is not shown.

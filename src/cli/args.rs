@@ -34,6 +34,49 @@ pub enum Command {
     Demo(DemoArgs),
     /// Frame-level precision-recall of VPR methods (the VPR tutorial's metrics).
     VprEval(VprEvalArgs),
+    /// Time evaluate on generated inputs of any size (and the NumPy baseline with --numpy).
+    Bench(BenchArgs),
+}
+
+/// `submerge bench`.
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Frame counts to run, comma-separated (a scaling table).
+    #[arg(long, default_value = "25000", value_name = "N,N,...")]
+    pub frames: String,
+    /// Descriptor dimensions.
+    #[arg(long, default_value_t = 4096, value_name = "D")]
+    pub dim: usize,
+    /// Submaps.
+    #[arg(long, default_value_t = 200, value_name = "M")]
+    pub submaps: usize,
+    /// Write the descriptors as float16 (memory-mapped and converted per tile).
+    #[arg(long)]
+    pub half: bool,
+    /// Also run the NumPy/SciPy baseline on the same files.
+    #[arg(long)]
+    pub numpy: bool,
+    /// The baseline script.
+    #[arg(long, default_value = "bench/numpy_baseline.py", value_name = "PATH")]
+    pub numpy_script: PathBuf,
+    /// The Python interpreter for the baseline.
+    #[arg(long, default_value = "python3", value_name = "PATH")]
+    pub python: PathBuf,
+    /// Skip the baseline above this many frames (its dense N x N matrices need 8 N^2 bytes).
+    #[arg(long, default_value_t = 25000, value_name = "N")]
+    pub numpy_max_frames: usize,
+    /// Keep the generated inputs in this folder (default: a temporary folder, removed).
+    #[arg(long, value_name = "DIR")]
+    pub dir: Option<PathBuf>,
+    /// Seconds spent measuring each GEMM ceiling.
+    #[arg(long, default_value_t = 3.0, value_name = "S")]
+    pub ceiling_seconds: f64,
+    /// Seed of the generated inputs.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// No progress bars.
+    #[arg(long, short)]
+    pub quiet: bool,
 }
 
 /// `submerge vpr-eval`.
@@ -244,6 +287,9 @@ pub struct EvaluateArgs {
     /// same either way (for benchmarks).
     #[arg(long, default_value = "f32", value_name = "f32|f64")]
     pub screening: Screening,
+    /// Write the seconds of every step and the peak memory as JSON to this file.
+    #[arg(long, value_name = "PATH")]
+    pub timings: Option<PathBuf>,
     /// No progress bars.
     #[arg(long, short)]
     pub quiet: bool,

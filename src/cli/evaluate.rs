@@ -3,6 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
+use submerge::bench::{Timings, peak_memory_bytes};
 use submerge::evaluate::{EvaluateOptions, RunFiles, evaluate_files};
 use submerge::ground_truth::{AdjacencyParams, AssociationParams};
 use submerge::report::csv::{curve_csv, curve_file_name};
@@ -13,6 +14,7 @@ use submerge::rules::{DEFAULT_RULES, Rule};
 
 use super::args::EvaluateArgs;
 use super::progress::Bar;
+use submerge::progress::Progress;
 
 /// Splits `NAME=PATH` (a bare path is named by its file stem).
 pub fn parse_named(spec: &str) -> Result<(String, PathBuf)> {
@@ -83,8 +85,10 @@ pub fn run(a: &EvaluateArgs) -> Result<()> {
         descriptors: named,
         frame_times: a.frame_times.clone(),
     };
+    let started = std::time::Instant::now();
     let bar = Bar::new(a.quiet);
     let result = evaluate_files(&files, &options, &bar)?;
+    let writing = std::time::Instant::now();
     for w in &result.warnings {
         eprintln!("warning: {w}");
     }
@@ -113,6 +117,17 @@ pub fn run(a: &EvaluateArgs) -> Result<()> {
         tracked_fraction: tracked,
     };
     print!("{}", auc_table(evaluation, &summary));
+    if let Some(path) = &a.timings {
+        bar.timed("write outputs", writing.elapsed().as_secs_f64());
+        let timings = Timings {
+            stages: bar.stage_times(),
+            total_seconds: started.elapsed().as_secs_f64(),
+            peak_memory_bytes: peak_memory_bytes(),
+            threads: rayon::current_num_threads(),
+        };
+        let text = serde_json::to_string_pretty(&timings).context("timings")?;
+        write_atomic(path, text.as_bytes())?;
+    }
     Ok(())
 }
 

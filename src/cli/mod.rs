@@ -1,6 +1,7 @@
 //! The command line: parse the flags, run the command, print one clear line on error.
 
 mod args;
+mod bench;
 mod evaluate;
 mod progress;
 mod report;
@@ -26,6 +27,7 @@ pub fn main() -> std::process::ExitCode {
         Command::Report(a) => report::run(a),
         Command::Demo(a) => report::demo(a),
         Command::VprEval(a) => vpr_eval::run(a),
+        Command::Bench(a) => bench::run(a, cli.threads),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

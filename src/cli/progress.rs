@@ -4,12 +4,14 @@ use std::io::IsTerminal;
 use std::sync::Mutex;
 
 use indicatif::{ProgressBar, ProgressStyle};
+use submerge::bench::StageTime;
 use submerge::progress::Progress;
 
 /// An indicatif bar per stage; silent when stderr is not a terminal or when quiet.
 pub struct Bar {
     enabled: bool,
     bar: Mutex<Option<ProgressBar>>,
+    times: Mutex<Vec<StageTime>>,
 }
 
 impl Bar {
@@ -18,7 +20,13 @@ impl Bar {
         Bar {
             enabled: !quiet && std::io::stderr().is_terminal(),
             bar: Mutex::new(None),
+            times: Mutex::new(Vec::new()),
         }
+    }
+
+    /// The steps reported so far, in order.
+    pub fn stage_times(&self) -> Vec<StageTime> {
+        self.times.lock().expect("progress lock").clone()
     }
 }
 
@@ -41,6 +49,13 @@ impl Progress for Bar {
         if let Some(b) = self.bar.lock().expect("progress lock").as_ref() {
             b.inc(n);
         }
+    }
+
+    fn timed(&self, name: &str, seconds: f64) {
+        self.times.lock().expect("progress lock").push(StageTime {
+            stage: name.to_string(),
+            seconds,
+        });
     }
 
     fn finish(&self) {

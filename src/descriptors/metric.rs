@@ -21,24 +21,14 @@ impl Metric {
     pub fn distance(self, a: &[f64], b: &[f64]) -> f64 {
         match self {
             Metric::Cosine => {
-                let na: f64 = a.iter().map(|x| x * x).sum::<f64>().sqrt();
-                let nb: f64 = b.iter().map(|x| x * x).sum::<f64>().sqrt();
-                let sq: f64 = a
-                    .iter()
-                    .zip(b)
-                    .map(|(x, y)| {
-                        let d = x / na - y / nb;
-                        d * d
-                    })
-                    .sum();
-                0.5 * sq
+                let ia = 1.0 / sum_of(a, a, |x, _| x * x).sqrt();
+                let ib = 1.0 / sum_of(b, b, |x, _| x * x).sqrt();
+                0.5 * sum_of(a, b, |x, y| {
+                    let d = x * ia - y * ib;
+                    d * d
+                })
             }
-            Metric::Euclidean => a
-                .iter()
-                .zip(b)
-                .map(|(x, y)| (x - y) * (x - y))
-                .sum::<f64>()
-                .sqrt(),
+            Metric::Euclidean => sum_of(a, b, |x, y| (x - y) * (x - y)).sqrt(),
         }
     }
 
@@ -68,6 +58,24 @@ impl FromStr for Metric {
             )),
         }
     }
+}
+
+/// The sum of `f(a[k], b[k])` over `k` in a fixed order: four running sums (term `k` goes
+/// to sum `k % 4`), added as `(s0 + s1) + (s2 + s3)`. Deterministic, and several times as
+/// fast as one running sum because the additions do not wait for each other.
+fn sum_of(a: &[f64], b: &[f64], f: impl Fn(f64, f64) -> f64) -> f64 {
+    let mut s = [0.0f64; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for k in 0..4 {
+            s[k] += f(x[k], y[k]);
+        }
+    }
+    for (k, (&x, &y)) in ra.iter().zip(rb).enumerate() {
+        s[k] += f(x, y);
+    }
+    (s[0] + s[1]) + (s[2] + s[3])
 }
 
 #[cfg(test)]

@@ -1,23 +1,129 @@
 //! Holistic descriptors: one vector per frame for each VPR method, stored in the precision
-//! they were given in, and read out row by row in `f64` for the distance kernels.
+//! they were given in (in memory, or memory-mapped from the `.npy` file), and read out row
+//! by row for the distance kernels.
 
 pub mod metric;
 
 pub use metric::Metric;
 
+use std::ops::Deref;
+use std::sync::Arc;
+
 use half::f16;
+use rayon::prelude::*;
 
 use crate::error::{Error, Result};
+
+/// An element type a descriptor file may hold (float16, float32, float64).
+pub trait Element: Copy + Send + Sync + 'static + sealed::Sealed {
+    /// The value as `f64` (exact).
+    fn to_f64(self) -> f64;
+    /// Whether the value is finite.
+    fn finite(self) -> bool;
+}
+
+mod sealed {
+    pub trait Sealed {}
+    impl Sealed for half::f16 {}
+    impl Sealed for f32 {}
+    impl Sealed for f64 {}
+}
+
+impl Element for f16 {
+    fn to_f64(self) -> f64 {
+        f16::to_f64(self)
+    }
+    fn finite(self) -> bool {
+        self.is_finite()
+    }
+}
+
+impl Element for f32 {
+    fn to_f64(self) -> f64 {
+        f64::from(self)
+    }
+    fn finite(self) -> bool {
+        self.is_finite()
+    }
+}
+
+impl Element for f64 {
+    fn to_f64(self) -> f64 {
+        self
+    }
+    fn finite(self) -> bool {
+        self.is_finite()
+    }
+}
+
+/// The elements of a matrix: owned, or a read-only memory map of the file that holds them
+/// (pages are read from disk as the kernels touch them, and can be dropped again by the
+/// operating system, so a descriptor file larger than memory still works).
+#[derive(Debug, Clone)]
+pub enum Elements<T> {
+    /// In memory.
+    Owned(Vec<T>),
+    /// `len` elements at byte `offset` of a mapped file.
+    Mapped {
+        /// The mapped file.
+        map: Arc<memmap2::Mmap>,
+        /// Byte offset of the first element (a multiple of the element size).
+        offset: usize,
+        /// Number of elements.
+        len: usize,
+        /// The element type.
+        element: std::marker::PhantomData<T>,
+    },
+}
+
+impl<T: Element> Elements<T> {
+    /// `len` little-endian elements at byte `offset` of `map`; `None` when they are not
+    /// aligned, run past the end of the map, or the machine is big-endian.
+    pub fn mapped(map: Arc<memmap2::Mmap>, offset: usize, len: usize) -> Option<Self> {
+        let size = std::mem::size_of::<T>();
+        let end = len.checked_mul(size)?.checked_add(offset)?;
+        let aligned = (map.as_ptr() as usize + offset).is_multiple_of(std::mem::align_of::<T>());
+        (cfg!(target_endian = "little") && aligned && end <= map.len()).then_some(
+            Elements::Mapped {
+                map,
+                offset,
+                len,
+                element: std::marker::PhantomData,
+            },
+        )
+    }
+}
+
+impl<T: Element> From<Vec<T>> for Elements<T> {
+    fn from(v: Vec<T>) -> Self {
+        Elements::Owned(v)
+    }
+}
+
+impl<T: Element> Deref for Elements<T> {
+    type Target = [T];
+    fn deref(&self) -> &[T] {
+        match self {
+            Elements::Owned(v) => v,
+            // SAFETY: `Elements::mapped` checked that the range lies inside the map and is
+            // aligned for `T`; f16/f32/f64 accept every bit pattern, and the machine is
+            // little-endian as the file is. The map is read-only and lives as long as `self`.
+            Elements::Mapped {
+                map, offset, len, ..
+            } => unsafe { std::slice::from_raw_parts(map.as_ptr().add(*offset).cast::<T>(), *len) },
+        }
+    }
+}
 
 /// The element storage of a descriptor matrix, row-major.
 #[derive(Debug, Clone)]
 pub enum Storage {
     /// Half precision, as written by `numpy.float16`.
-    F16(Vec<f16>),
+    F16(Elements<f16>),
     /// Single precision.
-    F32(Vec<f32>),
+    F32(Elements<f32>),
     /// Double precision.
-    F64(Vec<f64>),
+    F64(Elements<f64>),
 }
 
 /// An `rows x dim` matrix of descriptors, one row per image.
@@ -52,8 +158,8 @@ impl DescriptorMatrix {
                 "descriptor rows have different lengths".into(),
             ));
         }
-        let data = rows.iter().flatten().copied().collect();
-        DescriptorMatrix::new(rows.len(), dim, Storage::F64(data))
+        let data: Vec<f64> = rows.iter().flatten().copied().collect();
+        DescriptorMatrix::new(rows.len(), dim, Storage::F64(data.into()))
     }
 
     /// Number of rows (images).
@@ -93,6 +199,23 @@ impl DescriptorMatrix {
         }
     }
 
+    /// Writes row `r` times `scale` into `out` (length `dim`) in single precision: each
+    /// value is converted to `f64`, scaled, and rounded once to `f32`.
+    pub fn row_into_f32(&self, r: usize, scale: f64, out: &mut [f32]) {
+        let range = r * self.dim..(r + 1) * self.dim;
+        fn convert<T: Element>(v: &[T], scale: f64, out: &mut [f32]) {
+            for (o, x) in out.iter_mut().zip(v) {
+                *o = (x.to_f64() * scale) as f32;
+            }
+        }
+        match &self.storage {
+            Storage::F16(v) => convert(&v[range], scale, out),
+            Storage::F32(v) if scale == 1.0 => out.copy_from_slice(&v[range]),
+            Storage::F32(v) => convert(&v[range], scale, out),
+            Storage::F64(v) => convert(&v[range], scale, out),
+        }
+    }
+
     /// Row `r` as a new `f64` vector.
     pub fn row_f64(&self, r: usize) -> Vec<f64> {
         let mut out = vec![0.0; self.dim];
@@ -100,24 +223,60 @@ impl DescriptorMatrix {
         out
     }
 
+    /// The storage of the elements.
+    pub fn storage(&self) -> &Storage {
+        &self.storage
+    }
+
+    /// Whether the elements are memory-mapped from their file rather than held in memory.
+    pub fn is_mapped(&self) -> bool {
+        matches!(
+            self.storage,
+            Storage::F16(Elements::Mapped { .. })
+                | Storage::F32(Elements::Mapped { .. })
+                | Storage::F64(Elements::Mapped { .. })
+        )
+    }
+
     /// The first non-finite value, as (row, column), if any.
     pub fn first_non_finite(&self) -> Option<(usize, usize)> {
+        fn first<T: Element>(v: &[T]) -> Option<usize> {
+            // Chunks in parallel; the first chunk with a bad value gives the first position.
+            const CHUNK: usize = 1 << 20;
+            v.par_chunks(CHUNK)
+                .enumerate()
+                .find_first(|(_, c)| c.iter().any(|x| !x.finite()))
+                .and_then(|(k, c)| Some(k * CHUNK + c.iter().position(|x| !x.finite())?))
+        }
         let pos = match &self.storage {
-            Storage::F16(v) => v.iter().position(|x| !x.is_finite()),
-            Storage::F32(v) => v.iter().position(|x| !x.is_finite()),
-            Storage::F64(v) => v.iter().position(|x| !x.is_finite()),
+            Storage::F16(v) => first(v),
+            Storage::F32(v) => first(v),
+            Storage::F64(v) => first(v),
         }?;
         Some((pos / self.dim.max(1), pos % self.dim.max(1)))
     }
 
     /// The Euclidean norm of every row, in `f64`.
     pub fn row_norms(&self) -> Vec<f64> {
-        let mut buf = vec![0.0; self.dim];
-        (0..self.rows)
-            .map(|r| {
-                self.row_into(r, &mut buf);
-                buf.iter().map(|x| x * x).sum::<f64>().sqrt()
-            })
-            .collect()
+        fn norms<T: Element>(v: &[T], rows: usize, dim: usize) -> Vec<f64> {
+            (0..rows)
+                .into_par_iter()
+                .map(|r| {
+                    v[r * dim..(r + 1) * dim]
+                        .iter()
+                        .map(|x| {
+                            let x = x.to_f64();
+                            x * x
+                        })
+                        .sum::<f64>()
+                        .sqrt()
+                })
+                .collect()
+        }
+        match &self.storage {
+            Storage::F16(v) => norms(v, self.rows, self.dim),
+            Storage::F32(v) => norms(v, self.rows, self.dim),
+            Storage::F64(v) => norms(v, self.rows, self.dim),
+        }
     }
 }

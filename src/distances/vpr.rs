@@ -13,6 +13,7 @@
 use ndarray::Array2;
 use rayon::prelude::*;
 
+use super::kernel::{tile_dots, tile_products_f32};
 use crate::descriptors::{DescriptorMatrix, Metric};
 use crate::error::{Error, Result};
 use crate::progress::Progress;
@@ -180,85 +181,115 @@ pub fn vpr_distances_with(
     };
     let window = 4.0 * (dim as f64 + 4.0) * screening.epsilon() * scale;
     let tiles = n.div_ceil(TILE);
-    let mut tile_pairs = Vec::new();
-    for a in 0..tiles {
-        for b in a..tiles {
-            let (ra, rb) = (tile_range(a, n), tile_range(b, n));
-            // Only pairs with sub(row) < sub(col) count; skip tiles that hold none.
-            if sub_at[ra.start] < sub_at[rb.end - 1] {
-                tile_pairs.push((a, b));
-            }
-        }
-    }
-    progress.start("S_vpr", tile_pairs.len() as u64);
-    let load = |range: std::ops::Range<usize>| -> Vec<f64> {
-        let mut buf = vec![0.0; range.len() * dim];
-        for (k, p) in range.enumerate() {
-            let out = &mut buf[k * dim..(k + 1) * dim];
-            descriptors.row_into(rows[frame_at[p]], out);
-            if metric == Metric::Cosine {
-                let inv = 1.0 / norms[p];
-                out.iter_mut().for_each(|x| *x *= inv);
-            }
-        }
-        buf
+    // Only pairs with sub(row) < sub(col) count; tile pairs that hold none are skipped.
+    let useful = |a: usize, b: usize| {
+        let (ra, rb) = (tile_range(a, n), tile_range(b, n));
+        sub_at[ra.start] < sub_at[rb.end - 1]
     };
-    let partials: Vec<Vec<(usize, usize, Window)>> = tile_pairs
+    let tile_pairs = (0..tiles)
+        .map(|a| (a..tiles).filter(|&b| useful(a, b)).count() as u64)
+        .sum();
+    // A task is a band of row tiles against a run of column tiles: each row tile is loaded
+    // once per task, each column tile once per band. Many tasks of similar size keep the
+    // threads busy to the end.
+    let band = (BAND_BYTES / (TILE * dim * 4)).clamp(1, 8);
+    let tasks: Vec<(std::ops::Range<usize>, std::ops::Range<usize>)> = (0..tiles)
+        .step_by(band)
+        .flat_map(|t| {
+            let rows = t..(t + band).min(tiles);
+            (t..tiles)
+                .step_by(COLUMN_TILES)
+                .map(move |c| (rows.clone(), c..(c + COLUMN_TILES).min(tiles)))
+        })
+        .collect();
+    let ctx = Reduction {
+        sub_at: &sub_at,
+        frame_at,
+        norms: &norms,
+        metric,
+        window,
+    };
+    let scale_of = |p: usize| match metric {
+        Metric::Cosine => 1.0 / norms[p],
+        Metric::Euclidean => 1.0,
+    };
+    progress.start("S_vpr", tile_pairs);
+    let partials: Vec<Vec<(usize, usize, Window)>> = tasks
         .par_iter()
-        .map(|&(a, b)| {
-            let (ra, rb) = (tile_range(a, n), tile_range(b, n));
-            let (ma, mb) = (ra.len(), rb.len());
-            let buf_a = load(ra.clone());
-            let buf_b = if a == b {
-                buf_a.clone()
-            } else {
-                load(rb.clone())
-            };
-            let dots = match screening {
-                Screening::F64 => tile_dots(&buf_a, &buf_b, ma, mb, dim),
+        .map(|(band, columns)| {
+            let mut found = Vec::new();
+            match screening {
                 Screening::F32 => {
-                    let a32: Vec<f32> = buf_a.iter().map(|&x| x as f32).collect();
-                    let b32: Vec<f32> = buf_b.iter().map(|&x| x as f32).collect();
-                    tile_dots_f32(&a32, &b32, ma, mb, dim)
-                        .into_iter()
-                        .map(f64::from)
-                        .collect()
-                }
-            };
-            let (sa0, sa1) = (sub_at[ra.start], sub_at[ra.end - 1]);
-            let (sb0, sb1) = (sub_at[rb.start], sub_at[rb.end - 1]);
-            let (wa, wb) = (sa1 - sa0 + 1, sb1 - sb0 + 1);
-            let mut local: Vec<Window> = vec![Window::new(); wa * wb];
-            for r in 0..ma {
-                let pr = ra.start + r;
-                let si = sub_at[pr];
-                for c in 0..mb {
-                    let pc = rb.start + c;
-                    let sj = sub_at[pc];
-                    if si >= sj {
-                        continue;
-                    }
-                    let dot = dots[r * mb + c];
-                    let key = match metric {
-                        Metric::Cosine => 1.0 - dot,
-                        Metric::Euclidean => {
-                            norms[pr] * norms[pr] + norms[pc] * norms[pc] - 2.0 * dot
+                    let load = |range: std::ops::Range<usize>, buf: &mut Vec<f32>| {
+                        buf.clear();
+                        buf.resize(range.len() * dim, 0.0);
+                        for (k, p) in range.enumerate() {
+                            let out = &mut buf[k * dim..(k + 1) * dim];
+                            descriptors.row_into_f32(rows[frame_at[p]], scale_of(p), out);
                         }
                     };
-                    local[(si - sa0) * wb + (sj - sb0)]
-                        .push((key, frame_at[pr], frame_at[pc]), window);
+                    let left: Vec<Vec<f32>> = band
+                        .clone()
+                        .map(|a| {
+                            let mut buf = Vec::new();
+                            load(tile_range(a, n), &mut buf);
+                            buf
+                        })
+                        .collect();
+                    let (mut right, mut out) = (Vec::new(), Vec::new());
+                    for b in columns.clone() {
+                        let pairs: Vec<usize> =
+                            band.clone().filter(|&a| a <= b && useful(a, b)).collect();
+                        if pairs.is_empty() {
+                            continue;
+                        }
+                        let rb = tile_range(b, n);
+                        load(rb.clone(), &mut right);
+                        for a in pairs {
+                            let ra = tile_range(a, n);
+                            let l = &left[a - band.start];
+                            tile_products_f32(l, &right, ra.len(), rb.len(), dim, &mut out);
+                            ctx.reduce(&out, rb.len(), ra, rb.clone(), &mut found);
+                            progress.advance(1);
+                        }
+                    }
+                }
+                Screening::F64 => {
+                    let load = |range: std::ops::Range<usize>| -> Vec<f64> {
+                        let mut buf = vec![0.0; range.len() * dim];
+                        for (k, p) in range.enumerate() {
+                            let out = &mut buf[k * dim..(k + 1) * dim];
+                            descriptors.row_into(rows[frame_at[p]], out);
+                            let s = scale_of(p);
+                            out.iter_mut().for_each(|x| *x *= s);
+                        }
+                        buf
+                    };
+                    let left: Vec<Vec<f64>> =
+                        band.clone().map(|a| load(tile_range(a, n))).collect();
+                    for b in columns.clone() {
+                        let pairs: Vec<usize> =
+                            band.clone().filter(|&a| a <= b && useful(a, b)).collect();
+                        if pairs.is_empty() {
+                            continue;
+                        }
+                        let rb = tile_range(b, n);
+                        let right = load(rb.clone());
+                        for a in pairs {
+                            let ra = tile_range(a, n);
+                            let dots =
+                                tile_dots(&left[a - band.start], &right, ra.len(), rb.len(), dim);
+                            ctx.reduce(&dots, rb.len(), ra, rb.clone(), &mut found);
+                            progress.advance(1);
+                        }
+                    }
                 }
             }
-            progress.advance(1);
-            local
-                .into_iter()
-                .enumerate()
-                .filter(|(_, w)| !w.items.is_empty())
-                .map(|(k, w)| (sa0 + k / wb, sb0 + k % wb, w))
-                .collect()
+            found
         })
         .collect();
     progress.finish();
+    let refine_start = std::time::Instant::now();
     let mut best: Vec<Window> = vec![Window::new(); m * m];
     for (i, j, w) in partials.into_iter().flatten() {
         best[i * m + j].merge(w, window);
@@ -271,20 +302,26 @@ pub fn vpr_distances_with(
     let candidates: Vec<Vec<Candidate>> = best.into_iter().map(|w| w.finish(window)).collect();
     let exact: Vec<Candidate> = upper
         .par_iter()
-        .map(|&(i, j)| {
-            candidates[i * m + j]
-                .iter()
-                .map(|&(_, fa, fb)| {
-                    let d = metric.distance(
-                        &descriptors.row_f64(rows[fa]),
-                        &descriptors.row_f64(rows[fb]),
-                    );
-                    (d, fa, fb)
-                })
-                .min_by(order)
-                .expect("every submap pair has frames")
-        })
+        .map_init(
+            || (vec![0.0; dim], vec![0.0; dim]),
+            |(a, b), &(i, j)| {
+                candidates[i * m + j]
+                    .iter()
+                    .map(|&(_, fa, fb)| {
+                        descriptors.row_into(rows[fa], a);
+                        descriptors.row_into(rows[fb], b);
+                        (metric.distance(a, b), fa, fb)
+                    })
+                    .min_by(order)
+                    .expect("every submap pair has frames")
+            },
+        )
         .collect();
+    let measured: usize = candidates.iter().map(Vec::len).sum();
+    progress.timed(
+        &format!("exact distances of {measured} candidate pairs"),
+        refine_start.elapsed().as_secs_f64(),
+    );
     for (&(i, j), &(d, fa, fb)) in upper.iter().zip(&exact) {
         distances[[i, j]] = d;
         distances[[j, i]] = d;
@@ -294,60 +331,84 @@ pub fn vpr_distances_with(
     Ok(VprDistances { distances, pairs })
 }
 
+/// Bytes of single-precision rows per band of row tiles (a band is reused against every
+/// column tile of its tasks, so larger bands load the column tiles less often).
+const BAND_BYTES: usize = 16 << 20;
+
+/// Column tiles per task.
+const COLUMN_TILES: usize = 8;
+
+/// What the reduction of a tile of products to submap-pair minima needs to know.
+struct Reduction<'a> {
+    /// The submap of each position in the grouped order.
+    sub_at: &'a [usize],
+    /// The frame at each position.
+    frame_at: &'a [usize],
+    /// The descriptor norm at each position.
+    norms: &'a [f64],
+    metric: Metric,
+    window: f64,
+}
+
+impl Reduction<'_> {
+    /// Reduces the products of rows `ra` and columns `rb` (`dots[r * ld + c]`) into the
+    /// candidate windows of the submap pairs they touch, appended to `found`.
+    fn reduce<T: Copy + Into<f64>>(
+        &self,
+        dots: &[T],
+        ld: usize,
+        ra: std::ops::Range<usize>,
+        rb: std::ops::Range<usize>,
+        found: &mut Vec<(usize, usize, Window)>,
+    ) {
+        let sub_at = self.sub_at;
+        // Runs of columns in one submap.
+        let mut runs: Vec<(usize, usize, usize)> = Vec::new();
+        for c in 0..rb.len() {
+            let s = sub_at[rb.start + c];
+            match runs.last_mut() {
+                Some(run) if run.2 == s => run.1 = c + 1,
+                _ => runs.push((c, c + 1, s)),
+            }
+        }
+        let (sa0, sa1) = (sub_at[ra.start], sub_at[ra.end - 1]);
+        let sb0 = sub_at[rb.start];
+        let wb = sub_at[rb.end - 1] - sb0 + 1;
+        let mut local: Vec<Window> = vec![Window::new(); (sa1 - sa0 + 1) * wb];
+        for r in 0..ra.len() {
+            let pr = ra.start + r;
+            let si = sub_at[pr];
+            let row = &dots[r * ld..r * ld + rb.len()];
+            let first = runs.partition_point(|run| run.2 <= si);
+            for &(c0, c1, sj) in &runs[first..] {
+                let w = &mut local[(si - sa0) * wb + (sj - sb0)];
+                for (c, &dot) in row[c0..c1].iter().enumerate() {
+                    let pc = rb.start + c0 + c;
+                    let dot: f64 = dot.into();
+                    let key = match self.metric {
+                        Metric::Cosine => 1.0 - dot,
+                        Metric::Euclidean => {
+                            self.norms[pr] * self.norms[pr] + self.norms[pc] * self.norms[pc]
+                                - 2.0 * dot
+                        }
+                    };
+                    if key <= w.best + self.window {
+                        w.push((key, self.frame_at[pr], self.frame_at[pc]), self.window);
+                    }
+                }
+            }
+        }
+        found.extend(
+            local
+                .into_iter()
+                .enumerate()
+                .filter(|(_, w)| !w.items.is_empty())
+                .map(|(k, w)| (sa0 + k / wb, sb0 + k % wb, w)),
+        );
+    }
+}
+
 /// The rows of tile `t` of `n` rows.
 pub(crate) fn tile_range(t: usize, n: usize) -> std::ops::Range<usize> {
     t * TILE..((t + 1) * TILE).min(n)
-}
-
-/// `A B^T` in single precision (row-major, `ma x mb`) of two row-major tiles.
-fn tile_dots_f32(a: &[f32], b: &[f32], ma: usize, mb: usize, dim: usize) -> Vec<f32> {
-    assert!(a.len() >= ma * dim && b.len() >= mb * dim, "tile buffers");
-    let mut dots = vec![0.0f32; ma * mb];
-    // SAFETY: as in `tile_dots`.
-    unsafe {
-        matrixmultiply::sgemm(
-            ma,
-            dim,
-            mb,
-            1.0,
-            a.as_ptr(),
-            dim as isize,
-            1,
-            b.as_ptr(),
-            1,
-            dim as isize,
-            0.0,
-            dots.as_mut_ptr(),
-            mb as isize,
-            1,
-        );
-    }
-    dots
-}
-
-/// `A B^T` (row-major, `ma x mb`) of two row-major tiles of `dim` columns.
-pub(crate) fn tile_dots(a: &[f64], b: &[f64], ma: usize, mb: usize, dim: usize) -> Vec<f64> {
-    assert!(a.len() >= ma * dim && b.len() >= mb * dim, "tile buffers");
-    let mut dots = vec![0.0f64; ma * mb];
-    // SAFETY: the pointers address buffers of at least ma*dim, mb*dim and ma*mb elements
-    // with the strides given (row-major A, B read as its transpose).
-    unsafe {
-        matrixmultiply::dgemm(
-            ma,
-            dim,
-            mb,
-            1.0,
-            a.as_ptr(),
-            dim as isize,
-            1,
-            b.as_ptr(),
-            1,
-            dim as isize,
-            0.0,
-            dots.as_mut_ptr(),
-            mb as isize,
-            1,
-        );
-    }
-    dots
 }

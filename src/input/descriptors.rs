@@ -6,7 +6,7 @@ use std::fs::File;
 use std::io::BufReader;
 use std::path::{Path, PathBuf};
 
-use super::npy::{read_matrix, read_vector_f64};
+use super::npy::{open_matrix, read_matrix, read_vector_f64};
 use super::{SAME_IMAGE_TOLERANCE, TimeUnit};
 use crate::descriptors::DescriptorMatrix;
 use crate::error::{Error, Result};
@@ -42,11 +42,11 @@ pub fn read_descriptor_file(path: &Path) -> Result<DescriptorFile> {
             ));
         }
     }
-    let name = path.display().to_string();
     let (matrix, timestamps) = if &magic == b"PK\x03\x04" {
         read_npz(path, reader)?
     } else {
-        (read_matrix(&mut reader, &name)?, None)
+        drop(reader);
+        (open_matrix(path)?, None)
     };
     if let Some((r, c)) = matrix.first_non_finite() {
         return Err(Error::file(

@@ -2,12 +2,15 @@
 //! the element types submerge uses (float16/32/64 matrices, numeric vectors), C or Fortran
 //! order, either byte order.
 
-use std::io::Read;
+use std::fs::File;
+use std::io::{BufReader, Read, Seek, SeekFrom};
+use std::path::Path;
+use std::sync::Arc;
 
 use half::f16;
 use ndarray_npy::npy::header::Header;
 
-use crate::descriptors::{DescriptorMatrix, Storage};
+use crate::descriptors::{DescriptorMatrix, Elements, Storage};
 use crate::error::{Error, Result};
 
 /// The element type of an array, from its NumPy type string (`'<f4'`, `'|u1'`, ...).
@@ -67,22 +70,53 @@ pub fn read_header<R: Read>(reader: &mut R, name: &str) -> Result<ArrayHeader> {
     })
 }
 
-fn read_exact_data<R: Read>(reader: &mut R, name: &str, bytes: usize) -> Result<Vec<u8>> {
-    let mut data = Vec::new();
-    data.try_reserve_exact(bytes).map_err(|_| {
+/// Reads `count` elements of `N` bytes each and decodes them with `f`, in chunks, so the
+/// raw bytes are never held next to the decoded values. Fails on a short stream and on
+/// data past the end of the array.
+fn read_elements<R: Read, T, const N: usize>(
+    reader: &mut R,
+    name: &str,
+    count: usize,
+    big_endian: bool,
+    f: impl Fn([u8; N]) -> T,
+) -> Result<Vec<T>> {
+    let bytes = count.saturating_mul(N);
+    let mut out = Vec::new();
+    out.try_reserve_exact(count).map_err(|_| {
         Error::Invalid(format!(
             "{name}: cannot allocate {bytes} bytes for the array data"
         ))
     })?;
-    reader
-        .take(bytes as u64)
-        .read_to_end(&mut data)
-        .map_err(|e| Error::Invalid(format!("{name}: cannot read the array data: {e}")))?;
-    if data.len() < bytes {
-        return Err(Error::Invalid(format!(
-            "{name}: truncated: the header promises {bytes} bytes of data, the file holds {}",
-            data.len()
-        )));
+    let mut chunk = vec![0u8; (1 << 20) / N * N];
+    let mut read = 0usize;
+    while read < bytes {
+        let want = chunk.len().min(bytes - read);
+        let mut got = 0;
+        while got < want {
+            match reader.read(&mut chunk[got..want]) {
+                Ok(0) => {
+                    return Err(Error::Invalid(format!(
+                        "{name}: truncated: the header promises {bytes} bytes of data, the file holds {}",
+                        read + got
+                    )));
+                }
+                Ok(k) => got += k,
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) => {
+                    return Err(Error::Invalid(format!(
+                        "{name}: cannot read the array data: {e}"
+                    )));
+                }
+            }
+        }
+        out.extend(chunk[..want].chunks_exact(N).map(|c| {
+            let mut b: [u8; N] = c.try_into().expect("chunk of N bytes");
+            if big_endian {
+                b.reverse();
+            }
+            f(b)
+        }));
+        read += want;
     }
     let mut extra = [0u8; 1];
     if reader.read(&mut extra).unwrap_or(0) > 0 {
@@ -90,19 +124,7 @@ fn read_exact_data<R: Read>(reader: &mut R, name: &str, bytes: usize) -> Result<
             "{name}: the file holds more data than its header describes"
         )));
     }
-    Ok(data)
-}
-
-fn decode<T, const N: usize>(data: &[u8], big_endian: bool, f: impl Fn([u8; N]) -> T) -> Vec<T> {
-    data.chunks_exact(N)
-        .map(|c| {
-            let mut b: [u8; N] = c.try_into().expect("chunk of N bytes");
-            if big_endian {
-                b.reverse();
-            }
-            f(b)
-        })
-        .collect()
+    Ok(out)
 }
 
 /// Reorders column-major data of a `rows x cols` matrix into row-major order.
@@ -119,10 +141,8 @@ fn to_row_major<T: Copy>(data: Vec<T>, rows: usize, cols: usize) -> Vec<T> {
     out
 }
 
-/// Reads a 2-D floating-point array (float16, float32 or float64) as a descriptor matrix.
-/// A 1-D array is one descriptor per element (dimension 1).
-pub fn read_matrix<R: Read>(reader: &mut R, name: &str) -> Result<DescriptorMatrix> {
-    let header = read_header(reader, name)?;
+/// The shape and element type of a descriptor matrix from its header.
+fn matrix_layout(header: &ArrayHeader, name: &str) -> Result<(usize, usize, Dtype)> {
     let (rows, cols) = match header.shape.as_slice() {
         [r, c] => (*r, *c),
         [r] => (*r, 1),
@@ -132,52 +152,102 @@ pub fn read_matrix<R: Read>(reader: &mut R, name: &str) -> Result<DescriptorMatr
             )));
         }
     };
-    let dtype = header.dtype.filter(|d| d.kind == 'f').ok_or_else(|| {
-        Error::Invalid(format!(
-            "{name}: expected float16, float32 or float64 descriptors, found dtype {}",
-            header.descr
-        ))
-    })?;
-    let count = rows
-        .checked_mul(cols)
-        .ok_or_else(|| Error::Invalid(format!("{name}: shape {rows} x {cols} is too large")))?;
-    let bytes = count.saturating_mul(dtype.size);
-    let storage = match dtype.size {
-        2 => {
-            let data = read_exact_data(reader, name, bytes)?;
-            let v = decode::<_, 2>(&data, dtype.big_endian, f16::from_le_bytes);
-            Storage::F16(if header.fortran {
-                to_row_major(v, rows, cols)
-            } else {
-                v
-            })
-        }
-        4 => {
-            let data = read_exact_data(reader, name, bytes)?;
-            let v = decode::<_, 4>(&data, dtype.big_endian, f32::from_le_bytes);
-            Storage::F32(if header.fortran {
-                to_row_major(v, rows, cols)
-            } else {
-                v
-            })
-        }
-        8 => {
-            let data = read_exact_data(reader, name, bytes)?;
-            let v = decode::<_, 8>(&data, dtype.big_endian, f64::from_le_bytes);
-            Storage::F64(if header.fortran {
-                to_row_major(v, rows, cols)
-            } else {
-                v
-            })
-        }
-        _ => {
-            return Err(Error::Invalid(format!(
+    let dtype = header
+        .dtype
+        .filter(|d| d.kind == 'f' && matches!(d.size, 2 | 4 | 8))
+        .ok_or_else(|| {
+            Error::Invalid(format!(
                 "{name}: expected float16, float32 or float64 descriptors, found dtype {}",
                 header.descr
-            )));
+            ))
+        })?;
+    rows.checked_mul(cols)
+        .and_then(|c| c.checked_mul(dtype.size))
+        .ok_or_else(|| Error::Invalid(format!("{name}: shape {rows} x {cols} is too large")))?;
+    Ok((rows, cols, dtype))
+}
+
+/// Reads a 2-D floating-point array (float16, float32 or float64) as a descriptor matrix.
+/// A 1-D array is one descriptor per element (dimension 1).
+pub fn read_matrix<R: Read>(reader: &mut R, name: &str) -> Result<DescriptorMatrix> {
+    let header = read_header(reader, name)?;
+    let (rows, cols, dtype) = matrix_layout(&header, name)?;
+    let count = rows * cols;
+    let be = dtype.big_endian;
+    let fortran = header.fortran;
+    fn order<T: Copy>(v: Vec<T>, fortran: bool, rows: usize, cols: usize) -> Vec<T> {
+        if fortran {
+            to_row_major(v, rows, cols)
+        } else {
+            v
+        }
+    }
+    let r = reader;
+    let storage = match dtype.size {
+        2 => {
+            let v = read_elements(r, name, count, be, f16::from_le_bytes)?;
+            Storage::F16(order(v, fortran, rows, cols).into())
+        }
+        4 => {
+            let v = read_elements(r, name, count, be, f32::from_le_bytes)?;
+            Storage::F32(order(v, fortran, rows, cols).into())
+        }
+        _ => {
+            let v = read_elements(r, name, count, be, f64::from_le_bytes)?;
+            Storage::F64(order(v, fortran, rows, cols).into())
         }
     };
     DescriptorMatrix::new(rows, cols, storage)
+}
+
+/// Opens an `.npy` descriptor matrix, memory-mapped when its data can be used in place
+/// (little-endian, row-major, aligned) and read into memory otherwise.
+pub fn open_matrix(path: &Path) -> Result<DescriptorMatrix> {
+    let name = path.display().to_string();
+    let file = File::open(path).map_err(|e| Error::io(path, "read", e))?;
+    let file_len = file
+        .metadata()
+        .map_err(|e| Error::io(path, "read", e))?
+        .len();
+    let mut reader = BufReader::new(file);
+    let header = read_header(&mut reader, &name)?;
+    let (rows, cols, dtype) = matrix_layout(&header, &name)?;
+    let offset = reader
+        .stream_position()
+        .map_err(|e| Error::io(path, "read", e))?;
+    let bytes = (rows * cols * dtype.size) as u64;
+    let available = file_len.saturating_sub(offset);
+    if available < bytes {
+        return Err(Error::Invalid(format!(
+            "{name}: truncated: the header promises {bytes} bytes of data, the file holds {available}"
+        )));
+    }
+    if available > bytes {
+        return Err(Error::Invalid(format!(
+            "{name}: the file holds more data than its header describes"
+        )));
+    }
+    let row_major = !header.fortran || rows <= 1 || cols <= 1;
+    if row_major && !dtype.big_endian && bytes > 0 {
+        // SAFETY: the map is read-only; like every program that maps its input, we rely on
+        // the file not being truncated while the run reads it.
+        let map = unsafe { memmap2::Mmap::map(reader.get_ref()) }
+            .map(Arc::new)
+            .map_err(|e| Error::io(path, "map", e))?;
+        let (offset, count) = (offset as usize, rows * cols);
+        let storage = match dtype.size {
+            2 => Elements::mapped(map, offset, count).map(Storage::F16),
+            4 => Elements::mapped(map, offset, count).map(Storage::F32),
+            _ => Elements::mapped(map, offset, count).map(Storage::F64),
+        };
+        if let Some(storage) = storage {
+            return DescriptorMatrix::new(rows, cols, storage);
+        }
+    }
+    reader
+        .seek(SeekFrom::Start(0))
+        .map_err(|e| Error::io(path, "read", e))?;
+    read_matrix(&mut reader, &name)
 }
 
 /// Reads a 1-D numeric array (any float or integer type) as `f64` values; integers above
@@ -200,20 +270,20 @@ pub fn read_vector_f64<R: Read>(reader: &mut R, name: &str) -> Result<Vec<f64>> 
         ))
     };
     let dtype = header.dtype.ok_or_else(unsupported)?;
-    let data = read_exact_data(reader, name, n.saturating_mul(dtype.size))?;
     let be = dtype.big_endian;
+    let r = reader;
     let values = match (dtype.kind, dtype.size) {
-        ('f', 2) => decode::<_, 2>(&data, be, |b| f16::from_le_bytes(b).to_f64()),
-        ('f', 4) => decode::<_, 4>(&data, be, |b| f64::from(f32::from_le_bytes(b))),
-        ('f', 8) => decode::<_, 8>(&data, be, f64::from_le_bytes),
-        ('i', 1) => decode::<_, 1>(&data, be, |b| f64::from(i8::from_le_bytes(b))),
-        ('i', 2) => decode::<_, 2>(&data, be, |b| f64::from(i16::from_le_bytes(b))),
-        ('i', 4) => decode::<_, 4>(&data, be, |b| f64::from(i32::from_le_bytes(b))),
-        ('i', 8) => decode::<_, 8>(&data, be, |b| i64::from_le_bytes(b) as f64),
-        ('u', 1) => decode::<_, 1>(&data, be, |b| f64::from(b[0])),
-        ('u', 2) => decode::<_, 2>(&data, be, |b| f64::from(u16::from_le_bytes(b))),
-        ('u', 4) => decode::<_, 4>(&data, be, |b| f64::from(u32::from_le_bytes(b))),
-        ('u', 8) => decode::<_, 8>(&data, be, |b| u64::from_le_bytes(b) as f64),
+        ('f', 2) => read_elements(r, name, n, be, |b| f16::from_le_bytes(b).to_f64())?,
+        ('f', 4) => read_elements(r, name, n, be, |b| f64::from(f32::from_le_bytes(b)))?,
+        ('f', 8) => read_elements(r, name, n, be, f64::from_le_bytes)?,
+        ('i', 1) => read_elements(r, name, n, be, |b| f64::from(i8::from_le_bytes(b)))?,
+        ('i', 2) => read_elements(r, name, n, be, |b| f64::from(i16::from_le_bytes(b)))?,
+        ('i', 4) => read_elements(r, name, n, be, |b| f64::from(i32::from_le_bytes(b)))?,
+        ('i', 8) => read_elements(r, name, n, be, |b| i64::from_le_bytes(b) as f64)?,
+        ('u', 1) => read_elements(r, name, n, be, |b: [u8; 1]| f64::from(b[0]))?,
+        ('u', 2) => read_elements(r, name, n, be, |b| f64::from(u16::from_le_bytes(b)))?,
+        ('u', 4) => read_elements(r, name, n, be, |b| f64::from(u32::from_le_bytes(b)))?,
+        ('u', 8) => read_elements(r, name, n, be, |b| u64::from_le_bytes(b) as f64)?,
         _ => return Err(unsupported()),
     };
     Ok(values)

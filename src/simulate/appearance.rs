@@ -78,8 +78,18 @@ pub struct PlaceModel {
 impl PlaceModel {
     /// A field with its own random features and no aliases.
     pub fn new(seed: u64, length_scale: f64, heading_scale: f64) -> Self {
+        Self::with_features(seed, FEATURES, length_scale, heading_scale)
+    }
+
+    /// A field of `features` random features (the length of [`PlaceModel::features`]).
+    pub fn with_features(
+        seed: u64,
+        features: usize,
+        length_scale: f64,
+        heading_scale: f64,
+    ) -> Self {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let omega = (0..FEATURES)
+        let omega = (0..features)
             .map(|_| {
                 [
                     rng.sample(StandardNormal),
@@ -89,7 +99,7 @@ impl PlaceModel {
                 ]
             })
             .collect();
-        let phase = (0..FEATURES)
+        let phase = (0..features)
             .map(|_| rng.gen_range(0.0..std::f64::consts::TAU))
             .collect();
         PlaceModel {
@@ -124,7 +134,7 @@ impl PlaceModel {
             heading.cos() * self.heading_scale,
             heading.sin() * self.heading_scale,
         ];
-        let norm = (2.0 / FEATURES as f64).sqrt();
+        let norm = (2.0 / self.omega.len() as f64).sqrt();
         for (k, o) in out.iter_mut().enumerate() {
             let w = &self.omega[k];
             let arg = w[0] * u[0] + w[1] * u[1] + w[2] * u[2] + w[3] * u[3] + self.phase[k];

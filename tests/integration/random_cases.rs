@@ -239,3 +239,70 @@ fn single_and_double_precision_screening_give_the_same_bits() {
         }
     }
 }
+
+/// The smallest direct distance between the frames of every submap pair, all pairs tried.
+fn brute_force_minima(
+    rows: &[Vec<f64>],
+    row_of: &[usize],
+    submaps: &Submaps,
+    metric: Metric,
+) -> Vec<(usize, usize, f64, usize, usize)> {
+    let mut out = Vec::new();
+    for i in 0..submaps.len() {
+        for j in i + 1..submaps.len() {
+            let mut best = (f64::INFINITY, 0, 0);
+            for &fa in submaps.frames_of(i) {
+                for &fb in submaps.frames_of(j) {
+                    let d = metric.distance(&rows[row_of[fa]], &rows[row_of[fb]]);
+                    if d < best.0 || (d == best.0 && (fa, fb) < (best.1, best.2)) {
+                        best = (d, fa, fb);
+                    }
+                }
+            }
+            out.push((i, j, best.0, best.1, best.2));
+        }
+    }
+    out
+}
+
+#[test]
+fn many_bands_of_tiles_and_mapped_files_equal_brute_force() {
+    use submerge::input::descriptors::{read_descriptor_file, rows_for_frames};
+    use submerge::input::npy::npy_bytes;
+    // 2600 frames of 5-D descriptors: eleven tiles, so the row tiles form two bands; the
+    // submaps interleave in time, so the grouped order is a permutation of the frames.
+    let mut rng = StdRng::seed_from_u64(2600);
+    let n = 2600;
+    let rows: Vec<Vec<f64>> = (0..n)
+        .map(|_| {
+            (0..5)
+                .map(|_| rng.gen_range(-2i32..=2) as f64 * 0.5 + 0.125)
+                .collect()
+        })
+        .collect();
+    let times: Vec<f64> = (0..n).map(|k| k as f64 * 0.5).collect();
+    let labels: Vec<i64> = (0..n).map(|k| ((k / 50) % 37) as i64).collect();
+    let submaps = Submaps::new(&times, &labels);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("d.npy");
+    let data: Vec<u8> = rows
+        .iter()
+        .flatten()
+        .flat_map(|&x| (x as f32).to_le_bytes())
+        .collect();
+    std::fs::write(&path, npy_bytes("<f4", false, &format!("({n}, 5)"), &data)).unwrap();
+    let file = read_descriptor_file(&path).unwrap();
+    assert!(
+        file.matrix.is_mapped(),
+        "a little-endian C-order .npy is memory-mapped"
+    );
+    let row_of = rows_for_frames(&file, &times).unwrap();
+    for metric in [Metric::Cosine, Metric::Euclidean] {
+        let fast = vpr_distances(&file.matrix, &row_of, &submaps, metric, &NoProgress).unwrap();
+        let slow = brute_force_minima(&rows, &row_of, &submaps, metric);
+        for (i, j, d, fa, fb) in slow {
+            assert_eq!(fast.distances[[i, j]], d, "{metric} {i} {j}");
+            assert_eq!(fast.pairs[[i, j]], (fa, fb), "{metric} {i} {j}");
+        }
+    }
+}

@@ -175,11 +175,15 @@ fn kitti_00_fast_equals_literal() {
         let (points, auc) = literal_curve_from(&matrices, rule);
         assert_eq!(r.curve.points.len(), points.len(), "{rule}");
         for (f, l) in r.curve.points.iter().zip(&points) {
-            assert_eq!(
-                f.threshold.is_finite().then_some(f.threshold),
-                l.threshold,
-                "{rule}"
-            );
+            // The two implementations sum in different orders: thresholds agree to rounding.
+            match l.threshold {
+                None => assert_eq!(f.threshold, f64::NEG_INFINITY, "{rule}"),
+                Some(t) => assert!(
+                    (f.threshold - t).abs() <= 1e-12 * (1.0 + t.abs()),
+                    "{rule}: {} vs {t}",
+                    f.threshold
+                ),
+            }
             assert!(
                 (f.coverage - l.coverage).abs() < 1e-12
                     && (f.precision - l.precision).abs() < 1e-12
