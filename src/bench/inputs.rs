@@ -1,7 +1,8 @@
 //! Generated inputs for benchmarks of any size: a vehicle driving laps of a rectangular
-//! loop, its trajectory cut into submaps by tracking losses, and descriptors of any
-//! dimension from a random-Fourier-feature place model, so that revisits look alike,
-//! appearance changes from lap to lap, and the curves are neither trivial nor empty.
+//! loop and excursions into new territory, its trajectory cut into submaps by tracking
+//! losses, and descriptors of any dimension from a random-Fourier-feature place model, so
+//! that revisits look alike, appearance changes from leg to leg, and the curves are neither
+//! trivial nor empty.
 
 use std::path::{Path, PathBuf};
 
@@ -69,16 +70,48 @@ struct Sample {
     submap: usize,
 }
 
+/// A position and heading `s` metres into leg `leg` of the drive: even legs are laps of the
+/// loop (a 3:2 rectangle of perimeter `p` through the origin, laterally offset per lap),
+/// odd legs excursions from the origin into new territory (out along a direction of their
+/// own and back on the other side of the road), so that parts of the run are seen once.
+fn pose_at(leg: usize, s: f64, p: f64, offset: f64) -> ([f64; 2], f64) {
+    use std::f64::consts::{FRAC_PI_2, PI};
+    if leg % 2 == 0 {
+        let (w, h) = (p * 0.3, p * 0.2);
+        if s < w {
+            ([s, -offset], 0.0)
+        } else if s < w + h {
+            ([w + offset, s - w], FRAC_PI_2)
+        } else if s < 2.0 * w + h {
+            ([w - (s - w - h), h + offset], PI)
+        } else {
+            ([-offset, h - (s - 2.0 * w - h)], -FRAC_PI_2)
+        }
+    } else {
+        // Directions spread by the golden angle, all pointing away from the loop.
+        let theta = PI + 0.5 + (leg / 2) as f64 * 2.399_963 % (PI - 1.0);
+        let (c, d) = (theta.cos(), theta.sin());
+        let half = p / 2.0;
+        if s < half {
+            ([s * c + 4.0 * d, s * d - 4.0 * c], theta)
+        } else {
+            let back = p - s;
+            ([back * c - 4.0 * d, back * d + 4.0 * c], theta + PI)
+        }
+    }
+}
+
 fn samples(size: &BenchSize) -> Vec<Sample> {
     let mut rng = ChaCha8Rng::seed_from_u64(size.seed);
-    // About six laps of a 3:2 rectangle, whatever the number of frames.
-    let perimeter = (size.frames as f64 * SPACING / 6.0).max(200.0);
-    let (w, h) = (perimeter * 0.3, perimeter * 0.2);
-    let offsets: Vec<f64> = (0..size.frames / 100 + 10)
+    // Legs of one perimeter each: about four laps and four excursions, whatever the
+    // number of frames.
+    let offsets: Vec<f64> = (0..size.frames / 50 + 10)
         .map(|_| rng.gen_range(-2.0..2.0))
         .collect();
     // Submap lengths: uniform between half and one and a half of the mean.
     let m = size.submaps.clamp(1, size.frames.max(1));
+    let driven = size.frames as f64 * SPACING + m as f64 * LOST * SPACING / PERIOD;
+    let perimeter = (driven / 8.0).max(100.0);
     let raw: Vec<f64> = (0..m).map(|_| rng.gen_range(0.5..1.5)).collect();
     let total: f64 = raw.iter().sum();
     let mut ends = Vec::with_capacity(m);
@@ -95,24 +128,15 @@ fn samples(size: &BenchSize) -> Vec<Sample> {
             submap += 1;
             t += LOST;
         }
-        let s = k as f64 * SPACING;
-        let lap = (s / perimeter) as usize;
-        let u = s - lap as f64 * perimeter;
-        let off = offsets[lap % offsets.len()];
-        let (xy, heading) = if u < w {
-            ([u, -off], 0.0)
-        } else if u < w + h {
-            ([w + off, u - w], std::f64::consts::FRAC_PI_2)
-        } else if u < 2.0 * w + h {
-            ([w - (u - w - h), h + off], std::f64::consts::PI)
-        } else {
-            ([-off, h - (u - 2.0 * w - h)], -std::f64::consts::FRAC_PI_2)
-        };
+        // The vehicle drives on while tracking is lost.
+        let s = k as f64 * SPACING + submap as f64 * LOST * SPACING / PERIOD;
+        let leg = (s / perimeter) as usize;
+        let (xy, heading) = pose_at(leg, s - leg as f64 * perimeter, perimeter, offsets[leg % offsets.len()]);
         out.push(Sample {
             t,
             xy,
             heading,
-            lap,
+            lap: leg,
             submap,
         });
         t += PERIOD;
