@@ -99,6 +99,11 @@ def main():
     ap.add_argument("--json", required=True)
     ap.add_argument("--eps-dist", type=float, default=10.0)
     ap.add_argument("--eps-rot", type=float, default=20.0)
+    ap.add_argument(
+        "--float64",
+        action="store_true",
+        help="compute the distances in double precision (slower; float32 may merge or swap near-tied thresholds)",
+    )
     a = ap.parse_args()
     start = time.perf_counter()
     stages = {}
@@ -127,7 +132,7 @@ def main():
     stages["associate, submaps, S_time"] = time.perf_counter() - t
 
     t = time.perf_counter()
-    X = np.load(a.descriptors)[order][keep].astype(np.float32)
+    X = np.load(a.descriptors)[order][keep].astype(np.float64 if a.float64 else np.float32)
     X /= np.linalg.norm(X, axis=1, keepdims=True)
     grouped = np.argsort(sub, kind="stable")
     Xs = X[grouped]

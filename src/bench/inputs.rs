@@ -76,7 +76,7 @@ struct Sample {
 /// own and back on the other side of the road), so that parts of the run are seen once.
 fn pose_at(leg: usize, s: f64, p: f64, offset: f64) -> ([f64; 2], f64) {
     use std::f64::consts::{FRAC_PI_2, PI};
-    if leg % 2 == 0 {
+    if leg.is_multiple_of(2) {
         let (w, h) = (p * 0.3, p * 0.2);
         if s < w {
             ([s, -offset], 0.0)
@@ -131,7 +131,12 @@ fn samples(size: &BenchSize) -> Vec<Sample> {
         // The vehicle drives on while tracking is lost.
         let s = k as f64 * SPACING + submap as f64 * LOST * SPACING / PERIOD;
         let leg = (s / perimeter) as usize;
-        let (xy, heading) = pose_at(leg, s - leg as f64 * perimeter, perimeter, offsets[leg % offsets.len()]);
+        let (xy, heading) = pose_at(
+            leg,
+            s - leg as f64 * perimeter,
+            perimeter,
+            offsets[leg % offsets.len()],
+        );
         out.push(Sample {
             t,
             xy,

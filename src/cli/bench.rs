@@ -31,6 +31,7 @@ struct Row {
     svpr: f64,
     gflops: f64,
     rest: f64,
+    stages: Vec<submerge::bench::StageTime>,
     total: f64,
     peak: Option<u64>,
     baseline: Option<Baseline>,
@@ -132,7 +133,7 @@ pub fn run(a: &BenchArgs, threads: Option<usize>) -> Result<()> {
             let svpr: f64 = timings
                 .stages
                 .iter()
-                .filter(|s| s.stage.starts_with("S_vpr"))
+                .filter(|s| s.stage.starts_with("S_vpr "))
                 .map(|s| s.seconds)
                 .sum();
             let ours = auc_of(&json)?;
@@ -178,6 +179,7 @@ pub fn run(a: &BenchArgs, threads: Option<usize>) -> Result<()> {
                 svpr,
                 gflops: 2.0 * a.dim as f64 * files.cross_pairs() / svpr / 1e9,
                 rest: timings.total_seconds - svpr,
+                stages: timings.stages.clone(),
                 total: wall,
                 peak: timings.peak_memory_bytes,
                 baseline,
@@ -256,5 +258,34 @@ fn print_table(rows: &[Row], ceiling: f64, threads: usize, half: bool) {
             r.rest,
             r.total,
         );
+    }
+    // Seconds of every step, one column per size.
+    println!();
+    print!("| step |");
+    for r in rows {
+        print!(" {} frames |", r.frames);
+    }
+    println!();
+    println!("|---|{}", "---:|".repeat(rows.len()));
+    let Some(first) = rows.first() else { return };
+    for (k, step) in first.stages.iter().enumerate() {
+        // The refinement step names its number of candidates: give it per size.
+        let name = if step.stage.starts_with("exact distances") {
+            "exact distances of the candidate pairs (within S_vpr)"
+        } else {
+            step.stage.as_str()
+        };
+        print!("| {name} |");
+        for r in rows {
+            match r.stages.get(k) {
+                Some(x) if x.stage.starts_with("exact distances") => {
+                    let count = x.stage.split_whitespace().nth(3).unwrap_or("?");
+                    print!(" {:.3} ({count} pairs) |", x.seconds);
+                }
+                Some(x) => print!(" {:.3} |", x.seconds),
+                None => print!(" |"),
+            }
+        }
+        println!();
     }
 }

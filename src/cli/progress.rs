@@ -37,7 +37,7 @@ impl Progress for Bar {
         }
         let bar = ProgressBar::new(total);
         bar.set_style(
-            ProgressStyle::with_template("{msg:>8} [{bar:40}] {pos}/{len} tiles, eta {eta}")
+            ProgressStyle::with_template("{msg:>8} [{bar:40}] {pos}/{len}, eta {eta}")
                 .expect("valid template")
                 .progress_chars("=> "),
         );

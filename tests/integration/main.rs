@@ -1,5 +1,6 @@
 //! Integration tests of submerge, one topic per file (the layout of ripgrep's tests).
 
+mod bench;
 mod cli;
 mod formats;
 mod hand_example;

@@ -1,0 +1,263 @@
+//! `submerge bench`, its generated inputs, `evaluate --timings`, memory-mapped descriptors,
+//! and the NumPy/SciPy baseline as an independent implementation of the whole pipeline.
+
+use std::path::Path;
+use std::process::Command;
+
+use submerge::bench::{BenchSize, Timings, write_bench_inputs};
+use submerge::descriptors::Storage;
+use submerge::evaluate::{EvaluateOptions, RunFiles, evaluate_files};
+use submerge::input::descriptors::read_descriptor_file;
+use submerge::input::npy::npy_bytes;
+use submerge::progress::NoProgress;
+
+use crate::util::{run_ok, s};
+
+fn size(frames: usize, dim: usize, submaps: usize, half: bool) -> BenchSize {
+    BenchSize {
+        frames,
+        dim,
+        submaps,
+        half,
+        seed: 3,
+    }
+}
+
+fn files_of(b: &submerge::bench::BenchFiles) -> RunFiles {
+    RunFiles {
+        slam: b.slam.clone(),
+        gt: b.gt.clone(),
+        descriptors: vec![("bench".into(), b.descriptors.clone())],
+        ..RunFiles::default()
+    }
+}
+
+#[test]
+fn generated_inputs_read_back_with_the_sizes_asked_for() {
+    let dir = tempfile::tempdir().unwrap();
+    let b = write_bench_inputs(dir.path(), &size(3000, 24, 40, false), &NoProgress).unwrap();
+    assert_eq!(b.submap_frames.len(), 40);
+    assert_eq!(b.submap_frames.iter().sum::<usize>(), 3000);
+    let n = 3000.0f64;
+    let within: f64 = b.submap_frames.iter().map(|&w| (w * w) as f64).sum();
+    assert_eq!(b.cross_pairs(), (n * n - within) / 2.0);
+    let file = read_descriptor_file(&b.descriptors).unwrap();
+    assert!(file.matrix.is_mapped());
+    assert_eq!((file.matrix.rows(), file.matrix.dim()), (3000, 24));
+    let e = evaluate_files(&files_of(&b), &EvaluateOptions::default(), &NoProgress).unwrap();
+    assert_eq!(e.evaluation.submaps.len(), 40);
+    assert_eq!(e.prepared.frames_without_gt, 0);
+    // Not trivial: revisits join submaps (A_gt has off-diagonal entries), excursions and
+    // the distance driven while lost keep several ground-truth classes apart.
+    let classes: std::collections::BTreeSet<usize> =
+        e.evaluation.gt_class.iter().copied().collect();
+    assert!(classes.len() > 1 && classes.len() < 40, "{classes:?}");
+    for r in &e.evaluation.results {
+        assert!(r.auc > 0.0 && r.auc < 1.0, "{} {}", r.rule, r.auc);
+    }
+    // The same seed gives the same bytes.
+    let again = tempfile::tempdir().unwrap();
+    let c = write_bench_inputs(again.path(), &size(3000, 24, 40, false), &NoProgress).unwrap();
+    for (x, y) in [
+        (&b.slam, &c.slam),
+        (&b.gt, &c.gt),
+        (&b.descriptors, &c.descriptors),
+    ] {
+        assert_eq!(std::fs::read(x).unwrap(), std::fs::read(y).unwrap());
+    }
+}
+
+#[test]
+fn half_precision_files_are_mapped_and_give_the_results_of_their_values_in_single() {
+    let dir = tempfile::tempdir().unwrap();
+    let b = write_bench_inputs(dir.path(), &size(1500, 40, 20, true), &NoProgress).unwrap();
+    let file = read_descriptor_file(&b.descriptors).unwrap();
+    assert!(file.matrix.is_mapped());
+    assert!(matches!(file.matrix.storage(), Storage::F16(_)));
+    // The same values as float32, in a second file.
+    let values: Vec<u8> = (0..file.matrix.rows())
+        .flat_map(|r| file.matrix.row_f64(r))
+        .flat_map(|x| (x as f32).to_le_bytes())
+        .collect();
+    let f32_path = dir.path().join("single.npy");
+    std::fs::write(&f32_path, npy_bytes("<f4", false, "(1500, 40)", &values)).unwrap();
+    let half = evaluate_files(&files_of(&b), &EvaluateOptions::default(), &NoProgress).unwrap();
+    let mut single_files = files_of(&b);
+    single_files.descriptors = vec![("bench".into(), f32_path)];
+    let single = evaluate_files(&single_files, &EvaluateOptions::default(), &NoProgress).unwrap();
+    for (x, y) in half.evaluation.s_vpr.iter().zip(&single.evaluation.s_vpr) {
+        assert_eq!(x.1.distances, y.1.distances);
+        assert_eq!(x.1.pairs, y.1.pairs);
+    }
+}
+
+#[test]
+fn files_that_cannot_be_used_in_place_are_read_into_memory() {
+    let dir = tempfile::tempdir().unwrap();
+    // Fortran order and big-endian data cannot be mapped; both still read correctly.
+    let data: Vec<u8> = [1.0f32, 4.0, 2.0, 5.0, 3.0, 6.0]
+        .iter()
+        .flat_map(|v| v.to_le_bytes())
+        .collect();
+    let p = dir.path().join("f.npy");
+    std::fs::write(&p, npy_bytes("<f4", true, "(2, 3)", &data)).unwrap();
+    let m = read_descriptor_file(&p).unwrap().matrix;
+    assert!(!m.is_mapped());
+    assert_eq!(m.row_f64(1), vec![4.0, 5.0, 6.0]);
+    let data: Vec<u8> = [1.0f64, 2.0].iter().flat_map(|v| v.to_be_bytes()).collect();
+    let p = dir.path().join("b.npy");
+    std::fs::write(&p, npy_bytes(">f8", false, "(1, 2)", &data)).unwrap();
+    let m = read_descriptor_file(&p).unwrap().matrix;
+    assert!(!m.is_mapped());
+    assert_eq!(m.row_f64(0), vec![1.0, 2.0]);
+    // A mapped file with bytes missing or left over is an error, as when it is read.
+    let short = npy_bytes("<f4", false, "(2, 3)", &data[..12]);
+    let p = dir.path().join("short.npy");
+    std::fs::write(&p, short).unwrap();
+    let e = read_descriptor_file(&p).unwrap_err().to_string();
+    assert!(e.contains("truncated"), "{e}");
+    let long = npy_bytes("<f4", false, "(1, 1)", &[0u8; 8]);
+    let p = dir.path().join("long.npy");
+    std::fs::write(&p, long).unwrap();
+    let e = read_descriptor_file(&p).unwrap_err().to_string();
+    assert!(e.contains("more data than its header"), "{e}");
+}
+
+#[test]
+fn evaluate_writes_the_time_of_every_step_and_the_peak_memory() {
+    let dir = tempfile::tempdir().unwrap();
+    let b = write_bench_inputs(dir.path(), &size(800, 16, 10, false), &NoProgress).unwrap();
+    let timings = dir.path().join("t.json");
+    let desc = format!("net={}", s(&b.descriptors));
+    run_ok(&[
+        "evaluate",
+        "--slam",
+        s(&b.slam),
+        "--gt",
+        s(&b.gt),
+        "--descriptors",
+        &desc,
+        "--timings",
+        s(&timings),
+        "--quiet",
+    ]);
+    let t: Timings = serde_json::from_str(&std::fs::read_to_string(&timings).unwrap()).unwrap();
+    let names: Vec<&str> = t.stages.iter().map(|x| x.stage.as_str()).collect();
+    for want in [
+        "read trajectory",
+        "read ground truth",
+        "read descriptors",
+        "ground-truth adjacency",
+        "S_vpr net",
+        "rules and sweep",
+        "write outputs",
+    ] {
+        assert!(names.contains(&want), "{want} missing from {names:?}");
+    }
+    let steps: f64 = t.stages.iter().map(|x| x.seconds).sum();
+    assert!(t.total_seconds > 0.0 && t.threads >= 1);
+    assert!(
+        steps <= 2.0 * t.total_seconds + 1e-3,
+        "{steps} vs {}",
+        t.total_seconds
+    );
+    if cfg!(target_os = "linux") {
+        assert!(t.peak_memory_bytes.unwrap() > 1 << 20);
+    }
+}
+
+#[test]
+fn bench_prints_a_row_per_size_against_the_ceiling() {
+    let out = run_ok(&[
+        "bench",
+        "--frames",
+        "600,900",
+        "--dim",
+        "8",
+        "--submaps",
+        "6",
+        "--ceiling-seconds",
+        "0.01",
+        "--quiet",
+    ]);
+    assert!(out.contains("GEMM ceiling"), "{out}");
+    let rows: Vec<&str> = out.lines().filter(|l| l.starts_with("| ")).collect();
+    assert!(rows[0].starts_with("| frames |"), "{out}");
+    assert!(rows[1].starts_with("| 600 | 8 | 6 |"), "{out}");
+    assert!(rows[2].starts_with("| 900 | 8 | 6 |"), "{out}");
+    // and the seconds of every step, one column per size
+    assert!(
+        rows[3].starts_with("| step | 600 frames | 900 frames |"),
+        "{out}"
+    );
+    assert!(
+        rows.iter().any(|r| r.starts_with("| S_vpr bench |")),
+        "{out}"
+    );
+    assert!(
+        rows.iter().any(|r| r.starts_with("| read trajectory |")),
+        "{out}"
+    );
+}
+
+/// Whether `python3` can import NumPy and SciPy (the baseline's tests skip otherwise).
+fn numpy_available() -> bool {
+    let ok = Command::new("python3")
+        .args(["-c", "import numpy, scipy"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !ok {
+        eprintln!(
+            "skipped: python3 with numpy and scipy is not available (pip install numpy scipy)"
+        );
+    }
+    ok
+}
+
+#[test]
+fn the_numpy_baseline_gives_the_same_auc_as_evaluate() {
+    if !numpy_available() {
+        return;
+    }
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("bench/numpy_baseline.py");
+    for (seed, frames, submaps) in [(3u64, 1200usize, 15usize), (4, 2000, 30)] {
+        let dir = tempfile::tempdir().unwrap();
+        let mut sz = size(frames, 32, submaps, false);
+        sz.seed = seed;
+        let b = write_bench_inputs(dir.path(), &sz, &NoProgress).unwrap();
+        let json = dir.path().join("np.json");
+        let out = Command::new("python3")
+            .arg(&script)
+            .args(["--slam", s(&b.slam), "--gt", s(&b.gt)])
+            .args([
+                "--descriptors",
+                s(&b.descriptors),
+                "--json",
+                s(&json),
+                "--float64",
+            ])
+            .env_remove("OPENBLAS_CORETYPE")
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let np: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+        let e = evaluate_files(&files_of(&b), &EvaluateOptions::default(), &NoProgress).unwrap();
+        assert_eq!(np["submaps"], submaps);
+        for r in &e.evaluation.results {
+            let theirs = np["auc"][r.rule.to_string()].as_f64().unwrap();
+            // In double precision the baseline's distances are ours to rounding; its sums of
+            // weights are floating point, ours exact integers.
+            assert!(
+                (r.auc - theirs).abs() < 1e-9,
+                "{}: {} vs {theirs}",
+                r.rule,
+                r.auc
+            );
+        }
+    }
+}
