@@ -19,10 +19,15 @@ impl Metric {
     /// The distance between `a` and `b`, computed directly (the reference the blocked kernels
     /// are checked against).
     pub fn distance(self, a: &[f64], b: &[f64]) -> f64 {
+        self.distance_with_norms(a, b, squared_norm(a), squared_norm(b))
+    }
+
+    /// [`Metric::distance`] given the [`squared_norm`]s of `a` and `b`: the same number,
+    /// in one pass over the vectors instead of three.
+    pub fn distance_with_norms(self, a: &[f64], b: &[f64], a2: f64, b2: f64) -> f64 {
         match self {
             Metric::Cosine => {
-                let ia = 1.0 / sum_of(a, a, |x, _| x * x).sqrt();
-                let ib = 1.0 / sum_of(b, b, |x, _| x * x).sqrt();
+                let (ia, ib) = (1.0 / a2.sqrt(), 1.0 / b2.sqrt());
                 0.5 * sum_of(a, b, |x, y| {
                     let d = x * ia - y * ib;
                     d * d
@@ -58,6 +63,11 @@ impl FromStr for Metric {
             )),
         }
     }
+}
+
+/// `|a|^2`, summed as [`Metric::distance`] sums it.
+pub fn squared_norm(a: &[f64]) -> f64 {
+    sum_of(a, a, |x, _| x * x)
 }
 
 /// The sum of `f(a[k], b[k])` over `k` in a fixed order: four running sums (term `k` goes

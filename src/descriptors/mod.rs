@@ -256,27 +256,26 @@ impl DescriptorMatrix {
         Some((pos / self.dim.max(1), pos % self.dim.max(1)))
     }
 
+    /// The squared Euclidean norm of every row, as [`metric::squared_norm`] computes it from
+    /// the row in `f64` (so [`Metric::distance_with_norms`] gives [`Metric::distance`]).
+    pub fn row_squared_norms(&self) -> Vec<f64> {
+        (0..self.rows)
+            .into_par_iter()
+            .map_init(
+                || vec![0.0; self.dim],
+                |buf, r| {
+                    self.row_into(r, buf);
+                    metric::squared_norm(buf)
+                },
+            )
+            .collect()
+    }
+
     /// The Euclidean norm of every row, in `f64`.
     pub fn row_norms(&self) -> Vec<f64> {
-        fn norms<T: Element>(v: &[T], rows: usize, dim: usize) -> Vec<f64> {
-            (0..rows)
-                .into_par_iter()
-                .map(|r| {
-                    v[r * dim..(r + 1) * dim]
-                        .iter()
-                        .map(|x| {
-                            let x = x.to_f64();
-                            x * x
-                        })
-                        .sum::<f64>()
-                        .sqrt()
-                })
-                .collect()
-        }
-        match &self.storage {
-            Storage::F16(v) => norms(v, self.rows, self.dim),
-            Storage::F32(v) => norms(v, self.rows, self.dim),
-            Storage::F64(v) => norms(v, self.rows, self.dim),
-        }
+        self.row_squared_norms()
+            .into_iter()
+            .map(f64::sqrt)
+            .collect()
     }
 }

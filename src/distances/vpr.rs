@@ -79,10 +79,13 @@ fn order(a: &Candidate, b: &Candidate) -> std::cmp::Ordering {
 
 /// The candidates of one submap pair whose key lies within `window` of the smallest key
 /// seen: every frame pair that could be the exact minimum once rounding is accounted for.
+/// A window that would hold more than its limit overflows instead: it keeps only the
+/// smallest key, and the submap pair is measured again in double precision.
 #[derive(Debug, Clone, Default)]
 struct Window {
     best: f64,
     items: Vec<Candidate>,
+    overflow: bool,
 }
 
 impl Window {
@@ -90,34 +93,57 @@ impl Window {
         Window {
             best: f64::INFINITY,
             items: Vec::new(),
+            overflow: false,
         }
     }
 
-    fn push(&mut self, c: Candidate, window: f64) {
+    fn push(&mut self, c: Candidate, window: f64, limit: usize) {
         if c.0 > self.best + window {
             return;
         }
         if c.0 < self.best {
             self.best = c.0;
-            let limit = self.best + window;
-            self.items.retain(|x| x.0 <= limit);
+            let keep = self.best + window;
+            self.items.retain(|x| x.0 <= keep);
+        }
+        if self.overflow {
+            return;
         }
         self.items.push(c);
-    }
-
-    fn merge(&mut self, other: Window, window: f64) {
-        for c in other.items {
-            self.push(c, window);
+        if self.items.len() > limit {
+            self.overflow = true;
+            self.items = Vec::new();
         }
     }
 
-    fn finish(mut self, window: f64) -> Vec<Candidate> {
-        let limit = self.best + window;
-        self.items.retain(|x| x.0 <= limit);
+    fn merge(&mut self, other: Window, window: f64, limit: usize) {
+        self.best = self.best.min(other.best);
+        if other.overflow && !self.overflow {
+            self.overflow = true;
+            self.items = Vec::new();
+        }
+        for c in other.items {
+            self.push(c, window, limit);
+        }
+    }
+
+    /// The candidates in order, or `None` when the window overflowed.
+    fn finish(mut self, window: f64) -> Option<Vec<Candidate>> {
+        if self.overflow {
+            return None;
+        }
+        let keep = self.best + window;
+        self.items.retain(|x| x.0 <= keep);
         self.items.sort_by(order);
-        self.items
+        Some(self.items)
     }
 }
+
+/// The most candidates a submap pair keeps from the single-precision products; beyond it
+/// (many frame pairs within the rounding bound of each other, as with near-duplicate
+/// frames in high dimensions), the pair is screened again with double-precision products,
+/// whose window is about 5e8 times narrower. Bounds the memory of the candidates.
+const MAX_CANDIDATES: usize = 128;
 
 /// Computes `S_vpr` for the frames of `submaps`; frame `f` has descriptor row `rows[f]`.
 ///
@@ -162,8 +188,8 @@ pub fn vpr_distances_with(
     // Position p in the grouped order holds frame order[p].
     let frame_at = &submaps.order;
     let sub_at: Vec<usize> = frame_at.iter().map(|&f| submaps.of_frame[f]).collect();
-    let norms_all = descriptors.row_norms();
-    let norms: Vec<f64> = frame_at.iter().map(|&f| norms_all[rows[f]]).collect();
+    let squared = descriptors.row_squared_norms();
+    let norms: Vec<f64> = frame_at.iter().map(|&f| squared[rows[f]].sqrt()).collect();
     if metric == Metric::Cosine
         && let Some(p) = norms.iter().position(|&x| x == 0.0)
     {
@@ -172,14 +198,17 @@ pub fn vpr_distances_with(
             rows[frame_at[p]]
         )));
     }
-    // Two keys from the products differ from their exact values by at most
-    // (dim + 2) * epsilon * scale together (the rounding of the inputs and of a dot product
-    // of dim terms); the window is four times that.
+    // A key from the products is within (dim + 2) * u * scale of its exact value (u =
+    // epsilon / 2, the unit roundoff: the rounding of the inputs and the bound gamma_dim of
+    // a dot product of dim terms, whatever the order of summation; scale is 1 for the
+    // cosine key of unit vectors and 2 max |a|^2 for the Euclidean key). The exact
+    // minimum's key is therefore within 2 (dim + 2) u scale = (dim + 2) epsilon scale of the
+    // smallest key; the window is twice that, with room for the rounding of the norms.
     let scale = match metric {
         Metric::Cosine => 1.0,
         Metric::Euclidean => 2.0 * norms.iter().fold(0.0f64, |a, &b| a.max(b * b)),
     };
-    let window = 4.0 * (dim as f64 + 4.0) * screening.epsilon() * scale;
+    let window = 2.0 * (dim as f64 + 4.0) * screening.epsilon() * scale;
     let tiles = n.div_ceil(TILE);
     // Only pairs with sub(row) < sub(col) count; tile pairs that hold none are skipped.
     let useful = |a: usize, b: usize| {
@@ -208,10 +237,24 @@ pub fn vpr_distances_with(
         norms: &norms,
         metric,
         window,
+        limit: match screening {
+            Screening::F32 => MAX_CANDIDATES,
+            Screening::F64 => usize::MAX,
+        },
     };
     let scale_of = |p: usize| match metric {
         Metric::Cosine => 1.0 / norms[p],
         Metric::Euclidean => 1.0,
+    };
+    let load_f64 = |range: std::ops::Range<usize>| -> Vec<f64> {
+        let mut buf = vec![0.0; range.len() * dim];
+        for (k, p) in range.enumerate() {
+            let out = &mut buf[k * dim..(k + 1) * dim];
+            descriptors.row_into(rows[frame_at[p]], out);
+            let s = scale_of(p);
+            out.iter_mut().for_each(|x| *x *= s);
+        }
+        buf
     };
     progress.start("S_vpr", tile_pairs);
     let partials: Vec<Vec<(usize, usize, Window)>> = tasks
@@ -255,16 +298,7 @@ pub fn vpr_distances_with(
                     }
                 }
                 Screening::F64 => {
-                    let load = |range: std::ops::Range<usize>| -> Vec<f64> {
-                        let mut buf = vec![0.0; range.len() * dim];
-                        for (k, p) in range.enumerate() {
-                            let out = &mut buf[k * dim..(k + 1) * dim];
-                            descriptors.row_into(rows[frame_at[p]], out);
-                            let s = scale_of(p);
-                            out.iter_mut().for_each(|x| *x *= s);
-                        }
-                        buf
-                    };
+                    let load = load_f64;
                     let left: Vec<Vec<f64>> =
                         band.clone().map(|a| load(tile_range(a, n))).collect();
                     for b in columns.clone() {
@@ -292,36 +326,81 @@ pub fn vpr_distances_with(
     let refine_start = std::time::Instant::now();
     let mut best: Vec<Window> = vec![Window::new(); m * m];
     for (i, j, w) in partials.into_iter().flatten() {
-        best[i * m + j].merge(w, window);
+        best[i * m + j].merge(w, window, ctx.limit);
     }
     let mut distances = Array2::zeros((m, m));
     let mut pairs = Array2::from_elem((m, m), (usize::MAX, usize::MAX));
     let upper: Vec<(usize, usize)> = (0..m)
         .flat_map(|i| (i + 1..m).map(move |j| (i, j)))
         .collect();
-    let candidates: Vec<Vec<Candidate>> = best.into_iter().map(|w| w.finish(window)).collect();
-    let exact: Vec<Candidate> = upper
+    let candidates: Vec<Option<Vec<Candidate>>> =
+        best.into_iter().map(|w| w.finish(window)).collect();
+    // The positions of each submap's frames in the grouped order.
+    let mut span = vec![0..0; m];
+    for (p, &s) in sub_at.iter().enumerate() {
+        if span[s].is_empty() {
+            span[s] = p..p + 1;
+        } else {
+            span[s].end = p + 1;
+        }
+    }
+    // A submap pair whose window overflowed: its frames again, in double precision.
+    let double = Reduction {
+        window: 2.0 * (dim as f64 + 4.0) * f64::EPSILON * scale,
+        limit: usize::MAX,
+        ..ctx
+    };
+    let rescreen = |i: usize, j: usize| -> Vec<Candidate> {
+        let mut found = Vec::new();
+        for ta in span[i].clone().step_by(TILE) {
+            let ra = ta..(ta + TILE).min(span[i].end);
+            let left = load_f64(ra.clone());
+            for tb in span[j].clone().step_by(TILE) {
+                let rb = tb..(tb + TILE).min(span[j].end);
+                let right = load_f64(rb.clone());
+                let dots = tile_dots(&left, &right, ra.len(), rb.len(), dim);
+                double.reduce(&dots, rb.len(), ra.clone(), rb, &mut found);
+            }
+        }
+        let mut w = Window::new();
+        for (_, _, part) in found {
+            w.merge(part, double.window, usize::MAX);
+        }
+        w.finish(double.window).expect("no limit")
+    };
+    let exact: Vec<(Candidate, usize, bool)> = upper
         .par_iter()
         .map_init(
             || (vec![0.0; dim], vec![0.0; dim]),
             |(a, b), &(i, j)| {
-                candidates[i * m + j]
+                let (list, again) = match &candidates[i * m + j] {
+                    Some(list) => (std::borrow::Cow::Borrowed(list), false),
+                    None => (std::borrow::Cow::Owned(rescreen(i, j)), true),
+                };
+                let best = list
                     .iter()
                     .map(|&(_, fa, fb)| {
-                        descriptors.row_into(rows[fa], a);
-                        descriptors.row_into(rows[fb], b);
-                        (metric.distance(a, b), fa, fb)
+                        let (ra, rb) = (rows[fa], rows[fb]);
+                        descriptors.row_into(ra, a);
+                        descriptors.row_into(rb, b);
+                        let d = metric.distance_with_norms(a, b, squared[ra], squared[rb]);
+                        (d, fa, fb)
                     })
                     .min_by(order)
-                    .expect("every submap pair has frames")
+                    .expect("every submap pair has frames");
+                (best, list.len(), again)
             },
         )
         .collect();
-    let measured: usize = candidates.iter().map(Vec::len).sum();
+    let measured: usize = exact.iter().map(|e| e.1).sum();
+    let again = exact.iter().filter(|e| e.2).count();
     progress.timed(
-        &format!("exact distances of {measured} candidate pairs"),
+        &format!(
+            "exact distances of {measured} candidate pairs ({again} submap pairs screened again in double precision)"
+        ),
         refine_start.elapsed().as_secs_f64(),
     );
+    let exact: Vec<Candidate> = exact.into_iter().map(|e| e.0).collect();
     for (&(i, j), &(d, fa, fb)) in upper.iter().zip(&exact) {
         distances[[i, j]] = d;
         distances[[j, i]] = d;
@@ -348,6 +427,8 @@ struct Reduction<'a> {
     norms: &'a [f64],
     metric: Metric,
     window: f64,
+    /// The most candidates per submap pair (see [`Window`]).
+    limit: usize,
 }
 
 impl Reduction<'_> {
@@ -393,7 +474,8 @@ impl Reduction<'_> {
                         }
                     };
                     if key <= w.best + self.window {
-                        w.push((key, self.frame_at[pr], self.frame_at[pc]), self.window);
+                        let c = (key, self.frame_at[pr], self.frame_at[pc]);
+                        w.push(c, self.window, self.limit);
                     }
                 }
             }
@@ -402,7 +484,7 @@ impl Reduction<'_> {
             local
                 .into_iter()
                 .enumerate()
-                .filter(|(_, w)| !w.items.is_empty())
+                .filter(|(_, w)| !w.items.is_empty() || w.overflow)
                 .map(|(k, w)| (sa0 + k / wb, sb0 + k % wb, w)),
         );
     }
@@ -411,4 +493,57 @@ impl Reduction<'_> {
 /// The rows of tile `t` of `n` rows.
 pub(crate) fn tile_range(t: usize, n: usize) -> std::ops::Range<usize> {
     t * TILE..((t + 1) * TILE).min(n)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::Mutex;
+
+    /// Keeps the steps reported through [`Progress::timed`].
+    #[derive(Default)]
+    struct Steps(Mutex<Vec<String>>);
+
+    impl Progress for Steps {
+        fn timed(&self, name: &str, _seconds: f64) {
+            self.0.lock().unwrap().push(name.to_string());
+        }
+    }
+
+    #[test]
+    fn crowded_windows_are_screened_again_in_double_precision() {
+        // Two submaps of 300 identical-looking frames (differences of 1e-9, far inside the
+        // single-precision window): far more candidates than a window keeps.
+        let n = 600;
+        let rows: Vec<Vec<f64>> = (0..n)
+            .map(|k| {
+                (0..64)
+                    .map(|d| 1.0 + ((k * 31 + d) % 7) as f64 * 1e-9)
+                    .collect()
+            })
+            .collect();
+        let times: Vec<f64> = (0..n).map(|k| k as f64).collect();
+        let labels: Vec<i64> = (0..n).map(|k| (k / 300) as i64).collect();
+        let submaps = Submaps::new(&times, &labels);
+        let matrix = DescriptorMatrix::from_rows_f64(&rows).unwrap();
+        let order: Vec<usize> = (0..n).collect();
+        let steps = Steps::default();
+        let fast = vpr_distances(&matrix, &order, &submaps, Metric::Cosine, &steps).unwrap();
+        let reported = steps.0.lock().unwrap().join("; ");
+        assert!(
+            reported.contains("(1 submap pairs screened again"),
+            "{reported}"
+        );
+        let mut best = (f64::INFINITY, 0, 0);
+        for a in 0..300 {
+            for b in 300..600 {
+                let d = Metric::Cosine.distance(&rows[a], &rows[b]);
+                if d < best.0 {
+                    best = (d, a, b);
+                }
+            }
+        }
+        assert_eq!(fast.distances[[0, 1]], best.0);
+        assert_eq!(fast.pairs[[0, 1]], (best.1, best.2));
+    }
 }
