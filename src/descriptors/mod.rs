@@ -6,10 +6,11 @@ pub mod metric;
 
 pub use metric::Metric;
 
-use std::ops::Deref;
+use std::borrow::Cow;
 use std::sync::Arc;
 
 use half::f16;
+use half::slice::HalfFloatSliceExt;
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
@@ -77,41 +78,71 @@ pub enum Elements<T> {
 }
 
 impl<T: Element> Elements<T> {
-    /// `len` little-endian elements at byte `offset` of `map`; `None` when they are not
-    /// aligned, run past the end of the map, or the machine is big-endian.
+    /// `len` little-endian elements at byte `offset` of `map`; `None` when they run past
+    /// the end of the map or the machine is big-endian.
     pub fn mapped(map: Arc<memmap2::Mmap>, offset: usize, len: usize) -> Option<Self> {
         let size = std::mem::size_of::<T>();
         let end = len.checked_mul(size)?.checked_add(offset)?;
-        let aligned = (map.as_ptr() as usize + offset).is_multiple_of(std::mem::align_of::<T>());
-        (cfg!(target_endian = "little") && aligned && end <= map.len()).then_some(
+        (cfg!(target_endian = "little") && end <= map.len()).then_some(Elements::Mapped {
+            map,
+            offset,
+            len,
+            element: std::marker::PhantomData,
+        })
+    }
+
+    /// Number of elements.
+    pub fn len(&self) -> usize {
+        match self {
+            Elements::Owned(v) => v.len(),
+            Elements::Mapped { len, .. } => *len,
+        }
+    }
+
+    /// Whether there are no elements.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The elements in `range`: borrowed where they are aligned in memory, copied where a
+    /// mapped file places them at an odd offset (as `.npz` members often are).
+    pub fn get(&self, range: std::ops::Range<usize>) -> Cow<'_, [T]> {
+        match self {
+            Elements::Owned(v) => Cow::Borrowed(&v[range]),
             Elements::Mapped {
-                map,
-                offset,
-                len,
-                element: std::marker::PhantomData,
-            },
-        )
+                map, offset, len, ..
+            } => {
+                assert!(
+                    range.start <= range.end && range.end <= *len,
+                    "element range"
+                );
+                let size = std::mem::size_of::<T>();
+                // SAFETY: `Elements::mapped` checked that all `len` elements lie inside the
+                // map; f16/f32/f64 accept every bit pattern, the machine is little-endian
+                // as the file is, and the map is read-only and lives as long as `self`.
+                unsafe {
+                    let start = map.as_ptr().add(offset + range.start * size);
+                    if (start as usize).is_multiple_of(std::mem::align_of::<T>()) {
+                        Cow::Borrowed(std::slice::from_raw_parts(start.cast::<T>(), range.len()))
+                    } else {
+                        let mut v = Vec::<T>::with_capacity(range.len());
+                        std::ptr::copy_nonoverlapping(
+                            start,
+                            v.as_mut_ptr().cast::<u8>(),
+                            range.len() * size,
+                        );
+                        v.set_len(range.len());
+                        Cow::Owned(v)
+                    }
+                }
+            }
+        }
     }
 }
 
 impl<T: Element> From<Vec<T>> for Elements<T> {
     fn from(v: Vec<T>) -> Self {
         Elements::Owned(v)
-    }
-}
-
-impl<T: Element> Deref for Elements<T> {
-    type Target = [T];
-    fn deref(&self) -> &[T] {
-        match self {
-            Elements::Owned(v) => v,
-            // SAFETY: `Elements::mapped` checked that the range lies inside the map and is
-            // aligned for `T`; f16/f32/f64 accept every bit pattern, and the machine is
-            // little-endian as the file is. The map is read-only and lives as long as `self`.
-            Elements::Mapped {
-                map, offset, len, ..
-            } => unsafe { std::slice::from_raw_parts(map.as_ptr().add(*offset).cast::<T>(), *len) },
-        }
     }
 }
 
@@ -185,17 +216,13 @@ impl DescriptorMatrix {
     pub fn row_into(&self, r: usize, out: &mut [f64]) {
         let range = r * self.dim..(r + 1) * self.dim;
         match &self.storage {
-            Storage::F16(v) => {
-                for (o, x) in out.iter_mut().zip(&v[range]) {
-                    *o = x.to_f64();
-                }
-            }
+            Storage::F16(v) => v.get(range).convert_to_f64_slice(out),
             Storage::F32(v) => {
-                for (o, x) in out.iter_mut().zip(&v[range]) {
+                for (o, x) in out.iter_mut().zip(v.get(range).iter()) {
                     *o = f64::from(*x);
                 }
             }
-            Storage::F64(v) => out.copy_from_slice(&v[range]),
+            Storage::F64(v) => out.copy_from_slice(&v.get(range)),
         }
     }
 
@@ -209,10 +236,17 @@ impl DescriptorMatrix {
             }
         }
         match &self.storage {
-            Storage::F16(v) => convert(&v[range], scale, out),
-            Storage::F32(v) if scale == 1.0 => out.copy_from_slice(&v[range]),
-            Storage::F32(v) => convert(&v[range], scale, out),
-            Storage::F64(v) => convert(&v[range], scale, out),
+            Storage::F16(v) => {
+                // Exact, and vectorised (F16C where the CPU has it).
+                v.get(range).convert_to_f32_slice(out);
+                if scale != 1.0 {
+                    out.iter_mut()
+                        .for_each(|o| *o = (f64::from(*o) * scale) as f32);
+                }
+            }
+            Storage::F32(v) if scale == 1.0 => out.copy_from_slice(&v.get(range)),
+            Storage::F32(v) => convert(&v.get(range), scale, out),
+            Storage::F64(v) => convert(&v.get(range), scale, out),
         }
     }
 
@@ -240,13 +274,14 @@ impl DescriptorMatrix {
 
     /// The first non-finite value, as (row, column), if any.
     pub fn first_non_finite(&self) -> Option<(usize, usize)> {
-        fn first<T: Element>(v: &[T]) -> Option<usize> {
+        fn first<T: Element>(v: &Elements<T>) -> Option<usize> {
             // Chunks in parallel; the first chunk with a bad value gives the first position.
             const CHUNK: usize = 1 << 20;
-            v.par_chunks(CHUNK)
-                .enumerate()
-                .find_first(|(_, c)| c.iter().any(|x| !x.finite()))
-                .and_then(|(k, c)| Some(k * CHUNK + c.iter().position(|x| !x.finite())?))
+            let starts: Vec<usize> = (0..v.len()).step_by(CHUNK).collect();
+            starts.into_par_iter().find_map_first(|k| {
+                let c = v.get(k..(k + CHUNK).min(v.len()));
+                c.iter().position(|x| !x.finite()).map(|p| k + p)
+            })
         }
         let pos = match &self.storage {
             Storage::F16(v) => first(v),

@@ -42,6 +42,57 @@ pub(crate) fn tile_products_f32(
     }
 }
 
+/// Dimensions per single-precision product in [`tile_products_blocked`].
+pub(crate) const BLOCK: usize = 256;
+
+/// `A B^T` of two row-major `f32` tiles of `dim` columns into `acc` (row-major,
+/// `ma x mb`, `f64`): one single-precision product per block of [`BLOCK`] dimensions,
+/// the blocks' results summed in double precision. Each result is then within
+/// `(min(dim, BLOCK) + 3) u |a||b|` of the exact dot product (u = `f32::EPSILON / 2`),
+/// whatever the dimension, instead of `(dim + 2) u |a||b|` for one product over all of
+/// them; `scratch` is reused between calls.
+pub(crate) fn tile_products_blocked(
+    a: &[f32],
+    b: &[f32],
+    ma: usize,
+    mb: usize,
+    dim: usize,
+    scratch: &mut Vec<f32>,
+    acc: &mut Vec<f64>,
+) {
+    assert!(a.len() >= ma * dim && b.len() >= mb * dim, "tile buffers");
+    acc.clear();
+    acc.resize(ma * mb, 0.0);
+    scratch.clear();
+    scratch.resize(ma * mb, 0.0);
+    for k0 in (0..dim).step_by(BLOCK) {
+        let k = BLOCK.min(dim - k0);
+        // SAFETY: A's rows start at a[r * dim + k0] and B's at b[c * dim + k0]; k values of
+        // each lie inside the tiles, and `scratch` holds ma x mb values.
+        unsafe {
+            matrixmultiply::sgemm(
+                ma,
+                k,
+                mb,
+                1.0,
+                a.as_ptr().add(k0),
+                dim as isize,
+                1,
+                b.as_ptr().add(k0),
+                1,
+                dim as isize,
+                0.0,
+                scratch.as_mut_ptr(),
+                mb as isize,
+                1,
+            );
+        }
+        for (s, &x) in acc.iter_mut().zip(scratch.iter()) {
+            *s += f64::from(x);
+        }
+    }
+}
+
 /// `A B^T` (row-major, `ma x mb`) of two row-major `f64` tiles of `dim` columns.
 pub(crate) fn tile_dots(a: &[f64], b: &[f64], ma: usize, mb: usize, dim: usize) -> Vec<f64> {
     assert!(a.len() >= ma * dim && b.len() >= mb * dim, "tile buffers");
@@ -104,6 +155,38 @@ pub fn gemm_throughput(dim: usize, seconds: f64) -> f64 {
 mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn blocked_products_are_within_the_block_bound() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
+        for (ma, mb, dim) in [(3, 5, 1), (9, 4, 256), (7, 6, 257), (5, 8, 3000)] {
+            let a: Vec<f32> = (0..ma * dim).map(|_| rng.gen_range(-1.0..1.0)).collect();
+            let b: Vec<f32> = (0..mb * dim).map(|_| rng.gen_range(-1.0..1.0)).collect();
+            let (mut scratch, mut acc) = (Vec::new(), Vec::new());
+            tile_products_blocked(&a, &b, ma, mb, dim, &mut scratch, &mut acc);
+            for r in 0..ma {
+                for c in 0..mb {
+                    let (x, y) = (&a[r * dim..(r + 1) * dim], &b[c * dim..(c + 1) * dim]);
+                    let exact: f64 = x
+                        .iter()
+                        .zip(y)
+                        .map(|(&p, &q)| f64::from(p) * f64::from(q))
+                        .sum();
+                    let abs: f64 = x
+                        .iter()
+                        .zip(y)
+                        .map(|(&p, &q)| (f64::from(p) * f64::from(q)).abs())
+                        .sum();
+                    let bound = (dim.min(BLOCK) as f64 + 3.0) * f64::from(f32::EPSILON) / 2.0 * abs;
+                    let got = acc[r * mb + c];
+                    assert!(
+                        (got - exact).abs() <= bound,
+                        "{ma}x{mb}x{dim}: {got} vs {exact}"
+                    );
+                }
+            }
+        }
+    }
 
     #[test]
     fn products_match_f64_within_the_rounding_bound() {

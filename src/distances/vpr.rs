@@ -13,7 +13,7 @@
 use ndarray::Array2;
 use rayon::prelude::*;
 
-use super::kernel::{tile_dots, tile_products_f32};
+use super::kernel::{BLOCK, tile_dots, tile_products_blocked};
 use crate::descriptors::{DescriptorMatrix, Metric};
 use crate::error::{Error, Result};
 use crate::progress::Progress;
@@ -198,17 +198,23 @@ pub fn vpr_distances_with(
             rows[frame_at[p]]
         )));
     }
-    // A key from the products is within (dim + 2) * u * scale of its exact value (u =
-    // epsilon / 2, the unit roundoff: the rounding of the inputs and the bound gamma_dim of
-    // a dot product of dim terms, whatever the order of summation; scale is 1 for the
-    // cosine key of unit vectors and 2 max |a|^2 for the Euclidean key). The exact
-    // minimum's key is therefore within 2 (dim + 2) u scale = (dim + 2) epsilon scale of the
-    // smallest key; the window is twice that, with room for the rounding of the norms.
+    // A key from the products is within (k + 3) u scale of its exact value, u the unit
+    // roundoff (epsilon / 2) of the products, k the dimensions summed in one product
+    // (min(dim, BLOCK) in single precision, where blocks are summed in double; dim in
+    // double): the rounding of the inputs and the bound gamma_k of a dot product, whatever
+    // the order of summation. scale is 1 for the cosine key of unit vectors and 2 max |a|^2
+    // for the Euclidean key. The exact minimum's key is therefore within
+    // 2 (k + 3) u scale = (k + 3) epsilon scale of the smallest key; the window is twice
+    // that, with room to spare for the rounding of the norms.
     let scale = match metric {
         Metric::Cosine => 1.0,
         Metric::Euclidean => 2.0 * norms.iter().fold(0.0f64, |a, &b| a.max(b * b)),
     };
-    let window = 2.0 * (dim as f64 + 4.0) * screening.epsilon() * scale;
+    let summed = match screening {
+        Screening::F32 => dim.min(BLOCK),
+        Screening::F64 => dim,
+    };
+    let window = 2.0 * (summed as f64 + 4.0) * screening.epsilon() * scale;
     let tiles = n.div_ceil(TILE);
     // Only pairs with sub(row) < sub(col) count; tile pairs that hold none are skipped.
     let useful = |a: usize, b: usize| {
@@ -279,7 +285,7 @@ pub fn vpr_distances_with(
                             buf
                         })
                         .collect();
-                    let (mut right, mut out) = (Vec::new(), Vec::new());
+                    let (mut right, mut scratch, mut out) = (Vec::new(), Vec::new(), Vec::new());
                     for b in columns.clone() {
                         let pairs: Vec<usize> =
                             band.clone().filter(|&a| a <= b && useful(a, b)).collect();
@@ -291,7 +297,8 @@ pub fn vpr_distances_with(
                         for a in pairs {
                             let ra = tile_range(a, n);
                             let l = &left[a - band.start];
-                            tile_products_f32(l, &right, ra.len(), rb.len(), dim, &mut out);
+                            let (ma, mb) = (ra.len(), rb.len());
+                            tile_products_blocked(l, &right, ma, mb, dim, &mut scratch, &mut out);
                             ctx.reduce(&out, rb.len(), ra, rb.clone(), &mut found);
                             progress.advance(1);
                         }

@@ -6,7 +6,7 @@ use std::fs::File;
 use std::io::BufReader;
 use std::path::{Path, PathBuf};
 
-use super::npy::{open_matrix, read_matrix, read_vector_f64};
+use super::npy::{open_matrix, open_matrix_at, read_matrix, read_vector_f64};
 use super::{SAME_IMAGE_TOLERANCE, TimeUnit};
 use crate::descriptors::DescriptorMatrix;
 use crate::error::{Error, Result};
@@ -94,7 +94,17 @@ fn read_npz(path: &Path, reader: BufReader<File>) -> Result<(DescriptorMatrix, O
         let mut entry = archive
             .by_name(&desc_name)
             .map_err(|e| Error::file(path, format!("cannot open {desc_name}: {e}")))?;
-        read_matrix(&mut entry, &member_label(&desc_name))?
+        let label = member_label(&desc_name);
+        if entry.compression() == zip::CompressionMethod::Stored
+            && entry.size() == entry.compressed_size()
+        {
+            // np.savez stores members uncompressed: map the array in place.
+            let (start, len) = (entry.data_start(), entry.size());
+            drop(entry);
+            open_matrix_at(path, start, len, &label)?
+        } else {
+            read_matrix(&mut entry, &label)?
+        }
     };
     let raw_times = {
         let mut entry = archive

@@ -201,22 +201,30 @@ pub fn read_matrix<R: Read>(reader: &mut R, name: &str) -> Result<DescriptorMatr
 }
 
 /// Opens an `.npy` descriptor matrix, memory-mapped when its data can be used in place
-/// (little-endian, row-major, aligned) and read into memory otherwise.
+/// (little-endian, row-major) and read into memory otherwise.
 pub fn open_matrix(path: &Path) -> Result<DescriptorMatrix> {
-    let name = path.display().to_string();
-    let file = File::open(path).map_err(|e| Error::io(path, "read", e))?;
-    let file_len = file
-        .metadata()
+    let len = std::fs::metadata(path)
         .map_err(|e| Error::io(path, "read", e))?
         .len();
+    open_matrix_at(path, 0, len, &path.display().to_string())
+}
+
+/// Opens the `.npy` array stored in the `len` bytes at `start` of the file at `path` (a
+/// whole `.npy` file, or an uncompressed member of an `.npz` archive) as [`open_matrix`]
+/// does; `name` names it in error messages.
+pub fn open_matrix_at(path: &Path, start: u64, len: u64, name: &str) -> Result<DescriptorMatrix> {
+    let file = File::open(path).map_err(|e| Error::io(path, "read", e))?;
     let mut reader = BufReader::new(file);
-    let header = read_header(&mut reader, &name)?;
-    let (rows, cols, dtype) = matrix_layout(&header, &name)?;
+    reader
+        .seek(SeekFrom::Start(start))
+        .map_err(|e| Error::io(path, "read", e))?;
+    let header = read_header(&mut (&mut reader).take(len), name)?;
+    let (rows, cols, dtype) = matrix_layout(&header, name)?;
     let offset = reader
         .stream_position()
         .map_err(|e| Error::io(path, "read", e))?;
     let bytes = (rows * cols * dtype.size) as u64;
-    let available = file_len.saturating_sub(offset);
+    let available = (start + len).saturating_sub(offset);
     if available < bytes {
         return Err(Error::Invalid(format!(
             "{name}: truncated: the header promises {bytes} bytes of data, the file holds {available}"
@@ -245,9 +253,9 @@ pub fn open_matrix(path: &Path) -> Result<DescriptorMatrix> {
         }
     }
     reader
-        .seek(SeekFrom::Start(0))
+        .seek(SeekFrom::Start(start))
         .map_err(|e| Error::io(path, "read", e))?;
-    read_matrix(&mut reader, &name)
+    read_matrix(&mut (&mut reader).take(len), name)
 }
 
 /// Reads a 1-D numeric array (any float or integer type) as `f64` values; integers above

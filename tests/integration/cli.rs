@@ -292,3 +292,132 @@ fn time_rule_alone_needs_no_descriptors() {
         stderr(&out)
     );
 }
+
+#[test]
+fn more_bad_inputs_get_one_clear_line() {
+    use submerge::input::npy::npy_bytes;
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (slam, gt, desc) = small_run(d);
+
+    // infinite descriptor values
+    let mut rows = vec![vec![1.0, 0.5]; 9];
+    rows[7][0] = f64::INFINITY;
+    let inf = write_npy_f64(d, "inf.npy", &rows);
+    let spec = format!("d={}", s(&inf));
+    expect_error(
+        d,
+        evaluate_args(&slam, &gt, &spec),
+        "inf.npy: row 7, column 0: expected finite",
+    );
+
+    // an unsupported dtype
+    let ints = d.join("ints.npy");
+    std::fs::write(&ints, npy_bytes("<i8", false, "(9, 2)", &[0u8; 144])).unwrap();
+    let spec = format!("d={}", s(&ints));
+    expect_error(
+        d,
+        evaluate_args(&slam, &gt, &spec),
+        "ints.npy: expected float16, float32 or float64 descriptors, found dtype <i8",
+    );
+
+    // a truncated .npz, and an .npz whose descriptors array is cut short
+    let times: Vec<u8> = (0..9)
+        .flat_map(|k| {
+            let t =
+                k as f64 * 0.5 + if k >= 3 { 2.0 } else { 0.0 } + if k >= 6 { 2.0 } else { 0.0 };
+            t.to_le_bytes()
+        })
+        .collect();
+    let full_desc = std::fs::read(&desc).unwrap();
+    let npz = |name: &str, descriptors: &[u8]| {
+        use std::io::Write;
+        let p = d.join(name);
+        let mut zip = zip::ZipWriter::new(std::fs::File::create(&p).unwrap());
+        let opts = zip::write::SimpleFileOptions::default()
+            .compression_method(zip::CompressionMethod::Stored);
+        zip.start_file("descriptors.npy", opts).unwrap();
+        zip.write_all(descriptors).unwrap();
+        zip.start_file("timestamps.npy", opts).unwrap();
+        zip.write_all(&npy_bytes("<f8", false, "(9,)", &times))
+            .unwrap();
+        zip.finish().unwrap();
+        p
+    };
+    let good = npz("good.npz", &full_desc);
+    run_ok(&evaluate_args(&slam, &gt, &format!("d={}", s(&good))));
+    let bytes = std::fs::read(&good).unwrap();
+    let cut = d.join("cut.npz");
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+    expect_error(
+        d,
+        evaluate_args(&slam, &gt, &format!("d={}", s(&cut))),
+        "cut.npz: expected a NumPy .npz archive, found a broken zip file",
+    );
+    let short = npz("short.npz", &full_desc[..full_desc.len() - 16]);
+    expect_error(
+        d,
+        evaluate_args(&slam, &gt, &format!("d={}", s(&short))),
+        "short.npz[descriptors]: truncated",
+    );
+
+    // a ground-truth line that is too short
+    let bad_gt = write(d, "short_gt.txt", "0 0 0 0 0 0 0 1\n0.5 0 0 0\n");
+    expect_error(
+        d,
+        evaluate_args(&slam, &bad_gt, &format!("d={}", s(&desc))),
+        "short_gt.txt:2:",
+    );
+
+    // a missing descriptor file
+    let spec = format!("d={}", s(&d.join("absent.npy")));
+    expect_error(
+        d,
+        evaluate_args(&slam, &gt, &spec),
+        "absent.npy: cannot read",
+    );
+}
+
+#[test]
+fn outputs_are_byte_identical_for_any_thread_count_on_many_tiles() {
+    use submerge::bench::{BenchSize, write_bench_inputs};
+    use submerge::progress::NoProgress;
+    // 3000 frames (twelve tiles, several tasks per thread) in 60 submaps, with the JSON, the
+    // CSV curves and the per-run folder compared byte for byte.
+    let dir = tempfile::tempdir().unwrap();
+    let size = BenchSize {
+        frames: 3000,
+        dim: 48,
+        submaps: 60,
+        half: false,
+        seed: 9,
+    };
+    let b = write_bench_inputs(dir.path(), &size, &NoProgress).unwrap();
+    let spec = format!("net={}", s(&b.descriptors));
+    let mut runs = Vec::new();
+    for threads in ["1", "2", "3"] {
+        let out = dir.path().join(format!("out{threads}"));
+        let mut args = evaluate_args(&b.slam, &b.gt, &spec);
+        args.extend(["--threads", threads, "--out", s(&out), "--quiet"]);
+        run_ok(&args);
+        let mut files: Vec<(String, Vec<u8>)> = std::fs::read_dir(&out)
+            .unwrap()
+            .map(|e| {
+                let e = e.unwrap();
+                (
+                    e.file_name().to_string_lossy().into_owned(),
+                    std::fs::read(e.path()).unwrap(),
+                )
+            })
+            .collect();
+        files.sort();
+        assert!(
+            files.iter().any(|(n, _)| n.ends_with(".csv")),
+            "{:?}",
+            files.len()
+        );
+        runs.push(files);
+    }
+    assert_eq!(runs[0], runs[1]);
+    assert_eq!(runs[1], runs[2]);
+}

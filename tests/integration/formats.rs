@@ -279,6 +279,18 @@ fn descriptors_npz_matched_by_timestamp() {
     npz.add_array("timestamps", &times).unwrap();
     npz.finish().unwrap();
     let d = read_descriptor_file(&p).unwrap();
+    // np.savez stores its members uncompressed: the descriptors are mapped in place
+    assert!(d.matrix.is_mapped());
+    let c = dir.path().join("c.npz");
+    let mut npz = NpzWriter::new_compressed(std::fs::File::create(&c).unwrap());
+    npz.add_array("descriptors", &desc).unwrap();
+    npz.add_array("timestamps", &times).unwrap();
+    npz.finish().unwrap();
+    let compressed = read_descriptor_file(&c).unwrap();
+    assert!(!compressed.matrix.is_mapped());
+    for r in 0..4 {
+        assert_eq!(compressed.matrix.row_f64(r), d.matrix.row_f64(r));
+    }
     let base = 1_400_000_000.0;
     let frames = [base + 1.0, base + 2.0, base + 3.0];
     let rows = rows_for_frames(&d, &frames).unwrap();

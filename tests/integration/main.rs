@@ -3,6 +3,7 @@
 mod bench;
 mod cli;
 mod formats;
+mod fuzz;
 mod hand_example;
 mod literal;
 mod properties;
