@@ -2,13 +2,16 @@
 //! submap `j`, with the frame pair that attains it.
 //!
 //! The `N x N` matrix of frame distances is never held in memory. Frames are ordered by
-//! submap, cut into tiles of [`TILE`] rows, and for every pair of tiles in the upper
-//! triangle one matrix product (`f64`, `matrixmultiply`) gives the dot products, which are
-//! reduced at once to the minimum of each submap pair the tiles touch. Tile pairs run in
-//! parallel; their partial minima are merged in a fixed order with a fixed tie-break
-//! (smallest distance, then earliest frame pair), so the result does not depend on the
-//! number of threads. The distance of each final pair is then recomputed directly from its
-//! two descriptors.
+//! submap and cut into tiles of [`TILE`] rows. A task takes a band of row tiles against a
+//! run of column tiles of the upper triangle; for every tile pair, single-precision matrix
+//! products (`matrixmultiply`, over blocks of 256 dimensions summed in double precision)
+//! give the dot products, which are reduced at once to a window of candidates for each
+//! submap pair the tiles touch: every frame pair within the products' rounding bound of the
+//! smallest value. Tasks run in parallel and their windows are merged in task order. Every
+//! candidate is then measured exactly with [`Metric::distance`], and the smallest distance
+//! (earliest frame pair on ties) is `S_vpr`, so the result depends neither on the number of
+//! threads nor on the precision of the products. A submap pair with more than
+//! `MAX_CANDIDATES` candidates is screened again with double-precision products first.
 
 use ndarray::Array2;
 use rayon::prelude::*;
