@@ -156,32 +156,30 @@ mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
 
-    #[test]
-    fn blocked_products_are_within_the_block_bound() {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
-        for (ma, mb, dim) in [(3, 5, 1), (9, 4, 256), (7, 6, 257), (5, 8, 3000)] {
+    /// Random `ma x dim` and `mb x dim` tiles, and a check of `got(r, c)` against the exact
+    /// dot products: within `units` unit roundoffs of `f32` times `sum |a_i b_i|`.
+    fn check(
+        seed: u64,
+        sizes: &[(usize, usize, usize)],
+        units: impl Fn(usize) -> f64,
+        products: impl Fn(&[f32], &[f32], usize, usize, usize) -> Vec<f64>,
+    ) {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        for &(ma, mb, dim) in sizes {
             let a: Vec<f32> = (0..ma * dim).map(|_| rng.gen_range(-1.0..1.0)).collect();
             let b: Vec<f32> = (0..mb * dim).map(|_| rng.gen_range(-1.0..1.0)).collect();
-            let (mut scratch, mut acc) = (Vec::new(), Vec::new());
-            tile_products_blocked(&a, &b, ma, mb, dim, &mut scratch, &mut acc);
+            let got = products(&a, &b, ma, mb, dim);
             for r in 0..ma {
                 for c in 0..mb {
                     let (x, y) = (&a[r * dim..(r + 1) * dim], &b[c * dim..(c + 1) * dim]);
-                    let exact: f64 = x
-                        .iter()
-                        .zip(y)
-                        .map(|(&p, &q)| f64::from(p) * f64::from(q))
-                        .sum();
-                    let abs: f64 = x
-                        .iter()
-                        .zip(y)
-                        .map(|(&p, &q)| (f64::from(p) * f64::from(q)).abs())
-                        .sum();
-                    let bound = (dim.min(BLOCK) as f64 + 3.0) * f64::from(f32::EPSILON) / 2.0 * abs;
-                    let got = acc[r * mb + c];
+                    let terms = x.iter().zip(y).map(|(&p, &q)| f64::from(p) * f64::from(q));
+                    let exact: f64 = terms.clone().sum();
+                    let abs: f64 = terms.map(f64::abs).sum();
+                    let bound = units(dim) * f64::from(f32::EPSILON) / 2.0 * abs;
+                    let g = got[r * mb + c];
                     assert!(
-                        (got - exact).abs() <= bound,
-                        "{ma}x{mb}x{dim}: {got} vs {exact}"
+                        (g - exact).abs() <= bound,
+                        "{ma}x{mb}x{dim}: {g} vs {exact}"
                     );
                 }
             }
@@ -189,34 +187,32 @@ mod tests {
     }
 
     #[test]
-    fn products_match_f64_within_the_rounding_bound() {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
-        for (ma, mb, dim) in [(1, 1, 1), (7, 17, 3), (37, 53, 300)] {
-            let a: Vec<f32> = (0..ma * dim).map(|_| rng.gen_range(-1.0..1.0)).collect();
-            let b: Vec<f32> = (0..mb * dim).map(|_| rng.gen_range(-1.0..1.0)).collect();
-            let mut out = Vec::new();
-            tile_products_f32(&a, &b, ma, mb, dim, &mut out);
-            for r in 0..ma {
-                for c in 0..mb {
-                    let (x, y) = (&a[r * dim..(r + 1) * dim], &b[c * dim..(c + 1) * dim]);
-                    let exact: f64 = x
-                        .iter()
-                        .zip(y)
-                        .map(|(&p, &q)| f64::from(p) * f64::from(q))
-                        .sum();
-                    let abs: f64 = x
-                        .iter()
-                        .zip(y)
-                        .map(|(&p, &q)| (f64::from(p) * f64::from(q)).abs())
-                        .sum();
-                    let bound = (dim as f64 + 2.0) * f64::from(f32::EPSILON) * abs;
-                    let got = f64::from(out[r * mb + c]);
-                    assert!(
-                        (got - exact).abs() <= bound,
-                        "{ma}x{mb}x{dim}: {got} vs {exact}"
-                    );
-                }
-            }
-        }
+    fn blocked_products_are_within_the_block_bound() {
+        let sizes = [(3, 5, 1), (9, 4, 256), (7, 6, 257), (5, 8, 3000)];
+        check(
+            2,
+            &sizes,
+            |dim| dim.min(BLOCK) as f64 + 3.0,
+            |a, b, ma, mb, dim| {
+                let (mut scratch, mut acc) = (Vec::new(), Vec::new());
+                tile_products_blocked(a, b, ma, mb, dim, &mut scratch, &mut acc);
+                acc
+            },
+        );
+    }
+
+    #[test]
+    fn products_are_within_the_rounding_bound() {
+        let sizes = [(1, 1, 1), (7, 17, 3), (37, 53, 300)];
+        check(
+            1,
+            &sizes,
+            |dim| dim as f64 + 2.0,
+            |a, b, ma, mb, dim| {
+                let mut out = Vec::new();
+                tile_products_f32(a, b, ma, mb, dim, &mut out);
+                out.into_iter().map(f64::from).collect()
+            },
+        );
     }
 }

@@ -266,67 +266,35 @@ pub fn vpr_distances_with(
         buf
     };
     progress.start("S_vpr", tile_pairs);
+    // Writes the rows at grouped positions `range`, scaled for the metric, into `out`.
+    let load_f32 = |range: std::ops::Range<usize>, out: &mut Vec<f32>| {
+        out.clear();
+        out.resize(range.len() * dim, 0.0);
+        for (k, p) in range.enumerate() {
+            let row = &mut out[k * dim..(k + 1) * dim];
+            descriptors.row_into_f32(rows[frame_at[p]], scale_of(p), row);
+        }
+    };
     let partials: Vec<Vec<(usize, usize, Window)>> = tasks
         .par_iter()
         .map(|(band, columns)| {
             let mut found = Vec::new();
-            match screening {
-                Screening::F32 => {
-                    let load = |range: std::ops::Range<usize>, buf: &mut Vec<f32>| {
-                        buf.clear();
-                        buf.resize(range.len() * dim, 0.0);
-                        for (k, p) in range.enumerate() {
-                            let out = &mut buf[k * dim..(k + 1) * dim];
-                            descriptors.row_into_f32(rows[frame_at[p]], scale_of(p), out);
-                        }
-                    };
-                    let left: Vec<Vec<f32>> = band
-                        .clone()
-                        .map(|a| {
-                            let mut buf = Vec::new();
-                            load(tile_range(a, n), &mut buf);
-                            buf
-                        })
-                        .collect();
-                    let (mut right, mut scratch, mut out) = (Vec::new(), Vec::new(), Vec::new());
-                    for b in columns.clone() {
-                        let pairs: Vec<usize> =
-                            band.clone().filter(|&a| a <= b && useful(a, b)).collect();
-                        if pairs.is_empty() {
-                            continue;
-                        }
-                        let rb = tile_range(b, n);
-                        load(rb.clone(), &mut right);
-                        for a in pairs {
-                            let ra = tile_range(a, n);
-                            let l = &left[a - band.start];
-                            let (ma, mb) = (ra.len(), rb.len());
-                            tile_products_blocked(l, &right, ma, mb, dim, &mut scratch, &mut out);
-                            ctx.reduce(&out, rb.len(), ra, rb.clone(), &mut found);
-                            progress.advance(1);
-                        }
-                    }
+            let mut tiles = Tiles::new(screening);
+            for a in band.clone() {
+                tiles.load_left(tile_range(a, n), &load_f32, &load_f64);
+            }
+            for b in columns.clone() {
+                let pairs: Vec<usize> = band.clone().filter(|&a| a <= b && useful(a, b)).collect();
+                if pairs.is_empty() {
+                    continue;
                 }
-                Screening::F64 => {
-                    let load = load_f64;
-                    let left: Vec<Vec<f64>> =
-                        band.clone().map(|a| load(tile_range(a, n))).collect();
-                    for b in columns.clone() {
-                        let pairs: Vec<usize> =
-                            band.clone().filter(|&a| a <= b && useful(a, b)).collect();
-                        if pairs.is_empty() {
-                            continue;
-                        }
-                        let rb = tile_range(b, n);
-                        let right = load(rb.clone());
-                        for a in pairs {
-                            let ra = tile_range(a, n);
-                            let dots =
-                                tile_dots(&left[a - band.start], &right, ra.len(), rb.len(), dim);
-                            ctx.reduce(&dots, rb.len(), ra, rb.clone(), &mut found);
-                            progress.advance(1);
-                        }
-                    }
+                let rb = tile_range(b, n);
+                tiles.load_right(rb.clone(), &load_f32, &load_f64);
+                for a in pairs {
+                    let ra = tile_range(a, n);
+                    let dots = tiles.products(a - band.start, ra.len(), rb.len(), dim);
+                    ctx.reduce(dots, rb.len(), ra, rb.clone(), &mut found);
+                    progress.advance(1);
                 }
             }
             found
@@ -427,6 +395,84 @@ const BAND_BYTES: usize = 16 << 20;
 /// Column tiles per task.
 const COLUMN_TILES: usize = 8;
 
+/// The tiles of one task in the precision of the screening: the band's row tiles, the
+/// current column tile, and the products of a pair of them (always `f64`).
+enum Tiles {
+    /// Single-precision rows; products over blocks of dimensions summed in double.
+    F32 {
+        left: Vec<Vec<f32>>,
+        right: Vec<f32>,
+        scratch: Vec<f32>,
+        out: Vec<f64>,
+    },
+    /// Double-precision rows and products.
+    F64 {
+        left: Vec<Vec<f64>>,
+        right: Vec<f64>,
+        out: Vec<f64>,
+    },
+}
+
+type LoadF32<'a> = dyn Fn(std::ops::Range<usize>, &mut Vec<f32>) + 'a;
+type LoadF64<'a> = dyn Fn(std::ops::Range<usize>) -> Vec<f64> + 'a;
+
+impl Tiles {
+    fn new(screening: Screening) -> Self {
+        match screening {
+            Screening::F32 => Tiles::F32 {
+                left: Vec::new(),
+                right: Vec::new(),
+                scratch: Vec::new(),
+                out: Vec::new(),
+            },
+            Screening::F64 => Tiles::F64 {
+                left: Vec::new(),
+                right: Vec::new(),
+                out: Vec::new(),
+            },
+        }
+    }
+
+    /// Appends the row tile at grouped positions `range` to the band.
+    fn load_left(&mut self, range: std::ops::Range<usize>, f32s: &LoadF32, f64s: &LoadF64) {
+        match self {
+            Tiles::F32 { left, .. } => {
+                let mut buf = Vec::new();
+                f32s(range, &mut buf);
+                left.push(buf);
+            }
+            Tiles::F64 { left, .. } => left.push(f64s(range)),
+        }
+    }
+
+    /// Makes the tile at grouped positions `range` the column tile.
+    fn load_right(&mut self, range: std::ops::Range<usize>, f32s: &LoadF32, f64s: &LoadF64) {
+        match self {
+            Tiles::F32 { right, .. } => f32s(range, right),
+            Tiles::F64 { right, .. } => *right = f64s(range),
+        }
+    }
+
+    /// The products (`ma x mb`, row-major) of row tile `a` of the band and the column tile.
+    fn products(&mut self, a: usize, ma: usize, mb: usize, dim: usize) -> &[f64] {
+        match self {
+            Tiles::F32 {
+                left,
+                right,
+                scratch,
+                out,
+            } => {
+                tile_products_blocked(&left[a], right, ma, mb, dim, scratch, out);
+                out
+            }
+            Tiles::F64 { left, right, out } => {
+                *out = tile_dots(&left[a], right, ma, mb, dim);
+                out
+            }
+        }
+    }
+}
+
 /// What the reduction of a tile of products to submap-pair minima needs to know.
 struct Reduction<'a> {
     /// The submap of each position in the grouped order.
@@ -444,9 +490,9 @@ struct Reduction<'a> {
 impl Reduction<'_> {
     /// Reduces the products of rows `ra` and columns `rb` (`dots[r * ld + c]`) into the
     /// candidate windows of the submap pairs they touch, appended to `found`.
-    fn reduce<T: Copy + Into<f64>>(
+    fn reduce(
         &self,
-        dots: &[T],
+        dots: &[f64],
         ld: usize,
         ra: std::ops::Range<usize>,
         rb: std::ops::Range<usize>,
@@ -475,7 +521,6 @@ impl Reduction<'_> {
                 let w = &mut local[(si - sa0) * wb + (sj - sb0)];
                 for (c, &dot) in row[c0..c1].iter().enumerate() {
                     let pc = rb.start + c0 + c;
-                    let dot: f64 = dot.into();
                     let key = match self.metric {
                         Metric::Cosine => 1.0 - dot,
                         Metric::Euclidean => {
