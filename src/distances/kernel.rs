@@ -6,34 +6,43 @@
 //! machine's cores (BENCHMARKS.md: a hand-written AVX2/FMA 6 x 16 micro-kernel and
 //! OpenBLAS reached the same rate), so the products are not written by hand.
 
-/// `A B^T` in single precision into `out` (row-major, `ma x mb`) of two row-major tiles of
-/// `dim` columns. Every result is a sum of `dim` products accumulated in `f32`, within
-/// `(dim + 2) * eps * |a||b|` of the exact dot product.
-pub(crate) fn tile_products_f32(
+/// `out = A B^T` in single precision (row-major, `ma x mb`) for the first `k` values of
+/// rows that start every `stride` values of `a` and `b`.
+fn sgemm_rows(
     a: &[f32],
     b: &[f32],
     ma: usize,
     mb: usize,
-    dim: usize,
-    out: &mut Vec<f32>,
+    k: usize,
+    stride: usize,
+    out: &mut [f32],
 ) {
-    assert!(a.len() >= ma * dim && b.len() >= mb * dim, "tile buffers");
-    out.clear();
-    out.resize(ma * mb, 0.0);
-    // SAFETY: the pointers address buffers of at least ma*dim, mb*dim and ma*mb elements
-    // with the strides given (row-major A, B read as its transpose).
+    let need = |rows: usize| {
+        if rows == 0 {
+            0
+        } else {
+            (rows - 1) * stride + k
+        }
+    };
+    assert!(
+        k <= stride && a.len() >= need(ma) && b.len() >= need(mb),
+        "tile buffers"
+    );
+    assert!(out.len() >= ma * mb, "product buffer");
+    // SAFETY: the asserts keep every element read (rows of k values, `stride` apart) inside
+    // `a` and `b`, and every element written inside `out`.
     unsafe {
         matrixmultiply::sgemm(
             ma,
-            dim,
+            k,
             mb,
             1.0,
             a.as_ptr(),
-            dim as isize,
+            stride as isize,
             1,
             b.as_ptr(),
             1,
-            dim as isize,
+            stride as isize,
             0.0,
             out.as_mut_ptr(),
             mb as isize,
@@ -42,15 +51,31 @@ pub(crate) fn tile_products_f32(
     }
 }
 
+/// `A B^T` in single precision into `out` (row-major, `ma x mb`) of two row-major tiles of
+/// `dim` columns. Every result is a sum of `dim` products accumulated in `f32`, within
+/// `(dim + 2) * u * sum |a_i b_i|` of the exact dot product (u = `f32::EPSILON / 2`).
+pub(crate) fn tile_products_f32(
+    a: &[f32],
+    b: &[f32],
+    ma: usize,
+    mb: usize,
+    dim: usize,
+    out: &mut Vec<f32>,
+) {
+    out.clear();
+    out.resize(ma * mb, 0.0);
+    sgemm_rows(a, b, ma, mb, dim, dim, out);
+}
+
 /// Dimensions per single-precision product in [`tile_products_blocked`].
 pub(crate) const BLOCK: usize = 256;
 
 /// `A B^T` of two row-major `f32` tiles of `dim` columns into `acc` (row-major,
 /// `ma x mb`, `f64`): one single-precision product per block of [`BLOCK`] dimensions,
 /// the blocks' results summed in double precision. Each result is then within
-/// `(min(dim, BLOCK) + 3) u |a||b|` of the exact dot product (u = `f32::EPSILON / 2`),
-/// whatever the dimension, instead of `(dim + 2) u |a||b|` for one product over all of
-/// them; `scratch` is reused between calls.
+/// `(min(dim, BLOCK) + 3) u sum |a_i b_i|` of the exact dot product, whatever the
+/// dimension, instead of `(dim + 2) u sum |a_i b_i|` for one product over all of them;
+/// `scratch` is reused between calls.
 pub(crate) fn tile_products_blocked(
     a: &[f32],
     b: &[f32],
@@ -60,33 +85,13 @@ pub(crate) fn tile_products_blocked(
     scratch: &mut Vec<f32>,
     acc: &mut Vec<f64>,
 ) {
-    assert!(a.len() >= ma * dim && b.len() >= mb * dim, "tile buffers");
     acc.clear();
     acc.resize(ma * mb, 0.0);
     scratch.clear();
     scratch.resize(ma * mb, 0.0);
     for k0 in (0..dim).step_by(BLOCK) {
         let k = BLOCK.min(dim - k0);
-        // SAFETY: A's rows start at a[r * dim + k0] and B's at b[c * dim + k0]; k values of
-        // each lie inside the tiles, and `scratch` holds ma x mb values.
-        unsafe {
-            matrixmultiply::sgemm(
-                ma,
-                k,
-                mb,
-                1.0,
-                a.as_ptr().add(k0),
-                dim as isize,
-                1,
-                b.as_ptr().add(k0),
-                1,
-                dim as isize,
-                0.0,
-                scratch.as_mut_ptr(),
-                mb as isize,
-                1,
-            );
-        }
+        sgemm_rows(&a[k0..], &b[k0..], ma, mb, k, dim, scratch);
         for (s, &x) in acc.iter_mut().zip(scratch.iter()) {
             *s += f64::from(x);
         }
@@ -97,7 +102,8 @@ pub(crate) fn tile_products_blocked(
 pub(crate) fn tile_dots(a: &[f64], b: &[f64], ma: usize, mb: usize, dim: usize) -> Vec<f64> {
     assert!(a.len() >= ma * dim && b.len() >= mb * dim, "tile buffers");
     let mut dots = vec![0.0f64; ma * mb];
-    // SAFETY: as in `tile_products_f32`.
+    // SAFETY: the pointers address buffers of at least ma*dim, mb*dim and ma*mb elements
+    // with the strides given (row-major A, B read as its transpose).
     unsafe {
         matrixmultiply::dgemm(
             ma,
