@@ -14,6 +14,7 @@
 //! - [`rules`]: the `time`, `vpr` and combined rules and the activation threshold of each edge;
 //! - [`sweep`]: reachability by union-find, weighted coverage and precision, the curve, AUC;
 //! - [`evaluate`]: the whole pipeline for a run and a set of descriptors;
+//! - [`join`]: joining submaps: Sim(3) alignment and the ATE of a joined map (in progress);
 //! - [`report`]: JSON, CSV and text outputs, written atomically.
 //! - [`bench`]: generated inputs of any size and the timings of a run, for `submerge bench`.
 
@@ -25,6 +26,7 @@ pub mod evaluate;
 pub mod geometry;
 pub mod ground_truth;
 pub mod input;
+pub mod join;
 pub mod progress;
 pub mod report;
 pub mod rules;

@@ -1,0 +1,7 @@
+//! Joining submaps (issue 7, in progress): the similarity transforms between submaps and
+//! the absolute trajectory error of a joined map. So far: [`alignment`], the Sim(3)
+//! alignment of corresponding points (Umeyama) and the ATE after it, as evo computes it.
+
+pub mod alignment;
+
+pub use alignment::{Sim3, ate_rmse, umeyama};
