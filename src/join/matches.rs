@@ -1,0 +1,143 @@
+//! The matched frame pairs behind a VPR edge: every pair of frames of two submaps whose
+//! descriptor distance is below the threshold (the pairs a Sim(3) between the submaps is
+//! estimated from). Screened by single-precision tile products like `S_vpr`, then measured
+//! exactly, so the set is exactly `{(a, b) : Metric::distance(a, b) < threshold}`.
+
+use crate::descriptors::{DescriptorMatrix, Metric};
+use crate::distances::kernel::{BLOCK, tile_products_blocked};
+use crate::distances::vpr::TILE;
+use crate::submaps::Submaps;
+
+/// A matched pair: frame of the first submap, frame of the second, exact distance.
+pub type Match = (usize, usize, f64);
+
+/// The frame pairs of submaps `i` and `j` (frame `f` has descriptor row `rows[f]`) whose
+/// distance under `metric` is below `threshold`, sorted by distance, then frames.
+pub fn matched_pairs(
+    descriptors: &DescriptorMatrix,
+    rows: &[usize],
+    submaps: &Submaps,
+    (i, j): (usize, usize),
+    metric: Metric,
+    threshold: f64,
+) -> Vec<Match> {
+    let dim = descriptors.dim();
+    let (fi, fj) = (submaps.frames_of(i), submaps.frames_of(j));
+    if dim == 0 || fi.is_empty() || fj.is_empty() || threshold.is_nan() {
+        return Vec::new();
+    }
+    let squared = |f: usize| {
+        let mut buf = vec![0.0; dim];
+        descriptors.row_into(rows[f], &mut buf);
+        crate::descriptors::metric::squared_norm(&buf)
+    };
+    let sq_i: Vec<f64> = fi.iter().map(|&f| squared(f)).collect();
+    let sq_j: Vec<f64> = fj.iter().map(|&f| squared(f)).collect();
+    // The screening key of a pair and the key of the threshold: 1 - cos for cosine, the
+    // squared distance for Euclidean; within (min(D, BLOCK) + 3) u scale of exact.
+    let (scale, limit) = match metric {
+        Metric::Cosine => (1.0, threshold),
+        Metric::Euclidean => {
+            let max = sq_i.iter().chain(&sq_j).fold(0.0f64, |a, &b| a.max(b));
+            (2.0 * max, threshold.max(0.0).powi(2))
+        }
+    };
+    let window = 2.0 * (dim.min(BLOCK) as f64 + 4.0) * f64::from(f32::EPSILON) * scale;
+    let scale_of = |sq: f64| match metric {
+        Metric::Cosine if sq > 0.0 => 1.0 / sq.sqrt(),
+        _ => 1.0,
+    };
+    let load = |frames: &[usize], sq: &[f64], out: &mut Vec<f32>| {
+        out.clear();
+        out.resize(frames.len() * dim, 0.0);
+        for (k, &f) in frames.iter().enumerate() {
+            let row = &mut out[k * dim..(k + 1) * dim];
+            descriptors.row_into_f32(rows[f], scale_of(sq[k]), row);
+        }
+    };
+    let (mut left, mut right, mut scratch, mut dots) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let (mut a, mut b) = (vec![0.0; dim], vec![0.0; dim]);
+    let mut out = Vec::new();
+    for ti in (0..fi.len()).step_by(TILE) {
+        let ri = ti..(ti + TILE).min(fi.len());
+        load(&fi[ri.clone()], &sq_i[ri.clone()], &mut left);
+        for tj in (0..fj.len()).step_by(TILE) {
+            let rj = tj..(tj + TILE).min(fj.len());
+            load(&fj[rj.clone()], &sq_j[rj.clone()], &mut right);
+            let (ma, mb) = (ri.len(), rj.len());
+            tile_products_blocked(&left, &right, ma, mb, dim, &mut scratch, &mut dots);
+            for r in 0..ma {
+                for c in 0..mb {
+                    let (pi, pj) = (ri.start + r, rj.start + c);
+                    let dot = dots[r * mb + c];
+                    let key = match metric {
+                        Metric::Cosine => 1.0 - dot,
+                        Metric::Euclidean => sq_i[pi] + sq_j[pj] - 2.0 * dot,
+                    };
+                    if key > limit + window {
+                        continue;
+                    }
+                    descriptors.row_into(rows[fi[pi]], &mut a);
+                    descriptors.row_into(rows[fj[pj]], &mut b);
+                    let d = metric.distance_with_norms(&a, &b, sq_i[pi], sq_j[pj]);
+                    if d < threshold {
+                        out.push((fi[pi], fj[pj], d));
+                    }
+                }
+            }
+        }
+    }
+    out.sort_by(|x, y| x.2.total_cmp(&y.2).then(x.0.cmp(&y.0)).then(x.1.cmp(&y.1)));
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn matches_are_exactly_the_pairs_below_the_threshold() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(21);
+        for case in 0..12 {
+            // Two submaps crossing tile boundaries, descriptors from a few levels (ties
+            // with the threshold itself), a permuted row order.
+            let (wi, wj) = (rng.gen_range(1..300), rng.gen_range(1..300));
+            let n = wi + wj;
+            let dim = [3, 40, 300][case % 3];
+            let data: Vec<Vec<f64>> = (0..n)
+                .map(|_| {
+                    (0..dim)
+                        .map(|_| rng.gen_range(-2i32..=2) as f64 * 0.25 + 0.5)
+                        .collect()
+                })
+                .collect();
+            let times: Vec<f64> = (0..n).map(|k| k as f64).collect();
+            let labels: Vec<i64> = (0..n).map(|k| i64::from(k >= wi)).collect();
+            let submaps = Submaps::new(&times, &labels);
+            let matrix = DescriptorMatrix::from_rows_f64(&data).unwrap();
+            let rows: Vec<usize> = (0..n).rev().collect();
+            for metric in [Metric::Cosine, Metric::Euclidean] {
+                // A threshold equal to an attained distance: strict < must leave it out.
+                let probe = metric.distance(&data[rows[0]], &data[rows[n - 1]]);
+                for threshold in [probe, probe * 1.5 + 0.01, 0.0] {
+                    let fast = matched_pairs(&matrix, &rows, &submaps, (0, 1), metric, threshold);
+                    let mut slow = Vec::new();
+                    for &fa in submaps.frames_of(0) {
+                        for &fb in submaps.frames_of(1) {
+                            let d = metric.distance(&data[rows[fa]], &data[rows[fb]]);
+                            if d < threshold {
+                                slow.push((fa, fb, d));
+                            }
+                        }
+                    }
+                    slow.sort_by(|x, y| {
+                        x.2.total_cmp(&y.2).then(x.0.cmp(&y.0)).then(x.1.cmp(&y.1))
+                    });
+                    assert_eq!(fast, slow, "case {case} {metric} {threshold}");
+                }
+            }
+        }
+    }
+}
