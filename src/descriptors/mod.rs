@@ -306,6 +306,12 @@ impl DescriptorMatrix {
             .collect()
     }
 
+    /// The squared Euclidean norm of row `r`, as [`DescriptorMatrix::row_squared_norms`]
+    /// gives it.
+    pub fn row_squared_norm(&self, r: usize) -> f64 {
+        metric::squared_norm(&self.row_f64(r))
+    }
+
     /// The Euclidean norm of every row, in `f64`.
     pub fn row_norms(&self) -> Vec<f64> {
         self.row_squared_norms()

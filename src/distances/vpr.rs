@@ -201,23 +201,12 @@ pub fn vpr_distances_with(
             rows[frame_at[p]]
         )));
     }
-    // A key from the products is within (k + 3) u scale of its exact value, u the unit
-    // roundoff (epsilon / 2) of the products, k the dimensions summed in one product
-    // (min(dim, BLOCK) in single precision, where blocks are summed in double; dim in
-    // double): the rounding of the inputs and the bound gamma_k of a dot product, whatever
-    // the order of summation. scale is 1 for the cosine key of unit vectors and 2 max |a|^2
-    // for the Euclidean key. The exact minimum's key is therefore within
-    // 2 (k + 3) u scale = (k + 3) epsilon scale of the smallest key; the window is twice
-    // that, with room to spare for the rounding of the norms.
-    let scale = match metric {
-        Metric::Cosine => 1.0,
-        Metric::Euclidean => 2.0 * norms.iter().fold(0.0f64, |a, &b| a.max(b * b)),
-    };
+    let max_squared = norms.iter().fold(0.0f64, |a, &b| a.max(b * b));
     let summed = match screening {
         Screening::F32 => dim.min(BLOCK),
         Screening::F64 => dim,
     };
-    let window = 2.0 * (summed as f64 + 4.0) * screening.epsilon() * scale;
+    let window = screening_window(summed, screening.epsilon(), metric, max_squared);
     let tiles = n.div_ceil(TILE);
     // Only pairs with sub(row) < sub(col) count; tile pairs that hold none are skipped.
     let useful = |a: usize, b: usize| {
@@ -324,7 +313,7 @@ pub fn vpr_distances_with(
     }
     // A submap pair whose window overflowed: its frames again, in double precision.
     let double = Reduction {
-        window: 2.0 * (dim as f64 + 4.0) * f64::EPSILON * scale,
+        window: screening_window(dim, f64::EPSILON, metric, max_squared),
         limit: usize::MAX,
         ..ctx
     };
@@ -386,6 +375,39 @@ pub fn vpr_distances_with(
         pairs[[j, i]] = (fb, fa);
     }
     Ok(VprDistances { distances, pairs })
+}
+
+/// The screening key of a frame pair from the dot product of its (scaled) descriptors:
+/// `1 - dot` for the cosine distance of unit vectors, the squared distance
+/// `|a|^2 + |b|^2 - 2 dot` for the Euclidean one (`a2`, `b2` the squared norms).
+pub(crate) fn screening_key(metric: Metric, dot: f64, a2: f64, b2: f64) -> f64 {
+    match metric {
+        Metric::Cosine => 1.0 - dot,
+        Metric::Euclidean => a2 + b2 - 2.0 * dot,
+    }
+}
+
+/// How far above the smallest screening key the exact minimum's key can lie, doubled.
+///
+/// A key from products that sum `summed` dimensions at a time with machine epsilon
+/// `epsilon` (unit roundoff u = epsilon / 2) is within (summed + 3) u scale of its exact
+/// value: the rounding of the inputs and the bound gamma_k of a dot product of k terms,
+/// whatever the order of summation. scale is 1 for the cosine key of unit vectors and
+/// 2 max |a|^2 (`max_squared` the largest squared norm) for the Euclidean key. The exact
+/// minimum's key is therefore within 2 (summed + 3) u scale = (summed + 3) epsilon scale
+/// of the smallest key; the window is twice that, with room to spare for the rounding of
+/// the norms.
+pub(crate) fn screening_window(
+    summed: usize,
+    epsilon: f64,
+    metric: Metric,
+    max_squared: f64,
+) -> f64 {
+    let scale = match metric {
+        Metric::Cosine => 1.0,
+        Metric::Euclidean => 2.0 * max_squared,
+    };
+    2.0 * (summed as f64 + 4.0) * epsilon * scale
 }
 
 /// Bytes of single-precision rows per band of row tiles (a band is reused against every
@@ -521,13 +543,8 @@ impl Reduction<'_> {
                 let w = &mut local[(si - sa0) * wb + (sj - sb0)];
                 for (c, &dot) in row[c0..c1].iter().enumerate() {
                     let pc = rb.start + c0 + c;
-                    let key = match self.metric {
-                        Metric::Cosine => 1.0 - dot,
-                        Metric::Euclidean => {
-                            self.norms[pr] * self.norms[pr] + self.norms[pc] * self.norms[pc]
-                                - 2.0 * dot
-                        }
-                    };
+                    let (nr, nc) = (self.norms[pr], self.norms[pc]);
+                    let key = screening_key(self.metric, dot, nr * nr, nc * nc);
                     if key <= w.best + self.window {
                         let c = (key, self.frame_at[pr], self.frame_at[pc]);
                         w.push(c, self.window, self.limit);

@@ -5,7 +5,7 @@
 
 use crate::descriptors::{DescriptorMatrix, Metric};
 use crate::distances::kernel::{BLOCK, tile_products_blocked};
-use crate::distances::vpr::TILE;
+use crate::distances::vpr::{TILE, screening_key, screening_window};
 use crate::submaps::Submaps;
 
 /// A matched pair: frame of the first submap, frame of the second, exact distance.
@@ -26,23 +26,21 @@ pub fn matched_pairs(
     if dim == 0 || fi.is_empty() || fj.is_empty() || threshold.is_nan() {
         return Vec::new();
     }
-    let squared = |f: usize| {
-        let mut buf = vec![0.0; dim];
-        descriptors.row_into(rows[f], &mut buf);
-        crate::descriptors::metric::squared_norm(&buf)
+    let sq_i: Vec<f64> = fi
+        .iter()
+        .map(|&f| descriptors.row_squared_norm(rows[f]))
+        .collect();
+    let sq_j: Vec<f64> = fj
+        .iter()
+        .map(|&f| descriptors.row_squared_norm(rows[f]))
+        .collect();
+    // Pairs are screened against the key of the threshold (see `screening_key`).
+    let limit = match metric {
+        Metric::Cosine => threshold,
+        Metric::Euclidean => threshold.max(0.0).powi(2),
     };
-    let sq_i: Vec<f64> = fi.iter().map(|&f| squared(f)).collect();
-    let sq_j: Vec<f64> = fj.iter().map(|&f| squared(f)).collect();
-    // The screening key of a pair and the key of the threshold: 1 - cos for cosine, the
-    // squared distance for Euclidean; within (min(D, BLOCK) + 3) u scale of exact.
-    let (scale, limit) = match metric {
-        Metric::Cosine => (1.0, threshold),
-        Metric::Euclidean => {
-            let max = sq_i.iter().chain(&sq_j).fold(0.0f64, |a, &b| a.max(b));
-            (2.0 * max, threshold.max(0.0).powi(2))
-        }
-    };
-    let window = 2.0 * (dim.min(BLOCK) as f64 + 4.0) * f64::from(f32::EPSILON) * scale;
+    let max_squared = sq_i.iter().chain(&sq_j).fold(0.0f64, |a, &b| a.max(b));
+    let window = screening_window(dim.min(BLOCK), f64::from(f32::EPSILON), metric, max_squared);
     let scale_of = |sq: f64| match metric {
         Metric::Cosine if sq > 0.0 => 1.0 / sq.sqrt(),
         _ => 1.0,
@@ -71,10 +69,7 @@ pub fn matched_pairs(
                 for c in 0..mb {
                     let (pi, pj) = (ri.start + r, rj.start + c);
                     let dot = dots[r * mb + c];
-                    let key = match metric {
-                        Metric::Cosine => 1.0 - dot,
-                        Metric::Euclidean => sq_i[pi] + sq_j[pj] - 2.0 * dot,
-                    };
+                    let key = screening_key(metric, dot, sq_i[pi], sq_j[pj]);
                     if key > limit + window {
                         continue;
                     }
