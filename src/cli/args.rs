@@ -371,6 +371,11 @@ pub struct ImagesArgs {
     /// A list of image paths, one per line (relative to the list; TUM rgb.txt works).
     #[arg(long, value_name = "FILE")]
     pub image_list: Option<PathBuf>,
+}
+
+/// How ORB features are extracted.
+#[derive(Debug, Args)]
+pub struct OrbArgs {
     /// ORB features per image (ORB-SLAM3's default).
     #[arg(long, default_value_t = 1000, value_name = "N")]
     pub features: usize,
@@ -397,6 +402,9 @@ pub struct TrainArgs {
     /// The training images.
     #[command(flatten)]
     pub images: ImagesArgs,
+    /// The ORB features.
+    #[command(flatten)]
+    pub orb: OrbArgs,
     /// Branching factor.
     #[arg(long, default_value_t = 10)]
     pub k: usize,
@@ -427,6 +435,83 @@ pub struct DescribeArgs {
 pub enum DescribeCommand {
     /// ORB-BOW: ORB features as ORB-SLAM3 extracts them, as a DBoW2 bag of words.
     OrbBow(OrbBowArgs),
+    /// HDC: local features (from files, or ORB features of images) aggregated by
+    /// hyperdimensional computing into one vector per image (as HDC-DELF).
+    Hdc(HdcArgs),
+    /// An ONNX model (NetVLAD, CosPlace, MixVPR, ...) run on images, outputs L2-normalised.
+    Onnx(OnnxArgs),
+}
+
+/// `submerge describe hdc`.
+#[derive(Debug, Args)]
+pub struct HdcArgs {
+    /// Local features: a folder of .npz files, one per image (keypoints K x 2 as x, y in
+    /// pixels; descriptors K x d; image_size as width, height), or one .npz with all of
+    /// them concatenated plus counts (features per image).
+    #[arg(long, value_name = "PATH", conflicts_with_all = ["images", "image_list"])]
+    pub local_features: Option<PathBuf>,
+    /// Or images, whose ORB features (bits as +1/-1) are aggregated.
+    #[command(flatten)]
+    pub images: ImagesArgs,
+    /// The ORB features (with --images or --image-list).
+    #[command(flatten)]
+    pub orb: OrbArgs,
+    /// Dimensions of the holistic vector.
+    #[arg(long, default_value_t = 4096, value_name = "D")]
+    pub dims: usize,
+    /// Attractors along x (the image's width) of the position encoding.
+    #[arg(long, default_value_t = 5, value_name = "N")]
+    pub grid_x: usize,
+    /// Attractors along y (the image's height).
+    #[arg(long, default_value_t = 7, value_name = "N")]
+    pub grid_y: usize,
+    /// Seed of the projection and the attractors.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Use the projection and attractors in this .npz (arrays projection D x d,
+    /// x_attractors and y_attractors n x D) instead of seeded ones.
+    #[arg(long, value_name = "BASIS.npz", conflicts_with_all = ["dims", "grid_x", "grid_y", "seed"])]
+    pub basis: Option<PathBuf>,
+    /// Also write the projection and attractors used, as such an .npz.
+    #[arg(long, value_name = "BASIS.npz")]
+    pub save_basis: Option<PathBuf>,
+    /// The descriptors file: .npz (descriptors, float32, plus timestamps when known) or
+    /// .npy (the matrix alone).
+    #[arg(long, value_name = "DESC.npz")]
+    pub out: PathBuf,
+    /// No progress bars.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+/// `submerge describe onnx`.
+#[derive(Debug, Args)]
+pub struct OnnxArgs {
+    /// The model: one float32 input N x 3 x H x W, first output N x D.
+    #[arg(long, value_name = "MODEL.onnx")]
+    pub model: PathBuf,
+    /// The images.
+    #[command(flatten)]
+    pub images: ImagesArgs,
+    /// Input height and width (default: the model's, when fixed).
+    #[arg(long, num_args = 2, value_names = ["H", "W"])]
+    pub size: Option<Vec<usize>>,
+    /// Channel means (RGB, on the [0, 1] scale) subtracted; ImageNet's by default.
+    #[arg(long, num_args = 3, value_names = ["R", "G", "B"], allow_negative_numbers = true)]
+    pub mean: Option<Vec<f32>>,
+    /// Channel standard deviations divided by; ImageNet's by default.
+    #[arg(long, num_args = 3, value_names = ["R", "G", "B"])]
+    pub std: Option<Vec<f32>>,
+    /// Images per inference call (when the model's batch axis is dynamic).
+    #[arg(long, default_value_t = 8, value_name = "N")]
+    pub batch: usize,
+    /// The descriptors file: .npz (descriptors, float32, plus timestamps when every image
+    /// name is a number) or .npy.
+    #[arg(long, value_name = "DESC.npz")]
+    pub out: PathBuf,
+    /// No progress bars.
+    #[arg(long, short)]
+    pub quiet: bool,
 }
 
 /// `submerge describe orb-bow`.
@@ -435,6 +520,9 @@ pub struct OrbBowArgs {
     /// The images.
     #[command(flatten)]
     pub images: ImagesArgs,
+    /// The ORB features.
+    #[command(flatten)]
+    pub orb: OrbArgs,
     /// The vocabulary (ORBvoc.txt, or one from `submerge vocabulary train`).
     #[arg(long, value_name = "VOC.txt")]
     pub vocabulary: PathBuf,

@@ -8,13 +8,18 @@ use submerge::descriptors::bow::describe::{
     bow_npz, describe_images, orb_descriptors, timestamps_of,
 };
 use submerge::descriptors::bow::{Vocabulary, train};
+use submerge::descriptors::hdc::describe::{describe_local_features, describe_orb_images};
+use submerge::descriptors::hdc::{Basis, HdcParams};
+use submerge::descriptors::holistic_file::holistic_file_bytes;
 use submerge::descriptors::orb::OrbParams;
 use submerge::input::images::{list_images, read_image_list};
+use submerge::input::local_features::LocalFeatureSource;
 use submerge::progress::timed;
 use submerge::report::write_atomic;
 
 use super::args::{
-    DescribeArgs, DescribeCommand, ImagesArgs, TrainArgs, VocabularyArgs, VocabularyCommand,
+    DescribeArgs, DescribeCommand, HdcArgs, ImagesArgs, OnnxArgs, OrbArgs, OrbBowArgs, TrainArgs,
+    VocabularyArgs, VocabularyCommand,
 };
 use super::progress::Bar;
 
@@ -27,7 +32,7 @@ fn image_files(a: &ImagesArgs) -> Result<Vec<PathBuf>> {
     })
 }
 
-fn orb_params(a: &ImagesArgs) -> Result<OrbParams> {
+fn orb_params(a: &OrbArgs) -> Result<OrbParams> {
     if a.features == 0 {
         bail!("--features: expected a positive number of features");
     }
@@ -53,7 +58,7 @@ fn train_vocabulary(a: &TrainArgs) -> Result<()> {
         );
     }
     let files = image_files(&a.images)?;
-    let params = orb_params(&a.images)?;
+    let params = orb_params(&a.orb)?;
     let bar = Bar::new(a.quiet);
     let descriptors = orb_descriptors(&files, &params, &bar)?;
     let total: usize = descriptors.iter().map(Vec::len).sum();
@@ -80,9 +85,16 @@ fn train_vocabulary(a: &TrainArgs) -> Result<()> {
 
 /// Runs `describe ...`.
 pub fn describe(a: &DescribeArgs) -> Result<()> {
-    let DescribeCommand::OrbBow(o) = &a.command;
+    match &a.command {
+        DescribeCommand::OrbBow(o) => orb_bow(o),
+        DescribeCommand::Hdc(h) => hdc(h),
+        DescribeCommand::Onnx(o) => onnx(o),
+    }
+}
+
+fn orb_bow(o: &OrbBowArgs) -> Result<()> {
     let files = image_files(&o.images)?;
-    let params = orb_params(&o.images)?;
+    let params = orb_params(&o.orb)?;
     let bar = Bar::new(o.quiet);
     let vocabulary = timed(&bar, "read vocabulary", || Vocabulary::read(&o.vocabulary))?;
     let vectors = describe_images(&files, &vocabulary, &params, &bar)?;
@@ -109,4 +121,133 @@ pub fn describe(a: &DescribeArgs) -> Result<()> {
         o.out.display()
     );
     Ok(())
+}
+
+fn hdc(a: &HdcArgs) -> Result<()> {
+    let bar = Bar::new(a.quiet);
+    let params = HdcParams {
+        dims: a.dims,
+        grid_x: a.grid_x,
+        grid_y: a.grid_y,
+        seed: a.seed,
+    };
+    let basis_for = |input: usize| -> Result<Basis> {
+        Ok(match &a.basis {
+            Some(p) => {
+                let b = Basis::read(p)?;
+                if b.input != input {
+                    bail!(
+                        "{}: the projection is for local descriptors of {} dimensions, the features have {input}",
+                        p.display(),
+                        b.input
+                    );
+                }
+                b
+            }
+            None => timed(&bar, "projection", || Basis::new(input, params))?,
+        })
+    };
+    let (rows, basis, timestamps, what) = match &a.local_features {
+        Some(path) => {
+            let source = LocalFeatureSource::open(path)?;
+            let input = source.dim()?;
+            if input == 0 {
+                bail!("{}: no image has local features", path.display());
+            }
+            let basis = basis_for(input)?;
+            let rows = describe_local_features(&source, &basis, &bar)?;
+            (
+                rows,
+                basis,
+                source.timestamps(),
+                format!("{input}-D local features"),
+            )
+        }
+        None => {
+            let files = image_files(&a.images).map_err(|_| {
+                anyhow::anyhow!(
+                    "give the local features as --local-features PATH, or images as --images DIR or --image-list FILE"
+                )
+            })?;
+            let basis = basis_for(256)?;
+            let rows = describe_orb_images(&files, &orb_params(&a.orb)?, &basis, &bar)?;
+            (
+                rows,
+                basis,
+                timestamps_of(&files),
+                "ORB features (bits as +1/-1)".to_string(),
+            )
+        }
+    };
+    if let Some(p) = &a.save_basis {
+        write_atomic(p, &basis.npz_bytes()?)?;
+    }
+    let bytes = holistic_file_bytes(&a.out, &rows, basis.params.dims, timestamps.as_deref())?;
+    write_atomic(&a.out, &bytes)?;
+    let empty = rows.iter().filter(|r| r.iter().all(|&x| x == 0.0)).count();
+    println!(
+        "{} HDC descriptors of {} dimensions from {what}{}{}: {}",
+        rows.len(),
+        basis.params.dims,
+        if timestamps.is_some() {
+            ", with timestamps"
+        } else {
+            ""
+        },
+        if empty > 0 {
+            format!(" ({empty} images with fewer than two distinct features are all zeros)")
+        } else {
+            String::new()
+        },
+        a.out.display()
+    );
+    Ok(())
+}
+
+#[cfg(feature = "onnx")]
+fn onnx(a: &OnnxArgs) -> Result<()> {
+    use submerge::descriptors::onnx::{OnnxModel, OnnxParams};
+    let files = image_files(&a.images)?;
+    let defaults = OnnxParams::default();
+    let three = |v: &Option<Vec<f32>>, d: [f32; 3]| v.as_ref().map_or(d, |v| [v[0], v[1], v[2]]);
+    let params = OnnxParams {
+        size: a.size.as_ref().map(|s| (s[0], s[1])),
+        mean: three(&a.mean, defaults.mean),
+        std: three(&a.std, defaults.std),
+        batch: a.batch,
+    };
+    if params.std.iter().any(|s| !(s.is_finite() && *s > 0.0))
+        || params.mean.iter().any(|m| !m.is_finite())
+    {
+        bail!("--mean and --std: expected finite means and positive standard deviations");
+    }
+    if a.batch == 0 {
+        bail!("--batch: expected at least one image per batch");
+    }
+    let bar = Bar::new(a.quiet);
+    let model = timed(&bar, "load model", || OnnxModel::load(&a.model, &params))?;
+    let rows = model.describe(&files, &bar)?;
+    let timestamps = timestamps_of(&files);
+    write_atomic(
+        &a.out,
+        &holistic_file_bytes(&a.out, &rows, model.dims, timestamps.as_deref())?,
+    )?;
+    println!(
+        "{} descriptors of {} dimensions from {} ({} x {} input, batches of {}): {}",
+        rows.len(),
+        model.dims,
+        a.model.display(),
+        model.size.0,
+        model.size.1,
+        model.batch,
+        a.out.display()
+    );
+    Ok(())
+}
+
+#[cfg(not(feature = "onnx"))]
+fn onnx(_: &OnnxArgs) -> Result<()> {
+    bail!(
+        "this submerge was built without ONNX support; build it with `cargo build --release --features onnx`"
+    )
 }

@@ -3,7 +3,11 @@
 //! by row for the distance kernels.
 
 pub mod bow;
+pub mod hdc;
+pub mod holistic_file;
 pub mod metric;
+#[cfg(feature = "onnx")]
+pub mod onnx;
 pub mod orb;
 
 pub use metric::Metric;

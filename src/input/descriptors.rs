@@ -1,6 +1,7 @@
 //! Descriptor files: a `.npy` matrix (one row per trajectory frame, in time order), or an
 //! `.npz` archive with arrays `descriptors` (N x D) and `timestamps` (N, seconds or
-//! nanoseconds), matched to the frames by timestamp.
+//! nanoseconds), matched to the frames by timestamp (without `timestamps`, one row per
+//! frame as in a `.npy` file).
 
 use std::fs::File;
 use std::io::BufReader;
@@ -142,11 +143,11 @@ fn read_npz(path: &Path, reader: BufReader<File>) -> Result<(DescriptorMatrix, O
             .transpose()?;
         return Ok((DescriptorMatrix::from_bow(vectors), times));
     }
-    let (Some(desc_name), Some(time_name)) = (find("descriptors"), find("timestamps")) else {
+    let Some(desc_name) = find("descriptors") else {
         return Err(Error::file(
             path,
             format!(
-                "expected arrays 'descriptors' and 'timestamps' (or ORB-BOW's 'indptr', 'indices', 'data', 'shape') in the archive, found {:?}",
+                "expected an array 'descriptors' (and 'timestamps'), or ORB-BOW's 'indptr', 'indices', 'data', 'shape', in the archive, found {:?}",
                 names
                     .iter()
                     .map(|n| n.trim_end_matches(".npy"))
@@ -169,6 +170,10 @@ fn read_npz(path: &Path, reader: BufReader<File>) -> Result<(DescriptorMatrix, O
         } else {
             read_matrix(&mut entry, &label)?
         }
+    };
+    let Some(time_name) = find("timestamps") else {
+        // No timestamps: one row per frame, in order, as a `.npy` file.
+        return Ok((matrix, None));
     };
     let raw_times = {
         let mut entry = archive

@@ -119,13 +119,21 @@ pub fn timestamp_of(path: &Path) -> Option<f64> {
 /// Decodes an image file to 8-bit grey: colour as OpenCV's `RGB2GRAY` (BT.601 weights in
 /// 14-bit fixed point, rounded), 16-bit images scaled to 8 bits with rounding.
 pub fn read_grey(path: &Path) -> Result<GreyImage> {
-    let img = image::ImageReader::open(path)
+    Ok(to_grey(&decode(path)?))
+}
+
+/// Decodes an image file to 8-bit RGB (grey replicated, 16-bit scaled, alpha dropped).
+pub fn read_rgb(path: &Path) -> Result<image::RgbImage> {
+    Ok(decode(path)?.to_rgb8())
+}
+
+fn decode(path: &Path) -> Result<DynamicImage> {
+    image::ImageReader::open(path)
         .map_err(|e| Error::file(path, format!("cannot open: {e}")))?
         .with_guessed_format()
         .map_err(|e| Error::file(path, format!("cannot read: {e}")))?
         .decode()
-        .map_err(|e| Error::file(path, format!("expected a PNG, JPEG or TIFF image: {e}")))?;
-    Ok(to_grey(&img))
+        .map_err(|e| Error::file(path, format!("expected a PNG, JPEG or TIFF image: {e}")))
 }
 
 /// OpenCV's fixed-point BT.601 grey: `(4899 R + 9617 G + 1868 B + 8192) >> 14`.

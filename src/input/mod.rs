@@ -5,6 +5,7 @@ pub mod descriptors;
 pub mod frame_times;
 pub mod ground_truth;
 pub mod images;
+pub mod local_features;
 pub mod npy;
 pub mod text;
 pub mod trajectory;

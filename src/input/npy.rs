@@ -261,16 +261,24 @@ pub fn open_matrix_at(path: &Path, start: u64, len: u64, name: &str) -> Result<D
 /// Reads a 1-D numeric array (any float or integer type) as `f64` values; integers above
 /// 2^53 lose their last digits, as they would in NumPy.
 pub fn read_vector_f64<R: Read>(reader: &mut R, name: &str) -> Result<Vec<f64>> {
+    let (shape, values) = read_array_f64(reader, name)?;
+    match shape.as_slice() {
+        [_] | [_, 1] | [1, _] => Ok(values),
+        s => Err(Error::Invalid(format!(
+            "{name}: expected a 1-D array, found shape {s:?}"
+        ))),
+    }
+}
+
+/// Reads a numeric array of any shape (any float or integer type, C or Fortran order) as
+/// its shape and its `f64` values in row-major (C) order.
+pub fn read_array_f64<R: Read>(reader: &mut R, name: &str) -> Result<(Vec<usize>, Vec<f64>)> {
     let header = read_header(reader, name)?;
-    let n = match header.shape.as_slice() {
-        [n] => *n,
-        [n, 1] | [1, n] => *n,
-        s => {
-            return Err(Error::Invalid(format!(
-                "{name}: expected a 1-D array, found shape {s:?}"
-            )));
-        }
-    };
+    let n = header
+        .shape
+        .iter()
+        .try_fold(1usize, |a, &b| a.checked_mul(b))
+        .ok_or_else(|| Error::Invalid(format!("{name}: shape {:?} is too large", header.shape)))?;
     let unsupported = || {
         Error::Invalid(format!(
             "{name}: expected a numeric array, found dtype {}",
@@ -292,9 +300,38 @@ pub fn read_vector_f64<R: Read>(reader: &mut R, name: &str) -> Result<Vec<f64>> 
         ('u', 2) => read_elements(r, name, n, be, |b| f64::from(u16::from_le_bytes(b)))?,
         ('u', 4) => read_elements(r, name, n, be, |b| f64::from(u32::from_le_bytes(b)))?,
         ('u', 8) => read_elements(r, name, n, be, |b| u64::from_le_bytes(b) as f64)?,
+        ('b', 1) => read_elements(r, name, n, be, |b: [u8; 1]| f64::from(b[0] != 0))?,
         _ => return Err(unsupported()),
     };
-    Ok(values)
+    let values = if header.fortran && header.shape.len() > 1 {
+        fortran_to_c(&values, &header.shape)
+    } else {
+        values
+    };
+    Ok((header.shape, values))
+}
+
+/// Reorders the elements of an array of this shape from Fortran to C order.
+fn fortran_to_c(data: &[f64], shape: &[usize]) -> Vec<f64> {
+    let mut out = vec![0.0; data.len()];
+    let mut index = vec![0usize; shape.len()];
+    for value in out.iter_mut() {
+        // `index` runs in C order; its Fortran offset has the first axis fastest.
+        let (mut offset, mut stride) = (0, 1);
+        for (i, &s) in index.iter().zip(shape) {
+            offset += i * stride;
+            stride *= s;
+        }
+        *value = data[offset];
+        for axis in (0..shape.len()).rev() {
+            index[axis] += 1;
+            if index[axis] < shape[axis] {
+                break;
+            }
+            index[axis] = 0;
+        }
+    }
+    out
 }
 
 /// The bytes of an `.npy` file (format 1.0): `descr` is the NumPy type string (`<f4`),

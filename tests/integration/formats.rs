@@ -302,14 +302,24 @@ fn descriptors_npz_matched_by_timestamp() {
         e.contains("found none within 1 ms for 1 of 2 frames"),
         "{e}"
     );
-    // an archive without timestamps
-    let q = dir.path().join("bad.npz");
+    // an archive without timestamps: one row per frame, as a .npy file
+    let q = dir.path().join("untimed.npz");
     let mut npz = NpzWriter::new(std::fs::File::create(&q).unwrap());
     npz.add_array("descriptors", &desc).unwrap();
     npz.finish().unwrap();
+    let u = read_descriptor_file(&q).unwrap();
+    assert!(u.timestamps.is_none());
+    assert_eq!(u.matrix.row_f64(2), d.matrix.row_f64(2));
+    let four = [base + 1.0, base + 2.0, base + 3.0, base + 4.0];
+    assert_eq!(rows_for_frames(&u, &four).unwrap(), vec![0, 1, 2, 3]);
+    // an archive without descriptors
+    let q = dir.path().join("bad.npz");
+    let mut npz = NpzWriter::new(std::fs::File::create(&q).unwrap());
+    npz.add_array("features", &desc).unwrap();
+    npz.finish().unwrap();
     let e = read_descriptor_file(&q).unwrap_err().to_string();
     assert!(
-        e.contains("expected arrays 'descriptors' and 'timestamps'"),
+        e.contains("expected an array 'descriptors' (and 'timestamps')") && e.contains("features"),
         "{e}"
     );
 }

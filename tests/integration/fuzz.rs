@@ -337,3 +337,82 @@ fn text_list_readers_never_panic() {
         let _ = read_experiments(p);
     });
 }
+
+/// Local features of one image, and of two images in one archive.
+fn local_feature_seeds() -> Vec<Vec<u8>> {
+    use submerge::input::npy::{npy_vector, npz_bytes};
+    let f32s = |v: &[f32]| -> Vec<u8> { v.iter().flat_map(|x| x.to_le_bytes()).collect() };
+    let kp = f32s(&[1.0, 2.0, 30.0, 40.0, 5.5, 6.5]);
+    let desc = f32s(&[0.1, -0.2, 0.3, 0.4, 0.5, -0.6, 0.7, 0.8, -0.9]);
+    let one = npz_bytes(&[
+        ("keypoints", npy_bytes("<f4", false, "(3, 2)", &kp)),
+        ("descriptors", npy_bytes("<f4", false, "(3, 3)", &desc)),
+        (
+            "image_size",
+            npy_vector("<i8", &[64i64, 48], |v| v.to_le_bytes().to_vec()),
+        ),
+    ])
+    .unwrap();
+    let many = npz_bytes(&[
+        ("keypoints", npy_bytes("<f4", false, "(3, 2)", &kp)),
+        ("descriptors", npy_bytes("<f4", true, "(3, 3)", &desc)),
+        (
+            "counts",
+            npy_vector("<i8", &[2i64, 1], |v| v.to_le_bytes().to_vec()),
+        ),
+        (
+            "image_size",
+            npy_bytes(
+                "<f8",
+                false,
+                "(2, 2)",
+                &[64f64, 48.0, 64.0, 48.0]
+                    .iter()
+                    .flat_map(|v| v.to_le_bytes())
+                    .collect::<Vec<u8>>(),
+            ),
+        ),
+        (
+            "timestamps",
+            npy_vector("<f8", &[1.0f64, 2.0], |v| v.to_le_bytes().to_vec()),
+        ),
+    ])
+    .unwrap();
+    vec![one, many]
+}
+
+#[test]
+fn local_feature_and_basis_readers_never_panic() {
+    use submerge::descriptors::hdc::{Basis, HdcParams, aggregate};
+    use submerge::input::local_features::LocalFeatureSource;
+    let dir = tempfile::tempdir().unwrap();
+    let params = HdcParams {
+        dims: 16,
+        grid_x: 2,
+        grid_y: 3,
+        seed: 1,
+    };
+    fuzz(
+        dir.path(),
+        "features.npz",
+        &local_feature_seeds(),
+        60,
+        |p| {
+            if let Ok(source) = LocalFeatureSource::open(p) {
+                let _ = source.timestamps();
+                for i in 0..source.len() {
+                    if let Ok(f) = source.image(i)
+                        && f.dim > 0
+                        && f.dim <= params.dims
+                    {
+                        let _ = aggregate(&Basis::new(f.dim, params).unwrap(), &f);
+                    }
+                }
+            }
+        },
+    );
+    let basis = Basis::new(3, params).unwrap().npz_bytes().unwrap();
+    fuzz(dir.path(), "basis.npz", &[basis], 61, |p| {
+        let _ = Basis::read(p);
+    });
+}

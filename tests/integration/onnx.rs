@@ -1,0 +1,352 @@
+//! `submerge describe onnx`: a small generated model (`tests/data/tiny_vpr.onnx`, made by
+//! `tests/python/make_onnx_models.py`) run by tract against onnxruntime on the same pixels
+//! (skipped without `pip install onnxruntime numpy`), and the errors for wrong models.
+//! Needs the `onnx` feature; without it, the command says how to build it.
+
+use std::path::{Path, PathBuf};
+
+fn model(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(name)
+}
+
+#[cfg(not(feature = "onnx"))]
+#[test]
+fn without_the_feature_the_command_says_how_to_build_it() {
+    use crate::util::{run_err, s, stderr};
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("d.npz");
+    let e = stderr(&run_err(&[
+        "describe",
+        "onnx",
+        "--model",
+        s(&model("tiny_vpr.onnx")),
+        "--images",
+        s(dir.path()),
+        "--out",
+        s(&out),
+    ]));
+    assert!(e.contains("--features onnx"), "{e}");
+    assert!(!out.exists());
+}
+
+#[cfg(feature = "onnx")]
+mod with_tract {
+    use std::path::Path;
+    use std::process::Command;
+
+    use ndarray::{Array2, Array3};
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+    use submerge::input::descriptors::read_descriptor_file;
+
+    use super::model;
+    use crate::util::{python_imports, run_err, run_ok, s, stderr};
+
+    /// `n` RGB images of `w x h` (smooth gradients plus noise) named `0.png`, `1.png`, ...
+    /// in `dir`, with their pixels as `H x W x 3` `.npy` files beside them.
+    fn images(dir: &Path, n: usize, w: u32, h: u32) -> Vec<std::path::PathBuf> {
+        let mut rng = ChaCha8Rng::seed_from_u64(n as u64);
+        std::fs::create_dir_all(dir.join("img")).unwrap();
+        (0..n)
+            .map(|i| {
+                let phase: f64 = rng.gen_range(0.0..6.0);
+                let img = image::RgbImage::from_fn(w, h, |x, y| {
+                    let t = (x as f64 / 7.0 + phase).sin() * (y as f64 / 5.0).cos();
+                    let base = 128.0 + 100.0 * t;
+                    image::Rgb([
+                        (base + rng.gen_range(-20.0..20.0)).clamp(0.0, 255.0) as u8,
+                        (255.0 - base).clamp(0.0, 255.0) as u8,
+                        rng.r#gen(),
+                    ])
+                });
+                img.save(dir.join(format!("img/{i}.png"))).unwrap();
+                let pixels = Array3::from_shape_fn((h as usize, w as usize, 3), |(y, x, c)| {
+                    img.get_pixel(x as u32, y as u32).0[c]
+                });
+                let p = dir.join(format!("{i}.npy"));
+                ndarray_npy::write_npy(&p, &pixels).unwrap();
+                p
+            })
+            .collect()
+    }
+
+    fn rows(path: &Path) -> Vec<Vec<f64>> {
+        let d = read_descriptor_file(path).unwrap();
+        (0..d.matrix.rows()).map(|r| d.matrix.row_f64(r)).collect()
+    }
+
+    fn describe(dir: &Path, out: &Path, extra: &[&str]) -> String {
+        let m = model("tiny_vpr.onnx");
+        let img = dir.join("img");
+        let mut args = vec![
+            "describe",
+            "onnx",
+            "--model",
+            s(&m),
+            "--images",
+            s(&img),
+            "--out",
+            s(out),
+            "-q",
+        ];
+        args.extend_from_slice(extra);
+        run_ok(&args)
+    }
+
+    /// Runs `name` (input `h x w`) through submerge and onnxruntime on the same `n` images
+    /// and returns the largest difference of the descriptors.
+    fn against_onnxruntime(name: &str, w: u32, h: u32, dims: usize) -> Option<f64> {
+        if !python_imports("numpy, onnxruntime", "pip install numpy onnxruntime") {
+            return None;
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let pixels = images(dir.path(), 7, w, h);
+        let out = dir.path().join("d.npz");
+        let m = model(name);
+        let img = dir.path().join("img");
+        // Batches of 3: the last one is padded.
+        let printed = run_ok(&[
+            "describe",
+            "onnx",
+            "--model",
+            s(&m),
+            "--images",
+            s(&img),
+            "--batch",
+            "3",
+            "--out",
+            s(&out),
+            "-q",
+        ]);
+        assert!(
+            printed.contains(&format!("7 descriptors of {dims} dimensions")),
+            "{printed}"
+        );
+        assert!(
+            printed.contains(&format!("{h} x {w} input, batches of 3")),
+            "{printed}"
+        );
+        let reference = dir.path().join("ort.npy");
+        let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/onnx_reference.py");
+        let status = Command::new("python3")
+            .arg(&script)
+            .args([s(&m), s(&reference)])
+            .args(pixels.iter().map(|p| s(p)))
+            .status()
+            .unwrap();
+        assert!(status.success());
+        let theirs: Array2<f64> = ndarray_npy::read_npy(&reference).unwrap();
+        let ours = rows(&out);
+        assert_eq!(
+            (ours.len(), ours[0].len()),
+            (theirs.nrows(), theirs.ncols())
+        );
+        let mut worst = 0.0f64;
+        for (r, row) in ours.iter().enumerate() {
+            let norm: f64 = row.iter().map(|v| v * v).sum();
+            assert!(
+                (norm - 1.0).abs() < 1e-6,
+                "row {r} is not unit length: {norm}"
+            );
+            for (c, &v) in row.iter().enumerate() {
+                worst = worst.max((v - theirs[[r, c]]).abs());
+            }
+        }
+        // Different images give different descriptors (the model is not constant).
+        let cos: f64 = ours[0].iter().zip(&ours[1]).map(|(a, b)| a * b).sum();
+        assert!(cos < 0.9999, "{cos}");
+        eprintln!("{name}: tract against onnxruntime, largest difference {worst:e}");
+        Some(worst)
+    }
+
+    #[test]
+    fn tract_equals_onnxruntime_on_a_small_cnn() {
+        if let Some(worst) = against_onnxruntime("tiny_vpr.onnx", 64, 48, 32) {
+            assert!(worst < 1e-5, "largest difference from onnxruntime: {worst}");
+        }
+    }
+
+    #[test]
+    fn tract_equals_onnxruntime_on_gem_and_netvlad_pooling() {
+        if let Some(worst) = against_onnxruntime("heads.onnx", 56, 40, 80) {
+            assert!(worst < 1e-5, "largest difference from onnxruntime: {worst}");
+        }
+    }
+
+    #[test]
+    fn batching_and_threads_do_not_change_the_descriptors() {
+        let dir = tempfile::tempdir().unwrap();
+        images(dir.path(), 5, 64, 48);
+        let (a, b) = (dir.path().join("a.npz"), dir.path().join("b.npz"));
+        describe(dir.path(), &a, &["--batch", "1"]);
+        describe(dir.path(), &b, &["--batch", "4"]);
+        for (x, y) in rows(&a).iter().zip(&rows(&b)) {
+            for (p, q) in x.iter().zip(y) {
+                assert!((p - q).abs() < 1e-6, "{p} {q}");
+            }
+        }
+        // The same batch size on one and two threads: the same bytes; names are timestamps.
+        let mut files = Vec::new();
+        for threads in ["1", "2"] {
+            let out = dir.path().join(format!("t{threads}.npz"));
+            let m = model("tiny_vpr.onnx");
+            let img = dir.path().join("img");
+            let status = crate::util::submerge()
+                .env("RAYON_NUM_THREADS", threads)
+                .args([
+                    "describe",
+                    "onnx",
+                    "--model",
+                    s(&m),
+                    "--images",
+                    s(&img),
+                    "--batch",
+                    "2",
+                    "--out",
+                    s(&out),
+                    "-q",
+                ])
+                .status()
+                .unwrap();
+            assert!(status.success());
+            files.push(std::fs::read(&out).unwrap());
+        }
+        assert_eq!(files[0], files[1]);
+        let d = read_descriptor_file(&a).unwrap();
+        assert_eq!(d.timestamps.unwrap(), vec![0.0, 1.0, 2.0, 3.0, 4.0]);
+    }
+
+    #[test]
+    fn images_of_another_size_are_resized_to_the_model_s() {
+        let dir = tempfile::tempdir().unwrap();
+        images(dir.path(), 3, 96, 72);
+        let out = dir.path().join("d.npy");
+        let printed = describe(dir.path(), &out, &[]);
+        assert!(
+            printed.contains("3 descriptors of 32 dimensions"),
+            "{printed}"
+        );
+        assert_eq!(rows(&out).len(), 3);
+        // Another normalisation gives other descriptors.
+        let other = dir.path().join("o.npy");
+        describe(
+            dir.path(),
+            &other,
+            &["--mean", "0.5", "0.5", "0.5", "--std", "0.5", "0.5", "0.5"],
+        );
+        assert_ne!(rows(&out), rows(&other));
+    }
+
+    fn fails(args: &[&str], expected: &str, out: &Path) {
+        let e = stderr(&run_err(args));
+        assert!(e.contains(expected), "expected {expected:?} in: {e}");
+        assert_eq!(e.trim().lines().count(), 1, "{e}");
+        assert!(!out.exists());
+    }
+
+    #[test]
+    fn wrong_models_and_flags_get_one_clear_line() {
+        let dir = tempfile::tempdir().unwrap();
+        images(dir.path(), 2, 64, 48);
+        let img = dir.path().join("img");
+        let out = dir.path().join("never.npz");
+        let grey = model("grey_input.onnx");
+        fails(
+            &[
+                "describe",
+                "onnx",
+                "--model",
+                s(&grey),
+                "--images",
+                s(&img),
+                "--out",
+                s(&out),
+            ],
+            "expected N x 3 x H x W (batch, RGB channels, height, width): it has 1 channels",
+            &out,
+        );
+        let tiny = model("tiny_vpr.onnx");
+        fails(
+            &[
+                "describe",
+                "onnx",
+                "--model",
+                s(&tiny),
+                "--images",
+                s(&img),
+                "--size",
+                "32",
+                "32",
+                "--out",
+                s(&out),
+            ],
+            "--size 32 32 differs from the model's fixed 48 x 64",
+            &out,
+        );
+        let junk = crate::util::write(dir.path(), "junk.onnx", "not a model");
+        fails(
+            &[
+                "describe",
+                "onnx",
+                "--model",
+                s(&junk),
+                "--images",
+                s(&img),
+                "--out",
+                s(&out),
+            ],
+            "cannot read the ONNX model",
+            &out,
+        );
+        let missing = dir.path().join("missing.onnx");
+        fails(
+            &[
+                "describe",
+                "onnx",
+                "--model",
+                s(&missing),
+                "--images",
+                s(&img),
+                "--out",
+                s(&out),
+            ],
+            "missing.onnx",
+            &out,
+        );
+        fails(
+            &[
+                "describe",
+                "onnx",
+                "--model",
+                s(&tiny),
+                "--images",
+                s(&img),
+                "--std",
+                "0",
+                "1",
+                "1",
+                "--out",
+                s(&out),
+            ],
+            "positive standard deviations",
+            &out,
+        );
+        let bad = crate::util::write(dir.path(), "img/2.png", "not an image");
+        fails(
+            &[
+                "describe",
+                "onnx",
+                "--model",
+                s(&tiny),
+                "--images",
+                s(&img),
+                "--out",
+                s(&out),
+            ],
+            s(&bad),
+            &out,
+        );
+    }
+}
