@@ -287,27 +287,22 @@ fn one_archive_for_all_images_equals_one_file_per_image() {
 fn the_output_is_byte_identical_on_one_and_two_threads() {
     let dir = tempfile::tempdir().unwrap();
     let (folder, _) = feature_folder(dir.path(), 4);
-    let mut outputs = Vec::new();
-    for threads in ["1", "2"] {
-        let out = dir.path().join(format!("t{threads}.npz"));
-        let status = crate::util::submerge()
-            .env("RAYON_NUM_THREADS", threads)
-            .args([
-                "describe",
-                "hdc",
-                "--local-features",
-                s(&folder),
-                "--dims",
-                "384",
-                "--out",
-                s(&out),
-                "-q",
-            ])
-            .status()
-            .unwrap();
-        assert!(status.success());
-        outputs.push(std::fs::read(&out).unwrap());
-    }
+    let out = dir.path().join("t.npz");
+    let outputs = crate::util::output_on_threads(
+        &[
+            "describe",
+            "hdc",
+            "--local-features",
+            s(&folder),
+            "--dims",
+            "384",
+            "--out",
+            s(&out),
+            "-q",
+        ],
+        &out,
+        &["1", "2"],
+    );
     assert_eq!(outputs[0], outputs[1]);
 }
 
@@ -532,29 +527,8 @@ fn orb_hdc_on_corridor_against_the_published_methods() {
             "-q",
         ]);
     }
-    let json = dir.path().join("v.json");
-    let db = format!("orb-hdc={}", s(&r));
-    run_ok(&[
-        "vpr-eval",
-        "--database",
-        &db,
-        "--queries",
-        s(&q),
-        "--gt",
-        s(&gt),
-        "--json",
-        s(&json),
-    ]);
-    let doc: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
-    let auc = doc["auc"]
-        .as_f64()
-        .or_else(|| doc["methods"][0]["auc"].as_f64())
-        .unwrap();
-    let r1 = doc["recall_at_k"]["1"]
-        .as_f64()
-        .or_else(|| doc["methods"][0]["recall_at_k"]["1"].as_f64())
-        .unwrap();
+    let (auc, r1) =
+        crate::util::vpr_eval_auc_r1("orb-hdc", &r, &q, &gt, &dir.path().join("v.json"));
     eprintln!("ORB-HDC on Corridor: AUC {auc}, R@1 {r1}");
     // Regression value for the defaults (4096 dims, 5 x 7 attractors, seed 1, 1000 ORB
     // features), reported in the README beside ORB-BOW and the ten published methods.

@@ -188,31 +188,28 @@ mod with_tract {
             }
         }
         // The same batch size on one and two threads: the same bytes; names are timestamps.
-        let mut files = Vec::new();
-        for threads in ["1", "2"] {
-            let out = dir.path().join(format!("t{threads}.npz"));
-            let m = model("tiny_vpr.onnx");
-            let img = dir.path().join("img");
-            let status = crate::util::submerge()
-                .env("RAYON_NUM_THREADS", threads)
-                .args([
-                    "describe",
-                    "onnx",
-                    "--model",
-                    s(&m),
-                    "--images",
-                    s(&img),
-                    "--batch",
-                    "2",
-                    "--out",
-                    s(&out),
-                    "-q",
-                ])
-                .status()
-                .unwrap();
-            assert!(status.success());
-            files.push(std::fs::read(&out).unwrap());
-        }
+        let (out, m, img) = (
+            dir.path().join("t.npz"),
+            model("tiny_vpr.onnx"),
+            dir.path().join("img"),
+        );
+        let files = crate::util::output_on_threads(
+            &[
+                "describe",
+                "onnx",
+                "--model",
+                s(&m),
+                "--images",
+                s(&img),
+                "--batch",
+                "2",
+                "--out",
+                s(&out),
+                "-q",
+            ],
+            &out,
+            &["1", "2"],
+        );
         assert_eq!(files[0], files[1]);
         let d = read_descriptor_file(&a).unwrap();
         assert_eq!(d.timestamps.unwrap(), vec![0.0, 1.0, 2.0, 3.0, 4.0]);
@@ -239,114 +236,51 @@ mod with_tract {
         assert_ne!(rows(&out), rows(&other));
     }
 
-    fn fails(args: &[&str], expected: &str, out: &Path) {
-        let e = stderr(&run_err(args));
-        assert!(e.contains(expected), "expected {expected:?} in: {e}");
-        assert_eq!(e.trim().lines().count(), 1, "{e}");
-        assert!(!out.exists());
-    }
-
     #[test]
     fn wrong_models_and_flags_get_one_clear_line() {
         let dir = tempfile::tempdir().unwrap();
         images(dir.path(), 2, 64, 48);
         let img = dir.path().join("img");
         let out = dir.path().join("never.npz");
-        let grey = model("grey_input.onnx");
-        fails(
-            &[
+        // `describe onnx --model MODEL --images img/ --out never.npz EXTRA...` must fail
+        // with one line containing `expected`, and write nothing.
+        let fails = |m: &Path, extra: &[&str], expected: &str| {
+            let mut args = vec![
                 "describe",
                 "onnx",
                 "--model",
-                s(&grey),
+                s(m),
                 "--images",
                 s(&img),
                 "--out",
                 s(&out),
-            ],
+            ];
+            args.extend_from_slice(extra);
+            let e = stderr(&run_err(&args));
+            assert!(e.contains(expected), "expected {expected:?} in: {e}");
+            assert_eq!(e.trim().lines().count(), 1, "{e}");
+            assert!(!out.exists());
+        };
+        fails(
+            &model("grey_input.onnx"),
+            &[],
             "expected N x 3 x H x W (batch, RGB channels, height, width): it has 1 channels",
-            &out,
         );
         let tiny = model("tiny_vpr.onnx");
         fails(
-            &[
-                "describe",
-                "onnx",
-                "--model",
-                s(&tiny),
-                "--images",
-                s(&img),
-                "--size",
-                "32",
-                "32",
-                "--out",
-                s(&out),
-            ],
+            &tiny,
+            &["--size", "32", "32"],
             "--size 32 32 differs from the model's fixed 48 x 64",
-            &out,
         );
         let junk = crate::util::write(dir.path(), "junk.onnx", "not a model");
+        fails(&junk, &[], "cannot read the ONNX model");
+        fails(&dir.path().join("missing.onnx"), &[], "missing.onnx");
         fails(
-            &[
-                "describe",
-                "onnx",
-                "--model",
-                s(&junk),
-                "--images",
-                s(&img),
-                "--out",
-                s(&out),
-            ],
-            "cannot read the ONNX model",
-            &out,
-        );
-        let missing = dir.path().join("missing.onnx");
-        fails(
-            &[
-                "describe",
-                "onnx",
-                "--model",
-                s(&missing),
-                "--images",
-                s(&img),
-                "--out",
-                s(&out),
-            ],
-            "missing.onnx",
-            &out,
-        );
-        fails(
-            &[
-                "describe",
-                "onnx",
-                "--model",
-                s(&tiny),
-                "--images",
-                s(&img),
-                "--std",
-                "0",
-                "1",
-                "1",
-                "--out",
-                s(&out),
-            ],
+            &tiny,
+            &["--std", "0", "1", "1"],
             "positive standard deviations",
-            &out,
         );
         let bad = crate::util::write(dir.path(), "img/2.png", "not an image");
-        fails(
-            &[
-                "describe",
-                "onnx",
-                "--model",
-                s(&tiny),
-                "--images",
-                s(&img),
-                "--out",
-                s(&out),
-            ],
-            s(&bad),
-            &out,
-        );
+        fails(&tiny, &[], s(&bad));
     }
 }

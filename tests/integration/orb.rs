@@ -513,25 +513,7 @@ fn orb_bow_on_corridor_against_the_published_methods() {
             "-q",
         ]);
     }
-    let json = dir.path().join("v.json");
-    let db = format!("orb-bow={}", s(&r));
-    run_ok(&[
-        "vpr-eval",
-        "--database",
-        &db,
-        "--queries",
-        s(&q),
-        "--gt",
-        s(&gt),
-        "--json",
-        s(&json),
-    ]);
-    let doc: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
-    let auc = doc["auc"]
-        .as_f64()
-        .or_else(|| doc["methods"][0]["auc"].as_f64())
-        .unwrap();
+    let (auc, _) = crate::util::vpr_eval_auc_r1("orb-bow", &r, &q, &gt, &dir.path().join("v.json"));
     // The similarity is the L1 score of every pair: the same AUC from the brute-force matrix.
     let (qb, rb) = (read_bow(&q), read_bow(&r));
     let s_qr = ndarray::Array2::from_shape_fn((qb.len(), rb.len()), |(i, j)| {

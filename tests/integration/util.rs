@@ -104,3 +104,52 @@ pub fn python_imports(modules: &str, install: &str) -> bool {
     }
     ok
 }
+
+/// Runs `vpr-eval --database NAME=DB --queries Q --gt GT --json JSON` and returns its AUC
+/// and recall at 1.
+pub fn vpr_eval_auc_r1(
+    name: &str,
+    db: &Path,
+    queries: &Path,
+    gt: &Path,
+    json: &Path,
+) -> (f64, f64) {
+    let database = format!("{name}={}", s(db));
+    run_ok(&[
+        "vpr-eval",
+        "--database",
+        &database,
+        "--queries",
+        s(queries),
+        "--gt",
+        s(gt),
+        "--json",
+        s(json),
+    ]);
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(json).unwrap()).unwrap();
+    let metric = |pointer: &str| {
+        doc.pointer(pointer)
+            .or_else(|| doc.pointer(&format!("/methods/0{pointer}")))
+            .and_then(serde_json::Value::as_f64)
+            .unwrap()
+    };
+    (metric("/auc"), metric("/recall_at_k/1"))
+}
+
+/// Runs submerge with `args` (which write `out`) once per thread count, and returns the
+/// bytes of `out` after each run.
+pub fn output_on_threads(args: &[&str], out: &Path, threads: &[&str]) -> Vec<Vec<u8>> {
+    threads
+        .iter()
+        .map(|t| {
+            let status = submerge()
+                .env("RAYON_NUM_THREADS", t)
+                .args(args)
+                .status()
+                .unwrap();
+            assert!(status.success(), "submerge {args:?} on {t} threads failed");
+            std::fs::read(out).unwrap()
+        })
+        .collect()
+}
