@@ -164,11 +164,12 @@ fn hdc(a: &HdcArgs) -> Result<()> {
             )
         }
         None => {
-            let files = image_files(&a.images).map_err(|_| {
-                anyhow::anyhow!(
+            if a.images.images.is_none() && a.images.image_list.is_none() {
+                bail!(
                     "give the local features as --local-features PATH, or images as --images DIR or --image-list FILE"
-                )
-            })?;
+                );
+            }
+            let files = image_files(&a.images)?;
             let basis = basis_for(256)?;
             let rows = describe_orb_images(&files, &orb_params(&a.orb)?, &basis, &bar)?;
             (

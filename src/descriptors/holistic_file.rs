@@ -10,14 +10,14 @@ use crate::input::npy::{npy_bytes, npy_vector, npz_bytes};
 /// `.npz` path `descriptors` plus `timestamps` (seconds) when given.
 pub fn holistic_file_bytes(
     path: &Path,
-    rows: &[Vec<f64>],
+    rows: &[Vec<f32>],
     dims: usize,
     timestamps: Option<&[f64]>,
 ) -> Result<Vec<u8>> {
     let data: Vec<u8> = rows
         .iter()
         .flatten()
-        .flat_map(|&v| (v as f32).to_le_bytes())
+        .flat_map(|v| v.to_le_bytes())
         .collect();
     let matrix = npy_bytes("<f4", false, &format!("({}, {dims})", rows.len()), &data);
     if path.extension().is_some_and(|e| e == "npy") {

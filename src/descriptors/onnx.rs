@@ -208,9 +208,9 @@ impl OnnxModel {
         Ok(out)
     }
 
-    /// The model's output for up to `batch` images, one L2-normalised row each (a batch
+    /// The model's output for up to `batch` images, one L2-normalised float32 row each (a batch
     /// that is not full is padded with zeros, whose outputs are dropped).
-    pub fn run_batch(&self, images: &[PathBuf]) -> Result<Vec<Vec<f64>>> {
+    pub fn run_batch(&self, images: &[PathBuf]) -> Result<Vec<Vec<f32>>> {
         let (h, w) = self.size;
         let per = 3 * h * w;
         let mut data = vec![0f32; self.batch * per];
@@ -239,19 +239,16 @@ impl OnnxModel {
                     ));
                 }
                 let norm = row.iter().map(|v| v * v).sum::<f64>().sqrt();
-                Ok(if norm > 0.0 {
-                    row.iter().map(|v| v / norm).collect()
-                } else {
-                    row
-                })
+                let scale = if norm > 0.0 { 1.0 / norm } else { 1.0 };
+                Ok(row.iter().map(|v| (v * scale) as f32).collect())
             })
             .collect()
     }
 
     /// The descriptors of all images, in order: batches run in parallel.
-    pub fn describe(&self, images: &[PathBuf], progress: &dyn Progress) -> Result<Vec<Vec<f64>>> {
+    pub fn describe(&self, images: &[PathBuf], progress: &dyn Progress) -> Result<Vec<Vec<f32>>> {
         progress.start("ONNX descriptors", images.len() as u64);
-        let out: Result<Vec<Vec<Vec<f64>>>> = images
+        let out: Result<Vec<Vec<Vec<f32>>>> = images
             .par_chunks(self.batch)
             .map(|chunk| {
                 let rows = self.run_batch(chunk)?;

@@ -43,12 +43,17 @@ pub fn orb_local_features(path: &Path, params: &OrbParams) -> Result<ImageFeatur
     })
 }
 
-/// The HDC descriptor of every image of a local-feature source, in order, in parallel.
+/// A descriptor as it is written (float32), so a run holds half the memory.
+fn to_f32(v: &[f64]) -> Vec<f32> {
+    v.iter().map(|&x| x as f32).collect()
+}
+
+/// The HDC descriptor (float32) of every image of a local-feature source, in order, in parallel.
 pub fn describe_local_features(
     source: &LocalFeatureSource,
     basis: &Basis,
     progress: &dyn Progress,
-) -> Result<Vec<Vec<f64>>> {
+) -> Result<Vec<Vec<f32>>> {
     progress.start("HDC descriptors", source.len() as u64);
     let out = (0..source.len())
         .into_par_iter()
@@ -66,7 +71,7 @@ pub fn describe_local_features(
                     f.dim
                 )));
             }
-            let v = aggregate(basis, &f);
+            let v = to_f32(&aggregate(basis, &f));
             progress.advance(1);
             Ok(v)
         })
@@ -75,18 +80,18 @@ pub fn describe_local_features(
     out
 }
 
-/// The HDC descriptor of the ORB features (bits as +1/-1) of every image, in parallel.
+/// The HDC descriptor (float32) of the ORB features (bits as +1/-1) of every image, in parallel.
 pub fn describe_orb_images(
     images: &[PathBuf],
     params: &OrbParams,
     basis: &Basis,
     progress: &dyn Progress,
-) -> Result<Vec<Vec<f64>>> {
+) -> Result<Vec<Vec<f32>>> {
     progress.start("ORB-HDC descriptors", images.len() as u64);
     let out = images
         .par_iter()
         .map(|p| {
-            let v = aggregate(basis, &orb_local_features(p, params)?);
+            let v = to_f32(&aggregate(basis, &orb_local_features(p, params)?));
             progress.advance(1);
             Ok(v)
         })
