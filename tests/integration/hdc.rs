@@ -451,6 +451,15 @@ fn bad_local_features_get_one_clear_line() {
         e.contains("give the local features as --local-features PATH"),
         "{e}"
     );
+    let e = stderr(&run_err(&[
+        "describe",
+        "hdc",
+        "--images",
+        "/no/such/folder",
+        "--out",
+        s(&out),
+    ]));
+    assert!(e.contains("/no/such/folder"), "{e}");
     // More local dimensions than holistic ones.
     write_image_file(&mixed.join("b.npz"), &random_image(&mut rng, 10, 8));
     let e = stderr(&run_err(&[
