@@ -3,7 +3,6 @@
 //! without NumPy), the library, and on Corridor against the published methods.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use ndarray::{Array1, Array2};
 use ndarray_npy::NpzWriter;
@@ -12,7 +11,7 @@ use rand_chacha::ChaCha8Rng;
 use submerge::descriptors::hdc::{Basis, ImageFeatures, aggregate};
 use submerge::input::descriptors::read_descriptor_file;
 
-use crate::util::{python_imports, run_err, run_ok, s, shared_data, stderr};
+use crate::util::{python_imports, run_err, run_ok, s, stderr};
 
 /// Random local features of one image: `k` keypoints in a 640 x 480 image, `d`-D.
 fn random_image(rng: &mut ChaCha8Rng, k: usize, d: usize) -> ImageFeatures {
@@ -176,20 +175,15 @@ fn equals_a_numpy_reimplementation() {
         s(&out),
         "-q",
     ]);
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/hdc_numpy.py");
     let reference = dir.path().join("numpy.npy");
     let mut files: Vec<PathBuf> = std::fs::read_dir(&folder)
         .unwrap()
         .map(|e| e.unwrap().path())
         .collect();
     files.sort();
-    let status = Command::new("python3")
-        .arg(&script)
-        .args([s(&basis), s(&reference)])
-        .args(files.iter().map(|p| s(p)))
-        .status()
-        .unwrap();
-    assert!(status.success());
+    let mut args = vec![basis.as_path(), reference.as_path()];
+    args.extend(files.iter().map(PathBuf::as_path));
+    crate::util::run_python_script("hdc_numpy.py", &args);
     let theirs: Array2<f64> = ndarray_npy::read_npy(&reference).unwrap();
     let ours = read_rows(&out);
     assert_eq!(theirs.nrows(), ours.len());
@@ -516,11 +510,7 @@ fn orb_features_of_images_place_a_shifted_view_nearest_its_scene() {
 
 #[test]
 fn orb_hdc_on_corridor_against_the_published_methods() {
-    let (Some(query), Some(refs), Some(gt)) = (
-        shared_data("vpr-corridor/query"),
-        shared_data("vpr-corridor/ref"),
-        shared_data("vpr-corridor/ground_truth.csv"),
-    ) else {
+    let Some((query, refs, gt)) = crate::util::corridor() else {
         return;
     };
     let dir = tempfile::tempdir().unwrap();

@@ -34,7 +34,6 @@ fn without_the_feature_the_command_says_how_to_build_it() {
 #[cfg(feature = "onnx")]
 mod with_tract {
     use std::path::Path;
-    use std::process::Command;
 
     use ndarray::{Array2, Array3};
     use rand::{Rng, SeedableRng};
@@ -129,14 +128,9 @@ mod with_tract {
             "{printed}"
         );
         let reference = dir.path().join("ort.npy");
-        let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/onnx_reference.py");
-        let status = Command::new("python3")
-            .arg(&script)
-            .args([s(&m), s(&reference)])
-            .args(pixels.iter().map(|p| s(p)))
-            .status()
-            .unwrap();
-        assert!(status.success());
+        let mut args = vec![m.as_path(), reference.as_path()];
+        args.extend(pixels.iter().map(std::path::PathBuf::as_path));
+        crate::util::run_python_script("onnx_reference.py", &args);
         let theirs: Array2<f64> = ndarray_npy::read_npy(&reference).unwrap();
         let ours = rows(&out);
         assert_eq!(

@@ -481,11 +481,7 @@ fn evaluate_and_join_take_orb_bow_descriptors() {
 #[test]
 fn orb_bow_on_corridor_against_the_published_methods() {
     use crate::util::{run_ok, s};
-    let (Some(query), Some(refs), Some(gt)) = (
-        shared_data("vpr-corridor/query"),
-        shared_data("vpr-corridor/ref"),
-        shared_data("vpr-corridor/ground_truth.csv"),
-    ) else {
+    let Some((query, refs, gt)) = crate::util::corridor() else {
         return;
     };
     let dir = tempfile::tempdir().unwrap();

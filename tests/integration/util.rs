@@ -153,3 +153,26 @@ pub fn output_on_threads(args: &[&str], out: &Path, threads: &[&str]) -> Vec<Vec
         })
         .collect()
 }
+
+/// The Corridor images and ground truth of `../shared/data/vpr-corridor`: the query and
+/// reference folders and `ground_truth.csv`, or `None` (with a note) when absent.
+pub fn corridor() -> Option<(PathBuf, PathBuf, PathBuf)> {
+    Some((
+        shared_data("vpr-corridor/query")?,
+        shared_data("vpr-corridor/ref")?,
+        shared_data("vpr-corridor/ground_truth.csv")?,
+    ))
+}
+
+/// Runs `python3 tests/python/SCRIPT ARGS...`, asserting success.
+pub fn run_python_script(script: &str, args: &[&Path]) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/python")
+        .join(script);
+    let status = Command::new("python3")
+        .arg(&path)
+        .args(args)
+        .status()
+        .unwrap();
+    assert!(status.success(), "python3 {} failed", path.display());
+}
