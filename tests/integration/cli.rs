@@ -42,14 +42,7 @@ fn expect_error(dir: &Path, args: Vec<&str>, needle: &str) {
     let mut args: Vec<String> = args.iter().map(|a| a.to_string()).collect();
     args.extend(["--json".to_string(), s(&json).to_string()]);
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
-    let out = run_err(&args);
-    let err = stderr(&out);
-    assert_eq!(out.status.code(), Some(1), "{err}");
-    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
-    assert!(err.starts_with("error: "), "{err}");
-    assert!(err.contains(needle), "expected {needle:?} in {err}");
-    assert!(!err.contains("panicked"), "{err}");
-    assert!(!json.exists(), "no output file after a failure");
+    crate::util::expect_one_line_error(&args, needle, &json);
 }
 
 #[test]

@@ -315,10 +315,7 @@ fn fails_with(dir: &Path, input: &Path, extra: &[&str], expected: &str) {
         s(&out),
     ];
     args.extend_from_slice(extra);
-    let e = stderr(&run_err(&args));
-    assert!(e.contains(expected), "expected {expected:?} in: {e}");
-    assert_eq!(e.trim().lines().count(), 1, "{e}");
-    assert!(!out.exists());
+    crate::util::expect_one_line_error(&args, expected, &out);
 }
 
 #[test]

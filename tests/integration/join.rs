@@ -639,10 +639,7 @@ fn bad_join_input_gets_one_line_and_no_output() {
     for (extra, expected) in cases {
         let mut args = vec!["join", "--slam", &slam, "--gt", &gt, "--out", o, "-q"];
         args.extend(extra.iter().copied());
-        let e = stderr(&run_err(&args));
-        assert_eq!(e.lines().count(), 1, "{args:?}: {e}");
-        assert!(e.contains(expected), "{args:?}: {e}");
-        assert!(!out.exists(), "{args:?} left {o}");
+        crate::util::expect_one_line_error(&args, expected, &out);
     }
     let e = stderr(&run_err(&[
         "join",

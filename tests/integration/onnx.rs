@@ -41,7 +41,7 @@ mod with_tract {
     use submerge::input::descriptors::read_descriptor_file;
 
     use super::model;
-    use crate::util::{python_imports, run_err, run_ok, s, stderr};
+    use crate::util::{python_imports, run_ok, s};
 
     /// `n` RGB images of `w x h` (smooth gradients plus noise) named `0.png`, `1.png`, ...
     /// in `dir`, with their pixels as `H x W x 3` `.npy` files beside them.
@@ -250,10 +250,7 @@ mod with_tract {
                 s(&out),
             ];
             args.extend_from_slice(extra);
-            let e = stderr(&run_err(&args));
-            assert!(e.contains(expected), "expected {expected:?} in: {e}");
-            assert_eq!(e.trim().lines().count(), 1, "{e}");
-            assert!(!out.exists());
+            crate::util::expect_one_line_error(&args, expected, &out);
         };
         fails(
             &model("grey_input.onnx"),

@@ -332,10 +332,7 @@ fn vocabulary_train_and_describe_orb_bow_write_what_they_promise() {
             "--k",
         ),
     ] {
-        let e = crate::util::stderr(&crate::util::run_err(&args));
-        assert_eq!(e.lines().count(), 1, "{args:?}: {e}");
-        assert!(e.contains(expected), "{args:?}: {e}");
-        assert!(!none.exists());
+        crate::util::expect_one_line_error(&args, expected, &none);
     }
     std::fs::remove_file(&broken).unwrap();
     // SciPy reads it, when present.

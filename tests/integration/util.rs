@@ -176,3 +176,19 @@ pub fn run_python_script(script: &str, args: &[&Path]) {
         .unwrap();
     assert!(status.success(), "python3 {} failed", path.display());
 }
+
+/// Runs a submerge call that must fail on bad input: exit status 1, one line on stderr
+/// that starts with `error: ` and contains `expected`, no panic, and `out` not written.
+pub fn expect_one_line_error(args: &[&str], expected: &str, out: &Path) {
+    let result = run_err(args);
+    let e = stderr(&result);
+    assert_eq!(result.status.code(), Some(1), "{args:?}: {e}");
+    assert_eq!(e.trim_end().lines().count(), 1, "{args:?}: one line: {e}");
+    assert!(e.starts_with("error: "), "{args:?}: {e}");
+    assert!(
+        e.contains(expected),
+        "{args:?}: expected {expected:?} in {e}"
+    );
+    assert!(!e.contains("panicked"), "{args:?}: {e}");
+    assert!(!out.exists(), "{args:?} left {}", out.display());
+}
