@@ -69,3 +69,12 @@ impl Error {
         }
     }
 }
+
+/// `n` and the noun, plural unless `n` is 1: "1 frame", "3 frames".
+pub fn plural(n: usize, noun: &str) -> String {
+    if n == 1 {
+        format!("1 {noun}")
+    } else {
+        format!("{n} {noun}s")
+    }
+}

@@ -12,7 +12,7 @@ use crate::geometry::Pose;
 use crate::ground_truth::{AdjacencyParams, AssociationParams, associate, gt_adjacency};
 use crate::input::TimeUnit;
 use crate::input::descriptors::{DescriptorFile, read_descriptor_file, rows_for_frames};
-use crate::input::frame_times::{read_frame_times, tracked_fraction};
+use crate::input::frame_times::{checked_tracked_fraction, read_frame_times};
 use crate::input::ground_truth::{GroundTruth, GtFormat, read_ground_truth};
 use crate::input::trajectory::{MultimapTrajectory, read_multimap};
 use crate::progress::{Progress, timed};
@@ -20,6 +20,7 @@ use crate::rules::{DEFAULT_RULES, Rule};
 use crate::submaps::Submaps;
 use crate::sweep::curve::Edge;
 use crate::sweep::{Curve, components, sweep};
+use crate::timestamp::{Nanos, span};
 
 /// The parameters of an evaluation; `Default` gives the paper's.
 #[derive(Debug, Clone, PartialEq)]
@@ -52,8 +53,8 @@ impl Default for EvaluateOptions {
 /// The frames of a run that take part in the evaluation, each with its ground-truth pose.
 #[derive(Debug, Clone)]
 pub struct Run {
-    /// Timestamps in seconds, ascending.
-    pub timestamps: Vec<f64>,
+    /// Timestamps, ascending.
+    pub timestamps: Vec<Nanos>,
     /// The SLAM submap id of each frame.
     pub submap_labels: Vec<i64>,
     /// The ground-truth pose of each frame.
@@ -89,8 +90,8 @@ pub struct RuleResult {
 pub struct Evaluation {
     /// The submaps of the evaluated frames.
     pub submaps: Submaps,
-    /// `S_time`.
-    pub s_time: Array2<f64>,
+    /// `S_time`, in nanoseconds.
+    pub s_time: Array2<Nanos>,
     /// `S_vpr` of each descriptor, in the order given.
     pub s_vpr: Vec<(String, VprDistances)>,
     /// `A_gt`.
@@ -103,7 +104,7 @@ pub struct Evaluation {
 }
 
 /// The edges of `rule` between all submap pairs `i < j`, with their activation thresholds.
-pub fn rule_edges(rule: &Rule, s_time: &Array2<f64>, s_vpr: Option<&Array2<f64>>) -> Vec<Edge> {
+pub fn rule_edges(rule: &Rule, s_time: &Array2<Nanos>, s_vpr: Option<&Array2<f64>>) -> Vec<Edge> {
     let m = s_time.nrows();
     let mut edges = Vec::with_capacity(m * m.saturating_sub(1) / 2);
     for a in 0..m {
@@ -134,11 +135,7 @@ pub fn evaluate_run(
     }
     let submaps = Submaps::new(&run.timestamps, &run.submap_labels);
     if submaps.len() < 2 {
-        return Err(Error::Invalid(format!(
-            "the run has {} submap{} with ground truth: at least two are needed to evaluate joining",
-            submaps.len(),
-            if submaps.len() == 1 { "" } else { "s" }
-        )));
+        return Err(Error::Invalid(too_few_submaps(submaps.len())));
     }
     if options.rules.iter().any(Rule::uses_descriptors) && descriptors.is_empty() {
         return Err(Error::Invalid(
@@ -214,6 +211,25 @@ pub struct Prepared {
     pub slam_poses: Vec<Pose>,
 }
 
+/// Why a run cannot be evaluated with `submaps` submaps.
+fn too_few_submaps(submaps: usize) -> String {
+    format!(
+        "the run has {} with ground truth: at least two are needed to evaluate joining",
+        crate::error::plural(submaps, "submap")
+    )
+}
+
+/// The clocks of the trajectory and of the ground truth, for messages about frames left
+/// out: both ranges exactly, and what to try.
+fn clocks(gt: &GroundTruth, times: &[Nanos]) -> String {
+    format!(
+        "trajectory {}, ground truth {}; check that both use the same clock and unit \
+         (--slam-time-unit s|ns sets the trajectory's)",
+        span(times),
+        span(&gt.timestamps)
+    )
+}
+
 /// Associates ground truth with the trajectory's frames, keeps the frames that have it, and
 /// matches every descriptor file to those frames.
 pub fn prepare(
@@ -227,19 +243,10 @@ pub fn prepare(
     let poses = associate(gt, &times, association);
     let kept: Vec<usize> = (0..times.len()).filter(|&i| poses[i].is_some()).collect();
     if kept.is_empty() {
-        let span = |v: &[f64]| {
-            format!(
-                "{:.3} .. {:.3} s",
-                v.first().copied().unwrap_or(f64::NAN),
-                v.last().copied().unwrap_or(f64::NAN)
-            )
-        };
         return Err(Error::Invalid(format!(
-            "{gt_label}: the ground truth covers none of the {} frames (ground truth {}, frames {}); \
-             check that both use the same clock and unit",
+            "{gt_label}: the ground truth covers none of the {} frames ({})",
             times.len(),
-            span(&gt.timestamps),
-            span(&times)
+            clocks(gt, &times)
         )));
     }
     let mut rows = Vec::with_capacity(descriptor_files.len());
@@ -259,6 +266,55 @@ pub fn prepare(
         rows,
         slam_poses: kept.iter().map(|&i| trajectory.frames[i].pose).collect(),
     })
+}
+
+impl Prepared {
+    /// The warning about frames left out for lack of ground truth (`None` when every frame
+    /// has it); when most are left out, it names both clocks.
+    pub fn frames_without_gt_warning(
+        &self,
+        gt: &GroundTruth,
+        trajectory: &MultimapTrajectory,
+        association: &AssociationParams,
+    ) -> Option<String> {
+        let (left, total) = (self.frames_without_gt, self.frames_total);
+        if left == 0 {
+            return None;
+        }
+        let mut w = format!(
+            "{left} of {total} frames have no ground truth within {} s and are left out",
+            association.max_diff
+        );
+        if 2 * left > total {
+            w.push_str(&format!(" ({})", clocks(gt, &trajectory.timestamps())));
+        }
+        Some(w)
+    }
+
+    /// Fails, naming the trajectory file, when fewer than two submaps have ground truth.
+    pub fn check_submaps(
+        &self,
+        slam: &std::path::Path,
+        gt: &GroundTruth,
+        trajectory: &MultimapTrajectory,
+    ) -> Result<()> {
+        let mut ids = self.run.submap_labels.clone();
+        ids.sort_unstable();
+        ids.dedup();
+        if ids.len() >= 2 {
+            return Ok(());
+        }
+        let mut message = too_few_submaps(ids.len());
+        if self.frames_without_gt > 0 {
+            message.push_str(&format!(
+                " ({} of {} frames have ground truth: {})",
+                self.frames_total - self.frames_without_gt,
+                self.frames_total,
+                clocks(gt, &trajectory.timestamps())
+            ));
+        }
+        Err(Error::file(slam, message))
+    }
 }
 
 /// Where the inputs of one run are, as the command line and `experiments.toml` name them.
@@ -312,23 +368,13 @@ pub fn evaluate_files(
     let trajectory = timed(progress, "read trajectory", || {
         read_multimap(&files.slam, files.slam_time_unit)
     })?;
+    if let Some(r) = &trajectory.repeated {
+        warnings.push(r.warning());
+    }
     let (gt, _) = timed(progress, "read ground truth", || {
         read_ground_truth(&files.gt, files.gt_format, files.gt_times.as_deref())
     })?;
-    if gt.skipped_rows > 0 {
-        warnings.push(format!(
-            "{}: {} rows without a pose (NaN) were skipped",
-            files.gt.display(),
-            gt.skipped_rows
-        ));
-    }
-    if let Some(first) = gt.duplicate_rows.first() {
-        warnings.push(format!(
-            "{}: {} rows repeat an earlier timestamp and were skipped (the first at line {first})",
-            files.gt.display(),
-            gt.duplicate_rows.len()
-        ));
-    }
+    warnings.extend(gt.warnings(&files.gt));
     let descriptor_files = timed(progress, "read descriptors", || {
         files
             .descriptors
@@ -346,17 +392,15 @@ pub fn evaluate_files(
             &options.association,
         )
     })?;
-    if prepared.frames_without_gt > 0 {
-        warnings.push(format!(
-            "{} of {} frames have no ground truth within {} s and are left out",
-            prepared.frames_without_gt, prepared.frames_total, options.association.max_diff
-        ));
-    }
+    warnings.extend(prepared.frames_without_gt_warning(&gt, &trajectory, &options.association));
+    prepared.check_submaps(&files.slam, &gt, &trajectory)?;
     let tracked_fraction = match &files.frame_times {
-        Some(p) => Some(tracked_fraction(
-            &read_frame_times(p)?,
-            &trajectory.timestamps(),
-        )),
+        Some(p) => {
+            let (fraction, warning) =
+                checked_tracked_fraction(p, &read_frame_times(p)?, &trajectory.timestamps())?;
+            warnings.extend(warning);
+            Some(fraction)
+        }
         None => None,
     };
     let named: Vec<NamedDescriptors<'_>> = files

@@ -7,6 +7,7 @@
 //!
 //! The pipeline, one module per stage:
 //! - [`input`]: the multimap trajectory, ground truth, descriptors, image timestamps;
+//! - [`timestamp`]: timestamps as integer nanoseconds, read from their decimal text;
 //! - [`descriptors`]: descriptor matrices and the metric between them;
 //! - [`submaps`]: frames grouped by submap, with weights and time intervals;
 //! - [`distances`]: the submap distance matrices `S_time` and `S_vpr`;
@@ -33,6 +34,7 @@ pub mod rules;
 pub mod simulate;
 pub mod submaps;
 pub mod sweep;
+pub mod timestamp;
 pub mod vpr_eval;
 
 pub use error::{Error, Result};

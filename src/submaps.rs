@@ -3,6 +3,8 @@
 
 use std::collections::BTreeMap;
 
+use crate::timestamp::Nanos;
+
 /// The frames of a run grouped into `M` submaps, indexed `0..M` in ascending order of the
 /// SLAM system's submap ids.
 #[derive(Debug, Clone)]
@@ -13,10 +15,10 @@ pub struct Submaps {
     pub of_frame: Vec<usize>,
     /// `w_j`: the number of frames of each submap.
     pub weights: Vec<u64>,
-    /// The first timestamp of each submap (seconds).
-    pub first: Vec<f64>,
-    /// The last timestamp of each submap (seconds).
-    pub last: Vec<f64>,
+    /// The first timestamp of each submap.
+    pub first: Vec<Nanos>,
+    /// The last timestamp of each submap.
+    pub last: Vec<Nanos>,
     /// All frame indices grouped by submap (submap 0 first), ascending within a submap.
     pub order: Vec<usize>,
     /// Submap `j`'s frames are `order[offsets[j]..offsets[j + 1]]`.
@@ -25,7 +27,7 @@ pub struct Submaps {
 
 impl Submaps {
     /// Groups frames, given their timestamps (ascending) and their submap labels.
-    pub fn new(timestamps: &[f64], labels: &[i64]) -> Self {
+    pub fn new(timestamps: &[Nanos], labels: &[i64]) -> Self {
         assert_eq!(timestamps.len(), labels.len(), "one label per frame");
         let mut index: BTreeMap<i64, usize> = labels.iter().map(|&l| (l, 0)).collect();
         for (k, v) in index.values_mut().enumerate() {
@@ -35,8 +37,8 @@ impl Submaps {
         let m = ids.len();
         let of_frame: Vec<usize> = labels.iter().map(|l| index[l]).collect();
         let mut weights = vec![0u64; m];
-        let mut first = vec![f64::INFINITY; m];
-        let mut last = vec![f64::NEG_INFINITY; m];
+        let mut first = vec![Nanos(i64::MAX); m];
+        let mut last = vec![Nanos(i64::MIN); m];
         for (f, &j) in of_frame.iter().enumerate() {
             weights[j] += 1;
             first[j] = first[j].min(timestamps[f]);
@@ -90,13 +92,13 @@ mod tests {
 
     #[test]
     fn groups_by_ascending_id() {
-        let t = [0.0, 1.0, 2.0, 3.0, 4.0];
+        let t: Vec<Nanos> = (0..5).map(Nanos::from_seconds).collect();
         let s = Submaps::new(&t, &[7, -2, 7, 7, -2]);
         assert_eq!(s.ids, vec![-2, 7]);
         assert_eq!(s.of_frame, vec![1, 0, 1, 1, 0]);
         assert_eq!(s.weights, vec![2, 3]);
         assert_eq!(s.frames_of(0), &[1, 4]);
         assert_eq!(s.frames_of(1), &[0, 2, 3]);
-        assert_eq!((s.first[1], s.last[1]), (0.0, 3.0));
+        assert_eq!((s.first[1], s.last[1]), (Nanos(0), Nanos::from_seconds(3)));
     }
 }

@@ -4,15 +4,13 @@
 use std::path::PathBuf;
 
 use anyhow::{Result, bail};
-use submerge::descriptors::bow::describe::{
-    bow_npz, describe_images, orb_descriptors, timestamps_of,
-};
+use submerge::descriptors::bow::describe::{bow_npz, describe_images, orb_descriptors};
 use submerge::descriptors::bow::{Vocabulary, train};
 use submerge::descriptors::hdc::describe::{describe_local_features, describe_orb_images};
 use submerge::descriptors::hdc::{Basis, HdcParams};
 use submerge::descriptors::holistic_file::holistic_file_bytes;
 use submerge::descriptors::orb::OrbParams;
-use submerge::input::images::{list_images, read_image_list};
+use submerge::input::images::{list_images, read_image_list, timestamps_of};
 use submerge::input::local_features::LocalFeatureSource;
 use submerge::progress::timed;
 use submerge::report::write_atomic;
@@ -103,7 +101,7 @@ fn orb_bow(o: &OrbBowArgs) -> Result<()> {
         &o.out,
         &vectors,
         vocabulary.len(),
-        timestamps.as_deref(),
+        timestamps.as_ref(),
         o.dense,
     )?;
     write_atomic(&o.out, &bytes)?;
@@ -183,7 +181,7 @@ fn hdc(a: &HdcArgs) -> Result<()> {
     if let Some(p) = &a.save_basis {
         write_atomic(p, &basis.npz_bytes()?)?;
     }
-    let bytes = holistic_file_bytes(&a.out, &rows, basis.params.dims, timestamps.as_deref())?;
+    let bytes = holistic_file_bytes(&a.out, &rows, basis.params.dims, timestamps.as_ref())?;
     write_atomic(&a.out, &bytes)?;
     let empty = rows.iter().filter(|r| r.iter().all(|&x| x == 0.0)).count();
     println!(
@@ -231,7 +229,7 @@ fn onnx(a: &OnnxArgs) -> Result<()> {
     let timestamps = timestamps_of(&files);
     write_atomic(
         &a.out,
-        &holistic_file_bytes(&a.out, &rows, model.dims, timestamps.as_deref())?,
+        &holistic_file_bytes(&a.out, &rows, model.dims, timestamps.as_ref())?,
     )?;
     println!(
         "{} descriptors of {} dimensions from {} ({} x {} input, batches of {}): {}",

@@ -4,6 +4,7 @@
 use std::path::Path;
 
 use anyhow::{Context, Result, bail};
+use submerge::error::plural;
 use submerge::input::descriptors::{DescriptorFile, read_descriptor_file, rows_for_frames};
 use submerge::input::ground_truth::read_ground_truth;
 use submerge::input::trajectory::read_multimap;
@@ -52,6 +53,7 @@ pub fn run(a: &JoinArgs) -> Result<()> {
     let trajectory = timed(&bar, "read trajectory", || {
         read_multimap(&a.slam, a.slam_time_unit)
     })?;
+    let mut warnings: Vec<String> = trajectory.repeated.iter().map(|r| r.warning()).collect();
     let file: Option<DescriptorFile> = match &named {
         Some((_, path)) => Some(timed(&bar, "read descriptors", || {
             read_descriptor_file(path)
@@ -64,16 +66,12 @@ pub fn run(a: &JoinArgs) -> Result<()> {
                 let g = &a.ground_truth;
                 read_ground_truth(gt_path, g.gt_format, g.gt_times.as_deref())
             })?;
+            warnings.extend(gt.warnings(gt_path));
             let files: Vec<&DescriptorFile> = file.iter().collect();
             let label = gt_path.display().to_string();
             let prepared =
                 submerge::evaluate::prepare(&trajectory, &gt, &label, &files, &association)?;
-            if prepared.frames_without_gt > 0 {
-                eprintln!(
-                    "warning: {} of {} frames have no ground truth within {} s and are left out",
-                    prepared.frames_without_gt, prepared.frames_total, association.max_diff
-                );
-            }
+            warnings.extend(prepared.frames_without_gt_warning(&gt, &trajectory, &association));
             JoinInput {
                 timestamps: prepared.run.timestamps,
                 submap_labels: prepared.run.submap_labels,
@@ -100,6 +98,9 @@ pub fn run(a: &JoinArgs) -> Result<()> {
             }
         }
     };
+    for w in &warnings {
+        eprintln!("warning: {w}");
+    }
     let options = JoinOptions {
         rule,
         metric: a.metric,
@@ -171,24 +172,22 @@ fn remove_stale_trajectories(dir: &Path, count: usize) -> Result<()> {
 
 fn summary(ctx: &JoinContext<'_>, j: &Joining) -> String {
     let ate = |v: Option<f64>| v.map_or("n/a".to_string(), |x| format!("{x:.3} m"));
-    let false_edges = j
-        .edges
-        .iter()
-        .filter(|e| e.gt_adjacent == Some(false))
-        .count();
+    let checked = match j.false_edges() {
+        Some(f) => format!(" ({f} false)"),
+        None => String::new(),
+    };
     let mut s = format!(
-        "{} at threshold {}: {} submaps joined into {} components by {} edges ({} false)\n",
+        "{} at threshold {}: {} joined into {} by {}{checked}\n",
         ctx.options.rule,
         j.threshold,
-        ctx.submaps.len(),
-        j.components.len(),
-        j.edges.len(),
-        false_edges
+        plural(ctx.submaps.len(), "submap"),
+        plural(j.components.len(), "component"),
+        plural(j.edges.len(), "edge"),
     );
     s.push_str(&format!(
-        "largest component: {:.1} % of {} frames, ATE {}\n",
+        "largest component: {:.1} % of {}, ATE {}\n",
         100.0 * j.largest_component_fraction,
-        ctx.submaps.frame_count(),
+        plural(ctx.submaps.frame_count(), "frame"),
         ate(j.components.first().and_then(|c| c.ate.map(|a| a.0)))
     ));
     s.push_str(&format!(

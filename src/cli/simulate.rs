@@ -41,12 +41,12 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
             for (i, &t) in gt.timestamps.iter().enumerate() {
                 if keep
                     .last()
-                    .is_none_or(|&k: &usize| t - gt.timestamps[k] >= 1.0 / a.fps - 1e-9)
+                    .is_none_or(|&k: &usize| (t - gt.timestamps[k]).seconds() >= 1.0 / a.fps - 1e-9)
                 {
                     keep.push(i);
                 }
             }
-            let times: Vec<f64> = keep.iter().map(|&i| gt.timestamps[i]).collect();
+            let times: Vec<f64> = keep.iter().map(|&i| gt.timestamps[i].seconds()).collect();
             let poses: Vec<_> = keep.iter().map(|&i| gt.poses[i]).collect();
             if poses.len() < 20 {
                 bail!(

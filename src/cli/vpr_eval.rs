@@ -167,7 +167,13 @@ fn load_sequence(
     Vec<submerge::input::descriptors::DescriptorFile>,
 )> {
     let trajectory = read_multimap(slam, None)?;
+    if let Some(r) = &trajectory.repeated {
+        eprintln!("warning: {}", r.warning());
+    }
     let (gt, _) = read_ground_truth(gt_path, format, times)?;
+    for w in gt.warnings(gt_path) {
+        eprintln!("warning: {w}");
+    }
     let files = descriptors
         .iter()
         .map(|p| read_descriptor_file(p))
@@ -180,13 +186,9 @@ fn load_sequence(
         &refs,
         &AssociationParams::default(),
     )?;
-    if prepared.frames_without_gt > 0 {
-        eprintln!(
-            "warning: {}: {} of {} frames have no ground truth and are left out",
-            slam.display(),
-            prepared.frames_without_gt,
-            prepared.frames_total
-        );
+    let association = AssociationParams::default();
+    if let Some(w) = prepared.frames_without_gt_warning(&gt, &trajectory, &association) {
+        eprintln!("warning: {}: {w}", slam.display());
     }
     Ok((prepared, files))
 }
@@ -315,8 +317,11 @@ pub fn run(a: &VprEvalArgs) -> Result<()> {
             .with_context(|| name.to_string())?;
         results.push((name.clone(), r));
     }
+    let at_header = a.at.map_or(String::new(), |t| {
+        format!(" {:>10} {:>10}", format!("P@{t}"), format!("R@{t}"))
+    });
     println!(
-        "{:<16} {:>8} {:>8} {}",
+        "{:<16} {:>8} {:>8} {}{at_header}",
         "method",
         "AUC",
         "R@100P",
@@ -330,7 +335,10 @@ pub fn run(a: &VprEvalArgs) -> Result<()> {
             .iter()
             .map(|(_, v)| v.map_or(format!("{:>8}", "-"), |x| format!("{x:>8.4}")))
             .collect();
-        println!("{name:<16} {:>8.4} {:>8.4} {rk}", r.auc, r.r_at_100p);
+        let at = r.at_threshold.map_or(String::new(), |p| {
+            format!(" {:>10.4} {:>10.4}", p.precision, p.recall)
+        });
+        println!("{name:<16} {:>8.4} {:>8.4} {rk}{at}", r.auc, r.r_at_100p);
     }
     if let Some(path) = &a.json {
         let doc = Doc {

@@ -4,15 +4,16 @@
 use std::path::Path;
 
 use crate::error::{Error, Result};
-use crate::input::npy::{npy_bytes, npy_vector, npz_bytes};
+use crate::input::npy::{npy_bytes, npz_bytes, timestamps_npy};
+use crate::timestamp::Timestamps;
 
 /// The bytes of a holistic descriptor file: for an `.npy` path the float32 matrix, for an
-/// `.npz` path `descriptors` plus `timestamps` (seconds) when given.
+/// `.npz` path `descriptors` plus `timestamps` when given (see [`timestamps_npy`]).
 pub fn holistic_file_bytes(
     path: &Path,
     rows: &[Vec<f32>],
     dims: usize,
-    timestamps: Option<&[f64]>,
+    timestamps: Option<&Timestamps>,
 ) -> Result<Vec<u8>> {
     let data: Vec<u8> = rows
         .iter()
@@ -25,10 +26,7 @@ pub fn holistic_file_bytes(
     }
     let mut members = vec![("descriptors", matrix)];
     if let Some(t) = timestamps {
-        members.push((
-            "timestamps",
-            npy_vector("<f8", t, |v: f64| v.to_le_bytes().to_vec()),
-        ));
+        members.push(("timestamps", timestamps_npy(t)));
     }
     npz_bytes(&members).map_err(|e| Error::file(path, format!("cannot write the archive: {e}")))
 }

@@ -198,7 +198,9 @@ mod tests {
         for case in 0..20 {
             let n = rng.gen_range(2..80);
             let vectors = random_vectors(n, 40, case);
-            let times: Vec<f64> = (0..n).map(|k| k as f64).collect();
+            let times: Vec<crate::timestamp::Nanos> = (0..n)
+                .map(|k| crate::timestamp::Nanos::from_seconds(k as i64))
+                .collect();
             let labels: Vec<i64> = (0..n).map(|_| rng.gen_range(0..6)).collect();
             let submaps = Submaps::new(&times, &labels);
             let rows: Vec<usize> = (0..n).rev().collect();

@@ -7,8 +7,10 @@
 
 use crate::geometry::Pose;
 use crate::input::ground_truth::GroundTruth;
+use crate::timestamp::Nanos;
 
-/// Tolerances of the association, in seconds.
+/// Tolerances of the association, in seconds (compared, to the nearest nanosecond, with
+/// the integer timestamps).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AssociationParams {
     /// Interpolate when both bracketing samples lie within this of the frame (default 0.1 s).
@@ -26,12 +28,28 @@ impl Default for AssociationParams {
     }
 }
 
-/// The ground-truth pose of every frame (`None` where there is none).
-pub fn associate(gt: &GroundTruth, times: &[f64], params: &AssociationParams) -> Vec<Option<Pose>> {
-    times.iter().map(|&t| pose_at(gt, t, params)).collect()
+impl AssociationParams {
+    /// `(max_gap, max_diff)` in nanoseconds (negative or NaN tolerances match nothing).
+    fn tolerances(&self) -> (Nanos, Nanos) {
+        let ns = |s: f64| match s >= 0.0 {
+            true => Nanos::from_seconds_f64(s.min(1e9)).expect("finite and in range"),
+            false => Nanos(-1),
+        };
+        (ns(self.max_gap), ns(self.max_diff))
+    }
 }
 
-fn pose_at(gt: &GroundTruth, t: f64, params: &AssociationParams) -> Option<Pose> {
+/// The ground-truth pose of every frame (`None` where there is none).
+pub fn associate(
+    gt: &GroundTruth,
+    times: &[Nanos],
+    params: &AssociationParams,
+) -> Vec<Option<Pose>> {
+    let tolerances = params.tolerances();
+    times.iter().map(|&t| pose_at(gt, t, tolerances)).collect()
+}
+
+fn pose_at(gt: &GroundTruth, t: Nanos, (max_gap, max_diff): (Nanos, Nanos)) -> Option<Pose> {
     let ts = &gt.timestamps;
     let k = ts.partition_point(|&s| s < t);
     if k < ts.len() && ts[k] == t {
@@ -40,17 +58,17 @@ fn pose_at(gt: &GroundTruth, t: f64, params: &AssociationParams) -> Option<Pose>
     let before = k.checked_sub(1);
     let after = (k < ts.len()).then_some(k);
     if let (Some(a), Some(b)) = (before, after)
-        && t - ts[a] <= params.max_gap
-        && ts[b] - t <= params.max_gap
+        && t - ts[a] <= max_gap
+        && ts[b] - t <= max_gap
     {
-        let s = (t - ts[a]) / (ts[b] - ts[a]);
+        let s = (t - ts[a]).0 as f64 / (ts[b] - ts[a]).0 as f64;
         return Some(gt.poses[a].interpolate(&gt.poses[b], s));
     }
     [before, after]
         .into_iter()
         .flatten()
-        .filter(|&i| (ts[i] - t).abs() <= params.max_diff)
-        .min_by(|&i, &j| (ts[i] - t).abs().total_cmp(&(ts[j] - t).abs()))
+        .filter(|&i| ts[i].abs_diff(t) <= max_diff)
+        .min_by_key(|&i| ts[i].abs_diff(t))
         .map(|i| gt.poses[i])
 }
 
@@ -61,7 +79,7 @@ mod tests {
 
     fn gt(times: &[f64]) -> GroundTruth {
         GroundTruth {
-            timestamps: times.to_vec(),
+            timestamps: times.iter().map(|&t| secs(t)).collect(),
             poses: times
                 .iter()
                 .map(|&t| Pose {
@@ -74,22 +92,26 @@ mod tests {
         }
     }
 
+    fn secs(t: f64) -> Nanos {
+        Nanos::from_seconds_f64(t).unwrap()
+    }
+
     #[test]
     fn interpolates_nearest_or_none() {
         let g = gt(&[0.0, 0.1, 1.0]);
-        let p = AssociationParams::default();
+        let p = AssociationParams::default().tolerances();
         let x = |o: Option<Pose>| o.map(|p| p.translation.x);
         // bracketed within 0.1 s on both sides: interpolated
-        assert!((x(pose_at(&g, 0.05, &p)).unwrap() - 0.5).abs() < 1e-12);
+        assert!((x(pose_at(&g, secs(0.05), p)).unwrap() - 0.5).abs() < 1e-12);
         // exact hit
-        assert_eq!(x(pose_at(&g, 0.1, &p)), Some(1.0));
+        assert_eq!(x(pose_at(&g, secs(0.1), p)), Some(1.0));
         // gap of 0.9 s: nearest within 0.02 s
-        assert_eq!(x(pose_at(&g, 0.115, &p)), Some(1.0));
-        assert_eq!(x(pose_at(&g, 0.985, &p)), Some(10.0));
+        assert_eq!(x(pose_at(&g, secs(0.115), p)), Some(1.0));
+        assert_eq!(x(pose_at(&g, secs(0.985), p)), Some(10.0));
         // nothing within 0.02 s
-        assert_eq!(x(pose_at(&g, 0.5, &p)), None);
+        assert_eq!(x(pose_at(&g, secs(0.5), p)), None);
         // before the first and after the last sample
-        assert_eq!(x(pose_at(&g, -0.01, &p)), Some(0.0));
-        assert_eq!(x(pose_at(&g, 1.05, &p)), None);
+        assert_eq!(x(pose_at(&g, secs(-0.01), p)), Some(0.0));
+        assert_eq!(x(pose_at(&g, secs(1.05), p)), None);
     }
 }

@@ -7,10 +7,11 @@ use std::fs::File;
 use std::io::BufReader;
 use std::path::{Path, PathBuf};
 
-use super::npy::{open_matrix, open_matrix_at, read_matrix, read_vector_f64};
-use super::{SAME_IMAGE_TOLERANCE, TimeUnit};
+use super::SAME_IMAGE_TOLERANCE;
+use super::npy::{open_matrix, open_matrix_at, read_matrix, read_timestamps, read_vector_f64};
 use crate::descriptors::DescriptorMatrix;
 use crate::error::{Error, Result};
+use crate::timestamp::{Nanos, nearest, span};
 
 /// The contents of one descriptor file.
 #[derive(Debug, Clone)]
@@ -19,8 +20,8 @@ pub struct DescriptorFile {
     pub path: PathBuf,
     /// One descriptor per row.
     pub matrix: DescriptorMatrix,
-    /// The timestamp of each row in seconds (`.npz` only).
-    pub timestamps: Option<Vec<f64>>,
+    /// The timestamp of each row (`.npz` only).
+    pub timestamps: Option<Vec<Nanos>>,
 }
 
 /// Reads a `.npy` or `.npz` descriptor file and checks that every value is finite.
@@ -49,6 +50,15 @@ pub fn read_descriptor_file(path: &Path) -> Result<DescriptorFile> {
         drop(reader);
         (open_matrix(path)?, None)
     };
+    if matrix.bow().is_none() && matrix.dim() == 0 {
+        return Err(Error::file(
+            path,
+            format!(
+                "expected descriptors of at least one dimension, found {} x 0",
+                matrix.rows()
+            ),
+        ));
+    }
     if let Some((r, c)) = matrix.first_non_finite() {
         return Err(Error::file(
             path,
@@ -64,7 +74,10 @@ pub fn read_descriptor_file(path: &Path) -> Result<DescriptorFile> {
     })
 }
 
-fn read_npz(path: &Path, reader: BufReader<File>) -> Result<(DescriptorMatrix, Option<Vec<f64>>)> {
+fn read_npz(
+    path: &Path,
+    reader: BufReader<File>,
+) -> Result<(DescriptorMatrix, Option<Vec<Nanos>>)> {
     let mut archive = zip::ZipArchive::new(reader).map_err(|e| {
         Error::file(
             path,
@@ -91,7 +104,12 @@ fn read_npz(path: &Path, reader: BufReader<File>) -> Result<(DescriptorMatrix, O
         let (indptr, indices, data, shape) =
             (vector(&ip)?, vector(&ix)?, vector(&dt)?, vector(&sh)?);
         let times = match find("timestamps") {
-            Some(t) => Some(vector(&t)?),
+            Some(t) => {
+                let mut entry = archive
+                    .by_name(&t)
+                    .map_err(|e| Error::file(path, format!("cannot open {t}: {e}")))?;
+                Some(read_timestamps(&mut entry, &member_label(&t))?.0)
+            }
             None => None,
         };
         let vectors = bow_rows(path, &indptr, &indices, &data, &shape)?;
@@ -134,7 +152,7 @@ fn read_npz(path: &Path, reader: BufReader<File>) -> Result<(DescriptorMatrix, O
                 let mut entry = archive
                     .by_name(&t)
                     .map_err(|e| Error::file(path, format!("cannot open {t}: {e}")))?;
-                Some(read_vector_f64(&mut entry, &member_label(&t))?)
+                Some(read_timestamps(&mut entry, &member_label(&t))?.0)
             }
             None => None,
         };
@@ -179,34 +197,24 @@ fn read_npz(path: &Path, reader: BufReader<File>) -> Result<(DescriptorMatrix, O
         let mut entry = archive
             .by_name(&time_name)
             .map_err(|e| Error::file(path, format!("cannot open {time_name}: {e}")))?;
-        read_vector_f64(&mut entry, &member_label(&time_name))?
+        read_timestamps(&mut entry, &member_label(&time_name))?.0
     };
     let times = checked_timestamps(path, raw_times, matrix.rows())?;
     Ok((matrix, Some(times)))
 }
 
-/// Timestamps in seconds, one per row, all finite (seconds or nanoseconds detected).
-fn checked_timestamps(path: &Path, raw_times: Vec<f64>, rows: usize) -> Result<Vec<f64>> {
-    if raw_times.len() != rows {
+/// The timestamps, checked to be one per row.
+fn checked_timestamps(path: &Path, times: Vec<Nanos>, rows: usize) -> Result<Vec<Nanos>> {
+    if times.len() != rows {
         return Err(Error::file(
             path,
             format!(
                 "expected one timestamp per descriptor row ({rows}), found {} timestamps",
-                raw_times.len()
+                times.len()
             ),
         ));
     }
-    if let Some(i) = raw_times.iter().position(|t| !t.is_finite()) {
-        return Err(Error::file(
-            path,
-            format!(
-                "timestamps[{i}]: expected a finite timestamp, found {}",
-                raw_times[i]
-            ),
-        ));
-    }
-    let unit = TimeUnit::detect(&raw_times);
-    Ok(raw_times.iter().map(|&t| unit.to_seconds(t)).collect())
+    Ok(times)
 }
 
 /// The bag-of-words rows of SciPy's CSR arrays, checked: `indptr` from 0, non-decreasing,
@@ -280,26 +288,27 @@ fn bow_rows(
     Ok(out)
 }
 
-/// The descriptor row of every trajectory frame (`frame_times` ascending, seconds): row `i`
-/// for frame `i` of a `.npy` file, the row with the nearest timestamp (within 1 ms) for an
+/// The descriptor row of every trajectory frame (`frame_times` ascending): row `i` for
+/// frame `i` of a `.npy` file, the row with the nearest timestamp (within 1 ms) for an
 /// `.npz` file.
-pub fn rows_for_frames(file: &DescriptorFile, frame_times: &[f64]) -> Result<Vec<usize>> {
+pub fn rows_for_frames(file: &DescriptorFile, frame_times: &[Nanos]) -> Result<Vec<usize>> {
     let rows = file.matrix.rows();
     let Some(times) = &file.timestamps else {
         if rows != frame_times.len() {
             return Err(Error::file(
                 &file.path,
                 format!(
-                    "expected one descriptor row per trajectory frame ({} frames), found {rows} rows; \
+                    "expected one descriptor row per trajectory frame ({}), found {}; \
                      rows must follow the frames in time order (or use an .npz with timestamps)",
-                    frame_times.len()
+                    crate::error::plural(frame_times.len(), "frame"),
+                    crate::error::plural(rows, "row")
                 ),
             ));
         }
         return Ok((0..rows).collect());
     };
     let mut order: Vec<usize> = (0..rows).collect();
-    order.sort_by(|&a, &b| times[a].total_cmp(&times[b]).then(a.cmp(&b)));
+    order.sort_by_key(|&r| (times[r], r));
     for w in order.windows(2) {
         if times[w[0]] == times[w[1]] {
             return Err(Error::file(
@@ -313,17 +322,12 @@ pub fn rows_for_frames(file: &DescriptorFile, frame_times: &[f64]) -> Result<Vec
             ));
         }
     }
-    let sorted: Vec<f64> = order.iter().map(|&r| times[r]).collect();
+    let sorted: Vec<Nanos> = order.iter().map(|&r| times[r]).collect();
     let mut out = Vec::with_capacity(frame_times.len());
     let mut missing = Vec::new();
     for &t in frame_times {
-        let k = sorted.partition_point(|&s| s < t);
-        let best = [k.checked_sub(1), (k < sorted.len()).then_some(k)]
-            .into_iter()
-            .flatten()
-            .min_by(|&a, &b| (sorted[a] - t).abs().total_cmp(&(sorted[b] - t).abs()));
-        match best {
-            Some(b) if (sorted[b] - t).abs() <= SAME_IMAGE_TOLERANCE => out.push(order[b]),
+        match nearest(&sorted, t) {
+            Some(b) if sorted[b].abs_diff(t) <= SAME_IMAGE_TOLERANCE => out.push(order[b]),
             _ => missing.push(t),
         }
     }
@@ -331,10 +335,13 @@ pub fn rows_for_frames(file: &DescriptorFile, frame_times: &[f64]) -> Result<Vec
         return Err(Error::file(
             &file.path,
             format!(
-                "expected a descriptor for every trajectory frame, found none within 1 ms for {} of {} frames (the first at t = {} s)",
+                "expected a descriptor for every trajectory frame, found none within 1 ms for {} of {} frames \
+                 (the first at t = {} s); the file's timestamps span {}, the frames' {}",
                 missing.len(),
                 frame_times.len(),
-                missing[0]
+                missing[0],
+                span(&sorted),
+                span(frame_times)
             ),
         ));
     }
@@ -365,14 +372,21 @@ mod bow_tests {
         let dir = tempfile::tempdir().unwrap();
         let vectors = vec![vec![(1, 0.5), (4, 0.5)], vec![], vec![(0, 1.0)]];
         let p = dir.path().join("ok.npz");
-        std::fs::write(
-            &p,
-            bow_npz(&p, &vectors, 6, Some(&[1.0, 2.0, 3.0]), false).unwrap(),
-        )
-        .unwrap();
+        let stamps = crate::timestamp::Timestamps {
+            times: [1, 2, 3].map(Nanos::from_seconds).to_vec(),
+            unit: crate::timestamp::TimeUnit::Seconds,
+        };
+        std::fs::write(&p, bow_npz(&p, &vectors, 6, Some(&stamps), false).unwrap()).unwrap();
         let f = read_descriptor_file(&p).unwrap();
         assert_eq!(f.matrix.bow().unwrap(), vectors.as_slice());
-        assert_eq!(f.timestamps, Some(vec![1.0, 2.0, 3.0]));
+        assert_eq!(
+            f.timestamps,
+            Some(vec![
+                Nanos::from_seconds(1),
+                Nanos::from_seconds(2),
+                Nanos::from_seconds(3)
+            ])
+        );
         assert_eq!(f.matrix.rows(), 3);
         // Without timestamps: rows in frame order.
         let p = dir.path().join("plain.npz");

@@ -1,5 +1,6 @@
 //! Ground-truth trajectories in the layouts of the common datasets, read into one form:
-//! timestamps in seconds, ascending, with a pose each.
+//! timestamps in integer nanoseconds (read from their text exactly), ascending, with a
+//! pose each.
 //!
 //! | format | layout |
 //! |---|---|
@@ -17,6 +18,7 @@ use super::text::{Record, header_text, read_text, records};
 use super::trajectory::parse_tum_fields;
 use crate::error::{Error, Result};
 use crate::geometry::Pose;
+use crate::timestamp::{Decimal, NANOSECOND_THRESHOLD_POW10, Nanos, TimeUnit};
 
 /// A ground-truth file layout.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -68,11 +70,11 @@ impl FromStr for GtFormat {
     }
 }
 
-/// A ground-truth trajectory: ascending, distinct timestamps in seconds, one pose each.
+/// A ground-truth trajectory: ascending, distinct timestamps, one pose each.
 #[derive(Debug, Clone, Default)]
 pub struct GroundTruth {
-    /// Timestamps in seconds, strictly ascending.
-    pub timestamps: Vec<f64>,
+    /// Timestamps, strictly ascending.
+    pub timestamps: Vec<Nanos>,
     /// The pose at each timestamp.
     pub poses: Vec<Pose>,
     /// Rows left out because they held no pose (NaN rows of NCLT).
@@ -85,14 +87,14 @@ pub struct GroundTruth {
 impl GroundTruth {
     /// Builds a ground truth from samples `(time, pose, line)` in any order; of samples with
     /// the same timestamp the one on the earliest line is kept.
-    pub fn from_samples(path: &Path, mut samples: Vec<(f64, Pose, usize)>) -> Result<Self> {
+    pub fn from_samples(path: &Path, mut samples: Vec<(Nanos, Pose, usize)>) -> Result<Self> {
         if samples.is_empty() {
             return Err(Error::file(
                 path,
                 "expected ground-truth poses, found no data lines",
             ));
         }
-        samples.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.2.cmp(&b.2)));
+        samples.sort_by_key(|s| (s.0, s.2));
         let mut duplicate_rows = Vec::new();
         samples.dedup_by(|later, earlier| {
             let same = later.0 == earlier.0;
@@ -108,6 +110,27 @@ impl GroundTruth {
             skipped_rows: 0,
             duplicate_rows,
         })
+    }
+
+    /// The warnings of reading the file at `path`: rows skipped without a pose or for a
+    /// repeated timestamp.
+    pub fn warnings(&self, path: &Path) -> Vec<String> {
+        let mut out = Vec::new();
+        if self.skipped_rows > 0 {
+            out.push(format!(
+                "{}: {} without a pose (NaN) skipped",
+                path.display(),
+                crate::error::plural(self.skipped_rows, "row")
+            ));
+        }
+        if let Some(first) = self.duplicate_rows.first() {
+            out.push(format!(
+                "{}: {} repeating an earlier timestamp skipped (the first at line {first})",
+                path.display(),
+                crate::error::plural(self.duplicate_rows.len(), "row")
+            ));
+        }
+        out
     }
 
     /// The number of poses.
@@ -144,13 +167,7 @@ pub fn read_ground_truth(
     let gt = match format {
         GtFormat::Tum => parse_tum(path, &text)?,
         GtFormat::Euroc => parse_euroc(path, &text)?,
-        GtFormat::Kitti => {
-            let times_path = match times {
-                Some(t) => t.to_path_buf(),
-                None => kitti_times_beside(path)?,
-            };
-            parse_kitti(path, &text, &times_path)?
-        }
+        GtFormat::Kitti => parse_kitti(path, &text, times)?,
         GtFormat::Nclt => parse_nclt(path, &text)?,
         GtFormat::NewerCollege => parse_newer_college(path, &text)?,
     };
@@ -190,6 +207,13 @@ pub fn detect_format(path: &Path, text: &str) -> Result<GtFormat> {
     };
     let value = |i: usize| first.fields.get(i).and_then(|f| f.parse::<f64>().ok());
     let integral = |i: usize| value(i).is_some_and(|v| v.fract() == 0.0);
+    let nanoseconds = || {
+        first
+            .fields
+            .first()
+            .and_then(|f| Decimal::parse(f))
+            .is_some_and(|d| d.exceeds_pow10(NANOSECOND_THRESHOLD_POW10))
+    };
     let n = first.fields.len();
     let detected = match n {
         12 => Some(GtFormat::Kitti),
@@ -197,11 +221,9 @@ pub fn detect_format(path: &Path, text: &str) -> Result<GtFormat> {
         9 if integral(0) && integral(1) && value(1).is_some_and(|v| (0.0..1e9).contains(&v)) => {
             Some(GtFormat::NewerCollege)
         }
-        8 if value(0).is_some_and(|v| v > super::NANOSECOND_THRESHOLD) => Some(GtFormat::Euroc),
+        8 if nanoseconds() => Some(GtFormat::Euroc),
         8 => Some(GtFormat::Tum),
-        n if n >= 17 && value(0).is_some_and(|v| v > super::NANOSECOND_THRESHOLD) => {
-            Some(GtFormat::Euroc)
-        }
+        n if n >= 17 && nanoseconds() => Some(GtFormat::Euroc),
         _ => None,
     };
     detected.ok_or_else(|| {
@@ -228,56 +250,93 @@ fn parse_tum(path: &Path, text: &str) -> Result<GroundTruth> {
     for rec in records(text) {
         rec.expect_exactly(path, 8, "TUM: timestamp tx ty tz qx qy qz qw")?;
         let (t, pose) = parse_tum_fields(path, &rec)?;
-        samples.push((t, pose, rec.line));
+        samples.push((rec.nanos(path, 0, &t, TimeUnit::Seconds)?, pose, rec.line));
     }
     GroundTruth::from_samples(path, samples)
 }
 
 fn parse_euroc(path: &Path, text: &str) -> Result<GroundTruth> {
     let mut samples = Vec::new();
-    for rec in records(text) {
+    let mut nanoseconds = false;
+    let recs = records(text);
+    for rec in &recs {
         rec.expect_at_least(path, 8, "EuRoC: timestamp[ns], px, py, pz, qw, qx, qy, qz")?;
-        let [t, x, y, z, qw, qx, qy, qz] = rec.numbers(
-            path,
-            0,
-            ["timestamp [ns]", "px", "py", "pz", "qw", "qx", "qy", "qz"],
-        )?;
+        let t = rec.decimal(path, 0, "timestamp [ns]")?;
+        nanoseconds |= t.exceeds_pow10(NANOSECOND_THRESHOLD_POW10);
+        let [x, y, z, qw, qx, qy, qz] =
+            rec.numbers(path, 1, ["px", "py", "pz", "qw", "qx", "qy", "qz"])?;
         let pose = Pose::from_wxyz([x, y, z], [qw, qx, qy, qz])
-            .ok_or_else(|| bad_quaternion(path, &rec))?;
-        samples.push((t * 1e-9, pose, rec.line));
+            .ok_or_else(|| bad_quaternion(path, rec))?;
+        samples.push((
+            rec.nanos(path, 0, &t, TimeUnit::Nanoseconds)?,
+            pose,
+            rec.line,
+        ));
+    }
+    if let Some(first) = recs.first().filter(|_| !nanoseconds) {
+        return Err(Error::line(
+            path,
+            first.line,
+            format!(
+                "expected EuRoC timestamps in nanoseconds, found {} and none above 1e10, as seconds are: \
+                 a TUM file (timestamp tx ty tz qx qy qz qw) needs --gt-format tum",
+                first.fields[0]
+            ),
+        ));
     }
     GroundTruth::from_samples(path, samples)
 }
 
-fn parse_kitti(path: &Path, text: &str, times_path: &Path) -> Result<GroundTruth> {
-    let times_text = read_text(times_path)?;
-    let times: Vec<(f64, usize)> = records(&times_text)
-        .iter()
-        .map(|r| Ok((r.number(times_path, 0, "time [s]")?, r.line)))
-        .collect::<Result<_>>()?;
+fn parse_kitti(path: &Path, text: &str, times_path: Option<&Path>) -> Result<GroundTruth> {
     let poses = records(text);
-    if poses.len() != times.len() {
-        return Err(Error::file(
-            path,
-            format!(
-                "expected as many poses as timestamps in {} ({}), found {}",
-                times_path.display(),
-                times.len(),
-                poses.len()
-            ),
-        ));
-    }
-    let mut samples = Vec::with_capacity(poses.len());
-    for (rec, (t, _)) in poses.iter().zip(times) {
-        rec.expect_exactly(path, 12, "KITTI: a row-major 3x4 pose matrix")?;
+    let mut matrices = Vec::with_capacity(poses.len());
+    for rec in &poses {
+        if rec.fields.len() != 12 {
+            return Err(Error::line(
+                path,
+                rec.line,
+                format!(
+                    "expected 12 numbers (KITTI: a row-major 3x4 pose matrix), found {}",
+                    rec.fields.len()
+                ),
+            ));
+        }
         let mut m = [0.0; 12];
         for (k, v) in m.iter_mut().enumerate() {
             *v = rec.number(path, k, "pose matrix entry")?;
         }
         let pose = Pose::from_matrix_3x4(&m)
             .ok_or_else(|| Error::line(path, rec.line, "expected a rotation matrix"))?;
-        samples.push((t, pose, rec.line));
+        matrices.push((pose, rec.line));
     }
+    let times_path = match times_path {
+        Some(t) => t.to_path_buf(),
+        None => kitti_times_beside(path)?,
+    };
+    let times_text = read_text(&times_path)?;
+    let times: Vec<Nanos> = records(&times_text)
+        .iter()
+        .map(|r| {
+            let t = r.decimal(&times_path, 0, "time [s]")?;
+            r.nanos(&times_path, 0, &t, TimeUnit::Seconds)
+        })
+        .collect::<Result<_>>()?;
+    if matrices.len() != times.len() {
+        return Err(Error::file(
+            path,
+            format!(
+                "expected as many poses as timestamps in {} ({}), found {}",
+                times_path.display(),
+                times.len(),
+                matrices.len()
+            ),
+        ));
+    }
+    let samples = matrices
+        .into_iter()
+        .zip(times)
+        .map(|((pose, line), t)| (t, pose, line))
+        .collect();
     GroundTruth::from_samples(path, samples)
 }
 
@@ -286,7 +345,7 @@ fn parse_nclt(path: &Path, text: &str) -> Result<GroundTruth> {
     let mut skipped = 0;
     for rec in records(text) {
         rec.expect_at_least(path, 7, "NCLT: utime, x, y, z, roll, pitch, yaw")?;
-        let utime = rec.number(path, 0, "utime [us]")?;
+        let utime = rec.decimal(path, 0, "utime [us]")?;
         let mut v = [0.0; 6];
         let names = ["x", "y", "z", "roll", "pitch", "yaw"];
         for k in 0..6 {
@@ -298,7 +357,8 @@ fn parse_nclt(path: &Path, text: &str) -> Result<GroundTruth> {
         }
         let pose = Pose::from_roll_pitch_yaw([v[0], v[1], v[2]], v[3], v[4], v[5])
             .ok_or_else(|| Error::line(path, rec.line, "expected finite positions and angles"))?;
-        samples.push((utime * 1e-6, pose, rec.line));
+        let t = rec.nanos(path, 0, &utime, TimeUnit::Microseconds)?;
+        samples.push((t, pose, rec.line));
     }
     let mut gt = GroundTruth::from_samples(path, samples)?;
     gt.skipped_rows = skipped;
@@ -309,14 +369,22 @@ fn parse_newer_college(path: &Path, text: &str) -> Result<GroundTruth> {
     let mut samples = Vec::new();
     for rec in records(text) {
         rec.expect_at_least(path, 9, "Newer College: sec, nsec, x, y, z, qx, qy, qz, qw")?;
-        let [sec, nsec, x, y, z, qx, qy, qz, qw] = rec.numbers(
-            path,
-            0,
-            ["sec", "nsec", "x", "y", "z", "qx", "qy", "qz", "qw"],
-        )?;
+        let sec = rec.decimal(path, 0, "sec")?;
+        let nsec = rec.decimal(path, 1, "nsec")?;
+        let [x, y, z, qx, qy, qz, qw] =
+            rec.numbers(path, 2, ["x", "y", "z", "qx", "qy", "qz", "qw"])?;
         let pose = Pose::from_wxyz([x, y, z], [qw, qx, qy, qz])
             .ok_or_else(|| bad_quaternion(path, &rec))?;
-        samples.push((sec + nsec * 1e-9, pose, rec.line));
+        let t = rec.nanos(path, 0, &sec, TimeUnit::Seconds)?
+            + rec.nanos(path, 1, &nsec, TimeUnit::Nanoseconds)?;
+        if t.0.abs() > Nanos::LIMIT {
+            return Err(Error::line(
+                path,
+                rec.line,
+                "sec + nsec is out of range (timestamps are limited to 4e9 s from 0)",
+            ));
+        }
+        samples.push((t, pose, rec.line));
     }
     GroundTruth::from_samples(path, samples)
 }

@@ -9,6 +9,7 @@ use image::DynamicImage;
 
 use super::text::read_text;
 use crate::error::{Error, Result};
+use crate::timestamp::{Decimal, TimeUnit, Timestamps};
 
 /// An 8-bit grey image, row-major.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -107,13 +108,20 @@ pub fn read_image_list(list: &Path) -> Result<Vec<PathBuf>> {
     Ok(files)
 }
 
-/// The timestamp in a file name when its stem is a number (seconds, or nanoseconds above
-/// 1e10 as in EuRoC's `1403636579763555584.png`), else `None`.
-pub fn timestamp_of(path: &Path) -> Option<f64> {
-    let stem = path.file_stem()?.to_str()?;
-    let v: f64 = stem.parse().ok()?;
-    v.is_finite()
-        .then(|| super::TimeUnit::detect(&[v]).to_seconds(v))
+/// The timestamps of the files from their names, when every stem is a number, read
+/// exactly: nanoseconds when any exceeds 1e10 (EuRoC's `1403636579763555584.png`), else
+/// seconds; `None` otherwise.
+pub fn timestamps_of(files: &[PathBuf]) -> Option<Timestamps> {
+    let numbers: Vec<Decimal> = files
+        .iter()
+        .map(|p| Decimal::parse(p.file_stem()?.to_str()?))
+        .collect::<Option<_>>()?;
+    let unit = TimeUnit::detect(&numbers);
+    let times = numbers
+        .iter()
+        .map(|d| d.to_nanos(unit))
+        .collect::<Option<_>>()?;
+    Some(Timestamps { times, unit })
 }
 
 /// Decodes an image file to 8-bit grey: colour as OpenCV's `RGB2GRAY` (BT.601 weights in
@@ -208,11 +216,21 @@ mod tests {
 
     #[test]
     fn numeric_file_names_are_timestamps() {
+        use crate::timestamp::Nanos;
+        let of =
+            |names: &[&str]| timestamps_of(&names.iter().map(PathBuf::from).collect::<Vec<_>>());
+        let euroc = of(&["a/1403636579763555584.png", "a/1403636579813555456.png"]).unwrap();
+        assert_eq!(euroc.unit, TimeUnit::Nanoseconds);
+        assert_eq!(euroc.times[0], Nanos(1_403_636_579_763_555_584));
+        let tum = of(&["1305031102.175304.png"]).unwrap();
         assert_eq!(
-            timestamp_of(Path::new("a/1403636579763555584.png")),
-            Some(1403636579763555584.0 * 1e-9)
+            (tum.times[0], tum.unit),
+            (Nanos(1_305_031_102_175_304_000), TimeUnit::Seconds)
         );
-        assert_eq!(timestamp_of(Path::new("000012.png")), Some(12.0));
-        assert_eq!(timestamp_of(Path::new("frame_12.png")), None);
+        assert_eq!(
+            of(&["000012.png"]).unwrap().times,
+            vec![Nanos::from_seconds(12)]
+        );
+        assert_eq!(of(&["000012.png", "frame_12.png"]), None);
     }
 }

@@ -14,10 +14,11 @@ use std::fs::File;
 use std::io::BufReader;
 use std::path::{Path, PathBuf};
 
-use super::images::timestamp_of;
-use super::npy::read_array_f64;
+use super::images::timestamps_of;
+use super::npy::{read_array_f64, read_timestamps};
 use crate::descriptors::hdc::ImageFeatures;
 use crate::error::{Error, Result};
+use crate::timestamp::Timestamps;
 
 /// Where the local features come from.
 #[derive(Debug)]
@@ -31,7 +32,7 @@ pub enum LocalFeatureSource {
         /// Every image's features.
         images: Vec<ImageFeatures>,
         /// One timestamp per image, when the archive has them.
-        timestamps: Option<Vec<f64>>,
+        timestamps: Option<Timestamps>,
     },
 }
 
@@ -174,7 +175,12 @@ fn read_archive(path: &Path, mut archive: Archive) -> Result<LocalFeatureSource>
     let (ss, sizes) = member(&mut archive, path, "image_size")?;
     let (_, counts) = member(&mut archive, path, "counts")?;
     let timestamps = if has(&archive, "timestamps") {
-        Some(member(&mut archive, path, "timestamps")?.1)
+        let mut entry = archive
+            .by_name("timestamps.npy")
+            .map_err(|e| Error::file(path, format!("cannot open timestamps: {e}")))?;
+        let (times, unit) =
+            read_timestamps(&mut entry, &format!("{}[timestamps]", path.display()))?;
+        Some(Timestamps { times, unit })
     } else {
         None
     };
@@ -206,12 +212,12 @@ fn read_archive(path: &Path, mut archive: Archive) -> Result<LocalFeatureSource>
         }
     };
     if let Some(t) = &timestamps
-        && t.len() != n
+        && t.times.len() != n
     {
         return Err(Error::Invalid(format!(
             "{}[timestamps]: expected one timestamp per image ({n}), found {}",
             path.display(),
-            t.len()
+            t.times.len()
         )));
     }
     let mut images = Vec::with_capacity(n);
@@ -312,9 +318,9 @@ impl LocalFeatureSource {
     }
 
     /// One timestamp per image: the archive's, or the file names' when all are numbers.
-    pub fn timestamps(&self) -> Option<Vec<f64>> {
+    pub fn timestamps(&self) -> Option<Timestamps> {
         match self {
-            LocalFeatureSource::Files(f) => f.iter().map(|p| timestamp_of(p)).collect(),
+            LocalFeatureSource::Files(f) => timestamps_of(f),
             LocalFeatureSource::Archive { timestamps, .. } => timestamps.clone(),
         }
     }

@@ -12,6 +12,7 @@ use ndarray_npy::npy::header::Header;
 
 use crate::descriptors::{DescriptorMatrix, Elements, Storage};
 use crate::error::{Error, Result};
+use crate::timestamp::{NANOSECOND_THRESHOLD_POW10, Nanos, TimeUnit, Timestamps};
 
 /// The element type of an array, from its NumPy type string (`'<f4'`, `'|u1'`, ...).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -274,6 +275,15 @@ pub fn read_vector_f64<R: Read>(reader: &mut R, name: &str) -> Result<Vec<f64>> 
 /// its shape and its `f64` values in row-major (C) order.
 pub fn read_array_f64<R: Read>(reader: &mut R, name: &str) -> Result<(Vec<usize>, Vec<f64>)> {
     let header = read_header(reader, name)?;
+    read_array_after_header(reader, name, &header)
+}
+
+/// The values of an array whose header has been read.
+fn read_array_after_header<R: Read>(
+    reader: &mut R,
+    name: &str,
+    header: &ArrayHeader,
+) -> Result<(Vec<usize>, Vec<f64>)> {
     let n = header
         .shape
         .iter()
@@ -308,7 +318,104 @@ pub fn read_array_f64<R: Read>(reader: &mut R, name: &str) -> Result<(Vec<usize>
     } else {
         values
     };
-    Ok((header.shape, values))
+    Ok((header.shape.clone(), values))
+}
+
+/// Reads a 1-D array of timestamps (any integer or float type; seconds, or nanoseconds when
+/// any value exceeds 1e10) exactly: integers as integers, floats by their exact value,
+/// each rounded to the nearest nanosecond.
+/// Also gives the unit detected.
+pub fn read_timestamps<R: Read>(reader: &mut R, name: &str) -> Result<(Vec<Nanos>, TimeUnit)> {
+    let header = read_header(reader, name)?;
+    let (n, dtype) = match (header.shape.as_slice(), header.dtype) {
+        ([n] | [n, 1] | [1, n], Some(d)) => (*n, d),
+        (s, _) => {
+            return Err(Error::Invalid(format!(
+                "{name}: expected a 1-D numeric array of timestamps, found shape {s:?} of dtype {}",
+                header.descr
+            )));
+        }
+    };
+    let be = dtype.big_endian;
+    let r = reader;
+    let integers: Vec<i128> = match (dtype.kind, dtype.size) {
+        ('i', 1) => read_elements(r, name, n, be, |b| i128::from(i8::from_le_bytes(b)))?,
+        ('i', 2) => read_elements(r, name, n, be, |b| i128::from(i16::from_le_bytes(b)))?,
+        ('i', 4) => read_elements(r, name, n, be, |b| i128::from(i32::from_le_bytes(b)))?,
+        ('i', 8) => read_elements(r, name, n, be, |b| i128::from(i64::from_le_bytes(b)))?,
+        ('u', 1) => read_elements(r, name, n, be, |b: [u8; 1]| i128::from(b[0]))?,
+        ('u', 2) => read_elements(r, name, n, be, |b| i128::from(u16::from_le_bytes(b)))?,
+        ('u', 4) => read_elements(r, name, n, be, |b| i128::from(u32::from_le_bytes(b)))?,
+        ('u', 8) => read_elements(r, name, n, be, |b| i128::from(u64::from_le_bytes(b)))?,
+        ('f', _) => {
+            let mut header = header;
+            header.shape = vec![n];
+            let floats = read_array_after_header(r, name, &header)?.1;
+            let unit = TimeUnit::detect_f64(&floats);
+            return Ok((floats_to_nanos(name, &floats, unit)?, unit));
+        }
+        _ => {
+            return Err(Error::Invalid(format!(
+                "{name}: expected numeric timestamps, found dtype {}",
+                header.descr
+            )));
+        }
+    };
+    let threshold = 10i128.pow(NANOSECOND_THRESHOLD_POW10);
+    let unit = if integers.iter().any(|v| v.abs() > threshold) {
+        TimeUnit::Nanoseconds
+    } else {
+        TimeUnit::Seconds
+    };
+    let scale = 10i128.pow(unit.nanos_exponent());
+    let times = integers
+        .iter()
+        .enumerate()
+        .map(|(i, &v)| {
+            v.checked_mul(scale)
+                .filter(|x| x.abs() <= i128::from(Nanos::LIMIT))
+                .map(|x| Nanos(x as i64))
+                .ok_or_else(|| out_of_range(name, i, &v.to_string(), unit))
+        })
+        .collect::<Result<_>>()?;
+    Ok((times, unit))
+}
+
+/// Float timestamps in `unit` as nanoseconds, checked finite and in range.
+fn floats_to_nanos(name: &str, values: &[f64], unit: TimeUnit) -> Result<Vec<Nanos>> {
+    if let Some(i) = values.iter().position(|t| !t.is_finite()) {
+        return Err(Error::Invalid(format!(
+            "{name}[{i}]: expected a finite timestamp, found {}",
+            values[i]
+        )));
+    }
+    values
+        .iter()
+        .enumerate()
+        .map(|(i, &v)| {
+            Nanos::from_f64(v, unit).ok_or_else(|| out_of_range(name, i, &v.to_string(), unit))
+        })
+        .collect()
+}
+
+fn out_of_range(name: &str, i: usize, value: &str, unit: TimeUnit) -> Error {
+    Error::Invalid(format!(
+        "{name}[{i}]: timestamp {value} {} is out of range (timestamps are limited to 4e9 s from 0)",
+        unit.symbol()
+    ))
+}
+
+/// The `.npy` bytes of timestamps in the unit they came in: nanoseconds as int64 (exact),
+/// seconds as float64.
+pub fn timestamps_npy(stamps: &Timestamps) -> Vec<u8> {
+    match stamps.unit {
+        TimeUnit::Nanoseconds => {
+            npy_vector("<i8", &stamps.times, |t: Nanos| t.0.to_le_bytes().to_vec())
+        }
+        _ => npy_vector("<f8", &stamps.times, |t: Nanos| {
+            t.seconds().to_le_bytes().to_vec()
+        }),
+    }
 }
 
 /// Reorders the elements of an array of this shape from Fortran to C order.

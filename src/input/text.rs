@@ -4,6 +4,7 @@
 use std::path::Path;
 
 use crate::error::{Error, Result};
+use crate::timestamp::{Decimal, Nanos, TimeUnit};
 
 /// One data line of a text table.
 #[derive(Debug, Clone)]
@@ -146,6 +147,50 @@ impl Record<'_> {
                 format!(
                     "column {} ({name}): expected a number, found {field:?}",
                     index + 1
+                ),
+            )
+        })
+    }
+
+    /// Field `index` as an exact decimal number (a timestamp's text, never through a float).
+    pub fn decimal(&self, path: &Path, index: usize, name: &str) -> Result<Decimal> {
+        let v = self.number_or_nan(path, index, name)?;
+        let field = self.fields[index];
+        Decimal::parse(field).ok_or_else(|| {
+            let what = if v.is_finite() {
+                "a plain decimal number"
+            } else {
+                "a finite number"
+            };
+            Error::line(
+                path,
+                self.line,
+                format!(
+                    "column {} ({name}): expected {what}, found {field:?}",
+                    index + 1
+                ),
+            )
+        })
+    }
+
+    /// Field `index`'s decimal `value` in `unit` as nanoseconds, with an error at this
+    /// line when it is beyond [`Nanos::LIMIT`].
+    pub fn nanos(
+        &self,
+        path: &Path,
+        index: usize,
+        value: &Decimal,
+        unit: TimeUnit,
+    ) -> Result<Nanos> {
+        value.to_nanos(unit).ok_or_else(|| {
+            Error::line(
+                path,
+                self.line,
+                format!(
+                    "column {}: timestamp {} {} is out of range (timestamps are limited to 4e9 s from 0)",
+                    index + 1,
+                    self.fields[index],
+                    unit.symbol()
                 ),
             )
         })

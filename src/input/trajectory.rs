@@ -11,15 +11,16 @@
 use std::path::{Path, PathBuf};
 
 use super::TimeUnit;
-use super::text::{read_text, records};
+use super::text::{Record, read_text, records};
 use crate::error::{Error, Result};
 use crate::geometry::Pose;
+use crate::timestamp::{Decimal, Nanos};
 
 /// One tracked frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Frame {
-    /// Timestamp in seconds.
-    pub timestamp: f64,
+    /// Timestamp.
+    pub timestamp: Nanos,
     /// Pose in the frame of its submap.
     pub pose: Pose,
     /// The submap's id, as the SLAM output names it.
@@ -31,52 +32,98 @@ pub struct Frame {
 pub struct MultimapTrajectory {
     /// The frames in ascending time.
     pub frames: Vec<Frame>,
+    /// The rows skipped because an earlier row has the same timestamp.
+    pub repeated: Option<RepeatedStamps>,
+}
+
+/// Rows of a trajectory that repeat an earlier row's timestamp: the first row of each
+/// timestamp is kept (in a folder, the one in the file of the smaller submap id).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RepeatedStamps {
+    /// How many rows were skipped.
+    pub count: usize,
+    /// The file of the first skipped row (in time order).
+    pub path: PathBuf,
+    /// Its line, counted from 1.
+    pub line: usize,
+    /// The line as written.
+    pub text: String,
+}
+
+impl RepeatedStamps {
+    /// The warning for the user.
+    pub fn warning(&self) -> String {
+        let rows = if self.count == 1 {
+            "1 row repeats the timestamp of an earlier row and was".to_string()
+        } else {
+            format!(
+                "{} rows repeat the timestamp of an earlier row and were",
+                self.count
+            )
+        };
+        format!(
+            "{}:{}: {rows} skipped (the first row of each timestamp is kept); the first: {:?}",
+            self.path.display(),
+            self.line,
+            self.text
+        )
+    }
 }
 
 impl MultimapTrajectory {
-    /// Builds a trajectory from frames in any order; fails on duplicate timestamps.
-    pub fn from_frames(mut frames: Vec<Frame>) -> Result<Self> {
-        frames.sort_by(|a, b| a.timestamp.total_cmp(&b.timestamp));
-        for w in frames.windows(2) {
-            if w[0].timestamp == w[1].timestamp {
-                return Err(Error::Invalid(format!(
-                    "two frames have the same timestamp {} s (submaps {} and {})",
-                    w[0].timestamp, w[0].submap, w[1].submap
-                )));
-            }
-        }
-        Ok(MultimapTrajectory { frames })
-    }
-
     /// The timestamps, ascending.
-    pub fn timestamps(&self) -> Vec<f64> {
+    pub fn timestamps(&self) -> Vec<Nanos> {
         self.frames.iter().map(|f| f.timestamp).collect()
     }
 }
 
-/// Where a frame was read from, for error messages.
+/// Where a frame was read from: the file (in the order of submap ids) and the line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
 struct Origin {
     file: usize,
     line: usize,
 }
 
 struct RawFrame {
-    raw_time: f64,
+    raw_time: Decimal,
     pose: Pose,
     submap: i64,
     origin: Origin,
 }
 
+/// The files read and their text, for the messages that quote a line.
+struct Sources {
+    files: Vec<PathBuf>,
+    texts: Vec<String>,
+}
+
+impl Sources {
+    fn line(&self, o: Origin) -> String {
+        let text = &self.texts[o.file];
+        text.lines()
+            .nth(o.line - 1)
+            .unwrap_or("")
+            .trim()
+            .to_string()
+    }
+}
+
 /// Reads a multimap trajectory from a `tum-submap` file or a folder of per-submap files.
 /// `unit` overrides the detection of the time unit (nanoseconds when any stamp exceeds
-/// 1e10, else seconds).
+/// 1e10, else seconds). A row that repeats an earlier row's timestamp is skipped (see
+/// [`RepeatedStamps`]).
 pub fn read_multimap(path: &Path, unit: Option<TimeUnit>) -> Result<MultimapTrajectory> {
     let meta = std::fs::metadata(path).map_err(|e| Error::io(path, "read", e))?;
-    let (files, raw) = if meta.is_dir() {
+    let (sources, raw) = if meta.is_dir() {
         read_folder(path)?
     } else {
-        let raw = read_tum_submap(path, 0)?;
-        (vec![path.to_path_buf()], raw)
+        let text = read_text(path)?;
+        let raw = read_tum_submap(path, &text)?;
+        let sources = Sources {
+            files: vec![path.to_path_buf()],
+            texts: vec![text],
+        };
+        (sources, raw)
     };
     if raw.is_empty() {
         return Err(Error::file(
@@ -85,38 +132,51 @@ pub fn read_multimap(path: &Path, unit: Option<TimeUnit>) -> Result<MultimapTraj
         ));
     }
     let unit = unit.unwrap_or_else(|| TimeUnit::detect(raw.iter().map(|f| &f.raw_time)));
-    let mut raw = raw;
-    raw.sort_by(|a, b| a.raw_time.total_cmp(&b.raw_time));
-    for w in raw.windows(2) {
-        if w[0].raw_time == w[1].raw_time {
-            let (a, b) = (&w[0].origin, &w[1].origin);
-            return Err(Error::line(
-                &files[b.file],
-                b.line,
+    let mut timed = Vec::with_capacity(raw.len());
+    for f in raw {
+        let t = f.raw_time.to_nanos(unit).ok_or_else(|| {
+            Error::line(
+                &sources.files[f.origin.file],
+                f.origin.line,
                 format!(
-                    "duplicate timestamp {}: the same as {}:{}; every frame needs its own timestamp",
-                    w[1].raw_time,
-                    files[a.file].display(),
-                    a.line
+                    "column 1 (timestamp): {:?} {} is out of range (timestamps are limited to 4e9 s from 0)",
+                    sources.line(f.origin).split_whitespace().next().unwrap_or(""),
+                    unit.symbol()
                 ),
-            ));
-        }
+            )
+        })?;
+        timed.push((t, f));
     }
-    let frames = raw
-        .into_iter()
-        .map(|f| Frame {
-            timestamp: unit.to_seconds(f.raw_time),
+    timed.sort_by_key(|(t, f)| (*t, f.origin));
+    let mut repeated: Option<RepeatedStamps> = None;
+    let mut frames: Vec<Frame> = Vec::with_capacity(timed.len());
+    for (t, f) in timed {
+        if frames.last().is_some_and(|last| last.timestamp == t) {
+            match &mut repeated {
+                Some(r) => r.count += 1,
+                None => {
+                    repeated = Some(RepeatedStamps {
+                        count: 1,
+                        path: sources.files[f.origin.file].clone(),
+                        line: f.origin.line,
+                        text: sources.line(f.origin),
+                    })
+                }
+            }
+            continue;
+        }
+        frames.push(Frame {
+            timestamp: t,
             pose: f.pose,
             submap: f.submap,
-        })
-        .collect();
-    Ok(MultimapTrajectory { frames })
+        });
+    }
+    Ok(MultimapTrajectory { frames, repeated })
 }
 
-fn read_tum_submap(path: &Path, file: usize) -> Result<Vec<RawFrame>> {
-    let text = read_text(path)?;
+fn read_tum_submap(path: &Path, text: &str) -> Result<Vec<RawFrame>> {
     let mut out = Vec::new();
-    for rec in records(&text) {
+    for rec in records(text) {
         rec.expect_exactly(path, 9, "timestamp tx ty tz qx qy qz qw submap")?;
         let (raw_time, pose) = parse_tum_fields(path, &rec)?;
         let submap = parse_submap_id(path, rec.line, rec.fields[8])?;
@@ -125,7 +185,7 @@ fn read_tum_submap(path: &Path, file: usize) -> Result<Vec<RawFrame>> {
             pose,
             submap,
             origin: Origin {
-                file,
+                file: 0,
                 line: rec.line,
             },
         });
@@ -133,13 +193,11 @@ fn read_tum_submap(path: &Path, file: usize) -> Result<Vec<RawFrame>> {
     Ok(out)
 }
 
-/// Parses the 8 TUM fields `t tx ty tz qx qy qz qw` of a record.
-pub(crate) fn parse_tum_fields(path: &Path, rec: &super::text::Record<'_>) -> Result<(f64, Pose)> {
-    let [t, tx, ty, tz, qx, qy, qz, qw] = rec.numbers(
-        path,
-        0,
-        ["timestamp", "tx", "ty", "tz", "qx", "qy", "qz", "qw"],
-    )?;
+/// Parses the 8 TUM fields `t tx ty tz qx qy qz qw` of a record, the timestamp as written.
+pub(crate) fn parse_tum_fields(path: &Path, rec: &Record<'_>) -> Result<(Decimal, Pose)> {
+    let t = rec.decimal(path, 0, "timestamp")?;
+    let [tx, ty, tz, qx, qy, qz, qw] =
+        rec.numbers(path, 1, ["tx", "ty", "tz", "qx", "qy", "qz", "qw"])?;
     let pose = Pose::from_wxyz([tx, ty, tz], [qw, qx, qy, qz]).ok_or_else(|| {
         Error::line(
             path,
@@ -176,7 +234,7 @@ pub fn submap_id_from_file_name(path: &Path) -> Option<i64> {
     name[start..end].parse().ok()
 }
 
-fn read_folder(dir: &Path) -> Result<(Vec<PathBuf>, Vec<RawFrame>)> {
+fn read_folder(dir: &Path) -> Result<(Sources, Vec<RawFrame>)> {
     let entries = std::fs::read_dir(dir).map_err(|e| Error::io(dir, "read the folder", e))?;
     let mut files = Vec::new();
     for entry in entries {
@@ -197,29 +255,38 @@ fn read_folder(dir: &Path) -> Result<(Vec<PathBuf>, Vec<RawFrame>)> {
             "expected one trajectory file per submap in this folder, found no files",
         ));
     }
-    let mut ids: Vec<(i64, usize)> = Vec::new();
-    let mut raw = Vec::new();
-    for (k, file) in files.iter().enumerate() {
-        let id = submap_id_from_file_name(file).ok_or_else(|| {
+    let mut ids: Vec<(i64, PathBuf)> = Vec::with_capacity(files.len());
+    for file in files {
+        let id = submap_id_from_file_name(&file).ok_or_else(|| {
             Error::file(
-                file,
+                &file,
                 "expected a number in the file name (the submap id), found none",
             )
         })?;
-        if let Some(&(_, other)) = ids.iter().find(|(i, _)| *i == id) {
+        if let Some((_, other)) = ids.iter().find(|(i, _)| *i == id) {
             return Err(Error::file(
-                file,
+                &file,
                 format!(
                     "submap id {id} is also the id of {}; each submap needs its own number",
-                    files[other].display()
+                    other.display()
                 ),
             ));
         }
-        ids.push((id, k));
-        let text = read_text(file)?;
+        ids.push((id, file));
+    }
+    // Files in the order of their submap ids: of two rows with the same timestamp, the
+    // one of the smaller id is kept.
+    ids.sort_by_key(|(id, _)| *id);
+    let mut raw = Vec::new();
+    let mut sources = Sources {
+        files: Vec::with_capacity(ids.len()),
+        texts: Vec::with_capacity(ids.len()),
+    };
+    for (k, (id, file)) in ids.into_iter().enumerate() {
+        let text = read_text(&file)?;
         for rec in records(&text) {
-            rec.expect_exactly(file, 8, "timestamp tx ty tz qx qy qz qw")?;
-            let (raw_time, pose) = parse_tum_fields(file, &rec)?;
+            rec.expect_exactly(&file, 8, "timestamp tx ty tz qx qy qz qw")?;
+            let (raw_time, pose) = parse_tum_fields(&file, &rec)?;
             raw.push(RawFrame {
                 raw_time,
                 pose,
@@ -230,8 +297,10 @@ fn read_folder(dir: &Path) -> Result<(Vec<PathBuf>, Vec<RawFrame>)> {
                 },
             });
         }
+        sources.files.push(file);
+        sources.texts.push(text);
     }
-    Ok((files, raw))
+    Ok((sources, raw))
 }
 
 #[cfg(test)]

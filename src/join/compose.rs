@@ -45,6 +45,14 @@ pub struct Joining {
     pub unjoined_ate_rmse: Option<f64>,
 }
 
+impl Joining {
+    /// The forest edges that the ground truth does not confirm (`None` without it).
+    pub fn false_edges(&self) -> Option<usize> {
+        let known: Option<Vec<bool>> = self.edges.iter().map(|e| e.gt_adjacent).collect();
+        known.map(|adjacent| adjacent.iter().filter(|&&a| !a).count())
+    }
+}
+
 /// Joins the submaps at threshold `tau`.
 pub fn join_at(ctx: &JoinContext<'_>, tau: f64) -> Joining {
     let m = ctx.submaps.len();

@@ -14,6 +14,7 @@ use crate::ground_truth::{AdjacencyParams, gt_adjacency};
 use crate::progress::{Progress, timed};
 use crate::rules::Rule;
 use crate::submaps::Submaps;
+use crate::timestamp::Nanos;
 
 /// Where the transform of a VPR edge comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -52,8 +53,8 @@ impl std::str::FromStr for RelativePose {
 /// truth and descriptors.
 #[derive(Debug, Clone)]
 pub struct JoinInput<'a> {
-    /// Timestamps in seconds, ascending.
-    pub timestamps: Vec<f64>,
+    /// Timestamps, ascending.
+    pub timestamps: Vec<Nanos>,
     /// The SLAM submap id of each frame.
     pub submap_labels: Vec<i64>,
     /// The SLAM pose of each frame, in its submap's frame.
@@ -89,7 +90,7 @@ pub struct JoinContext<'a> {
     /// The submaps.
     pub submaps: Submaps,
     /// `S_time`.
-    pub s_time: Array2<f64>,
+    pub s_time: Array2<Nanos>,
     /// `S_vpr`, for rules that use descriptors.
     pub s_vpr: Option<VprDistances>,
     /// `A_gt`, with ground truth.
@@ -180,13 +181,20 @@ impl<'a> JoinContext<'a> {
         })
     }
 
-    /// The time-ordered frames of submap `j` and their SLAM poses.
+    /// The time-ordered frames of submap `j` (their times as [`JoinContext::elapsed`])
+    /// and their SLAM poses.
     pub fn submap_track(&self, j: usize) -> (Vec<f64>, Vec<Pose>) {
         let frames = self.submaps.frames_of(j);
         (
-            frames.iter().map(|&f| self.input.timestamps[f]).collect(),
+            frames.iter().map(|&f| self.elapsed(f)).collect(),
             frames.iter().map(|&f| self.input.slam_poses[f]).collect(),
         )
+    }
+
+    /// Seconds from the run's first frame to frame `f` (from the integer timestamps, so
+    /// that motion over time does not depend on the clock's offset).
+    pub fn elapsed(&self, f: usize) -> f64 {
+        (self.input.timestamps[f] - self.input.timestamps[0]).seconds()
     }
 }
 

@@ -12,6 +12,7 @@ use super::matches::best_partners;
 use super::relative::{Method, Needs, best_pair, constant_velocity, estimate, speed_around};
 use crate::geometry::Pose;
 use crate::rules::Rule;
+use crate::timestamp::Nanos;
 
 /// Frames on each side of a frame whose motion gives its speed and velocity.
 pub const MOTION_HALF_WINDOW: usize = 2;
@@ -81,9 +82,7 @@ pub fn edge_transforms(ctx: &JoinContext<'_>, forest: &[ForestEdge], tau: f64) -
 /// `f_vpr * tau` of a combined rule for submaps close in time.
 fn pair_threshold(ctx: &JoinContext<'_>, e: &ForestEdge, tau: f64) -> f64 {
     match ctx.options.rule {
-        Rule::Combined(c) if ctx.s_time[[e.a, e.b]] < c.f_time * c.tau_time => {
-            tau.max(c.f_vpr * tau)
-        }
+        Rule::Combined(c) if c.within_relaxed(ctx.s_time[[e.a, e.b]]) => tau.max(c.f_vpr * tau),
         _ => tau,
     }
 }
@@ -255,9 +254,9 @@ fn time_edge(ctx: &JoinContext<'_>, e: &ForestEdge) -> JoinedEdge {
     let t = &ctx.input.timestamps;
     // The closest pair in time, by a merge of the two ascending lists (ties: earliest).
     let (mut i, mut j) = (0, 0);
-    let mut best = (f64::INFINITY, 0, 0);
+    let mut best = (Nanos(i64::MAX), 0, 0);
     while i < fp.len() && j < fq.len() {
-        let d = (t[fp[i]] - t[fq[j]]).abs();
+        let d = t[fp[i]].abs_diff(t[fq[j]]);
         if d < best.0 {
             best = (d, i, j);
         }
@@ -281,7 +280,7 @@ fn time_edge(ctx: &JoinContext<'_>, e: &ForestEdge) -> JoinedEdge {
         None => {
             let (times, poses) = ctx.submap_track(p);
             (
-                constant_velocity(&times, &poses, kp, MOTION_HALF_WINDOW, t[g]),
+                constant_velocity(&times, &poses, kp, MOTION_HALF_WINDOW, ctx.elapsed(g)),
                 EdgeMethod::ConstantVelocity,
                 RelativePose::SamePlace,
             )

@@ -5,9 +5,10 @@
 //! Its components are the reachability classes of the rule at `tau`.
 
 use crate::evaluate::rule_edges;
-use crate::rules::Rule;
+use crate::rules::{Activation, Rule};
 use crate::sweep::UnionFind;
 use crate::sweep::union_find::relabel;
+use crate::timestamp::Nanos;
 use ndarray::Array2;
 
 /// What made an edge of the forest.
@@ -27,8 +28,8 @@ pub struct ForestEdge {
     pub a: usize,
     /// The other submap.
     pub b: usize,
-    /// The edge's activation threshold (`-inf` for always-present edges).
-    pub activation: f64,
+    /// The edge's activation threshold.
+    pub activation: Activation,
     /// What made the edge.
     pub kind: EdgeKind,
 }
@@ -39,22 +40,19 @@ pub struct ForestEdge {
 /// component of every submap (`0..k`, in order of each component's smallest submap).
 pub fn spanning_forest(
     rule: &Rule,
-    s_time: &Array2<f64>,
+    s_time: &Array2<Nanos>,
     s_vpr: Option<&Array2<f64>>,
     tau: f64,
     rank: &[usize],
 ) -> (Vec<ForestEdge>, Vec<usize>) {
     let m = s_time.nrows();
+    let threshold = rule.threshold(tau);
     let mut edges: Vec<_> = rule_edges(rule, s_time, s_vpr)
         .into_iter()
-        .filter(|e| e.activation < tau)
+        .filter(|e| e.activation < threshold)
         .collect();
     let key = |a: usize, b: usize| (rank[a].min(rank[b]), rank[a].max(rank[b]));
-    edges.sort_by(|x, y| {
-        x.activation
-            .total_cmp(&y.activation)
-            .then(key(x.a, x.b).cmp(&key(y.a, y.b)))
-    });
+    edges.sort_by_key(|e| (e.activation, key(e.a, e.b)));
     let mut uf = UnionFind::new(m);
     let mut forest = Vec::new();
     for e in edges {
@@ -64,7 +62,7 @@ pub fn spanning_forest(
                 Rule::Vpr => EdgeKind::Vpr,
                 // The time clause makes the edge whenever it holds (activation -inf);
                 // otherwise the edge needs descriptors closer than tau or f_vpr tau.
-                Rule::Combined(c) if s_time[[e.a, e.b]] < c.tau_time => EdgeKind::Time,
+                Rule::Combined(c) if c.within_tau_time(s_time[[e.a, e.b]]) => EdgeKind::Time,
                 Rule::Combined(_) => EdgeKind::Vpr,
             };
             forest.push(ForestEdge {
@@ -85,7 +83,7 @@ mod tests {
     use rand::{Rng, SeedableRng};
 
     /// Reachability of the rule at `tau` by repeated squaring of the adjacency matrix.
-    fn reachable(rule: &Rule, st: &Array2<f64>, sv: &Array2<f64>, tau: f64) -> Array2<bool> {
+    fn reachable(rule: &Rule, st: &Array2<Nanos>, sv: &Array2<f64>, tau: f64) -> Array2<bool> {
         let m = st.nrows();
         let mut r = Array2::from_shape_fn((m, m), |(i, j)| {
             i == j || rule.adjacent(st[[i, j]], sv[[i, j]], tau)
@@ -106,11 +104,12 @@ mod tests {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
         for case in 0..60 {
             let m = rng.gen_range(2..12);
-            let mut st = Array2::zeros((m, m));
+            let mut st = Array2::from_elem((m, m), Nanos::ZERO);
             let mut sv = Array2::zeros((m, m));
             for i in 0..m {
                 for j in i + 1..m {
-                    let t = [0.0, 0.3, 1.0, 1.9, 2.0, 5.0, 30.0][rng.gen_range(0..7)];
+                    let t = [0, 300, 1000, 1900, 2000, 5000, 30_000][rng.gen_range(0..7)];
+                    let t = Nanos::from_millis(t);
                     let v = (rng.gen_range(0..20) as f64) * 0.05;
                     st[[i, j]] = t;
                     st[[j, i]] = t;
@@ -149,7 +148,7 @@ mod tests {
                     assert_eq!(e.kind == EdgeKind::Time, time_clause, "case {case} {rule}");
                     assert_eq!(
                         time_clause,
-                        e.activation == f64::NEG_INFINITY || rule == Rule::Time
+                        e.activation == Activation::Always || rule == Rule::Time
                     );
                 }
             }
@@ -161,11 +160,12 @@ mod tests {
         // Submaps 0-1 close in time, 1-2 alike, 2-3 neither: comb1 at tau = 0.5 joins
         // {0, 1, 2} with a time edge and a VPR edge, and leaves 3 alone.
         let st = ndarray::arr2(&[
-            [0.0, 1.0, 50.0, 90.0],
-            [1.0, 0.0, 40.0, 80.0],
-            [50.0, 40.0, 0.0, 30.0],
-            [90.0, 80.0, 30.0, 0.0],
-        ]);
+            [0, 1, 50, 90],
+            [1, 0, 40, 80],
+            [50, 40, 0, 30],
+            [90, 80, 30, 0],
+        ])
+        .mapv(Nanos::from_seconds);
         let sv = ndarray::arr2(&[
             [0.0, 0.9, 0.8, 0.9],
             [0.9, 0.0, 0.2, 0.9],
@@ -180,11 +180,11 @@ mod tests {
             (forest[0].a, forest[0].b, forest[0].kind),
             (0, 1, EdgeKind::Time)
         );
-        assert_eq!(forest[0].activation, f64::NEG_INFINITY);
+        assert_eq!(forest[0].activation, Activation::Always);
         assert_eq!(
             (forest[1].a, forest[1].b, forest[1].kind),
             (1, 2, EdgeKind::Vpr)
         );
-        assert_eq!(forest[1].activation, 0.2);
+        assert_eq!(forest[1].activation, Activation::Distance(0.2));
     }
 }

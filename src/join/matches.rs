@@ -179,7 +179,9 @@ mod tests {
                         .collect()
                 })
                 .collect();
-            let times: Vec<f64> = (0..n).map(|k| k as f64).collect();
+            let times: Vec<crate::timestamp::Nanos> = (0..n)
+                .map(|k| crate::timestamp::Nanos::from_seconds(k as i64))
+                .collect();
             let labels: Vec<i64> = (0..n).map(|k| i64::from(k >= wi)).collect();
             let submaps = Submaps::new(&times, &labels);
             let matrix = DescriptorMatrix::from_rows_f64(&data).unwrap();

@@ -6,6 +6,7 @@ use super::compose::{Joining, join_at};
 use super::context::JoinContext;
 use super::forest::spanning_forest;
 use crate::progress::Progress;
+use crate::rules::Activation;
 
 /// The joined map summarised at one threshold (also its JSON form).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -20,8 +21,8 @@ pub struct TradeoffPoint {
     pub joined_ate_rmse: Option<f64>,
     /// ATE of the largest component.
     pub largest_ate_rmse: Option<f64>,
-    /// Forest edges that the ground truth does not confirm.
-    pub false_edges: usize,
+    /// Forest edges that the ground truth does not confirm (`None` without ground truth).
+    pub false_edges: Option<usize>,
 }
 
 impl TradeoffPoint {
@@ -33,11 +34,7 @@ impl TradeoffPoint {
             largest_component_fraction: j.largest_component_fraction,
             joined_ate_rmse: j.joined_ate_rmse,
             largest_ate_rmse: j.components.first().and_then(|c| c.ate.map(|a| a.0)),
-            false_edges: j
-                .edges
-                .iter()
-                .filter(|e| e.gt_adjacent == Some(false))
-                .count(),
+            false_edges: j.false_edges(),
         }
     }
 }
@@ -55,17 +52,18 @@ pub fn tradeoff_thresholds(ctx: &JoinContext<'_>, points: usize) -> Vec<f64> {
     );
     let merges: Vec<f64> = forest
         .iter()
-        .map(|e| e.activation)
-        .filter(|a| a.is_finite())
+        .filter(|e| e.activation != Activation::Always)
+        .map(|e| e.activation.value())
         .collect();
+    let rule = &ctx.options.rule;
     let mut out: Vec<f64> = Vec::new();
     if let (Some(&lo), Some(&hi), true) = (merges.first(), merges.last(), points > 0) {
         if points == 1 || lo == hi {
-            out.push(hi.next_up());
+            out.push(rule.just_above(hi));
         } else {
             for i in 0..points {
                 let v = lo + (hi - lo) * i as f64 / (points - 1) as f64;
-                out.push(v.min(hi).next_up());
+                out.push(rule.just_above(v.min(hi)));
             }
         }
     }

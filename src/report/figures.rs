@@ -388,7 +388,7 @@ pub fn trajectory_figure(dataset: &str, fe: &FileEvaluation) -> Result<Figure> {
     let projected = axis_plane(&all_poses);
     let (all, frames) = projected.split_at(fe.gt.poses.len());
     let mut order: Vec<usize> = (0..s.len()).collect();
-    order.sort_by(|&a, &b| s.first[a].total_cmp(&s.first[b]));
+    order.sort_by_key(|&a| s.first[a]);
     let submaps_gt = order
         .iter()
         .map(|&j| {
@@ -516,26 +516,27 @@ pub fn matrices_figure(dataset: &str, fe: &FileEvaluation) -> Result<Figure> {
         })
         .copied()
         .ok_or_else(|| Error::Invalid("empty curve".into()))?;
-    let s_mat = match &result.descriptor {
-        Some(d) => {
-            &ev.s_vpr
-                .iter()
-                .find(|(n, _)| n == d)
-                .expect("descriptor evaluated")
-                .1
-                .distances
-        }
-        None => &ev.s_time,
+    let s_vpr = result.descriptor.as_ref().map(|d| {
+        &ev.s_vpr
+            .iter()
+            .find(|(n, _)| n == d)
+            .expect("descriptor evaluated")
+            .1
+            .distances
+    });
+    let s_mat = match s_vpr {
+        Some(s) => s.clone(),
+        None => ev.s_time.mapv(|t| t.seconds()),
     };
-    let s_vpr = result.descriptor.as_ref().map(|_| s_mat);
     let m = ev.submaps.len();
     let mut order: Vec<usize> = (0..m).collect();
-    order.sort_by(|&a, &b| ev.submaps.first[a].total_cmp(&ev.submaps.first[b]));
+    order.sort_by_key(|&a| ev.submaps.first[a]);
+    let at = result.rule.threshold(best.threshold);
     let mut a = ndarray::Array2::from_elem((m, m), false);
     for i in 0..m {
         for j in 0..m {
             let v = s_vpr.map_or(f64::NAN, |s| s[[i, j]]);
-            a[[i, j]] = i == j || result.rule.activation(ev.s_time[[i, j]], v) <= best.threshold;
+            a[[i, j]] = i == j || result.rule.activation(ev.s_time[[i, j]], v) <= at;
         }
     }
     let comp = components(&a);

@@ -6,6 +6,7 @@ use serde::Serialize;
 
 use crate::join::forest::EdgeKind;
 use crate::join::{JoinContext, JoinedComponent, JoinedEdge, Joining, Sim3, TradeoffPoint};
+use crate::timestamp::Nanos;
 
 /// The whole document.
 #[derive(Debug, Clone, Serialize)]
@@ -167,7 +168,7 @@ fn component_json(ids: &[i64], k: usize, c: &JoinedComponent) -> ComponentJson {
     }
 }
 
-fn edge_json(ids: &[i64], times: &[f64], e: &JoinedEdge) -> EdgeJson {
+fn edge_json(ids: &[i64], times: &[Nanos], e: &JoinedEdge) -> EdgeJson {
     EdgeJson {
         a: ids[e.edge.a],
         b: ids[e.edge.b],
@@ -175,10 +176,10 @@ fn edge_json(ids: &[i64], times: &[f64], e: &JoinedEdge) -> EdgeJson {
             EdgeKind::Vpr => "vpr",
             EdgeKind::Time => "time",
         },
-        frame_a: times[e.frame_a],
-        frame_b: times[e.frame_b],
+        frame_a: times[e.frame_a].seconds(),
+        frame_b: times[e.frame_b].seconds(),
         gt_adjacent: e.gt_adjacent,
-        activation: Some(e.edge.activation).filter(|a| a.is_finite()),
+        activation: Some(e.edge.activation.value()).filter(|a| a.is_finite()),
         method: e.method.name(),
         relative_pose: e.relative_pose.name(),
         pairs: e.pairs,
@@ -187,8 +188,9 @@ fn edge_json(ids: &[i64], times: &[f64], e: &JoinedEdge) -> EdgeJson {
     }
 }
 
-/// A component's joined trajectory as TUM text (`t x y z qx qy qz qw`, seconds), every
-/// number in its shortest exact form.
+/// A component's joined trajectory as TUM text (`t x y z qx qy qz qw`, seconds), the
+/// timestamps exactly as the integer nanoseconds they were read as, every other number in
+/// its shortest exact form.
 pub fn component_tum(ctx: &JoinContext<'_>, c: &JoinedComponent) -> String {
     let mut s = String::with_capacity(c.frames.len() * 96);
     s.push_str("# timestamp tx ty tz qx qy qz qw (joined by submaps ");
@@ -210,6 +212,10 @@ pub fn component_tum(ctx: &JoinContext<'_>, c: &JoinedComponent) -> String {
     s
 }
 
+fn opt_count(v: Option<usize>) -> String {
+    v.map_or(String::new(), |x| x.to_string())
+}
+
 /// The trade-off as CSV (empty fields for missing values).
 pub fn tradeoff_csv(points: &[TradeoffPoint]) -> String {
     let opt = |v: Option<f64>| v.map_or(String::new(), |x| x.to_string());
@@ -224,7 +230,7 @@ pub fn tradeoff_csv(points: &[TradeoffPoint]) -> String {
             p.largest_component_fraction,
             opt(p.joined_ate_rmse),
             opt(p.largest_ate_rmse),
-            p.false_edges
+            opt_count(p.false_edges)
         ));
     }
     s

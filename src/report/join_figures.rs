@@ -8,7 +8,7 @@ use plotters::prelude::*;
 use super::figures::{
     Draw, Figure, axis_plane, bounds, color, draw_legend, equal_aspect, err, render,
 };
-use crate::error::Result;
+use crate::error::{Result, plural};
 use crate::geometry::Pose;
 use crate::join::{JoinContext, Joining, TradeoffPoint};
 
@@ -148,7 +148,7 @@ pub fn joined_map_figure(
     let (gt_xy, mut rest) = projected.split_at(gt_len);
     // The colour of a submap: its rank by first frame, as in the trajectory figure.
     let mut order: Vec<usize> = (0..ctx.submaps.len()).collect();
-    order.sort_by(|&a, &b| ctx.submaps.first[a].total_cmp(&ctx.submaps.first[b]));
+    order.sort_by_key(|&a| ctx.submaps.first[a]);
     let mut rank = vec![0; order.len()];
     for (r, &j) in order.iter().enumerate() {
         rank[j] = r;
@@ -184,19 +184,19 @@ pub fn joined_map_figure(
             ))
         })
         .collect();
-    let false_edges = joining
-        .edges
-        .iter()
-        .filter(|e| e.gt_adjacent == Some(false))
-        .count();
+    let edges_text = match joining.false_edges() {
+        Some(f) => format!("{f} of {} false", plural(joining.edges.len(), "edge")),
+        None => format!(
+            "{} (no ground truth to check them)",
+            plural(joining.edges.len(), "edge")
+        ),
+    };
     let mut subtitle = format!(
-        "{} components, largest {:.1} % of the frames; ATE {} joined, {} unjoined; {} of {} edges false",
-        joining.components.len(),
+        "{}, largest {:.1} % of the frames; ATE {} joined, {} unjoined; {edges_text}",
+        plural(joining.components.len(), "component"),
         100.0 * joining.largest_component_fraction,
         ate_text(joining.joined_ate_rmse),
         ate_text(joining.unjoined_ate_rmse),
-        false_edges,
-        joining.edges.len()
     );
     let hidden = joining.components.len() - drawn.len();
     if gt.is_some() && hidden > 0 {

@@ -9,8 +9,11 @@
 //!   (`S_time < f_time * tau_time` and `S_vpr < f_vpr * tau`);
 //!   `comb1` = (2 s, 10, 2), `comb2` = (0.5 s, 10, 4).
 
+use std::cmp::Ordering;
 use std::fmt;
 use std::str::FromStr;
+
+use crate::timestamp::{Decimal, Factor, Nanos, TimeUnit};
 
 /// A joining rule.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -23,31 +26,44 @@ pub enum Rule {
     Combined(Combined),
 }
 
-/// The parameters of a combined rule.
+/// The parameters of a combined rule. The time parameters are exact, so that `S_time` is
+/// compared with them in integer nanoseconds.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Combined {
-    /// Submaps closer in time than this (seconds) are always joined.
-    pub tau_time: f64,
-    /// Within `f_time * tau_time` seconds ...
-    pub f_time: f64,
+    /// Submaps closer in time than this are always joined.
+    pub tau_time: Nanos,
+    /// Within `f_time * tau_time` ...
+    pub f_time: Factor,
     /// ... the VPR threshold is relaxed to `f_vpr * tau`.
     pub f_vpr: f64,
     /// The paper's name for these parameters (`comb1`, `comb2`), when given by that name.
     pub preset: Option<&'static str>,
 }
 
+impl Combined {
+    /// Whether `s_time < tau_time`: the time clause, which joins whatever the descriptors.
+    pub fn within_tau_time(&self, s_time: Nanos) -> bool {
+        s_time < self.tau_time
+    }
+
+    /// Whether `s_time < f_time * tau_time`, where the VPR threshold is relaxed.
+    pub fn within_relaxed(&self, s_time: Nanos) -> bool {
+        self.f_time.below_product(s_time, self.tau_time)
+    }
+}
+
 /// `comb1` of the paper: (2 s, 10, 2).
 pub const COMB1: Combined = Combined {
-    tau_time: 2.0,
-    f_time: 10.0,
+    tau_time: Nanos::from_seconds(2),
+    f_time: Factor::integer(10),
     f_vpr: 2.0,
     preset: Some("comb1"),
 };
 
 /// `comb2` of the paper: (0.5 s, 10, 4).
 pub const COMB2: Combined = Combined {
-    tau_time: 0.5,
-    f_time: 10.0,
+    tau_time: Nanos::from_millis(500),
+    f_time: Factor::integer(10),
     f_vpr: 4.0,
     preset: Some("comb2"),
 };
@@ -60,6 +76,68 @@ pub const DEFAULT_RULES: [Rule; 4] = [
     Rule::Combined(COMB2),
 ];
 
+/// The activation threshold of an edge: the edge is present for every `tau` above it.
+/// Time gaps stay integer nanoseconds, so that equal gaps activate together.
+#[derive(Debug, Clone, Copy)]
+pub enum Activation {
+    /// Always present (`-inf`).
+    Always,
+    /// A time gap (the `time` rule).
+    Gap(Nanos),
+    /// A descriptor distance (the `vpr` and combined rules).
+    Distance(f64),
+}
+
+impl Activation {
+    /// The threshold as a number: `-inf`, the gap in seconds, or the distance.
+    pub fn value(self) -> f64 {
+        match self {
+            Activation::Always => f64::NEG_INFINITY,
+            Activation::Gap(t) => t.seconds(),
+            Activation::Distance(d) => d,
+        }
+    }
+
+    /// True for a distance that is NaN (which no threshold orders).
+    pub fn is_nan(self) -> bool {
+        matches!(self, Activation::Distance(d) if d.is_nan())
+    }
+
+    fn rank(self) -> u8 {
+        match self {
+            Activation::Always => 0,
+            Activation::Gap(_) => 1,
+            Activation::Distance(_) => 2,
+        }
+    }
+}
+
+/// `Always` first; gaps by their nanoseconds; distances by `f64::total_cmp`. (One rule
+/// never mixes gaps and distances.)
+impl Ord for Activation {
+    fn cmp(&self, other: &Self) -> Ordering {
+        match (self, other) {
+            (Activation::Gap(a), Activation::Gap(b)) => a.cmp(b),
+            (Activation::Distance(a), Activation::Distance(b)) => a.total_cmp(b),
+            _ => self.rank().cmp(&other.rank()),
+        }
+    }
+}
+
+impl PartialOrd for Activation {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl PartialEq for Activation {
+    fn eq(&self, other: &Self) -> bool {
+        self.cmp(other) == Ordering::Equal
+    }
+}
+
+impl Eq for Activation {}
+
 impl Rule {
     /// True when the rule uses `S_vpr` (and so needs descriptors).
     pub fn uses_descriptors(&self) -> bool {
@@ -67,31 +145,53 @@ impl Rule {
     }
 
     /// The activation threshold of an edge with distances `s_time`, `s_vpr`.
-    pub fn activation(&self, s_time: f64, s_vpr: f64) -> f64 {
+    pub fn activation(&self, s_time: Nanos, s_vpr: f64) -> Activation {
         match self {
-            Rule::Time => s_time,
-            Rule::Vpr => s_vpr,
+            Rule::Time => Activation::Gap(s_time),
+            Rule::Vpr => Activation::Distance(s_vpr),
             Rule::Combined(c) => {
-                if s_time < c.tau_time {
-                    f64::NEG_INFINITY
-                } else if s_time < c.f_time * c.tau_time {
-                    s_vpr.min(s_vpr / c.f_vpr)
+                if c.within_tau_time(s_time) {
+                    Activation::Always
+                } else if c.within_relaxed(s_time) {
+                    Activation::Distance(s_vpr.min(s_vpr / c.f_vpr))
                 } else {
-                    s_vpr
+                    Activation::Distance(s_vpr)
                 }
             }
         }
     }
 
-    /// The rule itself: is the edge present at threshold `tau`?
-    pub fn adjacent(&self, s_time: f64, s_vpr: f64, tau: f64) -> bool {
+    /// The threshold `tau` in the rule's terms: an edge is present at `tau` exactly when
+    /// its activation is below this. A time rule's `tau` (seconds) is taken to the nearest
+    /// nanosecond; `-inf` is below every edge.
+    pub fn threshold(&self, tau: f64) -> Activation {
+        if tau == f64::NEG_INFINITY {
+            return Activation::Always;
+        }
         match self {
-            Rule::Time => s_time < tau,
+            Rule::Time => Activation::Gap(gap_of_seconds(tau)),
+            _ => Activation::Distance(tau),
+        }
+    }
+
+    /// The smallest threshold above `tau` at which an edge of activation `tau` is present:
+    /// the next nanosecond for the time rule, the next float for a distance.
+    pub fn just_above(&self, tau: f64) -> f64 {
+        match self {
+            Rule::Time => Nanos(gap_of_seconds(tau).0.saturating_add(1)).seconds(),
+            _ => tau.next_up(),
+        }
+    }
+
+    /// The rule itself: is the edge present at threshold `tau`?
+    pub fn adjacent(&self, s_time: Nanos, s_vpr: f64, tau: f64) -> bool {
+        match self {
+            Rule::Time => s_time < gap_of_seconds(tau),
             Rule::Vpr => s_vpr < tau,
             Rule::Combined(c) => {
                 s_vpr < tau
-                    || s_time < c.tau_time
-                    || (s_time < c.f_time * c.tau_time && s_vpr < c.f_vpr * tau)
+                    || c.within_tau_time(s_time)
+                    || (c.within_relaxed(s_time) && s_vpr < c.f_vpr * tau)
             }
         }
     }
@@ -127,6 +227,16 @@ impl Rule {
     }
 }
 
+/// A time threshold in seconds to the nearest nanosecond (`+inf` and beyond the range of
+/// timestamps: above every gap; NaN: below every gap).
+fn gap_of_seconds(tau: f64) -> Nanos {
+    match Nanos::from_seconds_f64(tau) {
+        Some(t) => t,
+        None if tau > 0.0 => Nanos(i64::MAX),
+        None => Nanos(i64::MIN),
+    }
+}
+
 impl fmt::Display for Rule {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
@@ -155,23 +265,30 @@ impl FromStr for Rule {
                     )
                 };
                 let params = other.strip_prefix("comb:").ok_or_else(bad)?;
-                let v: Vec<f64> = params
-                    .split(',')
-                    .map(|x| x.trim().parse::<f64>())
-                    .collect::<Result<_, _>>()
-                    .map_err(|_| bad())?;
-                if v.len() != 3 {
+                let v: Vec<&str> = params.split(',').map(str::trim).collect();
+                let [tau_time, f_time, f_vpr] = v.as_slice() else {
                     return Err(bad());
-                }
-                if v.iter().any(|x| !x.is_finite() || *x < 0.0) || v[2] <= 0.0 {
-                    return Err(format!(
-                        "rule {other:?}: expected finite, non-negative TAU_TIME and F_TIME and a positive F_VPR"
-                    ));
+                };
+                let range = || {
+                    format!(
+                        "rule {other:?}: expected a non-negative TAU_TIME (seconds, at most 1e9), a non-negative F_TIME \
+                         (at most 18 significant decimals) and a positive F_VPR"
+                    )
+                };
+                let tau_time = Decimal::parse(tau_time)
+                    .filter(|d| !d.exceeds_pow10(9))
+                    .and_then(|d| d.to_nanos(TimeUnit::Seconds))
+                    .filter(|t| *t >= Nanos::ZERO)
+                    .ok_or_else(range)?;
+                let f_time = Factor::parse(f_time).ok_or_else(range)?;
+                let f_vpr: f64 = f_vpr.parse().map_err(|_| bad())?;
+                if !(f_vpr.is_finite() && f_vpr > 0.0) {
+                    return Err(range());
                 }
                 Ok(Rule::Combined(Combined {
-                    tau_time: v[0],
-                    f_time: v[1],
-                    f_vpr: v[2],
+                    tau_time,
+                    f_time,
+                    f_vpr,
                     preset: None,
                 }))
             }
@@ -188,9 +305,10 @@ mod tests {
         let rules = Rule::parse_list("time,vpr,comb1,comb2,comb:2,10,2,comb:1.5,3,4").unwrap();
         assert_eq!(rules.len(), 6);
         assert_eq!(rules[4].to_string(), "comb:2,10,2");
+        let s = Nanos::from_seconds(5);
         assert_eq!(
-            rules[4].activation(5.0, 0.5),
-            Rule::Combined(COMB1).activation(5.0, 0.5)
+            rules[4].activation(s, 0.5),
+            Rule::Combined(COMB1).activation(s, 0.5)
         );
         assert_eq!(rules[5].to_string(), "comb:1.5,3,4");
         assert!(Rule::parse_list("comb:1,2").is_err());
@@ -201,14 +319,52 @@ mod tests {
     #[test]
     fn activation_matches_the_rule() {
         let c = Rule::Combined(COMB1);
+        let ms = Nanos::from_millis;
         // within tau_time: always on
-        assert_eq!(c.activation(1.9, 0.7), f64::NEG_INFINITY);
+        assert_eq!(c.activation(ms(1900), 0.7), Activation::Always);
+        assert!(c.adjacent(ms(1999), 0.7, f64::NEG_INFINITY.max(-1.0)));
+        assert!(!c.adjacent(ms(2000), 0.7, 0.1));
         // within f_time * tau_time: threshold relaxed by f_vpr
-        assert_eq!(c.activation(5.0, 0.7), 0.35);
-        assert!(!c.adjacent(5.0, 0.7, 0.35) && c.adjacent(5.0, 0.7, 0.3500001));
+        assert_eq!(c.activation(ms(5000), 0.7), Activation::Distance(0.35));
+        assert!(!c.adjacent(ms(5000), 0.7, 0.35) && c.adjacent(ms(5000), 0.7, 0.3500001));
+        // at exactly f_time * tau_time = 20 s: not relaxed any more
+        assert_eq!(
+            c.activation(Nanos(19_999_999_999), 0.7),
+            Activation::Distance(0.35)
+        );
+        assert_eq!(c.activation(ms(20_000), 0.7), Activation::Distance(0.7));
         // beyond: plain VPR
-        assert_eq!(c.activation(20.0, 0.7), 0.7);
-        assert!(!c.adjacent(20.0, 0.7, 0.7) && c.adjacent(20.0, 0.7, 0.70001));
-        assert_eq!(Rule::Time.activation(3.0, 0.1), 3.0);
+        assert!(!c.adjacent(ms(20_000), 0.7, 0.7) && c.adjacent(ms(20_000), 0.7, 0.70001));
+        assert_eq!(
+            Rule::Time.activation(ms(3000), 0.1),
+            Activation::Gap(ms(3000))
+        );
+        assert_eq!(Rule::Time.activation(ms(3000), 0.1).value(), 3.0);
+        // A time threshold in seconds, to the nearest nanosecond: 0.3 s is 300 ms.
+        assert!(!Rule::Time.adjacent(ms(300), 0.0, 0.3) && Rule::Time.adjacent(ms(299), 0.0, 0.3));
+        assert!(Rule::Time.activation(ms(300), 0.0) < Rule::Time.threshold(0.3000001));
+        assert!(Rule::Time.activation(ms(300), 0.0) >= Rule::Time.threshold(0.3));
+        assert!(Activation::Always < Activation::Distance(f64::NEG_INFINITY));
+        assert!(Activation::Always >= Rule::Vpr.threshold(f64::NEG_INFINITY));
+    }
+
+    #[test]
+    fn custom_combined_rules_compare_time_exactly() {
+        // 0.3 s x 3.3 = 0.99 s, exactly.
+        let Rule::Combined(c) = "comb:0.3,3.3,4".parse::<Rule>().unwrap() else {
+            panic!("a combined rule")
+        };
+        assert!(c.within_relaxed(Nanos(989_999_999)) && !c.within_relaxed(Nanos(990_000_000)));
+        assert_eq!(Rule::Combined(c).to_string(), "comb:0.3,3.3,4");
+        for bad in [
+            "comb:-1,2,3",
+            "comb:1,2,0",
+            "comb:1,-2,3",
+            "comb:nan,2,3",
+            "comb:1e10,2,3",
+            "comb:1,2",
+        ] {
+            assert!(bad.parse::<Rule>().is_err(), "{bad}");
+        }
     }
 }

@@ -5,6 +5,7 @@ use std::collections::BTreeMap;
 
 use super::metrics::Weighted;
 use super::union_find::UnionFind;
+use crate::rules::Activation;
 
 /// One point of a precision-coverage curve.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -35,8 +36,8 @@ impl Curve {
 /// An edge between submaps `a` and `b` that a rule adds for every `tau > activation`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Edge {
-    /// The activation threshold (`-inf` for always).
-    pub activation: f64,
+    /// The activation threshold.
+    pub activation: Activation,
     /// One submap.
     pub a: usize,
     /// The other submap.
@@ -44,7 +45,9 @@ pub struct Edge {
 }
 
 /// The curve for submaps of weights `w` and ground-truth reachability classes `gt_class`,
-/// given every edge with its activation threshold. Activations must not be NaN.
+/// given every edge with its activation threshold. Activations must not be NaN. Edges whose
+/// activations are equal (time gaps equal to the nanosecond, distances equal to the bit)
+/// join at one threshold.
 pub fn sweep(w: &[u64], gt_class: &[usize], edges: &[Edge]) -> Curve {
     let m = w.len();
     let mut order: Vec<Edge> = edges.to_vec();
@@ -52,12 +55,7 @@ pub fn sweep(w: &[u64], gt_class: &[usize], edges: &[Edge]) -> Curve {
         order.iter().all(|e| !e.activation.is_nan()),
         "activation thresholds must not be NaN"
     );
-    order.sort_by(|x, y| {
-        x.activation
-            .total_cmp(&y.activation)
-            .then(x.a.cmp(&y.a))
-            .then(x.b.cmp(&y.b))
-    });
+    order.sort_by_key(|e| (e.activation, e.a, e.b));
     let sum: u64 = w.iter().sum();
     let sq: u64 = w.iter().map(|x| x * x).sum();
     let mut state = Weighted {
@@ -94,7 +92,7 @@ pub fn sweep(w: &[u64], gt_class: &[usize], edges: &[Edge]) -> Curve {
     };
     let mut points = Vec::new();
     let mut k = 0;
-    while k < order.len() && order[k].activation == f64::NEG_INFINITY {
+    while k < order.len() && order[k].activation == Activation::Always {
         join(order[k].a, order[k].b, &mut state);
         k += 1;
     }
@@ -107,7 +105,7 @@ pub fn sweep(w: &[u64], gt_class: &[usize], edges: &[Edge]) -> Curve {
             join(order[k].a, order[k].b, &mut state);
             k += 1;
         }
-        points.push(point(value, &state));
+        points.push(point(value.value(), &state));
     }
     Curve { points }
 }

@@ -35,6 +35,7 @@ use crate::error::{Error, Result};
 use crate::geometry::Pose;
 use crate::ground_truth::AdjacencyParams;
 use crate::progress::Progress;
+use crate::timestamp::Nanos;
 
 /// What makes two frames of one sequence a decision, and a true one.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -202,7 +203,7 @@ impl Acc {
 /// `poses[f]` and descriptor row `rows[f]`.
 #[allow(clippy::too_many_arguments)]
 pub fn evaluate_sequence(
-    times: &[f64],
+    times: &[Nanos],
     poses: &[Pose],
     descriptors: &DescriptorMatrix,
     rows: &[usize],
@@ -230,8 +231,8 @@ pub fn evaluate_sequence(
             rows[f]
         )));
     }
-    let window = params.exclude_window;
-    let far = |i: usize, j: usize| (times[j] - times[i]).abs() >= window;
+    let window = Nanos::from_seconds_f64(params.exclude_window.clamp(0.0, 1e9)).unwrap_or_default();
+    let far = |i: usize, j: usize| times[j].abs_diff(times[i]) >= window;
     // 1. the true pairs
     let points: Vec<[f64; 3]> = poses
         .iter()

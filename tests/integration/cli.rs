@@ -127,12 +127,13 @@ fn bad_inputs_get_one_clear_line() {
         "at least two are needed",
     );
 
-    // duplicate timestamps
+    // duplicate timestamps: the first row is kept, so this run has one submap left
     let dup = write(d, "dup.txt", "0 0 0 0 0 0 0 1 0\n0 0 0 0 0 0 0 1 1\n");
+    let dup_desc = write_npy_f64(d, "dup.npy", &[vec![1.0]]);
     expect_error(
         d,
-        evaluate_args(&dup, &gt, &spec),
-        "dup.txt:2: duplicate timestamp",
+        evaluate_args(&dup, &gt, &format!("d={}", s(&dup_desc))),
+        "dup.txt: the run has 1 submap with ground truth",
     );
 
     // descriptor rows that do not match the frames

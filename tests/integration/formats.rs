@@ -11,6 +11,7 @@ use submerge::input::frame_times::read_frame_times;
 use submerge::input::ground_truth::{GtFormat, read_ground_truth};
 use submerge::input::npy::npy_bytes;
 use submerge::input::trajectory::read_multimap;
+use submerge::timestamp::Nanos;
 
 use crate::util::write;
 
@@ -27,8 +28,8 @@ fn tum_submap_in_any_order_with_commas_and_comments() {
          2.0 0 0 0 0 0 0.7071068 0.7071068 7\n",
     );
     let t = read_multimap(&p, None).unwrap();
-    let times: Vec<f64> = t.frames.iter().map(|f| f.timestamp).collect();
-    assert_eq!(times, vec![1.0, 2.0, 2.5]);
+    let times: Vec<Nanos> = t.frames.iter().map(|f| f.timestamp).collect();
+    assert_eq!(times, [1000, 2000, 2500].map(Nanos::from_millis));
     let ids: Vec<i64> = t.frames.iter().map(|f| f.submap).collect();
     assert_eq!(ids, vec![-3, 7, 7]);
     assert_eq!(t.frames[2].pose.translation.z, 3.0);
@@ -48,11 +49,18 @@ fn tum_submap_errors_name_the_line() {
     let p = write(
         dir.path(),
         "b.txt",
-        "1 0 0 0 0 0 0 1 0\n1 0 0 0 0 0 0 1 1\n",
+        "1 0 0 0 0 0 0 1 0\n1 0 0 0 0 0 0 1 x\n",
+    );
+    let e = read_multimap(&p, None).unwrap_err().to_string();
+    assert!(e.contains("b.txt:2: column 9 (submap)"), "{e}");
+    let p = write(
+        dir.path(),
+        "t.txt",
+        "1 0 0 0 0 0 0 1 0\n1e400 0 0 0 0 0 0 1 0\n",
     );
     let e = read_multimap(&p, None).unwrap_err().to_string();
     assert!(
-        e.contains("b.txt:2: duplicate timestamp 1") && e.contains("b.txt:1"),
+        e.contains("t.txt:2: column 1 (timestamp): \"1e400\" ns is out of range"),
         "{e}"
     );
     let p = write(dir.path(), "c.txt", "1 0 0 0 0 0 0 1 x\n");
@@ -87,18 +95,26 @@ fn folder_of_orbslam3_euroc_files_in_nanoseconds() {
     let t = read_multimap(&maps, None).unwrap();
     assert_eq!(t.frames.len(), 3);
     assert_eq!(t.frames[0].submap, 12);
-    assert!((t.frames[0].timestamp - 1_403_636_579.763_555_6).abs() < 1e-6);
+    assert_eq!(t.frames[0].timestamp, Nanos(1_403_636_579_763_555_584));
     assert_eq!(t.frames[1].submap, 3);
-    assert!((t.frames[2].timestamp - t.frames[1].timestamp - 0.05).abs() < 1e-6);
-    // seconds forced: the raw values are kept
-    let t = read_multimap(&maps, Some(TimeUnit::Seconds)).unwrap();
-    assert!(t.frames[0].timestamp > 1e18);
+    assert_eq!(
+        t.frames[2].timestamp - t.frames[1].timestamp,
+        Nanos(49_999_872)
+    );
+    // seconds forced on nanoseconds: beyond any plausible clock, refused at the line
+    let e = read_multimap(&maps, Some(TimeUnit::Seconds))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("f_map_3.txt:1: column 1 (timestamp)") && e.contains("out of range"),
+        "{e}"
+    );
     // a relative clock starting at 0 (KITTI) stays in seconds
     let rel = dir.path().join("rel");
     write(&rel, "map0.txt", "0.0 0 0 0 0 0 0 1\n0.1 0 0 0 0 0 0 1\n");
     write(&rel, "map1.txt", "5.0 0 0 0 0 0 0 1\n");
     let t = read_multimap(&rel, None).unwrap();
-    assert_eq!(t.frames.last().unwrap().timestamp, 5.0);
+    assert_eq!(t.frames.last().unwrap().timestamp, Nanos::from_seconds(5));
     // names without a number, and two files with one number
     write(&rel, "notes.txt", "0.2 0 0 0 0 0 0 1\n");
     let e = read_multimap(&rel, None).unwrap_err().to_string();
@@ -127,7 +143,7 @@ fn nclt_ground_truth_with_nan_rows_and_rpy() {
     assert_eq!(fmt, GtFormat::Nclt);
     assert_eq!(gt.len(), 2);
     assert_eq!(gt.skipped_rows, 1);
-    assert!((gt.timestamps[0] - 1_326_030_975.826_043).abs() < 1e-6);
+    assert_eq!(gt.timestamps[0], Nanos(1_326_030_975_826_043_000));
     let expected = nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::z_axis(), 1.25)
         * nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::y_axis(), -0.0060)
         * nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::x_axis(), 0.0210);
@@ -149,7 +165,7 @@ fn newer_college_ground_truth() {
     let (gt, fmt) = read_ground_truth(&p, None, None).unwrap();
     assert_eq!(fmt, GtFormat::NewerCollege);
     assert_eq!(gt.len(), 2);
-    assert!((gt.timestamps[1] - 1_583_836_591.252_385).abs() < 1e-6);
+    assert_eq!(gt.timestamps[1], Nanos(1_583_836_591_252_385_000));
     assert!((gt.poses[1].rotation.angle() - std::f64::consts::FRAC_PI_2).abs() < 1e-6);
     // the same rows without the header are still recognised
     let p = write(
@@ -188,6 +204,23 @@ fn format_detection_and_explicit_formats() {
     let odd = write(dir.path(), "odd.txt", "1 2 3 4 5\n");
     let e = read_ground_truth(&odd, None, None).unwrap_err().to_string();
     assert!(e.contains("--gt-format"), "{e}");
+    // a TUM file given as KITTI: the line and the count
+    let e = read_ground_truth(&tum, Some(GtFormat::Kitti), None)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.ends_with("gt.txt:1: expected 12 numbers (KITTI: a row-major 3x4 pose matrix), found 8"),
+        "{e}"
+    );
+    // a TUM file given as EuRoC: stamps that are plausible seconds are refused
+    let e = read_ground_truth(&tum, Some(GtFormat::Euroc), None)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("gt.txt:1: expected EuRoC timestamps in nanoseconds, found 1.0")
+            && e.contains("--gt-format tum"),
+        "{e}"
+    );
     // KITTI poses need times
     let kitti = write(dir.path(), "k/00.txt", "1 0 0 0 0 1 0 0 0 0 1 0\n");
     let e = read_ground_truth(&kitti, None, None)
@@ -206,7 +239,17 @@ fn format_detection_and_explicit_formats() {
         "2.0 5 0 0 0 0 0 1\n1.0 0 0 0 0 0 0 1\n1.0 1 0 0 0 0 0 1\n",
     );
     let (gt, _) = read_ground_truth(&dup, None, None).unwrap();
-    assert_eq!(gt.timestamps, vec![1.0, 2.0]);
+    assert_eq!(
+        gt.timestamps,
+        vec![Nanos::from_seconds(1), Nanos::from_seconds(2)]
+    );
+    assert_eq!(
+        gt.warnings(&dup),
+        vec![format!(
+            "{}: 1 row repeating an earlier timestamp skipped (the first at line 3)",
+            dup.display()
+        )]
+    );
     assert_eq!(gt.poses[0].translation.x, 0.0);
     assert_eq!(gt.duplicate_rows, vec![3]);
     assert!("bogus".parse::<GtFormat>().is_err());
@@ -239,7 +282,9 @@ fn descriptors_npy_orders_and_types() {
         assert_eq!((d.matrix.rows(), d.matrix.dim()), (3, 2), "{name}");
         assert_eq!(d.matrix.row_f64(2), vec![20.0, 21.0], "{name}");
         assert!(d.timestamps.is_none());
-        let e = rows_for_frames(&d, &[0.0, 1.0]).unwrap_err().to_string();
+        let e = rows_for_frames(&d, &[Nanos(0), Nanos::from_seconds(1)])
+            .unwrap_err()
+            .to_string();
         assert!(
             e.contains("expected one descriptor row per trajectory frame (2 frames), found 3 rows"),
             "{e}"
@@ -291,15 +336,18 @@ fn descriptors_npz_matched_by_timestamp() {
     for r in 0..4 {
         assert_eq!(compressed.matrix.row_f64(r), d.matrix.row_f64(r));
     }
-    let base = 1_400_000_000.0;
-    let frames = [base + 1.0, base + 2.0, base + 3.0];
+    let at = |s: i64| Nanos::from_seconds(1_400_000_000 + s);
+    let frames = [at(1), at(2), at(3)];
     let rows = rows_for_frames(&d, &frames).unwrap();
     assert_eq!(rows, vec![1, 2, 0]);
-    let e = rows_for_frames(&d, &[base + 1.0, base + 4.0])
+    let e = rows_for_frames(&d, &[at(1), at(4)])
         .unwrap_err()
         .to_string();
     assert!(
-        e.contains("found none within 1 ms for 1 of 2 frames"),
+        e.contains("found none within 1 ms for 1 of 2 frames (the first at t = 1400000004 s)")
+            && e.contains(
+                "the file's timestamps span 1400000001 .. 1400000009 s, the frames' 1400000001 .. 1400000004 s"
+            ),
         "{e}"
     );
     // an archive without timestamps: one row per frame, as a .npy file
@@ -310,7 +358,7 @@ fn descriptors_npz_matched_by_timestamp() {
     let u = read_descriptor_file(&q).unwrap();
     assert!(u.timestamps.is_none());
     assert_eq!(u.matrix.row_f64(2), d.matrix.row_f64(2));
-    let four = [base + 1.0, base + 2.0, base + 3.0, base + 4.0];
+    let four = [at(1), at(2), at(3), at(4)];
     assert_eq!(rows_for_frames(&u, &four).unwrap(), vec![0, 1, 2, 3]);
     // an archive without descriptors
     let q = dir.path().join("bad.npz");
@@ -333,13 +381,16 @@ fn frame_time_lists() {
         "1403636579763555584\n1403636579813555456\n",
     );
     let t = read_frame_times(&ns).unwrap();
-    assert!((t[1] - t[0] - 0.05).abs() < 1e-6);
+    assert_eq!(t[1] - t[0], Nanos(49_999_872));
     let kitti = write(dir.path(), "times.txt", "0.000000e+00\n1.037359e-01\n");
-    assert_eq!(read_frame_times(&kitti).unwrap()[1], 0.1037359);
+    assert_eq!(read_frame_times(&kitti).unwrap()[1], Nanos(103_735_900));
     let rgb = write(
         dir.path(),
         "rgb.txt",
         "# color images\n1311868164.363181 rgb/1311868164.363181.png\n",
     );
-    assert_eq!(read_frame_times(&rgb).unwrap(), vec![1311868164.363181]);
+    assert_eq!(
+        read_frame_times(&rgb).unwrap(),
+        vec![Nanos(1_311_868_164_363_181_000)]
+    );
 }

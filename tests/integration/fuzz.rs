@@ -189,7 +189,12 @@ fn bow_seed() -> Vec<u8> {
         Path::new("seed.npz"),
         &vectors,
         5,
-        Some(&[0.0, 0.5, 1.0]),
+        Some(&submerge::timestamp::Timestamps {
+            times: [0, 500, 1000]
+                .map(submerge::timestamp::Nanos::from_millis)
+                .to_vec(),
+            unit: submerge::timestamp::TimeUnit::Seconds,
+        }),
         false,
     )
     .unwrap()

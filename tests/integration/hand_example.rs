@@ -21,6 +21,7 @@ use submerge::evaluate::{EvaluateOptions, NamedDescriptors, evaluate_run};
 use submerge::geometry::Pose;
 use submerge::progress::NoProgress;
 use submerge::rules::Rule;
+use submerge::timestamp::Nanos;
 
 use crate::literal::Case;
 use crate::util::{run_ok, s, write, write_npy_f64};
@@ -41,7 +42,10 @@ const FRAMES: [(f64, f64, f64, f64, f64, i64); 10] = [
 
 fn case() -> Case {
     Case {
-        times: FRAMES.iter().map(|f| f.0).collect(),
+        times: FRAMES
+            .iter()
+            .map(|f| Nanos::from_seconds_f64(f.0).unwrap())
+            .collect(),
         labels: FRAMES.iter().map(|f| f.5).collect(),
         poses: FRAMES
             .iter()
@@ -161,8 +165,8 @@ fn matrices_points_and_auc_by_hand() {
     let s_vpr = &eval.s_vpr[0].1.distances;
     for (a, b, t, v, gt) in pairs {
         let (i, j) = (ix(a), ix(b));
-        assert_eq!(eval.s_time[[i, j]], t, "S_time {a}{b}");
-        assert_eq!(eval.s_time[[j, i]], t, "S_time {b}{a}");
+        assert_eq!(eval.s_time[[i, j]].seconds(), t, "S_time {a}{b}");
+        assert_eq!(eval.s_time[[j, i]].seconds(), t, "S_time {b}{a}");
         assert_eq!(s_vpr[[i, j]], v, "S_vpr {a}{b}");
         assert_eq!(s_vpr[[j, i]], v, "S_vpr {b}{a}");
         assert_eq!(eval.a_gt[[i, j]], gt, "A_gt {a}{b}");

@@ -109,7 +109,7 @@ fn local_feature_files_give_the_library_s_aggregation() {
     let file = read_descriptor_file(&out).unwrap();
     assert_eq!(
         file.timestamps.as_deref(),
-        Some(&[1000.0, 1001.0, 1002.0, 1003.0, 1004.0][..])
+        Some(&[1000, 1001, 1002, 1003, 1004].map(submerge::timestamp::Nanos::from_seconds)[..])
     );
     let b = Basis::read(&basis).unwrap();
     assert_eq!(b, {
@@ -258,7 +258,7 @@ fn one_archive_for_all_images_equals_one_file_per_image() {
     assert_eq!(read_rows(&a), read_rows(&b));
     assert_eq!(
         read_descriptor_file(&b).unwrap().timestamps.unwrap(),
-        vec![5.0, 6.0, 7.0, 8.0, 9.0]
+        [5, 6, 7, 8, 9].map(submerge::timestamp::Nanos::from_seconds)
     );
     // One image's file on its own is one descriptor, the same as in the folder.
     let one = dir.path().join("one.npz");

@@ -20,7 +20,7 @@ use crate::util::{run_err, run_ok, s, stderr, write, write_npy_f64};
 /// A run with known submap transforms: `slam[f] = truth[j]^-1 (gt[f])` for frame `f` of
 /// submap `j`.
 struct Scenario {
-    times: Vec<f64>,
+    times: Vec<submerge::timestamp::Nanos>,
     labels: Vec<i64>,
     gt: Vec<Pose>,
     slam: Vec<Pose>,
@@ -103,7 +103,7 @@ fn scenario(seed: u64, chunk: usize) -> Scenario {
         };
         let inv = t.inverse();
         for (f, &g) in gt.iter().enumerate().take(k + chunk).skip(k) {
-            times.push(f as f64 * 0.5);
+            times.push(submerge::timestamp::Nanos::from_millis(f as i64 * 500));
             labels.push(truth.len() as i64);
             gt_kept.push(g);
             slam.push(inv.apply_pose(&g));
@@ -344,7 +344,7 @@ fn a_planted_false_edge_shows_in_the_ate() {
 }
 
 fn write_scenario(dir: &Path, sc: &Scenario) -> (String, String, String) {
-    let line = |t: f64, p: &Pose| {
+    let line = |t: submerge::timestamp::Nanos, p: &Pose| {
         let q = p.rotation.quaternion();
         let v = p.translation;
         format!(
@@ -514,8 +514,9 @@ fn components_equal_the_reachability_of_evaluate() {
                 continue;
             };
             // Just above the point's threshold the rule's state is that point's (serde_json
-            // parses floats exactly with its float_roundtrip feature).
-            let tau = t.next_up();
+            // parses floats exactly with its float_roundtrip feature; a time threshold is
+            // taken to the nanosecond, so just above is one more nanosecond).
+            let tau = Rule::parse_list(rule).unwrap()[0].just_above(t);
             let out = dir.path().join(format!("j-{rule}-{t}"));
             run_ok(&[
                 "join",

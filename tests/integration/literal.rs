@@ -1,7 +1,10 @@
 //! A slow, literal implementation of the paper's pipeline, written from the definitions
 //! alone: a dense N x N matrix of frame distances, the rule evaluated at every threshold
 //! between candidate values, reachability as a boolean matrix power `A^M`, and the weighted
-//! sums over dense M x M matrices. The fast pipeline must agree with it.
+//! sums over dense M x M matrices. The fast pipeline must agree with it. Time is exact
+//! rational arithmetic: gaps are integer nanoseconds (`i128`), a time threshold is a gap
+//! plus one nanosecond, and `f_time * tau_time` is compared as a fraction read from the
+//! rule's decimal text.
 //! Index loops are kept on purpose: they read like the formulas.
 #![allow(clippy::needless_range_loop)]
 
@@ -10,11 +13,12 @@ use submerge::descriptors::{DescriptorMatrix, Metric};
 use submerge::evaluate::Run;
 use submerge::geometry::Pose;
 use submerge::rules::Rule;
+use submerge::timestamp::Nanos;
 
 /// A run given directly: frames in ascending time.
 #[derive(Debug, Clone)]
 pub struct Case {
-    pub times: Vec<f64>,
+    pub times: Vec<Nanos>,
     pub labels: Vec<i64>,
     pub poses: Vec<Pose>,
     pub descriptors: Vec<Vec<f64>>,
@@ -80,15 +84,30 @@ fn frame_distance(metric: Metric, a: &[f64], b: &[f64]) -> f64 {
     }
 }
 
-fn adjacent(rule: &Rule, s_time: f64, s_vpr: f64, tau: f64) -> bool {
-    match rule {
-        Rule::Time => s_time < tau,
-        Rule::Vpr => s_vpr < tau,
-        Rule::Combined(c) => {
-            s_vpr < tau
-                || s_time < c.tau_time
-                || (s_time < c.f_time * c.tau_time && s_vpr < c.f_vpr * tau)
+/// A decimal's text as an exact fraction `(numerator, denominator)`.
+fn fraction(text: &str) -> (i128, i128) {
+    let (whole, frac) = text.split_once('.').unwrap_or((text, ""));
+    let den = 10i128.pow(frac.len() as u32);
+    (format!("{whole}{frac}").parse::<i128>().unwrap(), den)
+}
+
+/// A threshold: integer nanoseconds for the time rule, a distance for the others.
+#[derive(Debug, Clone, Copy)]
+enum Tau {
+    Gap(i128),
+    Distance(f64),
+}
+
+fn adjacent(rule: &Rule, s_time: i128, s_vpr: f64, tau: Tau) -> bool {
+    match (rule, tau) {
+        (Rule::Time, Tau::Gap(t)) => s_time < t,
+        (Rule::Vpr, Tau::Distance(t)) => s_vpr < t,
+        (Rule::Combined(c), Tau::Distance(t)) => {
+            let tau_time = i128::from(c.tau_time.0);
+            let (num, den) = fraction(&c.f_time.to_string());
+            s_vpr < t || s_time < tau_time || (s_time * den < num * tau_time && s_vpr < c.f_vpr * t)
         }
+        _ => unreachable!("a threshold of the rule's kind"),
     }
 }
 
@@ -112,21 +131,19 @@ fn reachability(a: &[Vec<bool>]) -> Vec<Vec<bool>> {
     r
 }
 
-/// Literal distance matrices: (submap labels in order of first appearance, weights,
-/// S_time, S_vpr, A_gt).
-#[allow(clippy::type_complexity)]
-pub fn literal_matrices(
-    case: &Case,
-    metric: Metric,
-    eps_dist: f64,
-    eps_rot_deg: f64,
-) -> (
-    Vec<i64>,
-    Vec<f64>,
-    Vec<Vec<f64>>,
-    Vec<Vec<f64>>,
-    Vec<Vec<bool>>,
-) {
+/// Literal matrices: submap labels in order of first appearance, weights, `S_time` in
+/// integer nanoseconds, `S_vpr`, `A_gt`.
+#[derive(Debug, Clone)]
+pub struct Matrices {
+    pub labels: Vec<i64>,
+    pub w: Vec<f64>,
+    pub s_time: Vec<Vec<i128>>,
+    pub s_vpr: Vec<Vec<f64>>,
+    pub a_gt: Vec<Vec<bool>>,
+}
+
+/// The literal matrices of a case.
+pub fn literal_matrices(case: &Case, metric: Metric, eps_dist: f64, eps_rot_deg: f64) -> Matrices {
     let mut labels: Vec<i64> = Vec::new();
     for l in &case.labels {
         if !labels.contains(l) {
@@ -167,18 +184,18 @@ pub fn literal_matrices(
             }
         }
     }
-    let mut s_time = vec![vec![0.0; m]; m];
+    let mut s_time = vec![vec![0i128; m]; m];
     for i in 0..m {
         a_gt[i][i] = true;
         s_vpr[i][i] = 0.0;
         for j in 0..m {
-            let ti: Vec<f64> = (0..n)
+            let ti: Vec<i128> = (0..n)
                 .filter(|&f| sub[f] == i)
-                .map(|f| case.times[f])
+                .map(|f| i128::from(case.times[f].0))
                 .collect();
-            let tj: Vec<f64> = (0..n)
+            let tj: Vec<i128> = (0..n)
                 .filter(|&f| sub[f] == j)
-                .map(|f| case.times[f])
+                .map(|f| i128::from(case.times[f].0))
                 .collect();
             let (fi, li) = (ti[0], *ti.last().unwrap());
             let (fj, lj) = (tj[0], *tj.last().unwrap());
@@ -187,11 +204,17 @@ pub fn literal_matrices(
             } else if lj < fi {
                 fi - lj
             } else {
-                0.0
+                0
             };
         }
     }
-    (labels, w, s_time, s_vpr, a_gt)
+    Matrices {
+        labels,
+        w,
+        s_time,
+        s_vpr,
+        a_gt,
+    }
 }
 
 /// The literal curve and AUC of `rule`.
@@ -205,37 +228,57 @@ pub fn literal_curve(
     literal_curve_from(&literal_matrices(case, metric, eps_dist, eps_rot_deg), rule)
 }
 
-/// The literal curve and AUC of `rule` from the matrices of [`literal_matrices`].
-#[allow(clippy::type_complexity)]
-pub fn literal_curve_from(
-    matrices: &(
-        Vec<i64>,
-        Vec<f64>,
-        Vec<Vec<f64>>,
-        Vec<Vec<f64>>,
-        Vec<Vec<bool>>,
-    ),
-    rule: &Rule,
-) -> (Vec<Point>, f64) {
-    let (labels, w, s_time, s_vpr, a_gt) = matrices;
-    let m = labels.len();
-    let r_gt = reachability(a_gt);
-    // every value at which the rule could change
-    let mut candidates: Vec<f64> = Vec::new();
-    for i in 0..m {
-        for j in 0..m {
-            if i != j {
-                candidates.push(s_time[i][j]);
-                candidates.push(s_vpr[i][j]);
-                if let Rule::Combined(c) = rule {
-                    candidates.push(s_vpr[i][j] / c.f_vpr);
-                }
-            }
+/// Every value at which `rule` could change, ascending and distinct, as thresholds: the
+/// state just above each (a gap plus 1 ns, or halfway to the next distance), below all,
+/// and the value reported for each.
+fn candidates(m: &Matrices, rule: &Rule) -> (Tau, Vec<(Tau, f64)>) {
+    let n = m.labels.len();
+    let pairs = || (0..n).flat_map(move |i| (0..n).filter(move |&j| j != i).map(move |j| (i, j)));
+    if let Rule::Time = rule {
+        let mut gaps: Vec<i128> = pairs().map(|(i, j)| m.s_time[i][j]).collect();
+        gaps.sort_unstable();
+        gaps.dedup();
+        let below = Tau::Gap(gaps[0] - 1);
+        let above = gaps
+            .iter()
+            .map(|&g| (Tau::Gap(g + 1), g as f64 / 1e9))
+            .collect();
+        return (below, above);
+    }
+    let mut values: Vec<f64> = Vec::new();
+    for (i, j) in pairs() {
+        values.push(m.s_vpr[i][j]);
+        if let Rule::Combined(c) = rule {
+            values.push(m.s_vpr[i][j] / c.f_vpr);
         }
     }
-    candidates.sort_by(f64::total_cmp);
-    candidates.dedup();
-    let a_at = |tau: f64| -> Vec<Vec<bool>> {
+    values.sort_by(f64::total_cmp);
+    values.dedup();
+    let above = (0..values.len())
+        .map(|k| {
+            let t = match values.get(k + 1) {
+                Some(next) => (values[k] + next) / 2.0,
+                None => values[k] + 1.0,
+            };
+            (Tau::Distance(t), values[k])
+        })
+        .collect();
+    (Tau::Distance(values[0] - 1.0), above)
+}
+
+/// The literal curve and AUC of `rule` from the matrices of [`literal_matrices`].
+pub fn literal_curve_from(matrices: &Matrices, rule: &Rule) -> (Vec<Point>, f64) {
+    let Matrices {
+        labels,
+        w,
+        s_time,
+        s_vpr,
+        a_gt,
+    } = matrices;
+    let m = labels.len();
+    let r_gt = reachability(a_gt);
+    let (below, above) = candidates(matrices, rule);
+    let a_at = |tau: Tau| -> Vec<Vec<bool>> {
         (0..m)
             .map(|i| {
                 (0..m)
@@ -271,15 +314,6 @@ pub fn literal_curve_from(
             },
         )
     };
-    // thresholds strictly between candidates, and beyond both ends
-    let below = candidates[0] - 1.0;
-    let above = |k: usize| {
-        if k + 1 < candidates.len() {
-            (candidates[k] + candidates[k + 1]) / 2.0
-        } else {
-            candidates[k] + 1.0
-        }
-    };
     let mut points = Vec::new();
     let mut prev = a_at(below);
     let (c0, p0) = metrics(&prev);
@@ -290,12 +324,12 @@ pub fn literal_curve_from(
             precision: p0,
         });
     }
-    for k in 0..candidates.len() {
-        let a = a_at(above(k));
+    for &(tau, value) in &above {
+        let a = a_at(tau);
         if a != prev {
             let (c, p) = metrics(&a);
             points.push(Point {
-                threshold: Some(candidates[k]),
+                threshold: Some(value),
                 coverage: c,
                 precision: p,
             });

@@ -206,7 +206,10 @@ mod with_tract {
         );
         assert_eq!(files[0], files[1]);
         let d = read_descriptor_file(&a).unwrap();
-        assert_eq!(d.timestamps.unwrap(), vec![0.0, 1.0, 2.0, 3.0, 4.0]);
+        assert_eq!(
+            d.timestamps.unwrap(),
+            [0, 1, 2, 3, 4].map(submerge::timestamp::Nanos::from_seconds)
+        );
     }
 
     #[test]

@@ -1,6 +1,7 @@
 //! The fast pipeline against the literal implementation on many random small runs, with
-//! exact ties between distances, overlapping submaps, time gaps on the rules' boundaries
-//! and always-on edges of the combined rules.
+//! exact ties between distances, overlapping submaps, time gaps exactly on the rules'
+//! boundaries (in integer nanoseconds, on clocks of any offset) and always-on edges of the
+//! combined rules.
 
 use nalgebra::{UnitQuaternion, Vector3};
 use rand::rngs::StdRng;
@@ -13,6 +14,7 @@ use submerge::ground_truth::{AdjacencyParams, gt_adjacency};
 use submerge::progress::NoProgress;
 use submerge::rules::Rule;
 use submerge::submaps::Submaps;
+use submerge::timestamp::Nanos;
 
 use crate::literal::{Case, literal_curve, literal_matrices};
 
@@ -20,7 +22,11 @@ use crate::literal::{Case, literal_curve, literal_matrices};
 pub fn random_case(seed: u64, max_submaps: usize, max_frames: usize, dim: usize) -> Case {
     let mut rng = StdRng::seed_from_u64(seed);
     let m = rng.gen_range(2..=max_submaps);
-    let gaps = [0.0, 0.3, 0.5, 1.0, 1.5, 2.0, 3.0, 5.0, 19.5, 20.0, 30.0];
+    // Gaps in ms between one submap's last frame and the next one's first; 2 s, 5 s and
+    // 20 s are the boundaries of comb1 and comb2 (0 is 1 ns: distinct timestamps).
+    let gaps = [
+        0, 300, 500, 1000, 1500, 2000, 3000, 5000, 19_500, 20_000, 30_000,
+    ];
     let pool: Vec<Vec<f64>> = (0..5)
         .map(|_| (0..dim).map(|_| rng.gen_range(1..4) as f64).collect())
         .collect();
@@ -34,16 +40,19 @@ pub fn random_case(seed: u64, max_submaps: usize, max_frames: usize, dim: usize)
     }
     let mut times = Vec::new();
     let mut labels = Vec::new();
-    let mut t = rng.gen_range(0.0..100.0);
+    let offsets = [0, 1000, 1_000_000, 1_300_000_000];
+    let mut t = Nanos::from_seconds(offsets[rng.gen_range(0..4)])
+        + Nanos::from_millis(rng.gen_range(0..100_000));
+    let step = Nanos::from_millis(500);
     for &label in &labels_pool {
         let k = rng.gen_range(1..=max_frames);
         for _ in 0..k {
             times.push(t);
             labels.push(label);
-            t += 0.5;
+            t = t + step;
         }
-        t += gaps[rng.gen_range(0..gaps.len())] - 0.5;
-        t += 1e-3; // distinct timestamps even for a zero gap
+        let gap = Nanos::from_millis(gaps[rng.gen_range(0..gaps.len())]);
+        t = t - step + gap.max(Nanos(1));
     }
     let n = times.len();
     // Sometimes interleave: swap the labels of a few frames (overlapping intervals).
@@ -156,7 +165,8 @@ fn blocked_distances_and_kd_tree_equal_dense_across_tiles() {
         let rows: Vec<usize> = (0..case.times.len()).collect();
         for metric in [Metric::Cosine, Metric::Euclidean] {
             let fast = vpr_distances(&matrix, &rows, &submaps, metric, &NoProgress).unwrap();
-            let (labels, _, _, s_vpr, a_gt) = literal_matrices(&case, metric, 10.0, 20.0);
+            let lit = literal_matrices(&case, metric, 10.0, 20.0);
+            let (labels, s_vpr, a_gt) = (lit.labels, lit.s_vpr, lit.a_gt);
             let lit_index = |id: i64| labels.iter().position(|&l| l == id).unwrap();
             let gt = gt_adjacency(&case.poses, &submaps, &AdjacencyParams::default());
             for i in 0..submaps.len() {
@@ -195,7 +205,7 @@ fn single_and_double_precision_screening_give_the_same_bits() {
             c.iter().map(|x| x + rng.gen_range(-1e-5..1e-5)).collect()
         })
         .collect();
-    let times: Vec<f64> = (0..n).map(|k| k as f64).collect();
+    let times: Vec<Nanos> = (0..n).map(|k| Nanos::from_seconds(k as i64)).collect();
     let labels: Vec<i64> = (0..n).map(|k| (k / 37) as i64).collect();
     let submaps = Submaps::new(&times, &labels);
     let matrix = DescriptorMatrix::from_rows_f64(&rows).unwrap();
@@ -280,7 +290,7 @@ fn many_bands_of_tiles_and_mapped_files_equal_brute_force() {
                 .collect()
         })
         .collect();
-    let times: Vec<f64> = (0..n).map(|k| k as f64 * 0.5).collect();
+    let times: Vec<Nanos> = (0..n).map(|k| Nanos::from_millis(k as i64 * 500)).collect();
     let labels: Vec<i64> = (0..n).map(|k| ((k / 50) % 37) as i64).collect();
     let submaps = Submaps::new(&times, &labels);
     let dir = tempfile::tempdir().unwrap();

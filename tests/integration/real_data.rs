@@ -10,6 +10,7 @@ use submerge::ground_truth::{AssociationParams, associate};
 use submerge::input::ground_truth::{GtFormat, read_ground_truth};
 use submerge::progress::NoProgress;
 use submerge::rules::Rule;
+use submerge::timestamp::Nanos;
 
 use crate::literal::{Case, literal_curve_from, literal_matrices};
 use crate::util::{run_ok, s, shared_data, write, write_npy_f64};
@@ -28,8 +29,8 @@ fn kitti_00_poses_and_times() {
         "{}",
         gt.path_length()
     );
-    assert_eq!(gt.timestamps[0], 0.0);
-    assert_eq!(*gt.timestamps.last().unwrap(), 470.5816);
+    assert_eq!(gt.timestamps[0], Nanos(0));
+    assert_eq!(*gt.timestamps.last().unwrap(), Nanos(470_581_600_000));
     let last = gt.poses.last().unwrap().translation;
     assert!((last - Vector3::new(-5.583931, -3.562758, 96.96153)).norm() < 1e-9);
 }
@@ -42,7 +43,7 @@ fn euroc_ground_truth_both_layouts() {
     let (gt, format) = read_ground_truth(&state, None, None).unwrap();
     assert_eq!(format, GtFormat::Euroc);
     assert_eq!(gt.len(), 16702);
-    assert!((gt.timestamps[0] - 1_403_715_524.907_143).abs() < 1e-6);
+    assert_eq!(gt.timestamps[0], Nanos(1_403_715_524_907_143_168));
     assert_eq!(
         gt.poses[0].translation,
         Vector3::new(0.515356, 1.996773, 0.971104)
@@ -54,7 +55,10 @@ fn euroc_ground_truth_both_layouts() {
     assert!((q.w - 0.161996 / norm).abs() < 1e-12 && (q.k - 0.554528 / norm).abs() < 1e-12);
     let last = gt.poses.last().unwrap().translation;
     assert_eq!(last, Vector3::new(0.524978, 1.98719, 0.971496));
-    assert!((gt.timestamps.last().unwrap() - 1_403_715_608.412_143).abs() < 1e-6);
+    assert_eq!(
+        gt.timestamps.last(),
+        Some(&Nanos(1_403_715_608_412_143_104))
+    );
 
     let Some(left) = shared_data("euroc/MH01_left_cam_GT.csv") else {
         return;
@@ -106,11 +110,8 @@ fn tum_ground_truth_and_estimate_association() {
     assert_eq!(est.duplicate_rows.len(), 4);
     // every frame inside the ground truth's span is interpolated; the last 9 lie up to
     // 0.9 s past its end
-    let end = *gt.timestamps.last().unwrap();
-    assert_eq!(
-        est.timestamps.iter().filter(|&&t| t > end + 0.02).count(),
-        9
-    );
+    let end = *gt.timestamps.last().unwrap() + Nanos::from_millis(20);
+    assert_eq!(est.timestamps.iter().filter(|&&t| t > end).count(), 9);
     assert_eq!(poses.iter().filter(|p| p.is_some()).count(), 803 - 9);
 }
 
@@ -206,7 +207,7 @@ fn kitti_00_through_the_command_line_with_per_submap_files() {
         files
             .entry(l)
             .or_default()
-            .push_str(&format!("{:.6} 0 0 0 0 0 0 1\n", case.times[k]));
+            .push_str(&format!("{} 0 0 0 0 0 0 1\n", case.times[k]));
     }
     for (l, text) in &files {
         write(

@@ -598,7 +598,7 @@ mod sequence {
     use submerge::vpr_eval::{Mode, Thresholds};
 
     struct Seq {
-        times: Vec<f64>,
+        times: Vec<submerge::timestamp::Nanos>,
         poses: Vec<Pose>,
         desc: Vec<Vec<f64>>,
     }
@@ -619,7 +619,7 @@ mod sequence {
             } else {
                 pos += Vector3::new(yaw.cos(), yaw.sin(), 0.0) * rng.gen_range(0.0..2.0);
             }
-            times.push(k as f64 * 2.0);
+            times.push(submerge::timestamp::Nanos::from_seconds(k as i64 * 2));
             poses.push(Pose {
                 translation: pos,
                 rotation: UnitQuaternion::from_euler_angles(0.0, 0.0, yaw),
@@ -662,7 +662,7 @@ mod sequence {
         let mut items = Vec::new();
         for i in 0..n {
             for j in i + 1..n {
-                if s.times[j] - s.times[i] < p.exclude_window {
+                if (s.times[j] - s.times[i]).seconds() < p.exclude_window {
                     continue;
                 }
                 let t = p.adjacency.same_place(&s.poses[i], &s.poses[j]);
@@ -824,7 +824,9 @@ mod sequence {
             let mut queries = 0;
             for q in 0..n {
                 let mut cands: Vec<(f64, usize)> = (0..n)
-                    .filter(|&d| d != q && (s.times[d] - s.times[q]).abs() >= params.exclude_window)
+                    .filter(|&d| {
+                        d != q && s.times[d].abs_diff(s.times[q]).seconds() >= params.exclude_window
+                    })
                     .map(|d| (cosine(&s.desc[d], &s.desc[q]), d))
                     .collect();
                 if cands.is_empty() {

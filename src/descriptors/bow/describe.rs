@@ -14,9 +14,10 @@ use super::vocabulary::Vocabulary;
 use crate::descriptors::orb::brief::Descriptor;
 use crate::descriptors::orb::{OrbParams, extract};
 use crate::error::{Error, Result};
-use crate::input::images::{read_grey, timestamp_of};
-use crate::input::npy::{npy_bytes, npy_vector, npz_bytes};
+use crate::input::images::read_grey;
+use crate::input::npy::{npy_bytes, npy_vector, npz_bytes, timestamps_npy};
 use crate::progress::Progress;
+use crate::timestamp::Timestamps;
 
 /// `per_image` of the ORB descriptors of every image, in order, in parallel (a progress
 /// unit per image, under `label`).
@@ -61,11 +62,6 @@ pub fn describe_images(
     })
 }
 
-/// The timestamps of the images from their file names, when every name is a number.
-pub fn timestamps_of(images: &[PathBuf]) -> Option<Vec<f64>> {
-    images.iter().map(|p| timestamp_of(p)).collect()
-}
-
 /// Largest dense matrix written with `dense` (elements), beyond which only sparse is
 /// sensible.
 pub const MAX_DENSE_ELEMENTS: usize = 200_000_000;
@@ -76,7 +72,7 @@ pub fn bow_npz(
     path: &Path,
     vectors: &[BowVector],
     words: usize,
-    timestamps: Option<&[f64]>,
+    timestamps: Option<&Timestamps>,
     dense: bool,
 ) -> Result<Vec<u8>> {
     let n = vectors.len();
@@ -142,10 +138,7 @@ pub fn bow_npz(
         ));
     }
     if let Some(t) = timestamps {
-        members.push((
-            "timestamps",
-            npy_vector("<f8", t, |v: f64| v.to_le_bytes().to_vec()),
-        ));
+        members.push(("timestamps", timestamps_npy(t)));
     }
     npz_bytes(&members).map_err(|e| Error::file(path, format!("cannot write the archive: {e}")))
 }
