@@ -25,14 +25,15 @@ pub enum Error {
         message: String,
     },
     /// The operating system refused to read or write a file.
-    #[error("{}: cannot {action}: {source}", path.display())]
+    #[error("{}: cannot {action}: {cause}", path.display())]
     Io {
         /// The file.
         path: PathBuf,
         /// What was being done: "read", "write", "create the folder", ...
         action: &'static str,
-        /// The underlying error.
-        source: std::io::Error,
+        /// The underlying error (in the message; not a separate `source`, so that error
+        /// chains do not print it twice).
+        cause: std::io::Error,
     },
     /// Inputs that are each valid but do not fit together, or invalid parameters.
     #[error("{0}")]
@@ -61,20 +62,30 @@ impl Error {
     }
 
     /// An I/O failure while doing `action` on `path`.
-    pub fn io(path: &Path, action: &'static str, source: std::io::Error) -> Self {
+    pub fn io(path: &Path, action: &'static str, cause: std::io::Error) -> Self {
         Error::Io {
             path: path.to_path_buf(),
             action,
-            source,
+            cause,
         }
     }
 }
 
-/// `n` and the noun, plural unless `n` is 1: "1 frame", "3 frames".
+/// `n` and the noun, plural unless `n` is 1: "1 frame", "3 frames", "2 losses".
 pub fn plural(n: usize, noun: &str) -> String {
-    if n == 1 {
-        format!("1 {noun}")
-    } else {
-        format!("{n} {noun}s")
+    match (n, noun.ends_with('s')) {
+        (1, _) => format!("1 {noun}"),
+        (_, true) => format!("{n} {noun}es"),
+        _ => format!("{n} {noun}s"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn plurals() {
+        assert_eq!(super::plural(1, "edge"), "1 edge");
+        assert_eq!(super::plural(0, "edge"), "0 edges");
+        assert_eq!(super::plural(2, "tracking loss"), "2 tracking losses");
     }
 }

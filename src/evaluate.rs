@@ -7,7 +7,7 @@ use ndarray::Array2;
 
 use crate::descriptors::{DescriptorMatrix, Metric};
 use crate::distances::{Screening, VprDistances, time_distances, vpr_distances_with};
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, plural};
 use crate::geometry::Pose;
 use crate::ground_truth::{AdjacencyParams, AssociationParams, associate, gt_adjacency};
 use crate::input::TimeUnit;
@@ -215,7 +215,7 @@ pub struct Prepared {
 fn too_few_submaps(submaps: usize) -> String {
     format!(
         "the run has {} with ground truth: at least two are needed to evaluate joining",
-        crate::error::plural(submaps, "submap")
+        plural(submaps, "submap")
     )
 }
 
@@ -244,8 +244,8 @@ pub fn prepare(
     let kept: Vec<usize> = (0..times.len()).filter(|&i| poses[i].is_some()).collect();
     if kept.is_empty() {
         return Err(Error::Invalid(format!(
-            "{gt_label}: the ground truth covers none of the {} frames ({})",
-            times.len(),
+            "{gt_label}: the ground truth covers none of the trajectory's {} ({})",
+            plural(times.len(), "frame"),
             clocks(gt, &times)
         )));
     }

@@ -10,6 +10,7 @@ use submerge::descriptors::hdc::describe::{describe_local_features, describe_orb
 use submerge::descriptors::hdc::{Basis, HdcParams};
 use submerge::descriptors::holistic_file::holistic_file_bytes;
 use submerge::descriptors::orb::OrbParams;
+use submerge::error::plural;
 use submerge::input::images::{list_images, read_image_list, timestamps_of};
 use submerge::input::local_features::LocalFeatureSource;
 use submerge::progress::timed;
@@ -62,8 +63,9 @@ fn train_vocabulary(a: &TrainArgs) -> Result<()> {
     let total: usize = descriptors.iter().map(Vec::len).sum();
     if total == 0 {
         bail!(
-            "the {} images have no ORB features to train on",
-            files.len()
+            "the {} {} no ORB features to train on",
+            plural(files.len(), "image"),
+            if files.len() == 1 { "has" } else { "have" }
         );
     }
     let vocabulary = timed(&bar, "k-means", || {
@@ -71,11 +73,12 @@ fn train_vocabulary(a: &TrainArgs) -> Result<()> {
     });
     write_atomic(&a.out, vocabulary.to_text().as_bytes())?;
     println!(
-        "trained a vocabulary of {} words (k = {}, L = {}) on {total} ORB features of {} images: {}",
-        vocabulary.len(),
+        "trained a vocabulary of {} (k = {}, L = {}) on {} of {}: {}",
+        plural(vocabulary.len(), "word"),
         a.k,
         a.levels,
-        files.len(),
+        plural(total, "ORB feature"),
+        plural(files.len(), "image"),
         a.out.display()
     );
     Ok(())
@@ -107,10 +110,10 @@ fn orb_bow(o: &OrbBowArgs) -> Result<()> {
     write_atomic(&o.out, &bytes)?;
     let empty = vectors.iter().filter(|v| v.is_empty()).count();
     println!(
-        "{} ORB-BOW descriptors over {} words ({} images without features){}: {}",
-        vectors.len(),
-        vocabulary.len(),
-        empty,
+        "{} over {} ({} without features){}: {}",
+        plural(vectors.len(), "ORB-BOW descriptor"),
+        plural(vocabulary.len(), "word"),
+        plural(empty, "image"),
         if timestamps.is_some() {
             ", with timestamps from the file names"
         } else {
@@ -185,8 +188,8 @@ fn hdc(a: &HdcArgs) -> Result<()> {
     write_atomic(&a.out, &bytes)?;
     let empty = rows.iter().filter(|r| r.iter().all(|&x| x == 0.0)).count();
     println!(
-        "{} HDC descriptors of {} dimensions from {what}{}{}: {}",
-        rows.len(),
+        "{} of {} dimensions from {what}{}{}: {}",
+        plural(rows.len(), "HDC descriptor"),
         basis.params.dims,
         if timestamps.is_some() {
             ", with timestamps"
@@ -194,7 +197,11 @@ fn hdc(a: &HdcArgs) -> Result<()> {
             ""
         },
         if empty > 0 {
-            format!(" ({empty} images with fewer than two distinct features are all zeros)")
+            format!(
+                " ({} with fewer than two distinct features {} all zeros)",
+                plural(empty, "image"),
+                if empty == 1 { "is" } else { "are" }
+            )
         } else {
             String::new()
         },
@@ -232,8 +239,8 @@ fn onnx(a: &OnnxArgs) -> Result<()> {
         &holistic_file_bytes(&a.out, &rows, model.dims, timestamps.as_ref())?,
     )?;
     println!(
-        "{} descriptors of {} dimensions from {} ({} x {} input, batches of {}): {}",
-        rows.len(),
+        "{} of {} dimensions from {} ({} x {} input, batches of {}): {}",
+        plural(rows.len(), "descriptor"),
         model.dims,
         a.model.display(),
         model.size.0,

@@ -4,6 +4,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use anyhow::Result;
+use submerge::error::plural;
 use submerge::report::build::build_report;
 use submerge::report::experiments::read_experiments;
 use submerge::simulate::write::write_dataset;
@@ -54,11 +55,11 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
     let truths = write_dataset(&data, &sessions)?;
     for t in &truths {
         eprintln!(
-            "  {}: {} images, {:.1}% tracked, {} submaps",
+            "  {}: {}, {:.1}% tracked, {}",
             t.name,
-            t.images,
+            plural(t.images, "image"),
             100.0 * t.tracked_fraction,
-            t.submaps
+            plural(t.submaps, "submap")
         );
     }
     eprintln!("evaluating time, vpr, comb1 and comb2 with three simulated VPR methods ...");

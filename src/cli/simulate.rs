@@ -1,6 +1,7 @@
 //! `submerge simulate`: write simulated sessions in the formats `evaluate` reads.
 
 use anyhow::{Result, bail};
+use submerge::error::plural;
 use submerge::input::ground_truth::read_ground_truth;
 use submerge::simulate::appearance::{PlaceModel, default_methods};
 use submerge::simulate::path::Path2;
@@ -92,13 +93,13 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
     );
     for t in &truths {
         println!(
-            "  {}: {} images, {} tracked ({:.1}%), {} submaps, {} tracking losses",
+            "  {}: {}, {} tracked ({:.1}%), {}, {}",
             t.name,
-            t.images,
+            plural(t.images, "image"),
             t.tracked_frames,
             100.0 * t.tracked_fraction,
-            t.submaps,
-            t.losses
+            plural(t.submaps, "submap"),
+            plural(t.losses, "tracking loss")
         );
     }
     println!(

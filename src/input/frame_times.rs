@@ -76,7 +76,7 @@ pub fn checked_tracked_fraction(
         .count();
     let warning = (missing > 0).then(|| {
         format!(
-            "{}: {missing} of {} trajectory frames have no image timestamp within 1 ms in this list \
+            "{}: no image timestamp within 1 ms in this list for {missing} of the {} trajectory frames \
              ({ranges}); the tracked fraction counts only the listed images",
             path.display(),
             tracked.len()
@@ -114,7 +114,9 @@ mod tests {
         assert_eq!(f, 2.0 / 3.0);
         let w = w.unwrap();
         assert!(
-            w.contains("1 of 3 trajectory frames have no image timestamp"),
+            w.contains(
+                "no image timestamp within 1 ms in this list for 1 of the 3 trajectory frames"
+            ),
             "{w}"
         );
         let (f, w) = checked_tracked_fraction(p, &ms(&[1000, 1100, 1200, 1300]), &tracked).unwrap();

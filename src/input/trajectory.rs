@@ -131,7 +131,14 @@ pub fn read_multimap(path: &Path, unit: Option<TimeUnit>) -> Result<MultimapTraj
             "expected at least one frame, found no data lines",
         ));
     }
+    let detected = unit.is_none();
     let unit = unit.unwrap_or_else(|| TimeUnit::detect(raw.iter().map(|f| &f.raw_time)));
+    let hint = match (detected, unit) {
+        (true, TimeUnit::Seconds) => {
+            "; no timestamp exceeds 1e10, so they are read as seconds: nanoseconds need --slam-time-unit ns"
+        }
+        _ => "",
+    };
     let mut timed = Vec::with_capacity(raw.len());
     for f in raw {
         let t = f.raw_time.to_nanos(unit).ok_or_else(|| {
@@ -139,7 +146,7 @@ pub fn read_multimap(path: &Path, unit: Option<TimeUnit>) -> Result<MultimapTraj
                 &sources.files[f.origin.file],
                 f.origin.line,
                 format!(
-                    "column 1 (timestamp): {:?} {} is out of range (timestamps are limited to 4e9 s from 0)",
+                    "column 1 (timestamp): {:?} {} is out of range (timestamps are limited to 4e9 s from 0){hint}",
                     sources.line(f.origin).split_whitespace().next().unwrap_or(""),
                     unit.symbol()
                 ),
@@ -177,6 +184,14 @@ pub fn read_multimap(path: &Path, unit: Option<TimeUnit>) -> Result<MultimapTraj
 fn read_tum_submap(path: &Path, text: &str) -> Result<Vec<RawFrame>> {
     let mut out = Vec::new();
     for rec in records(text) {
+        if rec.fields.len() == 8 {
+            return Err(Error::line(
+                path,
+                rec.line,
+                "expected timestamp tx ty tz qx qy qz qw submap (9 fields), found 8, as in a TUM file without \
+                 submap ids: give a folder with one TUM file per submap instead",
+            ));
+        }
         rec.expect_exactly(path, 9, "timestamp tx ty tz qx qy qz qw submap")?;
         let (raw_time, pose) = parse_tum_fields(path, &rec)?;
         let submap = parse_submap_id(path, rec.line, rec.fields[8])?;

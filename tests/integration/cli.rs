@@ -190,7 +190,7 @@ fn bad_inputs_get_one_clear_line() {
     expect_error(
         d,
         evaluate_args(&slam, &far, &spec),
-        "covers none of the 9 frames",
+        "covers none of the trajectory's 9 frames (trajectory 0 .. 8 s, ground truth 1000 .. 1001 s;",
     );
 
     // bad parameters and rules

@@ -42,7 +42,8 @@ fn tum_submap_errors_name_the_line() {
     let e = read_multimap(&p, None).unwrap_err().to_string();
     assert!(
         e.ends_with(
-            "a.txt:2: expected timestamp tx ty tz qx qy qz qw submap (9 fields), found 8 fields"
+            "a.txt:2: expected timestamp tx ty tz qx qy qz qw submap (9 fields), found 8, as in a TUM file \
+             without submap ids: give a folder with one TUM file per submap instead"
         ),
         "{e}"
     );

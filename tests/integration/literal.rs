@@ -345,3 +345,31 @@ pub fn literal_curve_from(matrices: &Matrices, rule: &Rule) -> (Vec<Point>, f64)
     }
     (points, auc)
 }
+
+/// Asserts that a fast curve and AUC equal the literal ones: the same points, thresholds
+/// to rounding (the two sum distances in different orders), coverage, precision and AUC
+/// to 1e-12.
+pub fn assert_equals_literal(
+    fast: &[submerge::sweep::CurvePoint],
+    fast_auc: f64,
+    (points, auc): &(Vec<Point>, f64),
+    label: &str,
+) {
+    assert_eq!(fast.len(), points.len(), "{label}: {fast:?} vs {points:?}");
+    for (f, l) in fast.iter().zip(points) {
+        match l.threshold {
+            None => assert_eq!(f.threshold, f64::NEG_INFINITY, "{label}"),
+            Some(t) => assert!(
+                (f.threshold - t).abs() <= 1e-12 * (1.0 + t.abs()),
+                "{label}: {} vs {t}",
+                f.threshold
+            ),
+        }
+        assert!((f.coverage - l.coverage).abs() < 1e-12, "{label}");
+        assert!((f.precision - l.precision).abs() < 1e-12, "{label}");
+    }
+    assert!(
+        (fast_auc - auc).abs() < 1e-12,
+        "{label}: {fast_auc} vs {auc}"
+    );
+}

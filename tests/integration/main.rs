@@ -14,5 +14,6 @@ mod properties;
 mod random_cases;
 mod real_data;
 mod simulate_report;
+mod timestamps;
 mod util;
 mod vpr_eval;

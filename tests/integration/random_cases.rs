@@ -16,7 +16,7 @@ use submerge::rules::Rule;
 use submerge::submaps::Submaps;
 use submerge::timestamp::Nanos;
 
-use crate::literal::{Case, literal_curve, literal_matrices};
+use crate::literal::{Case, assert_equals_literal, literal_curve, literal_matrices};
 
 /// A random run of `m` submaps with up to `max_frames` frames each.
 pub fn random_case(seed: u64, max_submaps: usize, max_frames: usize, dim: usize) -> Case {
@@ -122,32 +122,9 @@ fn fast_pipeline_equals_literal_on_random_runs() {
         };
         let eval = evaluate_run(&case.run(), &named, &options, &NoProgress).unwrap();
         for (rule, result) in options.rules.iter().zip(&eval.results) {
-            let (points, auc) = literal_curve(&case, rule, metric, 10.0, 20.0);
-            let fast = &result.curve.points;
-            assert_eq!(
-                fast.len(),
-                points.len(),
-                "seed {seed} rule {rule}: {fast:?} vs {points:?}"
-            );
-            for (f, l) in fast.iter().zip(&points) {
-                match l.threshold {
-                    None => assert_eq!(f.threshold, f64::NEG_INFINITY, "seed {seed} {rule}"),
-                    Some(t) => assert!(
-                        (f.threshold - t).abs() <= 1e-12 * (1.0 + t.abs()),
-                        "seed {seed} {rule}: {} vs {t}",
-                        f.threshold
-                    ),
-                }
-                assert!(
-                    (f.coverage - l.coverage).abs() < 1e-12,
-                    "seed {seed} {rule}"
-                );
-                assert!(
-                    (f.precision - l.precision).abs() < 1e-12,
-                    "seed {seed} {rule}"
-                );
-            }
-            assert!((result.auc - auc).abs() < 1e-12, "seed {seed} {rule}");
+            let literal = literal_curve(&case, rule, metric, 10.0, 20.0);
+            let label = format!("seed {seed} rule {rule}");
+            assert_equals_literal(&result.curve.points, result.auc, &literal, &label);
             compared += 1;
         }
     }

@@ -12,7 +12,7 @@ use submerge::progress::NoProgress;
 use submerge::rules::Rule;
 use submerge::timestamp::Nanos;
 
-use crate::literal::{Case, literal_curve_from, literal_matrices};
+use crate::literal::{Case, assert_equals_literal, literal_curve_from, literal_matrices};
 use crate::util::{run_ok, s, shared_data, write, write_npy_f64};
 
 #[test]
@@ -173,24 +173,8 @@ fn kitti_00_fast_equals_literal() {
     assert!(joined_by_gt > 0, "KITTI 00 revisits places across submaps");
     let matrices = literal_matrices(&case, Metric::Cosine, 10.0, 20.0);
     for (rule, r) in options.rules.iter().zip(&eval.results) {
-        let (points, auc) = literal_curve_from(&matrices, rule);
-        assert_eq!(r.curve.points.len(), points.len(), "{rule}");
-        for (f, l) in r.curve.points.iter().zip(&points) {
-            // The two implementations sum in different orders: thresholds agree to rounding.
-            match l.threshold {
-                None => assert_eq!(f.threshold, f64::NEG_INFINITY, "{rule}"),
-                Some(t) => assert!(
-                    (f.threshold - t).abs() <= 1e-12 * (1.0 + t.abs()),
-                    "{rule}: {} vs {t}",
-                    f.threshold
-                ),
-            }
-            assert!(
-                (f.coverage - l.coverage).abs() < 1e-12
-                    && (f.precision - l.precision).abs() < 1e-12
-            );
-        }
-        assert!((r.auc - auc).abs() < 1e-12, "{rule}: {} vs {auc}", r.auc);
+        let literal = literal_curve_from(&matrices, rule);
+        assert_equals_literal(&r.curve.points, r.auc, &literal, &rule.to_string());
     }
 }
 

@@ -57,6 +57,14 @@ pub fn run_ok(args: &[&str]) -> String {
     String::from_utf8(out.stdout).unwrap()
 }
 
+/// Runs submerge with `args`, asserting success; returns stdout and stderr.
+pub fn run_ok_with_stderr(args: &[&str]) -> (String, String) {
+    let out = submerge().args(args).output().unwrap();
+    let err = stderr(&out);
+    assert!(out.status.success(), "submerge {args:?} failed: {err}");
+    (String::from_utf8(out.stdout).unwrap(), err)
+}
+
 /// Runs submerge with `args`, asserting failure; returns the output.
 pub fn run_err(args: &[&str]) -> Output {
     let out = submerge().args(args).output().unwrap();

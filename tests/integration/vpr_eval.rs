@@ -7,7 +7,7 @@ use rand::{Rng, SeedableRng};
 use submerge::vpr_eval::ground_truth::read_vpr_ground_truth;
 use submerge::vpr_eval::{Layout, Mode, Thresholds, evaluate_matrix};
 
-use crate::util::{run_err, run_ok, s, shared_data, stderr, write};
+use crate::util::{run_err, run_ok, s, shared_data, stderr, write, write_npy_f64};
 
 /// What the VPR tutorial's own code gives on Corridor (database x query = the stored matrix
 /// transposed): per method, multi (AUC, R@100P) at 100 thresholds, multi exact, single at
@@ -1036,4 +1036,41 @@ fn two_sequences_database_and_queries() {
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     assert_eq!(v["auc"].as_f64().unwrap(), r.auc);
     assert_eq!(v["recall_at_k"]["5"].as_f64(), r.recall_at_k[1].1);
+}
+
+#[test]
+fn precision_and_recall_at_a_threshold_are_printed_too() {
+    // Queries x references, GT query i -> reference i; at S >= 0.3 three decisions, two
+    // true: precision 2/3, recall 1.
+    let dir = tempfile::tempdir().unwrap();
+    let sim = write_npy_f64(dir.path(), "s.npy", &[vec![0.9, 0.2], vec![0.4, 0.6]]);
+    let gt = write(
+        dir.path(),
+        "gt.csv",
+        "query,matching_references\n0,0\n1,1\n",
+    );
+    let json = dir.path().join("pr.json");
+    let spec = format!("m={}", s(&sim));
+    let printed = run_ok(&[
+        "vpr-eval",
+        "--similarity",
+        &spec,
+        "--gt",
+        s(&gt),
+        "--at",
+        "0.3",
+        "--json",
+        s(&json),
+    ]);
+    let header = printed.lines().next().unwrap();
+    assert!(
+        header.contains("P@0.3") && header.contains("R@0.3"),
+        "{printed}"
+    );
+    let row = printed.lines().nth(1).unwrap();
+    assert!(row.ends_with("    0.6667     1.0000"), "{printed}");
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(doc["at_threshold"]["precision"].as_f64(), Some(2.0 / 3.0));
+    assert_eq!(doc["at_threshold"]["recall"].as_f64(), Some(1.0));
 }

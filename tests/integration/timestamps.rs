@@ -1,0 +1,577 @@
+//! Timestamps are exact (SPEC, Inputs: "Timestamps are exact"): the same run written with
+//! any clock offset, in seconds or as ORB-SLAM3's nanoseconds, gives byte-identical
+//! results, equal to the literal implementation in exact time; a real estimate's repeated
+//! stamps are skipped with one warning; image lists and clocks that do not fit the
+//! trajectory are named with both ranges.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use nalgebra::{UnitQuaternion, Vector3};
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+use submerge::descriptors::Metric;
+use submerge::geometry::Pose;
+use submerge::input::ground_truth::read_ground_truth;
+use submerge::input::trajectory::read_multimap;
+use submerge::rules::Rule;
+use submerge::sweep::CurvePoint;
+use submerge::timestamp::Nanos;
+
+use crate::literal::{Case, assert_equals_literal, literal_curve};
+use crate::util::{
+    expect_one_line_error, run_ok, run_ok_with_stderr, s, shared_data, write, write_npy_f64,
+};
+
+/// Frame `k` of a grid run is at `k / 10` s after the clock's offset.
+const STEP: Nanos = Nanos(100_000_000);
+
+/// The rules compared: the paper's, and one whose `tau_time` (0.3 s) and
+/// `f_time * tau_time` (0.6 s) lie on the 10 Hz grid.
+const RULES: &str = "time,vpr,comb1,comb2,comb:0.3,2,2";
+
+/// A run on a 10 Hz grid: the ground-truth pose of every step, the tracked steps with
+/// their submap id, and a descriptor per tracked step.
+struct GridRun {
+    poses: Vec<Pose>,
+    tracked: Vec<(usize, i64)>,
+    descriptors: Vec<Vec<f64>>,
+}
+
+/// Laps of a 200 x 100 m rectangle at 1 m per step, facing the way of travel.
+fn loop_poses(steps: usize) -> Vec<Pose> {
+    let corners: [(f64, f64); 4] = [(0.0, 0.0), (200.0, 0.0), (200.0, 100.0), (0.0, 100.0)];
+    let mut out = Vec::with_capacity(steps);
+    let (mut side, mut along) = (0, 0.0);
+    while out.len() < steps {
+        let (a, b) = (corners[side], corners[(side + 1) % 4]);
+        let length = (b.0 - a.0).hypot(b.1 - a.1);
+        if along >= length {
+            along -= length;
+            side = (side + 1) % 4;
+            continue;
+        }
+        let f = along / length;
+        let yaw = (b.1 - a.1).atan2(b.0 - a.0);
+        out.push(Pose {
+            translation: Vector3::new(a.0 + f * (b.0 - a.0), a.1 + f * (b.1 - a.1), 0.0),
+            rotation: UnitQuaternion::from_euler_angles(0.0, 0.0, yaw),
+        });
+        along += 1.0;
+    }
+    out
+}
+
+/// `submaps` submaps over the steps of `poses`, cut by losses of 1 to 5 steps (gaps of 0.2
+/// to 0.6 s, around comb2's 0.5 s), 19 steps (2 s: comb1's `tau_time`) or 49 (5 s: comb2's
+/// `f_time * tau_time`); submap ids not in time order.
+fn grid_run(poses: Vec<Pose>, submaps: usize, seed: u64) -> GridRun {
+    let mut rng = StdRng::seed_from_u64(seed);
+    let lost = [1, 2, 3, 4, 4, 5, 19, 49];
+    let per = poses.len() / submaps;
+    let (mut tracked, mut descriptors) = (Vec::new(), Vec::new());
+    let mut k = 0;
+    for j in 0..submaps {
+        let id = ((j * 11) % submaps) as i64 * 3 - 20;
+        let end = if j + 1 == submaps {
+            poses.len()
+        } else {
+            (j + 1) * per
+        };
+        while k < end {
+            let p = &poses[k];
+            let heading = p.rotation * Vector3::x();
+            descriptors.push(vec![
+                p.translation.x / 40.0 + rng.gen_range(-0.05..0.05),
+                p.translation.y / 40.0 + rng.gen_range(-0.05..0.05),
+                heading.x,
+                heading.y,
+                1.0 + rng.gen_range(-0.1..0.1),
+            ]);
+            tracked.push((k, id));
+            k += 1;
+        }
+        k += lost[rng.gen_range(0..lost.len())].min(per / 2);
+    }
+    GridRun {
+        poses,
+        tracked,
+        descriptors,
+    }
+}
+
+impl GridRun {
+    fn case(&self) -> Case {
+        Case {
+            times: self.tracked.iter().map(|&(k, _)| time_of(k, 0)).collect(),
+            labels: self.tracked.iter().map(|&(_, id)| id).collect(),
+            poses: self.tracked.iter().map(|&(k, _)| self.poses[k]).collect(),
+            descriptors: self.descriptors.clone(),
+        }
+    }
+}
+
+fn time_of(k: usize, offset_s: i64) -> Nanos {
+    Nanos::from_seconds(offset_s) + Nanos(k as i64 * STEP.0)
+}
+
+/// How a variant writes its timestamps.
+#[derive(Debug, Clone, Copy)]
+enum Clock {
+    /// A `tum-submap` file and TUM ground truth in seconds (`1300000000.1`).
+    Seconds(i64),
+    /// A folder of per-submap files in nanoseconds, with ORB-SLAM3's six decimals or
+    /// without, and EuRoC ground truth.
+    Nanoseconds(i64, bool),
+}
+
+fn pose_text(p: &Pose) -> String {
+    let (t, q) = (p.translation, p.rotation.quaternion());
+    format!("{} {} {} {} {} {} {}", t.x, t.y, t.z, q.i, q.j, q.k, q.w)
+}
+
+fn seconds_text(k: usize, offset: i64) -> String {
+    format!("{}.{}", offset + k as i64 / 10, k % 10)
+}
+
+/// Writes the run with `clock` into `dir`: (trajectory, ground truth).
+fn write_run(dir: &Path, run: &GridRun, clock: Clock) -> (PathBuf, PathBuf) {
+    match clock {
+        Clock::Seconds(offset) => {
+            let mut slam = String::new();
+            for &(k, id) in &run.tracked {
+                let pose = pose_text(&run.poses[k]);
+                slam.push_str(&format!("{} {pose} {id}\n", seconds_text(k, offset)));
+            }
+            let gt: String = (0..run.poses.len())
+                .map(|k| format!("{} {}\n", seconds_text(k, offset), pose_text(&run.poses[k])))
+                .collect();
+            (write(dir, "slam.txt", &slam), write(dir, "gt.txt", &gt))
+        }
+        Clock::Nanoseconds(offset, decimals) => {
+            let ns = |k: usize| {
+                let t = time_of(k, offset).0;
+                if decimals {
+                    format!("{t}.000000")
+                } else {
+                    t.to_string()
+                }
+            };
+            let mut files: BTreeMap<i64, String> = BTreeMap::new();
+            for &(k, id) in &run.tracked {
+                let line = format!("{} {}\n", ns(k), pose_text(&run.poses[k]));
+                files.entry(id).or_default().push_str(&line);
+            }
+            for (id, text) in &files {
+                write(&dir.join("maps"), &format!("f_map_{id}.txt"), text);
+            }
+            let mut gt = String::from("#timestamp [ns],p_x,p_y,p_z,q_w,q_x,q_y,q_z\n");
+            for (k, p) in run.poses.iter().enumerate() {
+                let (t, q) = (p.translation, p.rotation.quaternion());
+                gt.push_str(&format!(
+                    "{},{},{},{},{},{},{},{}\n",
+                    time_of(k, offset).0,
+                    t.x,
+                    t.y,
+                    t.z,
+                    q.w,
+                    q.i,
+                    q.j,
+                    q.k
+                ));
+            }
+            (dir.join("maps"), write(dir, "gt.csv", &gt))
+        }
+    }
+}
+
+/// `evaluate --json` of the run written with `clock`: the JSON document.
+fn evaluate_with(root: &Path, run: &GridRun, clock: Clock) -> serde_json::Value {
+    let dir = root.join(format!("{clock:?}").replace(['(', ')', ',', ' '], "_"));
+    let (slam, gt) = write_run(&dir, run, clock);
+    let desc = write_npy_f64(&dir, "d.npy", &run.descriptors);
+    let json = dir.join("e.json");
+    run_ok(&[
+        "evaluate",
+        "--slam",
+        s(&slam),
+        "--gt",
+        s(&gt),
+        "--descriptors",
+        &format!("d={}", s(&desc)),
+        "--rules",
+        RULES,
+        "--json",
+        s(&json),
+        "-q",
+    ]);
+    serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap()
+}
+
+/// The points of a JSON curve.
+fn curve_points(result: &serde_json::Value) -> Vec<CurvePoint> {
+    result["curve"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| CurvePoint {
+            threshold: p["threshold"].as_f64().unwrap_or(f64::NEG_INFINITY),
+            coverage: p["coverage"].as_f64().unwrap(),
+            precision: p["precision"].as_f64().unwrap(),
+        })
+        .collect()
+}
+
+/// The run in every way of writing its clock gives byte-identical `results`, equal to the
+/// literal implementation; every distinct gap is one threshold of the time rule.
+fn same_results_whatever_the_clock(run: &GridRun, label: &str) {
+    let root = tempfile::tempdir().unwrap();
+    let clocks = [
+        Clock::Seconds(0),
+        Clock::Seconds(1000),
+        Clock::Seconds(1_000_000),
+        Clock::Seconds(1_300_000_000),
+        Clock::Nanoseconds(0, false),
+        Clock::Nanoseconds(1_300_000_000, false),
+        Clock::Nanoseconds(1_403_715_572, true),
+    ];
+    let docs: Vec<serde_json::Value> = clocks
+        .iter()
+        .map(|&c| evaluate_with(root.path(), run, c))
+        .collect();
+    let first = docs[0]["results"].to_string();
+    for (c, d) in clocks.iter().zip(&docs) {
+        assert_eq!(d["frames"], run.tracked.len(), "{label} {c:?}");
+        assert_eq!(d["results"].to_string(), first, "{label}: {c:?} differs");
+    }
+    let case = run.case();
+    let rules = Rule::parse_list(RULES).unwrap();
+    for (rule, result) in rules.iter().zip(docs[0]["results"].as_array().unwrap()) {
+        let literal = literal_curve(&case, rule, Metric::Cosine, 10.0, 20.0);
+        let points = curve_points(result);
+        let auc = result["auc"].as_f64().unwrap();
+        assert_equals_literal(&points, auc, &literal, &format!("{label} {rule}"));
+        if *rule == Rule::Time {
+            eprintln!(
+                "{label}: time-rule AUC {auc:.4} over {} points",
+                points.len()
+            );
+        }
+    }
+    let mut gaps: Vec<i128> = Vec::new();
+    let m = crate::literal::literal_matrices(&case, Metric::Cosine, 10.0, 20.0);
+    for (i, row) in m.s_time.iter().enumerate() {
+        gaps.extend(
+            row.iter()
+                .enumerate()
+                .filter(|(j, _)| *j != i)
+                .map(|(_, g)| *g),
+        );
+    }
+    gaps.sort_unstable();
+    gaps.dedup();
+    let time_points = docs[0]["results"][0]["curve"].as_array().unwrap().len();
+    assert_eq!(
+        time_points,
+        gaps.len(),
+        "{label}: one time threshold per distinct gap"
+    );
+}
+
+#[test]
+fn equal_gaps_are_equal_whatever_the_clock_offset_and_unit() {
+    let run = grid_run(loop_poses(1500), 25, 3);
+    same_results_whatever_the_clock(&run, "loop");
+}
+
+#[test]
+fn kitti_00_on_a_10_hz_grid_is_exact_whatever_the_clock() {
+    let Some(poses) = shared_data("kitti-00/poses.txt") else {
+        return;
+    };
+    let (gt, _) = read_ground_truth(&poses, None, None).unwrap();
+    let run = grid_run(gt.poses[..2400].to_vec(), 25, 15);
+    same_results_whatever_the_clock(&run, "KITTI 00");
+}
+
+/// V1_02's estimate (807 lines, 4 repeating a timestamp) split into two submap files as
+/// written, and the EuRoC ground truth: `None` without the shared data.
+fn v102_folder(dir: &Path) -> Option<(PathBuf, PathBuf)> {
+    let est = shared_data("euroc/V102_estimate_tum.txt")?;
+    let gt = shared_data("euroc/V102_state_groundtruth.csv")?;
+    let text = std::fs::read_to_string(est).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let (a, b) = lines.split_at(lines.len() / 2);
+    let maps = dir.join("maps");
+    write(&maps, "map_0.txt", &(a.join("\n") + "\n"));
+    write(&maps, "map_1.txt", &(b.join("\n") + "\n"));
+    Some((maps, gt))
+}
+
+#[test]
+fn repeated_stamps_of_a_real_estimate_are_skipped_with_one_warning() {
+    let dir = tempfile::tempdir().unwrap();
+    let Some((maps, gt)) = v102_folder(dir.path()) else {
+        return;
+    };
+    let t = read_multimap(&maps, None).unwrap();
+    assert_eq!(t.frames.len(), 803);
+    let r = t.repeated.as_ref().unwrap();
+    assert_eq!((r.count, r.line), (4, 433 - 403));
+    assert!(
+        r.text
+            .starts_with("1.403715572212143183e+09 1.170060000000000100e+00")
+    );
+    // The first row of the repeated stamp (line 432) is kept, read exactly.
+    let kept = t
+        .frames
+        .iter()
+        .find(|f| f.timestamp == Nanos(1_403_715_572_212_143_183))
+        .unwrap();
+    assert_eq!(kept.pose.translation.x, 1.16564);
+    let warning = "4 rows repeat the timestamp of an earlier row and were skipped";
+    let once = |stderr: &str| {
+        assert_eq!(stderr.matches(warning).count(), 1, "{stderr}");
+        assert!(stderr.contains("map_1.txt:30:"), "{stderr}");
+    };
+    let json = dir.path().join("e.json");
+    let args = ["--slam", s(&maps), "--gt", s(&gt)];
+    let (_, e) = run_ok_with_stderr(
+        &[
+            &["evaluate"][..],
+            &args,
+            &["--rules", "time", "--json", s(&json), "-q"],
+        ]
+        .concat(),
+    );
+    once(&e);
+    let out = dir.path().join("joined");
+    let (_, e) = run_ok_with_stderr(
+        &[
+            &["join"][..],
+            &args,
+            &["--rule", "time", "--threshold", "1", "--out", s(&out), "-q"],
+        ]
+        .concat(),
+    );
+    once(&e);
+    let desc = write_npy_f64(dir.path(), "d.npy", &vec![vec![1.0, 0.5]; 803]);
+    let spec = format!("d={}", s(&desc));
+    let (_, e) =
+        run_ok_with_stderr(&[&["vpr-eval"][..], &args, &["--descriptors", &spec]].concat());
+    once(&e);
+}
+
+#[test]
+fn repeated_stamps_in_a_folder_keep_the_smaller_submap_id() {
+    let dir = tempfile::tempdir().unwrap();
+    let maps = dir.path().join("maps");
+    write(
+        &maps,
+        "f_map_5.txt",
+        "1.0 5 0 0 0 0 0 1\n2.0 5 0 0 0 0 0 1\n",
+    );
+    write(&maps, "f_map_2.txt", "1.000000000 2 0 0 0 0 0 1\n");
+    let t = read_multimap(&maps, None).unwrap();
+    assert_eq!(t.frames.len(), 2);
+    assert_eq!(
+        (t.frames[0].submap, t.frames[0].pose.translation.x),
+        (2, 2.0)
+    );
+    let r = t.repeated.unwrap();
+    assert_eq!((r.count, r.text.as_str()), (1, "1.0 5 0 0 0 0 0 1"));
+    assert!(r.path.ends_with("f_map_5.txt") && r.line == 1);
+    assert!(
+        r.warning()
+            .contains("1 row repeats the timestamp of an earlier row and was skipped")
+    );
+}
+
+/// A small grid run in seconds at 1.3e9 s: (dir, trajectory, ground truth, descriptors).
+fn small_run() -> (tempfile::TempDir, PathBuf, PathBuf, String) {
+    let dir = tempfile::tempdir().unwrap();
+    let run = grid_run(loop_poses(600), 6, 1);
+    let (slam, gt) = write_run(dir.path(), &run, Clock::Seconds(1_300_000_000));
+    let desc = write_npy_f64(dir.path(), "d.npy", &run.descriptors);
+    let spec = format!("d={}", s(&desc));
+    (dir, slam, gt, spec)
+}
+
+#[test]
+fn image_lists_of_another_clock_are_refused_and_partial_ones_warned_about() {
+    let (dir, slam, gt, spec) = small_run();
+    let evaluate = |times: &Path| {
+        let args = [
+            "evaluate",
+            "--slam",
+            s(&slam),
+            "--gt",
+            s(&gt),
+            "--descriptors",
+            &spec,
+            "--frame-times",
+            s(times),
+        ];
+        args.map(str::to_string)
+    };
+    let json = dir.path().join("never.json");
+    // KITTI-style times from 0: another clock.
+    let kitti: String = (0..600)
+        .map(|k| format!("{}\n", seconds_text(k, 0)))
+        .collect();
+    let kitti = write(dir.path(), "kitti_times.txt", &kitti);
+    let args = evaluate(&kitti);
+    let mut with_json: Vec<&str> = args.iter().map(String::as_str).collect();
+    with_json.extend(["--json", s(&json)]);
+    expect_one_line_error(
+        &with_json,
+        "kitti_times.txt: expected the timestamps of the run's images, found none within the \
+         trajectory's time span (images 0 .. 59.9 s, trajectory 1300000000 .. ",
+        &json,
+    );
+    // Milliseconds: read as nanoseconds, 1300 s: refused as well.
+    let ms: String = (0..600)
+        .map(|k| format!("{}\n", 1_300_000_000_000i64 + 100 * k as i64))
+        .collect();
+    let ms = write(dir.path(), "ms.txt", &ms);
+    let mut with_json: Vec<String> = evaluate(&ms).to_vec();
+    with_json.extend(["--json".into(), s(&json).into()]);
+    let with_json: Vec<&str> = with_json.iter().map(String::as_str).collect();
+    expect_one_line_error(&with_json, "images 1300 .. 1300.0000599 s", &json);
+    // Only the first 100 images: a warning with both ranges, and the fraction of those.
+    let part: String = (0..100)
+        .map(|k| format!("{}\n", seconds_text(k, 1_300_000_000)))
+        .collect();
+    let part = write(dir.path(), "part.txt", &part);
+    let args = evaluate(&part);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let (out, e) = run_ok_with_stderr(&args);
+    assert!(
+        e.contains("part.txt: no image timestamp within 1 ms in this list for ")
+            && e.contains("(images 1300000000 .. 1300000009.9 s, trajectory 1300000000 .. "),
+        "{e}"
+    );
+    assert!(out.contains("tracked"), "{out}");
+}
+
+/// A grid run of `steps` steps in two submaps on a relative nanosecond clock, with ground
+/// truth in seconds: (dir, `evaluate` arguments, the JSON path).
+fn relative_ns_run(steps: usize) -> (tempfile::TempDir, Vec<String>, PathBuf) {
+    let dir = tempfile::tempdir().unwrap();
+    let run = grid_run(loop_poses(steps), 2, 2);
+    let (maps, _) = write_run(dir.path(), &run, Clock::Nanoseconds(0, false));
+    let (_, gt) = write_run(&dir.path().join("s"), &run, Clock::Seconds(0));
+    let desc = write_npy_f64(dir.path(), "d.npy", &run.descriptors);
+    let json = dir.path().join("e.json");
+    let args = [
+        "evaluate",
+        "--slam",
+        s(&maps),
+        "--gt",
+        s(&gt),
+        "--descriptors",
+        &format!("d={}", s(&desc)),
+        "--json",
+        s(&json),
+    ];
+    (dir, args.map(str::to_string).to_vec(), json)
+}
+
+#[test]
+fn nanoseconds_below_1e10_read_as_seconds_name_both_clocks() {
+    // A relative nanosecond clock over less than 10 s stays below 1e10 and is read as
+    // seconds. Under 4 s, one frame meets the ground truth: the message names both clocks
+    // and the flag; from 4 s on, the stamps are beyond any clock in seconds.
+    let (_dir, args, json) = relative_ns_run(38);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    expect_one_line_error(
+        &args,
+        "maps: the run has 1 submap with ground truth: at least two",
+        &json,
+    );
+    let e = crate::util::stderr(&crate::util::run_err(&args));
+    assert!(
+        e.contains("(1 of 36 frames have ground truth: trajectory 0 .. 3700000000 s, ground truth 0 .. 3.7 s")
+            && e.contains("--slam-time-unit"),
+        "{e}"
+    );
+    run_ok(&[&args[..], &["--slam-time-unit", "ns", "-q"]].concat());
+    let (_dir, args, json) = relative_ns_run(98);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    expect_one_line_error(
+        &args,
+        "s is out of range (timestamps are limited to 4e9 s from 0); no timestamp exceeds 1e10, \
+         so they are read as seconds: nanoseconds need --slam-time-unit ns",
+        &json,
+    );
+}
+
+#[test]
+fn join_without_ground_truth_says_false_edges_are_unknown_and_writes_exact_stamps() {
+    let (dir, slam, _, spec) = small_run();
+    let out = dir.path().join("joined");
+    let printed = run_ok(&[
+        "join",
+        "--slam",
+        s(&slam),
+        "--descriptors",
+        &spec,
+        "--rule",
+        "comb1",
+        "--threshold",
+        "0.05",
+        "--out",
+        s(&out),
+        "-q",
+    ]);
+    assert!(!printed.contains("false"), "{printed}");
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("join.json")).unwrap()).unwrap();
+    for p in doc["tradeoff"].as_array().unwrap() {
+        assert!(p["false_edges"].is_null(), "{p}");
+    }
+    let csv = std::fs::read_to_string(out.join("tradeoff.csv")).unwrap();
+    assert!(csv.lines().skip(1).all(|l| l.ends_with(',')), "{csv}");
+    let svg = std::fs::read_to_string(out.join("joined_map.svg")).unwrap();
+    assert!(svg.contains("no ground truth to check them"));
+    // Every joined timestamp is written as it was read: the text of an input stamp.
+    let input: std::collections::HashSet<String> = std::fs::read_to_string(&slam)
+        .unwrap()
+        .lines()
+        .map(|l| l.split_whitespace().next().unwrap().to_string())
+        .collect();
+    let joined = std::fs::read_to_string(out.join("joined_0.tum")).unwrap();
+    let stamps: Vec<&str> = joined
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .map(|l| l.split_whitespace().next().unwrap())
+        .collect();
+    assert!(!stamps.is_empty());
+    for t in stamps {
+        assert!(
+            input.contains(t) || input.contains(&format!("{t}.0")),
+            "{t}"
+        );
+    }
+}
+
+#[test]
+fn a_missing_file_is_named_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("e.json");
+    let missing = dir.path().join("missing.txt");
+    let args = [
+        "evaluate",
+        "--slam",
+        s(&missing),
+        "--gt",
+        s(&missing),
+        "--descriptors",
+        "d=x.npy",
+        "--json",
+        s(&json),
+    ];
+    expect_one_line_error(&args, "missing.txt: cannot read: No such file", &json);
+    let e = crate::util::stderr(&crate::util::run_err(&args));
+    assert_eq!(e.matches("No such file").count(), 1, "{e}");
+}
