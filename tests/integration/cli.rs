@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::util::{run_err, run_ok, s, stderr, write, write_npy_f64};
+use crate::util::{evaluate_args, run_err, run_ok, s, stderr, write, write_npy_f64};
 
 /// A small valid run: 3 submaps, 9 frames, TUM ground truth, 2-D descriptors.
 fn small_run(dir: &Path) -> (PathBuf, PathBuf, PathBuf) {
@@ -22,18 +22,6 @@ fn small_run(dir: &Path) -> (PathBuf, PathBuf, PathBuf) {
         write(dir, "gt.txt", &gt),
         write_npy_f64(dir, "d.npy", &desc),
     )
-}
-
-fn evaluate_args<'a>(slam: &'a Path, gt: &'a Path, desc: &'a str) -> Vec<&'a str> {
-    vec![
-        "evaluate",
-        "--slam",
-        s(slam),
-        "--gt",
-        s(gt),
-        "--descriptors",
-        desc,
-    ]
 }
 
 /// Runs a failing evaluate and checks the one-line message and that --json was not written.

@@ -20,7 +20,8 @@ use submerge::timestamp::Nanos;
 
 use crate::literal::{Case, assert_equals_literal, literal_curve};
 use crate::util::{
-    expect_one_line_error, run_ok, run_ok_with_stderr, s, shared_data, write, write_npy_f64,
+    evaluate_args, expect_one_line_error, run_ok, run_ok_with_stderr, s, shared_data, write,
+    write_npy_f64,
 };
 
 /// Frame `k` of a grid run is at `k / 10` s after the clock's offset.
@@ -189,22 +190,11 @@ fn write_run(dir: &Path, run: &GridRun, clock: Clock) -> (PathBuf, PathBuf) {
 fn evaluate_with(root: &Path, run: &GridRun, clock: Clock) -> serde_json::Value {
     let dir = root.join(format!("{clock:?}").replace(['(', ')', ',', ' '], "_"));
     let (slam, gt) = write_run(&dir, run, clock);
-    let desc = write_npy_f64(&dir, "d.npy", &run.descriptors);
+    let desc = format!("d={}", s(&write_npy_f64(&dir, "d.npy", &run.descriptors)));
     let json = dir.join("e.json");
-    run_ok(&[
-        "evaluate",
-        "--slam",
-        s(&slam),
-        "--gt",
-        s(&gt),
-        "--descriptors",
-        &format!("d={}", s(&desc)),
-        "--rules",
-        RULES,
-        "--json",
-        s(&json),
-        "-q",
-    ]);
+    let mut args = evaluate_args(&slam, &gt, &desc);
+    args.extend(["--rules", RULES, "--json", s(&json), "-q"]);
+    run_ok(&args);
     serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap()
 }
 
@@ -400,51 +390,34 @@ fn small_run() -> (tempfile::TempDir, PathBuf, PathBuf, String) {
 #[test]
 fn image_lists_of_another_clock_are_refused_and_partial_ones_warned_about() {
     let (dir, slam, gt, spec) = small_run();
-    let evaluate = |times: &Path| {
-        let args = [
-            "evaluate",
-            "--slam",
-            s(&slam),
-            "--gt",
-            s(&gt),
-            "--descriptors",
-            &spec,
-            "--frame-times",
-            s(times),
-        ];
-        args.map(str::to_string)
-    };
     let json = dir.path().join("never.json");
+    let list = |name: &str, times: Vec<String>| write(dir.path(), name, &times.concat());
+    let refused = |times: &Path, expected: &str| {
+        let mut args = evaluate_args(&slam, &gt, &spec);
+        args.extend(["--frame-times", s(times), "--json", s(&json)]);
+        expect_one_line_error(&args, expected, &json);
+    };
     // KITTI-style times from 0: another clock.
-    let kitti: String = (0..600)
-        .map(|k| format!("{}\n", seconds_text(k, 0)))
-        .collect();
-    let kitti = write(dir.path(), "kitti_times.txt", &kitti);
-    let args = evaluate(&kitti);
-    let mut with_json: Vec<&str> = args.iter().map(String::as_str).collect();
-    with_json.extend(["--json", s(&json)]);
-    expect_one_line_error(
-        &with_json,
+    let kitti = list(
+        "kitti_times.txt",
+        (0..600).map(|k| seconds_text(k, 0) + "\n").collect(),
+    );
+    refused(
+        &kitti,
         "kitti_times.txt: expected the timestamps of the run's images, found none within the \
          trajectory's time span (images 0 .. 59.9 s, trajectory 1300000000 .. ",
-        &json,
     );
     // Milliseconds: read as nanoseconds, 1300 s: refused as well.
-    let ms: String = (0..600)
-        .map(|k| format!("{}\n", 1_300_000_000_000i64 + 100 * k as i64))
-        .collect();
-    let ms = write(dir.path(), "ms.txt", &ms);
-    let mut with_json: Vec<String> = evaluate(&ms).to_vec();
-    with_json.extend(["--json".into(), s(&json).into()]);
-    let with_json: Vec<&str> = with_json.iter().map(String::as_str).collect();
-    expect_one_line_error(&with_json, "images 1300 .. 1300.0000599 s", &json);
+    let ms = (0..600).map(|k| format!("{}\n", 1_300_000_000_000i64 + 100 * k as i64));
+    refused(
+        &list("ms.txt", ms.collect()),
+        "images 1300 .. 1300.0000599 s",
+    );
     // Only the first 100 images: a warning with both ranges, and the fraction of those.
-    let part: String = (0..100)
-        .map(|k| format!("{}\n", seconds_text(k, 1_300_000_000)))
-        .collect();
-    let part = write(dir.path(), "part.txt", &part);
-    let args = evaluate(&part);
-    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let part = (0..100).map(|k| seconds_text(k, 1_300_000_000) + "\n");
+    let part = list("part.txt", part.collect());
+    let mut args = evaluate_args(&slam, &gt, &spec);
+    args.extend(["--frame-times", s(&part)]);
     let (out, e) = run_ok_with_stderr(&args);
     assert!(
         e.contains("part.txt: no image timestamp within 1 ms in this list for ")
@@ -455,26 +428,14 @@ fn image_lists_of_another_clock_are_refused_and_partial_ones_warned_about() {
 }
 
 /// A grid run of `steps` steps in two submaps on a relative nanosecond clock, with ground
-/// truth in seconds: (dir, `evaluate` arguments, the JSON path).
-fn relative_ns_run(steps: usize) -> (tempfile::TempDir, Vec<String>, PathBuf) {
+/// truth in seconds: (dir, trajectory, ground truth, descriptors).
+fn relative_ns_run(steps: usize) -> (tempfile::TempDir, PathBuf, PathBuf, String) {
     let dir = tempfile::tempdir().unwrap();
     let run = grid_run(loop_poses(steps), 2, 2);
     let (maps, _) = write_run(dir.path(), &run, Clock::Nanoseconds(0, false));
     let (_, gt) = write_run(&dir.path().join("s"), &run, Clock::Seconds(0));
     let desc = write_npy_f64(dir.path(), "d.npy", &run.descriptors);
-    let json = dir.path().join("e.json");
-    let args = [
-        "evaluate",
-        "--slam",
-        s(&maps),
-        "--gt",
-        s(&gt),
-        "--descriptors",
-        &format!("d={}", s(&desc)),
-        "--json",
-        s(&json),
-    ];
-    (dir, args.map(str::to_string).to_vec(), json)
+    (dir, maps, gt, format!("d={}", s(&desc)))
 }
 
 #[test]
@@ -482,8 +443,10 @@ fn nanoseconds_below_1e10_read_as_seconds_name_both_clocks() {
     // A relative nanosecond clock over less than 10 s stays below 1e10 and is read as
     // seconds. Under 4 s, one frame meets the ground truth: the message names both clocks
     // and the flag; from 4 s on, the stamps are beyond any clock in seconds.
-    let (_dir, args, json) = relative_ns_run(38);
-    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let (dir, maps, gt, spec) = relative_ns_run(38);
+    let json = dir.path().join("e.json");
+    let mut args = evaluate_args(&maps, &gt, &spec);
+    args.extend(["--json", s(&json)]);
     expect_one_line_error(
         &args,
         "maps: the run has 1 submap with ground truth: at least two",
@@ -491,13 +454,16 @@ fn nanoseconds_below_1e10_read_as_seconds_name_both_clocks() {
     );
     let e = crate::util::stderr(&crate::util::run_err(&args));
     assert!(
-        e.contains("(1 of 36 frames have ground truth: trajectory 0 .. 3700000000 s, ground truth 0 .. 3.7 s")
-            && e.contains("--slam-time-unit"),
+        e.contains(
+            "(1 of 36 frames have ground truth: trajectory 0 .. 3700000000 s, ground truth 0 .. 3.7 s"
+        ) && e.contains("--slam-time-unit"),
         "{e}"
     );
     run_ok(&[&args[..], &["--slam-time-unit", "ns", "-q"]].concat());
-    let (_dir, args, json) = relative_ns_run(98);
-    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let (dir, maps, gt, spec) = relative_ns_run(98);
+    let json = dir.path().join("e.json");
+    let mut args = evaluate_args(&maps, &gt, &spec);
+    args.extend(["--json", s(&json)]);
     expect_one_line_error(
         &args,
         "s is out of range (timestamps are limited to 4e9 s from 0); no timestamp exceeds 1e10, \
