@@ -12,7 +12,7 @@ use crate::geometry::Pose;
 use crate::ground_truth::{AdjacencyParams, AssociationParams, associate, gt_adjacency};
 use crate::input::TimeUnit;
 use crate::input::descriptors::{DescriptorFile, read_descriptor_file, rows_for_frames};
-use crate::input::frame_times::{checked_tracked_fraction, read_frame_times};
+use crate::input::frame_times::checked_tracked_fraction;
 use crate::input::ground_truth::{GroundTruth, GtFormat, read_ground_truth};
 use crate::input::trajectory::{MultimapTrajectory, read_multimap};
 use crate::progress::{Progress, timed};
@@ -396,8 +396,7 @@ pub fn evaluate_files(
     prepared.check_submaps(&files.slam, &gt, &trajectory)?;
     let tracked_fraction = match &files.frame_times {
         Some(p) => {
-            let (fraction, warning) =
-                checked_tracked_fraction(p, &read_frame_times(p)?, &trajectory.timestamps())?;
+            let (fraction, warning) = checked_tracked_fraction(p, &trajectory.timestamps())?;
             warnings.extend(warning);
             Some(fraction)
         }

@@ -42,12 +42,18 @@ impl Nanos {
     /// The exact value of a float of seconds, rounded to the nearest nanosecond (half to
     /// even); `None` when it is not finite or beyond [`Nanos::LIMIT`].
     pub fn from_seconds_f64(x: f64) -> Option<Nanos> {
-        round_f64_scaled(x, NANOS_PER_SECOND as u128).map(Nanos)
+        round_f64_scaled(x, NANOS_PER_SECOND as u128, Nanos::LIMIT).map(Nanos)
+    }
+
+    /// The same for a duration or a threshold, which may be as long as any `i64` of
+    /// nanoseconds (a gap between two timestamps reaches twice [`Nanos::LIMIT`]).
+    pub fn duration_from_seconds_f64(x: f64) -> Option<Nanos> {
+        round_f64_scaled(x, NANOS_PER_SECOND as u128, i64::MAX).map(Nanos)
     }
 
     /// The exact value of a float in `unit`, rounded to the nearest nanosecond.
     pub fn from_f64(x: f64, unit: TimeUnit) -> Option<Nanos> {
-        round_f64_scaled(x, 10u128.pow(unit.nanos_exponent())).map(Nanos)
+        round_f64_scaled(x, 10u128.pow(unit.nanos_exponent()), Nanos::LIMIT).map(Nanos)
     }
 
     /// The nearest `f64` number of seconds (the exact decimal, correctly rounded).
@@ -96,8 +102,8 @@ impl fmt::Display for Nanos {
 }
 
 /// `|x| * scale` exactly (x a float), rounded half to even, with x's sign; `None` when not
-/// finite or beyond [`Nanos::LIMIT`].
-fn round_f64_scaled(x: f64, scale: u128) -> Option<i64> {
+/// finite or beyond `limit`.
+fn round_f64_scaled(x: f64, scale: u128, limit: i64) -> Option<i64> {
     if !x.is_finite() {
         return None;
     }
@@ -112,10 +118,10 @@ fn round_f64_scaled(x: f64, scale: u128) -> Option<i64> {
     };
     let product = u128::from(mantissa) * scale;
     let magnitude = if shift >= 0 {
-        if shift > 60 && product != 0 {
-            return None;
+        if product != 0 && product.leading_zeros() < shift as u32 {
+            return None; // bits would be shifted out
         }
-        product.checked_shl(shift as u32)?
+        product << shift
     } else {
         let k = (-shift) as u32;
         if k >= 127 {
@@ -131,25 +137,15 @@ fn round_f64_scaled(x: f64, scale: u128) -> Option<i64> {
             }
         }
     };
-    signed_within_limit(x < 0.0, magnitude)
+    signed_within_limit(x < 0.0, magnitude, limit)
 }
 
-fn signed_within_limit(negative: bool, magnitude: u128) -> Option<i64> {
-    if magnitude > Nanos::LIMIT as u128 {
+fn signed_within_limit(negative: bool, magnitude: u128, limit: i64) -> Option<i64> {
+    if magnitude > limit as u128 {
         return None;
     }
     let v = magnitude as i64;
     Some(if negative { -v } else { v })
-}
-
-/// Timestamps with the unit their source wrote them in, so that they can be written back
-/// the same way (nanoseconds as integers, seconds as floats).
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Timestamps {
-    /// The timestamps.
-    pub times: Vec<Nanos>,
-    /// The unit they were written in.
-    pub unit: TimeUnit,
 }
 
 /// The unit of the timestamps of a file.
@@ -232,16 +228,6 @@ pub struct Decimal {
 }
 
 impl Decimal {
-    /// The integer `v`.
-    pub const fn integer(v: i64) -> Decimal {
-        Decimal {
-            negative: v < 0,
-            digits: v.unsigned_abs() as u128,
-            exponent: 0,
-            sticky: false,
-        }
-    }
-
     /// Parses `[+-]digits[.digits][(e|E)[+-]digits]` (at least one digit before the
     /// exponent); `None` for anything else, NaN and infinities included.
     pub fn parse(text: &str) -> Option<Decimal> {
@@ -326,17 +312,12 @@ impl Decimal {
             let up = twice > p || (twice == p && (self.sticky || q & 1 == 1));
             q + u128::from(up)
         };
-        signed_within_limit(self.negative, magnitude)
+        signed_within_limit(self.negative, magnitude, Nanos::LIMIT)
     }
 
     /// The value in `unit` as nanoseconds; `None` beyond [`Nanos::LIMIT`].
     pub fn to_nanos(&self, unit: TimeUnit) -> Option<Nanos> {
         self.scaled(unit.nanos_exponent() as i32).map(Nanos)
-    }
-
-    /// Whether the value is an integer.
-    pub fn is_integer(&self) -> bool {
-        self.integer_after(0)
     }
 
     /// Whether `value * 10^shift` is an integer (digits dropped beyond the kept ones count
@@ -352,17 +333,6 @@ impl Decimal {
                     .ok()
                     .and_then(|k| 10u128.checked_pow(k))
                     .is_some_and(|p| self.digits.is_multiple_of(p)))
-    }
-
-    /// The nearest `f64`.
-    pub fn to_f64(&self) -> f64 {
-        let s = format!(
-            "{}{}e{}",
-            if self.negative { "-" } else { "" },
-            self.digits,
-            self.exponent
-        );
-        s.parse().expect("a decimal number")
     }
 }
 
@@ -410,20 +380,10 @@ impl Factor {
         (mantissa < 1_000_000_000_000_000_000).then_some(Factor { mantissa, scale })
     }
 
-    /// The factor of the decimal that a float prints as (its shortest round-trip form).
-    pub fn from_f64(x: f64) -> Option<Factor> {
-        Factor::parse(&format!("{x}"))
-    }
-
     /// Whether `s < self * t`, exactly.
     pub fn below_product(&self, s: Nanos, t: Nanos) -> bool {
         let lhs = i128::from(s.0) * 10i128.pow(self.scale);
         lhs < i128::from(self.mantissa) * i128::from(t.0)
-    }
-
-    /// The nearest `f64`.
-    pub fn to_f64(&self) -> f64 {
-        self.mantissa as f64 / 10f64.powi(self.scale as i32)
     }
 }
 
@@ -539,7 +499,6 @@ mod tests {
         let v = [d("1.4e9"), d("1403715572212143104")];
         assert_eq!(TimeUnit::detect(&v), TimeUnit::Nanoseconds);
         assert_eq!(TimeUnit::detect(&v[..1]), TimeUnit::Seconds);
-        assert!(d("12").is_integer() && d("1.20e1").is_integer() && !d("1.5").is_integer());
     }
 
     #[test]
@@ -559,6 +518,14 @@ mod tests {
         assert_eq!(Nanos::from_seconds_f64(f64::NAN), None);
         assert_eq!(Nanos::from_seconds_f64(1e10), None);
         assert_eq!(Nanos::from_seconds_f64(4e9), Some(Nanos(Nanos::LIMIT)));
+        // Durations and thresholds may reach any i64 (a gap of two timestamps 8e9 s).
+        assert_eq!(
+            Nanos::duration_from_seconds_f64(8e9),
+            Some(Nanos(8_000_000_000 * NANOS_PER_SECOND))
+        );
+        assert_eq!(Nanos::duration_from_seconds_f64(9.3e9), None);
+        assert_eq!(Nanos::from_f64(1e300, TimeUnit::Nanoseconds), None);
+        assert_eq!(Nanos::from_f64(2f64.powi(70), TimeUnit::Nanoseconds), None);
         assert_eq!(Nanos::from_seconds_f64(5e-324), Some(Nanos(0)));
         // A tie: 0.5 ns rounds to 0, 1.5 ns to 2.
         assert_eq!(Nanos::from_f64(0.5, TimeUnit::Nanoseconds), Some(Nanos(0)));
@@ -589,7 +556,6 @@ mod tests {
         let tau = Nanos(300_000_000);
         assert!(f.below_product(Nanos(989_999_999), tau));
         assert!(!f.below_product(Nanos(990_000_000), tau));
-        assert_eq!(Factor::from_f64(10.0), Some(Factor::integer(10)));
         assert_eq!(Factor::parse("1e1"), Some(Factor::integer(10)));
         assert_eq!(Factor::parse("-1"), None);
         assert_eq!(Factor::parse("0.0000000000000000001"), None);

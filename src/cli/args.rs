@@ -109,6 +109,10 @@ pub struct VprEvalArgs {
     /// One sequence against itself: its trajectory (as evaluate reads it) ...
     #[arg(long, value_name = "PATH")]
     pub slam: Option<PathBuf>,
+    /// Time unit of --slam (and --query-slam) (default: ns when any timestamp exceeds 1e10,
+    /// else s).
+    #[arg(long, value_name = "s|ns")]
+    pub slam_time_unit: Option<TimeUnit>,
     /// ... and its descriptors as NAME=PATH (rows in frame order, or .npz with timestamps).
     #[arg(long, value_name = "NAME=PATH", num_args = 1..)]
     pub descriptors: Vec<String>,

@@ -104,7 +104,7 @@ fn orb_bow(o: &OrbBowArgs) -> Result<()> {
         &o.out,
         &vectors,
         vocabulary.len(),
-        timestamps.as_ref(),
+        timestamps.as_deref(),
         o.dense,
     )?;
     write_atomic(&o.out, &bytes)?;
@@ -184,7 +184,7 @@ fn hdc(a: &HdcArgs) -> Result<()> {
     if let Some(p) = &a.save_basis {
         write_atomic(p, &basis.npz_bytes()?)?;
     }
-    let bytes = holistic_file_bytes(&a.out, &rows, basis.params.dims, timestamps.as_ref())?;
+    let bytes = holistic_file_bytes(&a.out, &rows, basis.params.dims, timestamps.as_deref())?;
     write_atomic(&a.out, &bytes)?;
     let empty = rows.iter().filter(|r| r.iter().all(|&x| x == 0.0)).count();
     println!(
@@ -236,7 +236,7 @@ fn onnx(a: &OnnxArgs) -> Result<()> {
     let timestamps = timestamps_of(&files);
     write_atomic(
         &a.out,
-        &holistic_file_bytes(&a.out, &rows, model.dims, timestamps.as_ref())?,
+        &holistic_file_bytes(&a.out, &rows, model.dims, timestamps.as_deref())?,
     )?;
     println!(
         "{} of {} dimensions from {} ({} x {} input, batches of {}): {}",

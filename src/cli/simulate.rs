@@ -37,12 +37,15 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         }
         Some(path) => {
             let (gt, _) = read_ground_truth(path, a.gt_format, a.gt_times.as_deref())?;
-            // frames at most at --fps
+            // frames at most at --fps (to within a nanosecond)
+            let min_step =
+                submerge::timestamp::Nanos::duration_from_seconds_f64(1.0 / a.fps - 1e-9)
+                    .unwrap_or(submerge::timestamp::Nanos(i64::MAX));
             let mut keep = Vec::new();
             for (i, &t) in gt.timestamps.iter().enumerate() {
                 if keep
                     .last()
-                    .is_none_or(|&k: &usize| (t - gt.timestamps[k]).seconds() >= 1.0 / a.fps - 1e-9)
+                    .is_none_or(|&k: &usize| t - gt.timestamps[k] >= min_step)
                 {
                     keep.push(i);
                 }

@@ -157,7 +157,7 @@ fn thin(curve: &[PrPoint]) -> Vec<(f64, f64)> {
 
 /// A trajectory's frames with ground truth, and its descriptor files matched to them.
 fn load_sequence(
-    slam: &std::path::Path,
+    (slam, unit): (&std::path::Path, Option<submerge::input::TimeUnit>),
     gt_path: &std::path::Path,
     format: Option<submerge::input::ground_truth::GtFormat>,
     times: Option<&std::path::Path>,
@@ -166,7 +166,7 @@ fn load_sequence(
     submerge::evaluate::Prepared,
     Vec<submerge::input::descriptors::DescriptorFile>,
 )> {
-    let trajectory = read_multimap(slam, None)?;
+    let trajectory = read_multimap(slam, unit)?;
     if let Some(r) = &trajectory.repeated {
         eprintln!("warning: {}", r.warning());
     }
@@ -204,8 +204,13 @@ fn sequence(a: &VprEvalArgs, slam: &std::path::Path) -> Result<Vec<(String, VprR
         .map(|s| parse_named(s))
         .collect::<Result<_>>()?;
     let db_paths: Vec<PathBuf> = named.iter().map(|(_, p)| p.clone()).collect();
-    let (prepared, files) =
-        load_sequence(slam, &a.gt, a.gt_format, a.gt_times.as_deref(), &db_paths)?;
+    let (prepared, files) = load_sequence(
+        (slam, a.slam_time_unit),
+        &a.gt,
+        a.gt_format,
+        a.gt_times.as_deref(),
+        &db_paths,
+    )?;
     let adjacency = AdjacencyParams {
         eps_dist: a.eps_dist,
         eps_rot_deg: a.eps_rot,
@@ -222,7 +227,13 @@ fn sequence(a: &VprEvalArgs, slam: &std::path::Path) -> Result<Vec<(String, VprR
                 a.query_descriptors.len()
             );
         }
-        let (qprep, qfiles) = load_sequence(qslam, qgt, None, None, &a.query_descriptors)?;
+        let (qprep, qfiles) = load_sequence(
+            (qslam, a.slam_time_unit),
+            qgt,
+            None,
+            None,
+            &a.query_descriptors,
+        )?;
         let mut out = Vec::new();
         for (k, (name, _)) in named.iter().enumerate() {
             let (s, gt) = two_sequences(

@@ -5,7 +5,7 @@ use std::path::Path;
 
 use crate::error::{Error, Result};
 use crate::input::npy::{npy_bytes, npz_bytes, timestamps_npy};
-use crate::timestamp::Timestamps;
+use crate::timestamp::Nanos;
 
 /// The bytes of a holistic descriptor file: for an `.npy` path the float32 matrix, for an
 /// `.npz` path `descriptors` plus `timestamps` when given (see [`timestamps_npy`]).
@@ -13,7 +13,7 @@ pub fn holistic_file_bytes(
     path: &Path,
     rows: &[Vec<f32>],
     dims: usize,
-    timestamps: Option<&Timestamps>,
+    timestamps: Option<&[Nanos]>,
 ) -> Result<Vec<u8>> {
     let data: Vec<u8> = rows
         .iter()

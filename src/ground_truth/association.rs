@@ -32,7 +32,7 @@ impl AssociationParams {
     /// `(max_gap, max_diff)` in nanoseconds (negative or NaN tolerances match nothing).
     fn tolerances(&self) -> (Nanos, Nanos) {
         let ns = |s: f64| match s >= 0.0 {
-            true => Nanos::from_seconds_f64(s.min(1e9)).expect("finite and in range"),
+            true => Nanos::duration_from_seconds_f64(s).unwrap_or(Nanos(i64::MAX)),
             false => Nanos(-1),
         };
         (ns(self.max_gap), ns(self.max_diff))

@@ -108,7 +108,7 @@ fn read_npz(
                 let mut entry = archive
                     .by_name(&t)
                     .map_err(|e| Error::file(path, format!("cannot open {t}: {e}")))?;
-                Some(read_timestamps(&mut entry, &member_label(&t))?.0)
+                Some(read_timestamps(&mut entry, &member_label(&t))?)
             }
             None => None,
         };
@@ -152,7 +152,7 @@ fn read_npz(
                 let mut entry = archive
                     .by_name(&t)
                     .map_err(|e| Error::file(path, format!("cannot open {t}: {e}")))?;
-                Some(read_timestamps(&mut entry, &member_label(&t))?.0)
+                Some(read_timestamps(&mut entry, &member_label(&t))?)
             }
             None => None,
         };
@@ -197,7 +197,7 @@ fn read_npz(
         let mut entry = archive
             .by_name(&time_name)
             .map_err(|e| Error::file(path, format!("cannot open {time_name}: {e}")))?;
-        read_timestamps(&mut entry, &member_label(&time_name))?.0
+        read_timestamps(&mut entry, &member_label(&time_name))?
     };
     let times = checked_timestamps(path, raw_times, matrix.rows())?;
     Ok((matrix, Some(times)))
@@ -372,10 +372,7 @@ mod bow_tests {
         let dir = tempfile::tempdir().unwrap();
         let vectors = vec![vec![(1, 0.5), (4, 0.5)], vec![], vec![(0, 1.0)]];
         let p = dir.path().join("ok.npz");
-        let stamps = crate::timestamp::Timestamps {
-            times: [1, 2, 3].map(Nanos::from_seconds).to_vec(),
-            unit: crate::timestamp::TimeUnit::Seconds,
-        };
+        let stamps = [1, 2, 3].map(Nanos::from_seconds);
         std::fs::write(&p, bow_npz(&p, &vectors, 6, Some(&stamps), false).unwrap()).unwrap();
         let f = read_descriptor_file(&p).unwrap();
         assert_eq!(f.matrix.bow().unwrap(), vectors.as_slice());

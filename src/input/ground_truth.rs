@@ -16,7 +16,7 @@ use std::str::FromStr;
 
 use super::text::{Record, header_text, read_text, records};
 use super::trajectory::parse_tum_fields;
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, plural};
 use crate::geometry::Pose;
 use crate::timestamp::{Decimal, NANOSECOND_THRESHOLD_POW10, Nanos, TimeUnit};
 
@@ -226,12 +226,18 @@ pub fn detect_format(path: &Path, text: &str) -> Result<GtFormat> {
         n if n >= 17 && nanoseconds() => Some(GtFormat::Euroc),
         _ => None,
     };
+    let hint = if n == 1 {
+        " (a list of times? KITTI poses go to --gt, their times to --gt-times)"
+    } else {
+        ""
+    };
     detected.ok_or_else(|| {
         Error::line(
             path,
             first.line,
             format!(
-                "cannot tell the ground-truth format from a line of {n} fields: give --gt-format tum|euroc|kitti|nclt|newer-college"
+                "cannot tell the ground-truth format from a line of {}{hint}: give --gt-format tum|euroc|kitti|nclt|newer-college",
+                plural(n, "field")
             ),
         )
     })
@@ -248,6 +254,21 @@ fn bad_quaternion(path: &Path, rec: &Record<'_>) -> Error {
 fn parse_tum(path: &Path, text: &str) -> Result<GroundTruth> {
     let mut samples = Vec::new();
     for rec in records(text) {
+        let other = match rec.fields.len() {
+            12 => "KITTI poses have: give --gt-format kitti",
+            n if n >= 17 => "EuRoC's data.csv has: give --gt-format euroc",
+            _ => "",
+        };
+        if !other.is_empty() {
+            return Err(Error::line(
+                path,
+                rec.line,
+                format!(
+                    "expected TUM: timestamp tx ty tz qx qy qz qw (8 fields), found {}, as {other}",
+                    rec.fields.len()
+                ),
+            ));
+        }
         rec.expect_exactly(path, 8, "TUM: timestamp tx ty tz qx qy qz qw")?;
         let (t, pose) = parse_tum_fields(path, &rec)?;
         samples.push((rec.nanos(path, 0, &t, TimeUnit::Seconds)?, pose, rec.line));
@@ -278,8 +299,8 @@ fn parse_euroc(path: &Path, text: &str) -> Result<GroundTruth> {
             path,
             first.line,
             format!(
-                "expected EuRoC timestamps in nanoseconds, found {} and none above 1e10, as seconds are: \
-                 a TUM file (timestamp tx ty tz qx qy qz qw) needs --gt-format tum",
+                "expected EuRoC timestamps in nanoseconds (above 1e10), found all below 1e10 (the first {}), \
+                 as TUM's seconds are: a TUM file (timestamp tx ty tz qx qy qz qw) needs --gt-format tum",
                 first.fields[0]
             ),
         ));
@@ -317,6 +338,16 @@ fn parse_kitti(path: &Path, text: &str, times_path: Option<&Path>) -> Result<Gro
     let times: Vec<Nanos> = records(&times_text)
         .iter()
         .map(|r| {
+            if r.fields.len() != 1 {
+                return Err(Error::line(
+                    &times_path,
+                    r.line,
+                    format!(
+                        "expected one time in seconds per line (KITTI's times.txt), found {}",
+                        plural(r.fields.len(), "field")
+                    ),
+                ));
+            }
             let t = r.decimal(&times_path, 0, "time [s]")?;
             r.nanos(&times_path, 0, &t, TimeUnit::Seconds)
         })

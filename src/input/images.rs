@@ -9,7 +9,7 @@ use image::DynamicImage;
 
 use super::text::read_text;
 use crate::error::{Error, Result};
-use crate::timestamp::{Decimal, TimeUnit, Timestamps};
+use crate::timestamp::{Decimal, Nanos, TimeUnit};
 
 /// An 8-bit grey image, row-major.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -111,17 +111,13 @@ pub fn read_image_list(list: &Path) -> Result<Vec<PathBuf>> {
 /// The timestamps of the files from their names, when every stem is a number, read
 /// exactly: nanoseconds when any exceeds 1e10 (EuRoC's `1403636579763555584.png`), else
 /// seconds; `None` otherwise.
-pub fn timestamps_of(files: &[PathBuf]) -> Option<Timestamps> {
+pub fn timestamps_of(files: &[PathBuf]) -> Option<Vec<Nanos>> {
     let numbers: Vec<Decimal> = files
         .iter()
         .map(|p| Decimal::parse(p.file_stem()?.to_str()?))
         .collect::<Option<_>>()?;
     let unit = TimeUnit::detect(&numbers);
-    let times = numbers
-        .iter()
-        .map(|d| d.to_nanos(unit))
-        .collect::<Option<_>>()?;
-    Some(Timestamps { times, unit })
+    numbers.iter().map(|d| d.to_nanos(unit)).collect()
 }
 
 /// Decodes an image file to 8-bit grey: colour as OpenCV's `RGB2GRAY` (BT.601 weights in
@@ -216,21 +212,13 @@ mod tests {
 
     #[test]
     fn numeric_file_names_are_timestamps() {
-        use crate::timestamp::Nanos;
         let of =
             |names: &[&str]| timestamps_of(&names.iter().map(PathBuf::from).collect::<Vec<_>>());
-        let euroc = of(&["a/1403636579763555584.png", "a/1403636579813555456.png"]).unwrap();
-        assert_eq!(euroc.unit, TimeUnit::Nanoseconds);
-        assert_eq!(euroc.times[0], Nanos(1_403_636_579_763_555_584));
+        let euroc = of(&["a/1403636579763555584.png", "a/5.png"]).unwrap();
+        assert_eq!(euroc, vec![Nanos(1_403_636_579_763_555_584), Nanos(5)]);
         let tum = of(&["1305031102.175304.png"]).unwrap();
-        assert_eq!(
-            (tum.times[0], tum.unit),
-            (Nanos(1_305_031_102_175_304_000), TimeUnit::Seconds)
-        );
-        assert_eq!(
-            of(&["000012.png"]).unwrap().times,
-            vec![Nanos::from_seconds(12)]
-        );
+        assert_eq!(tum, vec![Nanos(1_305_031_102_175_304_000)]);
+        assert_eq!(of(&["000012.png"]), Some(vec![Nanos::from_seconds(12)]));
         assert_eq!(of(&["000012.png", "frame_12.png"]), None);
     }
 }

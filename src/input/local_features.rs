@@ -18,7 +18,7 @@ use super::images::timestamps_of;
 use super::npy::{read_array_f64, read_timestamps};
 use crate::descriptors::hdc::ImageFeatures;
 use crate::error::{Error, Result};
-use crate::timestamp::Timestamps;
+use crate::timestamp::Nanos;
 
 /// Where the local features come from.
 #[derive(Debug)]
@@ -32,7 +32,7 @@ pub enum LocalFeatureSource {
         /// Every image's features.
         images: Vec<ImageFeatures>,
         /// One timestamp per image, when the archive has them.
-        timestamps: Option<Timestamps>,
+        timestamps: Option<Vec<Nanos>>,
     },
 }
 
@@ -178,9 +178,10 @@ fn read_archive(path: &Path, mut archive: Archive) -> Result<LocalFeatureSource>
         let mut entry = archive
             .by_name("timestamps.npy")
             .map_err(|e| Error::file(path, format!("cannot open timestamps: {e}")))?;
-        let (times, unit) =
-            read_timestamps(&mut entry, &format!("{}[timestamps]", path.display()))?;
-        Some(Timestamps { times, unit })
+        Some(read_timestamps(
+            &mut entry,
+            &format!("{}[timestamps]", path.display()),
+        )?)
     } else {
         None
     };
@@ -212,12 +213,12 @@ fn read_archive(path: &Path, mut archive: Archive) -> Result<LocalFeatureSource>
         }
     };
     if let Some(t) = &timestamps
-        && t.times.len() != n
+        && t.len() != n
     {
         return Err(Error::Invalid(format!(
             "{}[timestamps]: expected one timestamp per image ({n}), found {}",
             path.display(),
-            t.times.len()
+            t.len()
         )));
     }
     let mut images = Vec::with_capacity(n);
@@ -318,7 +319,7 @@ impl LocalFeatureSource {
     }
 
     /// One timestamp per image: the archive's, or the file names' when all are numbers.
-    pub fn timestamps(&self) -> Option<Timestamps> {
+    pub fn timestamps(&self) -> Option<Vec<Nanos>> {
         match self {
             LocalFeatureSource::Files(f) => timestamps_of(f),
             LocalFeatureSource::Archive { timestamps, .. } => timestamps.clone(),

@@ -12,7 +12,7 @@ use ndarray_npy::npy::header::Header;
 
 use crate::descriptors::{DescriptorMatrix, Elements, Storage};
 use crate::error::{Error, Result};
-use crate::timestamp::{NANOSECOND_THRESHOLD_POW10, Nanos, TimeUnit, Timestamps};
+use crate::timestamp::{NANOSECOND_THRESHOLD_POW10, Nanos, TimeUnit};
 
 /// The element type of an array, from its NumPy type string (`'<f4'`, `'|u1'`, ...).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -324,8 +324,7 @@ fn read_array_after_header<R: Read>(
 /// Reads a 1-D array of timestamps (any integer or float type; seconds, or nanoseconds when
 /// any value exceeds 1e10) exactly: integers as integers, floats by their exact value,
 /// each rounded to the nearest nanosecond.
-/// Also gives the unit detected.
-pub fn read_timestamps<R: Read>(reader: &mut R, name: &str) -> Result<(Vec<Nanos>, TimeUnit)> {
+pub fn read_timestamps<R: Read>(reader: &mut R, name: &str) -> Result<Vec<Nanos>> {
     let header = read_header(reader, name)?;
     let (n, dtype) = match (header.shape.as_slice(), header.dtype) {
         ([n] | [n, 1] | [1, n], Some(d)) => (*n, d),
@@ -351,8 +350,7 @@ pub fn read_timestamps<R: Read>(reader: &mut R, name: &str) -> Result<(Vec<Nanos
             let mut header = header;
             header.shape = vec![n];
             let floats = read_array_after_header(r, name, &header)?.1;
-            let unit = TimeUnit::detect_f64(&floats);
-            return Ok((floats_to_nanos(name, &floats, unit)?, unit));
+            return floats_to_nanos(name, &floats, TimeUnit::detect_f64(&floats));
         }
         _ => {
             return Err(Error::Invalid(format!(
@@ -378,7 +376,7 @@ pub fn read_timestamps<R: Read>(reader: &mut R, name: &str) -> Result<(Vec<Nanos
                 .ok_or_else(|| out_of_range(name, i, &v.to_string(), unit))
         })
         .collect::<Result<_>>()?;
-    Ok((times, unit))
+    Ok(times)
 }
 
 /// Float timestamps in `unit` as nanoseconds, checked finite and in range.
@@ -405,16 +403,16 @@ fn out_of_range(name: &str, i: usize, value: &str, unit: TimeUnit) -> Error {
     ))
 }
 
-/// The `.npy` bytes of timestamps in the unit they came in: nanoseconds as int64 (exact),
-/// seconds as float64.
-pub fn timestamps_npy(stamps: &Timestamps) -> Vec<u8> {
-    match stamps.unit {
-        TimeUnit::Nanoseconds => {
-            npy_vector("<i8", &stamps.times, |t: Nanos| t.0.to_le_bytes().to_vec())
-        }
-        _ => npy_vector("<f8", &stamps.times, |t: Nanos| {
-            t.seconds().to_le_bytes().to_vec()
-        }),
+/// The `.npy` bytes of timestamps that [`read_timestamps`] reads back exactly: int64
+/// nanoseconds when any exceeds 1e10 ns (10 s), so that they read back as nanoseconds;
+/// float64 seconds for a clock that stays within 10 s of 0, where a float is exact to far
+/// below a nanosecond.
+pub fn timestamps_npy(times: &[Nanos]) -> Vec<u8> {
+    let threshold = 10i64.pow(NANOSECOND_THRESHOLD_POW10);
+    if times.iter().any(|t| t.0.abs() > threshold) {
+        npy_vector("<i8", times, |t: Nanos| t.0.to_le_bytes().to_vec())
+    } else {
+        npy_vector("<f8", times, |t: Nanos| t.seconds().to_le_bytes().to_vec())
     }
 }
 
@@ -528,6 +526,30 @@ mod tests {
         assert!(e.to_string().contains("found dtype <i4"), "{e}");
         let e = read_matrix(&mut b"hello world".as_slice(), "x.npy").unwrap_err();
         assert!(e.to_string().contains("expected a NumPy .npy array"), "{e}");
+    }
+
+    #[test]
+    fn timestamps_round_trip_exactly() {
+        let cases = [
+            // TUM-style seconds at 1.3e9 s: int64 nanoseconds.
+            vec![
+                Nanos(1_305_031_102_175_304_000),
+                Nanos(1_305_031_102_175_303_999),
+            ],
+            // A relative clock within 10 s: float64 seconds, still exact.
+            vec![
+                Nanos(0),
+                Nanos(1_500_000_001),
+                Nanos(9_999_999_999),
+                Nanos(-3),
+            ],
+        ];
+        for (k, times) in cases.iter().enumerate() {
+            let bytes = timestamps_npy(times);
+            let header = read_header(&mut &bytes[..], "t").unwrap();
+            assert_eq!(header.descr, if k == 0 { "<i8" } else { "<f8" });
+            assert_eq!(&read_timestamps(&mut &bytes[..], "t").unwrap(), times);
+        }
     }
 
     #[test]

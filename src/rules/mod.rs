@@ -145,7 +145,9 @@ impl Rule {
     }
 
     /// The activation threshold of an edge with distances `s_time`, `s_vpr`.
+    /// (`-0.0` counts as `0.0`.)
     pub fn activation(&self, s_time: Nanos, s_vpr: f64) -> Activation {
+        let s_vpr = s_vpr + 0.0;
         match self {
             Rule::Time => Activation::Gap(s_time),
             Rule::Vpr => Activation::Distance(s_vpr),
@@ -153,7 +155,7 @@ impl Rule {
                 if c.within_tau_time(s_time) {
                     Activation::Always
                 } else if c.within_relaxed(s_time) {
-                    Activation::Distance(s_vpr.min(s_vpr / c.f_vpr))
+                    Activation::Distance(s_vpr.min(s_vpr / c.f_vpr) + 0.0)
                 } else {
                     Activation::Distance(s_vpr)
                 }
@@ -163,9 +165,9 @@ impl Rule {
 
     /// The threshold `tau` in the rule's terms: an edge is present at `tau` exactly when
     /// its activation is below this. A time rule's `tau` (seconds) is taken to the nearest
-    /// nanosecond; `-inf` is below every edge.
+    /// nanosecond; `-inf` (and NaN) is below every edge.
     pub fn threshold(&self, tau: f64) -> Activation {
-        if tau == f64::NEG_INFINITY {
+        if tau == f64::NEG_INFINITY || tau.is_nan() {
             return Activation::Always;
         }
         match self {
@@ -230,7 +232,7 @@ impl Rule {
 /// A time threshold in seconds to the nearest nanosecond (`+inf` and beyond the range of
 /// timestamps: above every gap; NaN: below every gap).
 fn gap_of_seconds(tau: f64) -> Nanos {
-    match Nanos::from_seconds_f64(tau) {
+    match Nanos::duration_from_seconds_f64(tau) {
         Some(t) => t,
         None if tau > 0.0 => Nanos(i64::MAX),
         None => Nanos(i64::MIN),
@@ -346,6 +348,16 @@ mod tests {
         assert!(Rule::Time.activation(ms(300), 0.0) >= Rule::Time.threshold(0.3));
         assert!(Activation::Always < Activation::Distance(f64::NEG_INFINITY));
         assert!(Activation::Always >= Rule::Vpr.threshold(f64::NEG_INFINITY));
+        assert!(Activation::Distance(0.0) >= Rule::Vpr.threshold(f64::NAN));
+        assert_eq!(
+            Rule::Vpr.activation(Nanos::ZERO, -0.0),
+            Activation::Distance(0.0)
+        );
+        // A time threshold beyond the timestamps' range: gaps reach twice that.
+        let far = Nanos::from_seconds(6_000_000_000);
+        assert!(Rule::Time.activation(far, 0.0) >= Rule::Time.threshold(5e9));
+        assert!(Rule::Time.activation(far, 0.0) < Rule::Time.threshold(6.5e9));
+        assert_eq!(Rule::Time.just_above(6e9), 6_000_000_000.000_000_001);
     }
 
     #[test]

@@ -231,7 +231,14 @@ pub fn evaluate_sequence(
             rows[f]
         )));
     }
-    let window = Nanos::from_seconds_f64(params.exclude_window.clamp(0.0, 1e9)).unwrap_or_default();
+    let window = Nanos::duration_from_seconds_f64(params.exclude_window)
+        .filter(|w| *w >= Nanos::ZERO)
+        .ok_or_else(|| {
+            Error::Invalid(format!(
+                "exclude window: expected a non-negative number of seconds, found {}",
+                params.exclude_window
+            ))
+        })?;
     let far = |i: usize, j: usize| times[j].abs_diff(times[i]) >= window;
     // 1. the true pairs
     let points: Vec<[f64; 3]> = poses

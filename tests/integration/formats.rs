@@ -218,12 +218,36 @@ fn format_detection_and_explicit_formats() {
         .unwrap_err()
         .to_string();
     assert!(
-        e.contains("gt.txt:1: expected EuRoC timestamps in nanoseconds, found 1.0")
+        e.contains("gt.txt:1: expected EuRoC timestamps in nanoseconds (above 1e10), found all below 1e10 (the first 1.0)")
             && e.contains("--gt-format tum"),
         "{e}"
     );
     // KITTI poses need times
     let kitti = write(dir.path(), "k/00.txt", "1 0 0 0 0 1 0 0 0 0 1 0\n");
+    // ... given as TUM: named; given as their own times file: one field per line expected
+    let e = read_ground_truth(&kitti, Some(GtFormat::Tum), None)
+        .unwrap_err()
+        .to_string();
+    assert!(e.ends_with("00.txt:1: expected TUM: timestamp tx ty tz qx qy qz qw (8 fields), found 12, as KITTI poses have: give --gt-format kitti"), "{e}");
+    let e = read_ground_truth(&kitti, Some(GtFormat::Kitti), Some(&kitti))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.ends_with(
+            "00.txt:1: expected one time in seconds per line (KITTI's times.txt), found 12 fields"
+        ),
+        "{e}"
+    );
+    let times_only = write(dir.path(), "k/times_only.txt", "0.0\n0.1\n");
+    let e = read_ground_truth(&times_only, None, None)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains(
+            "a line of 1 field (a list of times? KITTI poses go to --gt, their times to --gt-times)"
+        ),
+        "{e}"
+    );
     let e = read_ground_truth(&kitti, None, None)
         .unwrap_err()
         .to_string();
@@ -325,6 +349,9 @@ fn descriptors_npz_matched_by_timestamp() {
     npz.add_array("timestamps", &times).unwrap();
     npz.finish().unwrap();
     let d = read_descriptor_file(&p).unwrap();
+    // int64 nanoseconds are read exactly (a double would move them by up to 128 ns)
+    let exact: Vec<Nanos> = times.iter().map(|&t| Nanos(t)).collect();
+    assert_eq!(d.timestamps.as_deref(), Some(&exact[..]));
     // np.savez stores its members uncompressed: the descriptors are mapped in place
     assert!(d.matrix.is_mapped());
     let c = dir.path().join("c.npz");
@@ -350,6 +377,20 @@ fn descriptors_npz_matched_by_timestamp() {
                 "the file's timestamps span 1400000001 .. 1400000009 s, the frames' 1400000001 .. 1400000004 s"
             ),
         "{e}"
+    );
+    // float64 seconds: each double's exact value, to the nearest nanosecond (the double
+    // nearest 1403715572.212143183 is 1403715572.2121431827545166015625)
+    let f = dir.path().join("f.npz");
+    let mut npz = NpzWriter::new(std::fs::File::create(&f).unwrap());
+    let seconds: f64 = "1403715572.212143183".parse().unwrap();
+    npz.add_array("descriptors", &desc.slice(ndarray::s![..2, ..]).to_owned())
+        .unwrap();
+    npz.add_array("timestamps", &Array1::from(vec![seconds, 0.1]))
+        .unwrap();
+    npz.finish().unwrap();
+    assert_eq!(
+        read_descriptor_file(&f).unwrap().timestamps.unwrap(),
+        vec![Nanos(1_403_715_572_212_143_183), Nanos(100_000_000)]
     );
     // an archive without timestamps: one row per frame, as a .npy file
     let q = dir.path().join("untimed.npz");

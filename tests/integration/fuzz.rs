@@ -189,12 +189,7 @@ fn bow_seed() -> Vec<u8> {
         Path::new("seed.npz"),
         &vectors,
         5,
-        Some(&submerge::timestamp::Timestamps {
-            times: [0, 500, 1000]
-                .map(submerge::timestamp::Nanos::from_millis)
-                .to_vec(),
-            unit: submerge::timestamp::TimeUnit::Seconds,
-        }),
+        Some(&[0, 500, 1000].map(submerge::timestamp::Nanos::from_millis)),
         false,
     )
     .unwrap()

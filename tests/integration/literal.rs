@@ -98,14 +98,29 @@ enum Tau {
     Distance(f64),
 }
 
+/// A combined rule's parameters, read here from its name (the paper's presets, or the
+/// `comb:TAU_TIME,F_TIME,F_VPR` text the rule was parsed from and prints as): `tau_time`
+/// in nanoseconds, `f_time` as a fraction, `f_vpr`.
+fn combined_params(rule: &Rule) -> (i128, (i128, i128), f64) {
+    match rule.to_string().as_str() {
+        "comb1" => (2_000_000_000, (10, 1), 2.0),
+        "comb2" => (500_000_000, (10, 1), 4.0),
+        text => {
+            let v: Vec<&str> = text.strip_prefix("comb:").unwrap().split(',').collect();
+            let (n, d) = fraction(v[0]);
+            assert_eq!(n * 1_000_000_000 % d, 0, "whole nanoseconds in {text}");
+            (n * 1_000_000_000 / d, fraction(v[1]), v[2].parse().unwrap())
+        }
+    }
+}
+
 fn adjacent(rule: &Rule, s_time: i128, s_vpr: f64, tau: Tau) -> bool {
     match (rule, tau) {
         (Rule::Time, Tau::Gap(t)) => s_time < t,
         (Rule::Vpr, Tau::Distance(t)) => s_vpr < t,
-        (Rule::Combined(c), Tau::Distance(t)) => {
-            let tau_time = i128::from(c.tau_time.0);
-            let (num, den) = fraction(&c.f_time.to_string());
-            s_vpr < t || s_time < tau_time || (s_time * den < num * tau_time && s_vpr < c.f_vpr * t)
+        (Rule::Combined(_), Tau::Distance(t)) => {
+            let (tau_time, (num, den), f_vpr) = combined_params(rule);
+            s_vpr < t || s_time < tau_time || (s_time * den < num * tau_time && s_vpr < f_vpr * t)
         }
         _ => unreachable!("a threshold of the rule's kind"),
     }

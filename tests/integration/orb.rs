@@ -223,12 +223,13 @@ fn vocabulary_train_and_describe_orb_bow_write_what_they_promise() {
     let indices: ndarray::Array1<i64> = r.by_name("indices").unwrap();
     let data: ndarray::Array1<f64> = r.by_name("data").unwrap();
     let shape: ndarray::Array1<i64> = r.by_name("shape").unwrap();
-    let times: ndarray::Array1<f64> = r.by_name("timestamps").unwrap();
+    // Seconds from the file names, written as exact int64 nanoseconds (above 1e10).
+    let times: ndarray::Array1<i64> = r.by_name("timestamps").unwrap();
     assert_eq!(shape.to_vec(), vec![6, vocabulary.len() as i64]);
     assert_eq!(indptr.len(), 7);
     assert_eq!(
         times.to_vec(),
-        vec![100.0, 101.0, 102.0, 103.0, 104.0, 105.0]
+        (100..106).map(|s| s * 1_000_000_000).collect::<Vec<i64>>()
     );
     // Every image's vector has unit L1 norm and ascending words.
     for i in 0..6 {

@@ -122,9 +122,23 @@ enum Clock {
     /// A `tum-submap` file and TUM ground truth in seconds (`1300000000.1`).
     Seconds(i64),
     /// A folder of per-submap files in nanoseconds, with ORB-SLAM3's six decimals or
-    /// without, and EuRoC ground truth.
+    /// without, and EuRoC ground truth; an absolute clock (offset above 0) starts
+    /// [`EUROC_FRACTION`] after the offset's whole second, as a real one does.
     Nanoseconds(i64, bool),
 }
+
+/// The nanoseconds of frame `k` on a nanosecond clock with this offset (see [`Clock`]).
+fn ns_time_of(k: usize, offset: i64) -> Nanos {
+    let fraction = if offset > 0 {
+        EUROC_FRACTION
+    } else {
+        Nanos::ZERO
+    };
+    time_of(k, offset) + fraction
+}
+
+/// The nanoseconds of V1_02's stamp `1.403715572212143183e+09` past its second.
+const EUROC_FRACTION: Nanos = Nanos(212_143_183);
 
 fn pose_text(p: &Pose) -> String {
     let (t, q) = (p.translation, p.rotation.quaternion());
@@ -151,7 +165,7 @@ fn write_run(dir: &Path, run: &GridRun, clock: Clock) -> (PathBuf, PathBuf) {
         }
         Clock::Nanoseconds(offset, decimals) => {
             let ns = |k: usize| {
-                let t = time_of(k, offset).0;
+                let t = ns_time_of(k, offset).0;
                 if decimals {
                     format!("{t}.000000")
                 } else {
@@ -171,7 +185,7 @@ fn write_run(dir: &Path, run: &GridRun, clock: Clock) -> (PathBuf, PathBuf) {
                 let (t, q) = (p.translation, p.rotation.quaternion());
                 gt.push_str(&format!(
                     "{},{},{},{},{},{},{},{}\n",
-                    time_of(k, offset).0,
+                    ns_time_of(k, offset).0,
                     t.x,
                     t.y,
                     t.z,
@@ -460,6 +474,25 @@ fn nanoseconds_below_1e10_read_as_seconds_name_both_clocks() {
         "{e}"
     );
     run_ok(&[&args[..], &["--slam-time-unit", "ns", "-q"]].concat());
+    // vpr-eval --slam takes the same flag; its time window must be a number of seconds.
+    let vpr = [
+        "vpr-eval",
+        "--slam",
+        s(&maps),
+        "--gt",
+        s(&gt),
+        "--descriptors",
+        &spec,
+    ];
+    let ns = ["--slam-time-unit", "ns"];
+    run_ok(&[&vpr[..], &ns, &["--exclude-window", "1"]].concat());
+    let e = crate::util::stderr(&crate::util::run_err(
+        &[&vpr[..], &ns, &["--exclude-window", "NaN"]].concat(),
+    ));
+    assert!(
+        e.contains("exclude window: expected a non-negative number of seconds, found NaN"),
+        "{e}"
+    );
     let (dir, maps, gt, spec) = relative_ns_run(98);
     let json = dir.path().join("e.json");
     let mut args = evaluate_args(&maps, &gt, &spec);
@@ -474,12 +507,18 @@ fn nanoseconds_below_1e10_read_as_seconds_name_both_clocks() {
 
 #[test]
 fn join_without_ground_truth_says_false_edges_are_unknown_and_writes_exact_stamps() {
-    let (dir, slam, _, spec) = small_run();
+    // ORB-SLAM3's nanosecond files, 1403715572.212143183 s and on: 19 digits, more than a
+    // double holds, so only the integers give the stamps back exactly.
+    let dir = tempfile::tempdir().unwrap();
+    let run = grid_run(loop_poses(600), 6, 1);
+    let (maps, _) = write_run(dir.path(), &run, Clock::Nanoseconds(1_403_715_572, true));
+    let desc = write_npy_f64(dir.path(), "d.npy", &run.descriptors);
+    let spec = format!("d={}", s(&desc));
     let out = dir.path().join("joined");
     let printed = run_ok(&[
         "join",
         "--slam",
-        s(&slam),
+        s(&maps),
         "--descriptors",
         &spec,
         "--rule",
@@ -500,25 +539,26 @@ fn join_without_ground_truth_says_false_edges_are_unknown_and_writes_exact_stamp
     assert!(csv.lines().skip(1).all(|l| l.ends_with(',')), "{csv}");
     let svg = std::fs::read_to_string(out.join("joined_map.svg")).unwrap();
     assert!(svg.contains("no ground truth to check them"));
-    // Every joined timestamp is written as it was read: the text of an input stamp.
-    let input: std::collections::HashSet<String> = std::fs::read_to_string(&slam)
-        .unwrap()
-        .lines()
-        .map(|l| l.split_whitespace().next().unwrap().to_string())
+    // Every joined timestamp is a frame's nanoseconds in seconds, digit for digit.
+    let expected: std::collections::HashSet<String> = run
+        .tracked
+        .iter()
+        .map(|&(k, _)| {
+            let ns = ns_time_of(k, 1_403_715_572).0;
+            let frac = format!("{:09}", ns % 1_000_000_000);
+            format!("{}.{}", ns / 1_000_000_000, frac.trim_end_matches('0'))
+        })
         .collect();
-    let joined = std::fs::read_to_string(out.join("joined_0.tum")).unwrap();
-    let stamps: Vec<&str> = joined
-        .lines()
-        .filter(|l| !l.starts_with('#'))
-        .map(|l| l.split_whitespace().next().unwrap())
-        .collect();
-    assert!(!stamps.is_empty());
-    for t in stamps {
-        assert!(
-            input.contains(t) || input.contains(&format!("{t}.0")),
-            "{t}"
-        );
+    let mut stamps = 0;
+    for k in 0..doc["components"].as_array().unwrap().len() {
+        let text = std::fs::read_to_string(out.join(format!("joined_{k}.tum"))).unwrap();
+        for line in text.lines().filter(|l| !l.starts_with('#')) {
+            let t = line.split_whitespace().next().unwrap();
+            assert!(expected.contains(t), "{t}");
+            stamps += 1;
+        }
     }
+    assert_eq!(stamps, run.tracked.len());
 }
 
 #[test]

@@ -17,7 +17,7 @@ use crate::error::{Error, Result};
 use crate::input::images::read_grey;
 use crate::input::npy::{npy_bytes, npy_vector, npz_bytes, timestamps_npy};
 use crate::progress::Progress;
-use crate::timestamp::Timestamps;
+use crate::timestamp::Nanos;
 
 /// `per_image` of the ORB descriptors of every image, in order, in parallel (a progress
 /// unit per image, under `label`).
@@ -72,7 +72,7 @@ pub fn bow_npz(
     path: &Path,
     vectors: &[BowVector],
     words: usize,
-    timestamps: Option<&Timestamps>,
+    timestamps: Option<&[Nanos]>,
     dense: bool,
 ) -> Result<Vec<u8>> {
     let n = vectors.len();
