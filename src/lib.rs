@@ -16,7 +16,8 @@
 //! - [`evaluate`]: the whole pipeline for a run and a set of descriptors;
 //! - [`join`]: joining submaps: Sim(3) alignment and the ATE of a joined map (in progress);
 //! - [`report`]: JSON, CSV and text outputs, written atomically.
-//! - [`bench`]: generated inputs of any size and the timings of a run, for `submerge bench`.
+//! - [`bench`]: generated inputs of any size and the timings of a run, for `submerge bench`;
+//! - [`scratch`]: the buffers each worker thread keeps for the length of a parallel call.
 
 pub mod bench;
 pub mod descriptors;
@@ -30,6 +31,7 @@ pub mod join;
 pub mod progress;
 pub mod report;
 pub mod rules;
+pub mod scratch;
 pub mod simulate;
 pub mod submaps;
 pub mod sweep;
