@@ -9,6 +9,8 @@ pub enum Metric {
     /// `1 - <a, b> / (|a| |b|)`, in `[0, 2]`; the default. Computed as
     /// `|a/|a| - b/|b||^2 / 2`, equal in exact arithmetic and free of cancellation: identical
     /// directions give exactly 0, close ones their distance to full relative precision.
+    /// An all-zero vector (squared norm 0, a blank image) has cosine similarity 0, distance
+    /// exactly 1, to every vector, itself included (scikit-learn's convention).
     #[default]
     Cosine,
     /// `|a - b|`.
@@ -26,6 +28,7 @@ impl Metric {
     /// in one pass over the vectors instead of three.
     pub fn distance_with_norms(self, a: &[f64], b: &[f64], a2: f64, b2: f64) -> f64 {
         match self {
+            Metric::Cosine if a2 == 0.0 || b2 == 0.0 => 1.0,
             Metric::Cosine => {
                 let (ia, ib) = (1.0 / a2.sqrt(), 1.0 / b2.sqrt());
                 0.5 * sum_of(a, b, |x, y| {
@@ -104,6 +107,17 @@ mod tests {
             0.0
         );
         assert!((Metric::Cosine.distance(&[1.0, 2.0], &[2.0, -1.0]) - 1.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn an_all_zero_vector_is_at_cosine_distance_one_from_everything() {
+        let zero = [0.0, 0.0, 0.0];
+        for other in [[1.0, -2.0, 0.5], [0.0, 0.0, 0.0], [-3.0, 0.0, 0.0]] {
+            assert_eq!(Metric::Cosine.distance(&zero, &other), 1.0);
+            assert_eq!(Metric::Cosine.distance(&other, &zero), 1.0);
+        }
+        assert_eq!(Metric::Euclidean.distance(&zero, &[3.0, 4.0, 0.0]), 5.0);
+        assert_eq!(Metric::Euclidean.distance(&zero, &zero), 0.0);
     }
 
     #[test]

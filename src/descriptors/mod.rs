@@ -341,11 +341,74 @@ impl DescriptorMatrix {
         metric::squared_norm(&self.row_f64(r))
     }
 
+    /// How many rows are all zeros (a blank image's descriptor; for bags of words, an
+    /// image without features): rows whose squared norm is 0, as the distances see them
+    /// (in float64 this also takes in rows too small for their squares to be represented).
+    /// Their cosine similarity to every frame is 0, their cosine distance 1
+    /// ([`Metric::Cosine`]).
+    pub fn zero_rows(&self) -> usize {
+        if let Some(vectors) = self.bow() {
+            return vectors.iter().filter(|v| v.is_empty()).count();
+        }
+        let squared = self.row_squared_norms();
+        squared.iter().filter(|&&x| x == 0.0).count()
+    }
+
     /// The Euclidean norm of every row, in `f64`.
     pub fn row_norms(&self) -> Vec<f64> {
         self.row_squared_norms()
             .into_iter()
             .map(f64::sqrt)
             .collect()
+    }
+}
+
+/// The warning for descriptor file `file` when `matrix` has all-zero rows
+/// ([`DescriptorMatrix::zero_rows`]), or `None` without any: they are no error, and their
+/// cosine similarity to every frame is 0.
+pub fn zero_rows_warning(file: &std::path::Path, matrix: &DescriptorMatrix) -> Option<String> {
+    zero_rows_message(file, matrix.zero_rows())
+}
+
+/// The text of [`zero_rows_warning`] for `count` all-zero rows.
+pub fn zero_rows_message(file: &std::path::Path, count: usize) -> Option<String> {
+    let rows = match count {
+        0 => return None,
+        1 => "1 descriptor row is".to_string(),
+        n => format!("{n} descriptor rows are"),
+    };
+    Some(format!(
+        "{}: {rows} all zeros (blank images?): their cosine similarity to every frame is 0",
+        file.display()
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::Path;
+
+    #[test]
+    fn zero_rows_are_counted_and_named_in_one_warning() {
+        let rows = vec![
+            vec![0.0, 0.0],
+            vec![1.0, 0.0],
+            vec![0.0, 0.0],
+            vec![0.0, -2.0],
+        ];
+        let m = DescriptorMatrix::from_rows_f64(&rows).unwrap();
+        assert_eq!(m.zero_rows(), 2);
+        assert_eq!(
+            zero_rows_warning(Path::new("d.npy"), &m).unwrap(),
+            "d.npy: 2 descriptor rows are all zeros (blank images?): their cosine similarity to every frame is 0"
+        );
+        assert_eq!(
+            zero_rows_message(Path::new("x.npz"), 1).unwrap(),
+            "x.npz: 1 descriptor row is all zeros (blank images?): their cosine similarity to every frame is 0"
+        );
+        let full = DescriptorMatrix::from_rows_f64(&rows[1..2]).unwrap();
+        assert_eq!(zero_rows_warning(Path::new("d.npy"), &full), None);
+        let bow = DescriptorMatrix::from_bow(vec![vec![], vec![(3, 1.0)]]);
+        assert_eq!(bow.zero_rows(), 1);
     }
 }
