@@ -100,8 +100,23 @@ pub(crate) fn tile_products_blocked(
 
 /// `A B^T` (row-major, `ma x mb`) of two row-major `f64` tiles of `dim` columns.
 pub(crate) fn tile_dots(a: &[f64], b: &[f64], ma: usize, mb: usize, dim: usize) -> Vec<f64> {
+    let mut dots = Vec::new();
+    tile_dots_into(a, b, ma, mb, dim, &mut dots);
+    dots
+}
+
+/// [`tile_dots`] into `dots`, whose allocation is reused between calls.
+pub(crate) fn tile_dots_into(
+    a: &[f64],
+    b: &[f64],
+    ma: usize,
+    mb: usize,
+    dim: usize,
+    dots: &mut Vec<f64>,
+) {
     assert!(a.len() >= ma * dim && b.len() >= mb * dim, "tile buffers");
-    let mut dots = vec![0.0f64; ma * mb];
+    dots.clear();
+    dots.resize(ma * mb, 0.0);
     // SAFETY: the pointers address buffers of at least ma*dim, mb*dim and ma*mb elements
     // with the strides given (row-major A, B read as its transpose).
     unsafe {
@@ -122,7 +137,6 @@ pub(crate) fn tile_dots(a: &[f64], b: &[f64], ma: usize, mb: usize, dim: usize) 
             1,
         );
     }
-    dots
 }
 
 /// The f32 throughput (GFLOP/s, on every thread of the current pool) of the full product

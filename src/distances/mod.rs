@@ -5,6 +5,7 @@ pub mod bow;
 pub mod kernel;
 pub mod time;
 pub mod vpr;
+pub(crate) mod window;
 
 pub use time::time_distances;
 pub use vpr::{Screening, VprDistances, vpr_distances, vpr_distances_with};

@@ -12,14 +12,26 @@
 //! (earliest frame pair on ties) is `S_vpr`, so the result depends neither on the number of
 //! threads nor on the precision of the products. A submap pair with more than
 //! `MAX_CANDIDATES` candidates is screened again with double-precision products first.
+//!
+//! Under the cosine metric an all-zero descriptor (a blank image) is at distance exactly 1
+//! from every frame: such pairs need no measuring, and each submap pair keeps only the
+//! earliest of them, so that a blank submap does not make all its pairs candidates.
+//!
+//! Each worker thread allocates its tile buffers once per call and reuses them from task
+//! to task ([`crate::scratch`]), so the memory does not grow with the number of tasks.
 
 use ndarray::Array2;
 use rayon::prelude::*;
 
-use super::kernel::{BLOCK, tile_dots, tile_products_blocked};
+use super::kernel::{BLOCK, tile_dots_into, tile_products_blocked};
+use super::window::{
+    Candidate, Finished, Found, TaskWindows, Window, ZERO_DISTANCE, finish_single,
+    merge_in_task_order, order,
+};
 use crate::descriptors::{DescriptorMatrix, Metric};
 use crate::error::{Error, Result};
 use crate::progress::Progress;
+use crate::scratch::PerWorker;
 use crate::submaps::Submaps;
 
 /// Rows per tile of the blocked distance computation.
@@ -34,11 +46,6 @@ pub struct VprDistances {
     /// distance `S_vpr[i, j]`; `(usize::MAX, usize::MAX)` on the diagonal.
     pub pairs: Array2<(usize, usize)>,
 }
-
-/// A candidate minimum of one submap pair: (screening key, frame in the lower submap,
-/// frame in the higher submap). The key is the distance from the matrix product for the
-/// cosine metric and its square for the Euclidean one.
-type Candidate = (f64, usize, usize);
 
 /// The precision of the matrix products that screen the frame pairs. The result is the
 /// same either way (every candidate within the products' rounding bound is measured
@@ -73,72 +80,6 @@ impl Screening {
             Screening::F32 => f64::from(f32::EPSILON),
             Screening::F64 => f64::EPSILON,
         }
-    }
-}
-
-fn order(a: &Candidate, b: &Candidate) -> std::cmp::Ordering {
-    a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2))
-}
-
-/// The candidates of one submap pair whose key lies within `window` of the smallest key
-/// seen: every frame pair that could be the exact minimum once rounding is accounted for.
-/// A window that would hold more than its limit overflows instead: it keeps only the
-/// smallest key, and the submap pair is measured again in double precision.
-#[derive(Debug, Clone, Default)]
-struct Window {
-    best: f64,
-    items: Vec<Candidate>,
-    overflow: bool,
-}
-
-impl Window {
-    fn new() -> Self {
-        Window {
-            best: f64::INFINITY,
-            items: Vec::new(),
-            overflow: false,
-        }
-    }
-
-    fn push(&mut self, c: Candidate, window: f64, limit: usize) {
-        if c.0 > self.best + window {
-            return;
-        }
-        if c.0 < self.best {
-            self.best = c.0;
-            let keep = self.best + window;
-            self.items.retain(|x| x.0 <= keep);
-        }
-        if self.overflow {
-            return;
-        }
-        self.items.push(c);
-        if self.items.len() > limit {
-            self.overflow = true;
-            self.items = Vec::new();
-        }
-    }
-
-    fn merge(&mut self, other: Window, window: f64, limit: usize) {
-        self.best = self.best.min(other.best);
-        if other.overflow && !self.overflow {
-            self.overflow = true;
-            self.items = Vec::new();
-        }
-        for c in other.items {
-            self.push(c, window, limit);
-        }
-    }
-
-    /// The candidates in order, or `None` when the window overflowed.
-    fn finish(mut self, window: f64) -> Option<Vec<Candidate>> {
-        if self.overflow {
-            return None;
-        }
-        let keep = self.best + window;
-        self.items.retain(|x| x.0 <= keep);
-        self.items.sort_by(order);
-        Some(self.items)
     }
 }
 
@@ -181,40 +122,164 @@ pub fn vpr_distances_with(
     screening: Screening,
     progress: &dyn Progress,
 ) -> Result<VprDistances> {
-    let n = submaps.frame_count();
-    let m = submaps.len();
-    let dim = descriptors.dim();
-    assert_eq!(rows.len(), n, "one descriptor row per frame");
+    assert_eq!(
+        rows.len(),
+        submaps.frame_count(),
+        "one descriptor row per frame"
+    );
     if let Some(vectors) = descriptors.bow() {
         return Ok(super::bow::bow_distances(vectors, rows, submaps, progress));
     }
-    if dim == 0 {
+    if descriptors.dim() == 0 {
         return Err(Error::Invalid("descriptors have 0 dimensions".to_string()));
     }
-    // Position p in the grouped order holds frame order[p].
-    let frame_at = &submaps.order;
-    let sub_at: Vec<usize> = frame_at.iter().map(|&f| submaps.of_frame[f]).collect();
-    let squared = descriptors.row_squared_norms();
-    let norms: Vec<f64> = frame_at.iter().map(|&f| squared[rows[f]].sqrt()).collect();
-    if metric == Metric::Cosine
-        && let Some(p) = norms.iter().position(|&x| x == 0.0)
-    {
-        return Err(Error::Invalid(format!(
-            "descriptor row {} is all zeros: the cosine distance is undefined for it",
-            rows[frame_at[p]]
-        )));
-    }
-    let max_squared = norms.iter().fold(0.0f64, |a, &b| a.max(b * b));
-    let summed = match screening {
-        Screening::F32 => dim.min(BLOCK),
-        Screening::F64 => dim,
+    let frames = Frames::new(descriptors, rows, submaps, metric);
+    let ctx = Reduction {
+        frames: &frames,
+        window: screening_window(
+            frames.summed(screening),
+            screening.epsilon(),
+            metric,
+            frames.max_squared,
+        ),
+        limit: match screening {
+            Screening::F32 => MAX_CANDIDATES,
+            Screening::F64 => usize::MAX,
+        },
     };
-    let window = screening_window(summed, screening.epsilon(), metric, max_squared);
+    let windows = screen(&ctx, screening, progress);
+    let refine_start = std::time::Instant::now();
+    let (exact, measured, again) = refine(&ctx, windows, submaps.len());
+    progress.timed(
+        &format!(
+            "exact distances of {measured} candidate pairs ({again} submap pairs screened again in double precision)"
+        ),
+        refine_start.elapsed().as_secs_f64(),
+    );
+    Ok(exact)
+}
+
+/// The frames in the grouped order (by submap) and their descriptors, as the kernels load
+/// them.
+struct Frames<'a> {
+    descriptors: &'a DescriptorMatrix,
+    /// The descriptor row of each frame.
+    rows: &'a [usize],
+    /// The frame at each position of the grouped order.
+    frame_at: &'a [usize],
+    /// The submap of each position.
+    sub_at: Vec<usize>,
+    /// The positions of each submap's frames.
+    span: Vec<std::ops::Range<usize>>,
+    /// The descriptor norm at each position.
+    norms: Vec<f64>,
+    /// The squared norm of each descriptor row.
+    squared: Vec<f64>,
+    max_squared: f64,
+    metric: Metric,
+    dim: usize,
+}
+
+impl<'a> Frames<'a> {
+    fn new(
+        descriptors: &'a DescriptorMatrix,
+        rows: &'a [usize],
+        submaps: &'a Submaps,
+        metric: Metric,
+    ) -> Self {
+        let frame_at = &submaps.order;
+        let sub_at: Vec<usize> = frame_at.iter().map(|&f| submaps.of_frame[f]).collect();
+        let squared = descriptors.row_squared_norms();
+        let norms: Vec<f64> = frame_at.iter().map(|&f| squared[rows[f]].sqrt()).collect();
+        let mut span = vec![0..0; submaps.len()];
+        for (p, &s) in sub_at.iter().enumerate() {
+            if span[s].is_empty() {
+                span[s] = p..p + 1;
+            } else {
+                span[s].end = p + 1;
+            }
+        }
+        Frames {
+            descriptors,
+            rows,
+            frame_at,
+            sub_at,
+            span,
+            max_squared: norms.iter().fold(0.0f64, |a, &b| a.max(b * b)),
+            norms,
+            squared,
+            metric,
+            dim: descriptors.dim(),
+        }
+    }
+
+    /// Dimensions summed per product in the screening's precision.
+    fn summed(&self, screening: Screening) -> usize {
+        match screening {
+            Screening::F32 => self.dim.min(BLOCK),
+            Screening::F64 => self.dim,
+        }
+    }
+
+    /// The factor the descriptor at position `p` is loaded with: to unit length for the
+    /// cosine metric (an all-zero descriptor stays zero).
+    fn scale(&self, p: usize) -> f64 {
+        match self.metric {
+            Metric::Cosine if self.norms[p] > 0.0 => 1.0 / self.norms[p],
+            Metric::Cosine => 0.0,
+            Metric::Euclidean => 1.0,
+        }
+    }
+
+    /// Whether the pair at positions `p`, `q` involves an all-zero descriptor under the
+    /// cosine metric (distance [`ZERO_DISTANCE`], exact).
+    fn zero_pair(&self, p: usize, q: usize) -> bool {
+        self.metric == Metric::Cosine && (self.norms[p] == 0.0 || self.norms[q] == 0.0)
+    }
+
+    /// Writes the rows at positions `range`, scaled, into `out` in single precision.
+    fn load_f32(&self, range: std::ops::Range<usize>, out: &mut Vec<f32>) {
+        out.clear();
+        out.resize(range.len() * self.dim, 0.0);
+        for (k, p) in range.enumerate() {
+            let row = &mut out[k * self.dim..(k + 1) * self.dim];
+            let r = self.rows[self.frame_at[p]];
+            self.descriptors.row_into_f32(r, self.scale(p), row);
+        }
+    }
+
+    /// Writes the rows at positions `range`, scaled, into `out` in double precision.
+    fn load_f64(&self, range: std::ops::Range<usize>, out: &mut Vec<f64>) {
+        out.clear();
+        out.resize(range.len() * self.dim, 0.0);
+        for (k, p) in range.enumerate() {
+            let row = &mut out[k * self.dim..(k + 1) * self.dim];
+            self.descriptors.row_into(self.rows[self.frame_at[p]], row);
+            let s = self.scale(p);
+            row.iter_mut().for_each(|x| *x *= s);
+        }
+    }
+
+    /// [`Metric::distance`] of frames `fa` and `fb` (`a`, `b`: buffers of `dim` values).
+    fn exact(&self, fa: usize, fb: usize, a: &mut [f64], b: &mut [f64]) -> f64 {
+        let (ra, rb) = (self.rows[fa], self.rows[fb]);
+        self.descriptors.row_into(ra, a);
+        self.descriptors.row_into(rb, b);
+        let (a2, b2) = (self.squared[ra], self.squared[rb]);
+        self.metric.distance_with_norms(a, b, a2, b2)
+    }
+}
+
+/// The screening: every task's windows, merged in task order into one window per submap
+/// pair (`i * m + j`, `i < j`).
+fn screen(ctx: &Reduction, screening: Screening, progress: &dyn Progress) -> Vec<Window> {
+    let frames = ctx.frames;
+    let (n, dim, m) = (frames.sub_at.len(), frames.dim, frames.span.len());
     let tiles = n.div_ceil(TILE);
     // Only pairs with sub(row) < sub(col) count; tile pairs that hold none are skipped.
     let useful = |a: usize, b: usize| {
         let (ra, rb) = (tile_range(a, n), tile_range(b, n));
-        sub_at[ra.start] < sub_at[rb.end - 1]
+        frames.sub_at[ra.start] < frames.sub_at[rb.end - 1]
     };
     let tile_pairs = (0..tiles)
         .map(|a| (a..tiles).filter(|&b| useful(a, b)).count() as u64)
@@ -232,152 +297,121 @@ pub fn vpr_distances_with(
                 .map(move |c| (rows.clone(), c..(c + COLUMN_TILES).min(tiles)))
         })
         .collect();
-    let ctx = Reduction {
-        sub_at: &sub_at,
-        frame_at,
-        norms: &norms,
-        metric,
-        window,
-        limit: match screening {
-            Screening::F32 => MAX_CANDIDATES,
-            Screening::F64 => usize::MAX,
-        },
-    };
-    let scale_of = |p: usize| match metric {
-        Metric::Cosine => 1.0 / norms[p],
-        Metric::Euclidean => 1.0,
-    };
-    let load_f64 = |range: std::ops::Range<usize>| -> Vec<f64> {
-        let mut buf = vec![0.0; range.len() * dim];
-        for (k, p) in range.enumerate() {
-            let out = &mut buf[k * dim..(k + 1) * dim];
-            descriptors.row_into(rows[frame_at[p]], out);
-            let s = scale_of(p);
-            out.iter_mut().for_each(|x| *x *= s);
-        }
-        buf
-    };
     progress.start("S_vpr", tile_pairs);
-    // Writes the rows at grouped positions `range`, scaled for the metric, into `out`.
-    let load_f32 = |range: std::ops::Range<usize>, out: &mut Vec<f32>| {
-        out.clear();
-        out.resize(range.len() * dim, 0.0);
-        for (k, p) in range.enumerate() {
-            let row = &mut out[k * dim..(k + 1) * dim];
-            descriptors.row_into_f32(rows[frame_at[p]], scale_of(p), row);
-        }
-    };
-    let partials: Vec<Vec<(usize, usize, Window)>> = tasks
+    let workers: PerWorker<Worker> = PerWorker::new();
+    tasks
         .par_iter()
-        .map(|(band, columns)| {
-            let mut found = Vec::new();
-            let mut tiles = Tiles::new(screening);
-            for a in band.clone() {
-                tiles.load_left(tile_range(a, n), &load_f32, &load_f64);
-            }
-            for b in columns.clone() {
-                let pairs: Vec<usize> = band.clone().filter(|&a| a <= b && useful(a, b)).collect();
-                if pairs.is_empty() {
-                    continue;
+        .enumerate()
+        .for_each(|(task, (band, columns))| {
+            let make = || Worker::new(screening);
+            workers.with(make, |w| {
+                w.windows.clear();
+                let first = tile_range(band.start, n).start;
+                w.tiles
+                    .load_left(first..tile_range(band.end - 1, n).end, frames);
+                for b in columns.clone() {
+                    // The useful row tiles of the band are a prefix of it (submaps ascend):
+                    // one strip of rows, one product per block of dimensions.
+                    let count = band.clone().take_while(|&a| a <= b && useful(a, b)).count();
+                    if count == 0 {
+                        continue;
+                    }
+                    let rb = tile_range(b, n);
+                    let ra = first..tile_range(band.start + count - 1, n).end;
+                    w.tiles.load_right(rb.clone(), frames);
+                    let dots = w.tiles.products(ra.len(), rb.len(), dim);
+                    ctx.reduce(dots, rb.len(), ra, rb, &mut w.windows);
+                    progress.advance(count as u64);
                 }
-                let rb = tile_range(b, n);
-                tiles.load_right(rb.clone(), &load_f32, &load_f64);
-                for a in pairs {
-                    let ra = tile_range(a, n);
-                    let dots = tiles.products(a - band.start, ra.len(), rb.len(), dim);
-                    ctx.reduce(dots, rb.len(), ra, rb.clone(), &mut found);
-                    progress.advance(1);
-                }
-            }
-            found
-        })
-        .collect();
+                w.found.keep(task, &w.windows);
+            });
+        });
     progress.finish();
-    let refine_start = std::time::Instant::now();
-    let mut best: Vec<Window> = vec![Window::new(); m * m];
-    for (i, j, w) in partials.into_iter().flatten() {
-        best[i * m + j].merge(w, window, ctx.limit);
+    let found: Vec<Found> = workers.into_values().into_iter().map(|w| w.found).collect();
+    merge_in_task_order(&found, m, ctx.window, ctx.limit)
+}
+
+/// What a worker of the screening keeps from task to task: its tiles, the windows of the
+/// current task, and the windows of all its tasks.
+struct Worker {
+    tiles: Tiles,
+    windows: TaskWindows,
+    found: Found,
+}
+
+impl Worker {
+    fn new(screening: Screening) -> Self {
+        Worker {
+            tiles: Tiles::new(screening),
+            windows: TaskWindows::default(),
+            found: Found::default(),
+        }
     }
-    let mut distances = Array2::zeros((m, m));
-    let mut pairs = Array2::from_elem((m, m), (usize::MAX, usize::MAX));
+}
+
+/// Buffers of the exact measurement of one worker: two descriptors, and the tiles of a
+/// screening in double precision.
+#[derive(Default)]
+struct Refine {
+    a: Vec<f64>,
+    b: Vec<f64>,
+    left: Vec<f64>,
+    right: Vec<f64>,
+    dots: Vec<f64>,
+    windows: TaskWindows,
+}
+
+/// The exact `S_vpr` from the screened windows (`m` submaps), with the number of candidate
+/// pairs measured and of submap pairs screened again in double precision.
+fn refine(ctx: &Reduction, windows: Vec<Window>, m: usize) -> (VprDistances, usize, usize) {
+    let frames = ctx.frames;
+    let dim = frames.dim;
     let upper: Vec<(usize, usize)> = (0..m)
         .flat_map(|i| (i + 1..m).map(move |j| (i, j)))
         .collect();
-    let candidates: Vec<Option<Vec<Candidate>>> =
-        best.into_iter().map(|w| w.finish(window)).collect();
-    // The positions of each submap's frames in the grouped order.
-    let mut span = vec![0..0; m];
-    for (p, &s) in sub_at.iter().enumerate() {
-        if span[s].is_empty() {
-            span[s] = p..p + 1;
-        } else {
-            span[s].end = p + 1;
-        }
-    }
+    let finished: Vec<Finished> = windows.into_iter().map(|w| w.finish(ctx.window)).collect();
     // A submap pair whose window overflowed: its frames again, in double precision.
     let double = Reduction {
-        window: screening_window(dim, f64::EPSILON, metric, max_squared),
+        window: screening_window(dim, f64::EPSILON, frames.metric, frames.max_squared),
         limit: usize::MAX,
-        ..ctx
+        ..*ctx
     };
-    let rescreen = |i: usize, j: usize| -> Vec<Candidate> {
-        let mut found = Vec::new();
-        for ta in span[i].clone().step_by(TILE) {
-            let ra = ta..(ta + TILE).min(span[i].end);
-            let left = load_f64(ra.clone());
-            for tb in span[j].clone().step_by(TILE) {
-                let rb = tb..(tb + TILE).min(span[j].end);
-                let right = load_f64(rb.clone());
-                let dots = tile_dots(&left, &right, ra.len(), rb.len(), dim);
-                double.reduce(&dots, rb.len(), ra.clone(), rb, &mut found);
-            }
-        }
-        let mut w = Window::new();
-        for (_, _, part) in found {
-            w.merge(part, double.window, usize::MAX);
-        }
-        w.finish(double.window).expect("no limit")
-    };
+    let workers: PerWorker<Refine> = PerWorker::new();
     let exact: Vec<(Candidate, usize, bool)> = upper
         .par_iter()
-        .map_init(
-            || (vec![0.0; dim], vec![0.0; dim]),
-            |(a, b), &(i, j)| {
-                let (list, again) = match &candidates[i * m + j] {
-                    Some(list) => (std::borrow::Cow::Borrowed(list), false),
-                    None => (std::borrow::Cow::Owned(rescreen(i, j)), true),
-                };
+        .map(|&(i, j)| {
+            workers.with(Refine::default, |buf| {
+                let done = &finished[i * m + j];
+                let again = done
+                    .candidates
+                    .is_none()
+                    .then(|| double.rescreen(i, j, buf));
+                let done = again.as_ref().unwrap_or(done);
+                let list = done.candidates.as_deref().unwrap_or_default();
+                buf.a.resize(dim, 0.0);
+                buf.b.resize(dim, 0.0);
                 let best = list
                     .iter()
-                    .map(|&(_, fa, fb)| {
-                        let (ra, rb) = (rows[fa], rows[fb]);
-                        descriptors.row_into(ra, a);
-                        descriptors.row_into(rb, b);
-                        let d = metric.distance_with_norms(a, b, squared[ra], squared[rb]);
-                        (d, fa, fb)
-                    })
+                    .map(|&(_, fa, fb)| (frames.exact(fa, fb, &mut buf.a, &mut buf.b), fa, fb))
+                    .chain(done.zero.map(|(fa, fb)| (ZERO_DISTANCE, fa, fb)))
                     .min_by(order)
                     .expect("every submap pair has frames");
-                (best, list.len(), again)
-            },
-        )
+                (best, list.len(), again.is_some())
+            })
+        })
         .collect();
+    drop(workers);
     let measured: usize = exact.iter().map(|e| e.1).sum();
     let again = exact.iter().filter(|e| e.2).count();
-    progress.timed(
-        &format!(
-            "exact distances of {measured} candidate pairs ({again} submap pairs screened again in double precision)"
-        ),
-        refine_start.elapsed().as_secs_f64(),
-    );
-    let exact: Vec<Candidate> = exact.into_iter().map(|e| e.0).collect();
-    for (&(i, j), &(d, fa, fb)) in upper.iter().zip(&exact) {
+    let mut distances = Array2::zeros((m, m));
+    let mut pairs = Array2::from_elem((m, m), (usize::MAX, usize::MAX));
+    for (&(i, j), &((d, fa, fb), _, _)) in upper.iter().zip(&exact) {
         distances[[i, j]] = d;
         distances[[j, i]] = d;
         pairs[[i, j]] = (fa, fb);
         pairs[[j, i]] = (fb, fa);
     }
-    Ok(VprDistances { distances, pairs })
+    (VprDistances { distances, pairs }, measured, again)
 }
 
 /// The screening key of a frame pair from the dot product of its (scaled) descriptors:
@@ -420,93 +454,68 @@ const BAND_BYTES: usize = 16 << 20;
 /// Column tiles per task.
 const COLUMN_TILES: usize = 8;
 
-/// The tiles of one task in the precision of the screening: the band's row tiles, the
-/// current column tile, and the products of a pair of them (always `f64`).
-enum Tiles {
-    /// Single-precision rows; products over blocks of dimensions summed in double.
-    F32 {
-        left: Vec<Vec<f32>>,
-        right: Vec<f32>,
-        scratch: Vec<f32>,
-        out: Vec<f64>,
-    },
-    /// Double-precision rows and products.
-    F64 {
-        left: Vec<Vec<f64>>,
-        right: Vec<f64>,
-        out: Vec<f64>,
-    },
+/// The tiles of one worker in the precision of the screening: the current task's band of
+/// rows, its column tile, and the products of a strip of the band with the column tile
+/// (always `f64`). Kept from task to task, so each buffer is allocated once per worker.
+struct Tiles {
+    screening: Screening,
+    left32: Vec<f32>,
+    left64: Vec<f64>,
+    right32: Vec<f32>,
+    right64: Vec<f64>,
+    /// Single-precision products of one block of dimensions.
+    scratch: Vec<f32>,
+    out: Vec<f64>,
 }
-
-type LoadF32<'a> = dyn Fn(std::ops::Range<usize>, &mut Vec<f32>) + 'a;
-type LoadF64<'a> = dyn Fn(std::ops::Range<usize>) -> Vec<f64> + 'a;
 
 impl Tiles {
     fn new(screening: Screening) -> Self {
-        match screening {
-            Screening::F32 => Tiles::F32 {
-                left: Vec::new(),
-                right: Vec::new(),
-                scratch: Vec::new(),
-                out: Vec::new(),
-            },
-            Screening::F64 => Tiles::F64 {
-                left: Vec::new(),
-                right: Vec::new(),
-                out: Vec::new(),
-            },
+        Tiles {
+            screening,
+            left32: Vec::new(),
+            left64: Vec::new(),
+            right32: Vec::new(),
+            right64: Vec::new(),
+            scratch: Vec::new(),
+            out: Vec::new(),
         }
     }
 
-    /// Appends the row tile at grouped positions `range` to the band.
-    fn load_left(&mut self, range: std::ops::Range<usize>, f32s: &LoadF32, f64s: &LoadF64) {
-        match self {
-            Tiles::F32 { left, .. } => {
-                let mut buf = Vec::new();
-                f32s(range, &mut buf);
-                left.push(buf);
-            }
-            Tiles::F64 { left, .. } => left.push(f64s(range)),
+    /// Makes the rows at grouped positions `range` the band.
+    fn load_left(&mut self, range: std::ops::Range<usize>, frames: &Frames) {
+        match self.screening {
+            Screening::F32 => frames.load_f32(range, &mut self.left32),
+            Screening::F64 => frames.load_f64(range, &mut self.left64),
         }
     }
 
     /// Makes the tile at grouped positions `range` the column tile.
-    fn load_right(&mut self, range: std::ops::Range<usize>, f32s: &LoadF32, f64s: &LoadF64) {
-        match self {
-            Tiles::F32 { right, .. } => f32s(range, right),
-            Tiles::F64 { right, .. } => *right = f64s(range),
+    fn load_right(&mut self, range: std::ops::Range<usize>, frames: &Frames) {
+        match self.screening {
+            Screening::F32 => frames.load_f32(range, &mut self.right32),
+            Screening::F64 => frames.load_f64(range, &mut self.right64),
         }
     }
 
-    /// The products (`ma x mb`, row-major) of row tile `a` of the band and the column tile.
-    fn products(&mut self, a: usize, ma: usize, mb: usize, dim: usize) -> &[f64] {
-        match self {
-            Tiles::F32 {
-                left,
-                right,
-                scratch,
-                out,
-            } => {
-                tile_products_blocked(&left[a], right, ma, mb, dim, scratch, out);
-                out
+    /// The products (`ma x mb`, row-major) of the first `ma` rows of the band and the
+    /// column tile.
+    fn products(&mut self, ma: usize, mb: usize, dim: usize) -> &[f64] {
+        let out = &mut self.out;
+        match self.screening {
+            Screening::F32 => {
+                let (left, right) = (&self.left32, &self.right32);
+                tile_products_blocked(left, right, ma, mb, dim, &mut self.scratch, out);
             }
-            Tiles::F64 { left, right, out } => {
-                *out = tile_dots(&left[a], right, ma, mb, dim);
-                out
-            }
+            Screening::F64 => tile_dots_into(&self.left64, &self.right64, ma, mb, dim, out),
         }
+        out
     }
 }
 
 /// What the reduction of a tile of products to submap-pair minima needs to know.
+#[derive(Clone, Copy)]
 struct Reduction<'a> {
-    /// The submap of each position in the grouped order.
-    sub_at: &'a [usize],
-    /// The frame at each position.
-    frame_at: &'a [usize],
-    /// The descriptor norm at each position.
-    norms: &'a [f64],
-    metric: Metric,
+    frames: &'a Frames<'a>,
     window: f64,
     /// The most candidates per submap pair (see [`Window`]).
     limit: usize,
@@ -514,54 +523,77 @@ struct Reduction<'a> {
 
 impl Reduction<'_> {
     /// Reduces the products of rows `ra` and columns `rb` (`dots[r * ld + c]`) into the
-    /// candidate windows of the submap pairs they touch, appended to `found`.
+    /// candidate windows of the submap pairs they touch.
     fn reduce(
         &self,
         dots: &[f64],
         ld: usize,
         ra: std::ops::Range<usize>,
         rb: std::ops::Range<usize>,
-        found: &mut Vec<(usize, usize, Window)>,
+        windows: &mut TaskWindows,
     ) {
-        let sub_at = self.sub_at;
-        // Runs of columns in one submap.
-        let mut runs: Vec<(usize, usize, usize)> = Vec::new();
+        let frames = self.frames;
+        let sub_at = &frames.sub_at;
+        // Runs of columns in one submap: (first, end, submap, window slot of the row's
+        // submap with it).
+        let mut runs: Vec<(usize, usize, usize, usize)> = Vec::new();
         for c in 0..rb.len() {
             let s = sub_at[rb.start + c];
             match runs.last_mut() {
                 Some(run) if run.2 == s => run.1 = c + 1,
-                _ => runs.push((c, c + 1, s)),
+                _ => runs.push((c, c + 1, s, 0)),
             }
         }
-        let (sa0, sa1) = (sub_at[ra.start], sub_at[ra.end - 1]);
-        let sb0 = sub_at[rb.start];
-        let wb = sub_at[rb.end - 1] - sb0 + 1;
-        let mut local: Vec<Window> = vec![Window::new(); (sa1 - sa0 + 1) * wb];
+        let mut row_submap = usize::MAX;
+        let mut first = 0;
         for r in 0..ra.len() {
             let pr = ra.start + r;
             let si = sub_at[pr];
+            if si != row_submap {
+                row_submap = si;
+                first = runs.partition_point(|run| run.2 <= si);
+                for run in &mut runs[first..] {
+                    run.3 = windows.slot(si, run.2);
+                }
+            }
             let row = &dots[r * ld..r * ld + rb.len()];
-            let first = runs.partition_point(|run| run.2 <= si);
-            for &(c0, c1, sj) in &runs[first..] {
-                let w = &mut local[(si - sa0) * wb + (sj - sb0)];
+            for &(c0, c1, _, k) in &runs[first..] {
+                let w = windows.window(k);
                 for (c, &dot) in row[c0..c1].iter().enumerate() {
                     let pc = rb.start + c0 + c;
-                    let (nr, nc) = (self.norms[pr], self.norms[pc]);
-                    let key = screening_key(self.metric, dot, nr * nr, nc * nc);
-                    if key <= w.best + self.window {
-                        let c = (key, self.frame_at[pr], self.frame_at[pc]);
-                        w.push(c, self.window, self.limit);
+                    let (nr, nc) = (frames.norms[pr], frames.norms[pc]);
+                    let key = screening_key(frames.metric, dot, nr * nr, nc * nc);
+                    if key <= w.best() + self.window {
+                        let (fr, fc) = (frames.frame_at[pr], frames.frame_at[pc]);
+                        if frames.zero_pair(pr, pc) {
+                            w.push_zero((fr, fc), self.window);
+                        } else {
+                            w.push((key, fr, fc), self.window, self.limit);
+                        }
                     }
                 }
             }
         }
-        found.extend(
-            local
-                .into_iter()
-                .enumerate()
-                .filter(|(_, w)| !w.items.is_empty() || w.overflow)
-                .map(|(k, w)| (sa0 + k / wb, sb0 + k % wb, w)),
-        );
+    }
+
+    /// The window of submaps `i` and `j` from every one of their frame pairs, screened
+    /// with this reduction (double precision, no limit) in the buffers of `buf`.
+    fn rescreen(&self, i: usize, j: usize, buf: &mut Refine) -> Finished {
+        let frames = self.frames;
+        let (si, sj) = (frames.span[i].clone(), frames.span[j].clone());
+        buf.windows.clear();
+        for ta in si.clone().step_by(TILE) {
+            let ra = ta..(ta + TILE).min(si.end);
+            frames.load_f64(ra.clone(), &mut buf.left);
+            for tb in sj.clone().step_by(TILE) {
+                let rb = tb..(tb + TILE).min(sj.end);
+                frames.load_f64(rb.clone(), &mut buf.right);
+                let (ma, mb) = (ra.len(), rb.len());
+                tile_dots_into(&buf.left, &buf.right, ma, mb, frames.dim, &mut buf.dots);
+                self.reduce(&buf.dots, mb, ra.clone(), rb, &mut buf.windows);
+            }
+        }
+        finish_single(&buf.windows, self.window)
     }
 }
 

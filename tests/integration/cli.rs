@@ -155,17 +155,13 @@ fn bad_inputs_get_one_clear_line() {
         "nan.npy: row 4, column 1",
     );
 
-    // an all-zero descriptor under the cosine metric
+    // an all-zero descriptor (a blank image) is no error: cosine distance 1 to every frame
     let mut rows = vec![vec![1.0, 0.5]; 9];
     rows[2] = vec![0.0, 0.0];
     let zero = write_npy_f64(d, "zero.npy", &rows);
     let zero_spec = format!("d={}", s(&zero));
-    expect_error(
-        d,
-        evaluate_args(&slam, &gt, &zero_spec),
-        "row 2 is all zeros",
-    );
-    // ... which the euclidean metric accepts
+    run_ok(&evaluate_args(&slam, &gt, &zero_spec));
+    // ... nor under the euclidean metric
     let mut args = evaluate_args(&slam, &gt, &zero_spec);
     args.extend(["--metric", "euclidean"]);
     run_ok(&args);

@@ -302,3 +302,76 @@ fn the_same_through_the_command_line() {
     assert_eq!(comb1.to_string(), "comb1");
     assert!((v["results"][0]["auc"].as_f64().unwrap() - 11533.0 / 31850.0).abs() < 1e-15);
 }
+
+#[test]
+fn a_blank_frame_is_at_cosine_distance_one_from_every_frame() {
+    use submerge::descriptors::DescriptorMatrix;
+    use submerge::distances::{Screening, vpr_distances_with};
+    use submerge::submaps::Submaps;
+    // Frames in time order: f0 blank (submap 0, its only frame); f1 [1, 0] and f2 blank
+    // (submap 1); f3 [0, 1] (submap 2); f4 [-1, 0] (submap 3).
+    let rows = vec![
+        vec![0.0, 0.0],
+        vec![1.0, 0.0],
+        vec![0.0, 0.0],
+        vec![0.0, 1.0],
+        vec![-1.0, 0.0],
+    ];
+    let submaps = Submaps::new(&[0.0, 1.0, 2.0, 3.0, 4.0], &[0, 1, 1, 2, 3]);
+    let matrix = DescriptorMatrix::from_rows_f64(&rows).unwrap();
+    let order: Vec<usize> = (0..5).collect();
+    // (i, j, S_vpr, frame pair): a blank submap is at 1 from every other, through its
+    // earliest pair; f1-f3 and f3-f4 are orthogonal (exactly 1 as well: the earlier pair
+    // wins the tie); f1-f4 are opposite (2), so submaps 1-3 meet at 1 through the blank
+    // f2, and a blank frame never gives less than 1.
+    let want = [
+        (0, 1, 1.0, (0, 1)),
+        (0, 2, 1.0, (0, 3)),
+        (0, 3, 1.0, (0, 4)),
+        (1, 2, 1.0, (1, 3)),
+        (1, 3, 1.0, (2, 4)),
+        (2, 3, 1.0, (3, 4)),
+    ];
+    for screening in [Screening::F32, Screening::F64] {
+        let d = vpr_distances_with(
+            &matrix,
+            &order,
+            &submaps,
+            Metric::Cosine,
+            screening,
+            &NoProgress,
+        )
+        .unwrap();
+        for &(i, j, v, pair) in &want {
+            assert_eq!(d.distances[[i, j]], v, "{screening:?} {i} {j}");
+            assert_eq!(d.pairs[[i, j]], pair, "{screening:?} {i} {j}");
+        }
+    }
+    // With a closer pair the blank frame is not the minimum: f1 moved next to f4.
+    let mut near = rows.clone();
+    near[1] = vec![-1.0, 0.1];
+    let matrix = DescriptorMatrix::from_rows_f64(&near).unwrap();
+    let d = vpr_distances_with(
+        &matrix,
+        &order,
+        &submaps,
+        Metric::Cosine,
+        Screening::F32,
+        &NoProgress,
+    )
+    .unwrap();
+    assert!(d.distances[[1, 3]] < 0.01, "{}", d.distances[[1, 3]]);
+    assert_eq!(d.pairs[[1, 3]], (1, 4));
+    // The Euclidean distance needs nothing special: the two blank frames coincide.
+    let d = vpr_distances_with(
+        &DescriptorMatrix::from_rows_f64(&rows).unwrap(),
+        &order,
+        &submaps,
+        Metric::Euclidean,
+        Screening::F32,
+        &NoProgress,
+    )
+    .unwrap();
+    assert_eq!(d.distances[[0, 1]], 0.0);
+    assert_eq!(d.pairs[[0, 1]], (0, 2));
+}

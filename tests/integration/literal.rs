@@ -52,8 +52,11 @@ fn rotation_angle(ra: &Matrix3<f64>, rb: &Matrix3<f64>) -> f64 {
     ((rel.trace() - 1.0) / 2.0).clamp(-1.0, 1.0).acos()
 }
 
-fn frame_distance(metric: Metric, a: &[f64], b: &[f64]) -> f64 {
+pub fn frame_distance(metric: Metric, a: &[f64], b: &[f64]) -> f64 {
+    let zero = |v: &[f64]| v.iter().all(|&x| x == 0.0);
     match metric {
+        // an all-zero descriptor: cosine similarity 0 to everything (scikit-learn's rule)
+        Metric::Cosine if zero(a) || zero(b) => 1.0,
         // 1 - cos(a, b), written as half the squared distance of the unit vectors
         Metric::Cosine => {
             let mut na = 0.0;

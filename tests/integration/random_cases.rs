@@ -306,3 +306,52 @@ fn many_bands_of_tiles_and_mapped_files_equal_brute_force() {
         }
     }
 }
+
+#[test]
+fn all_zero_rows_equal_literal_under_both_screenings() {
+    use submerge::distances::{Screening, vpr_distances_with};
+    // Runs across tiles with a blank submap and scattered blank frames: a blank frame is at
+    // cosine distance 1 from every frame (the literal rule), the same bits either way.
+    let large = (2000u64..).filter(|&seed| random_case(seed, 12, 60, 6).times.len() > 256);
+    for seed in large.take(4) {
+        let mut case = random_case(seed, 12, 60, 6);
+        let mut rng = StdRng::seed_from_u64(seed);
+        let blank = case.labels[case.labels.len() / 2];
+        for (k, d) in case.descriptors.iter_mut().enumerate() {
+            if case.labels[k] == blank || rng.gen_bool(0.1) {
+                d.iter_mut().for_each(|x| *x = 0.0);
+            }
+        }
+        let n = case.times.len();
+        let submaps = Submaps::new(&case.times, &case.labels);
+        let matrix = case.matrix();
+        let rows: Vec<usize> = (0..n).collect();
+        let (labels, _, _, s_vpr, _) = literal_matrices(&case, Metric::Cosine, 10.0, 20.0);
+        let lit_index = |id: i64| labels.iter().position(|&l| l == id).unwrap();
+        let run = |screening| {
+            vpr_distances_with(
+                &matrix,
+                &rows,
+                &submaps,
+                Metric::Cosine,
+                screening,
+                &NoProgress,
+            )
+            .unwrap()
+        };
+        let (single, double) = (run(Screening::F32), run(Screening::F64));
+        assert_eq!(single.distances, double.distances, "seed {seed}");
+        assert_eq!(single.pairs, double.pairs, "seed {seed}");
+        let slow = brute_force_minima(&case.descriptors, &rows, &submaps, Metric::Cosine);
+        for (i, j, d, fa, fb) in slow {
+            let (li, lj) = (lit_index(submaps.ids[i]), lit_index(submaps.ids[j]));
+            let fast = single.distances[[i, j]];
+            assert!((fast - s_vpr[li][lj]).abs() < 1e-12, "seed {seed} {i} {j}");
+            assert_eq!(fast, d, "seed {seed} {i} {j}");
+            assert_eq!(single.pairs[[i, j]], (fa, fb), "seed {seed} {i} {j}");
+            if submaps.ids[i] == blank || submaps.ids[j] == blank {
+                assert_eq!(fast, 1.0, "seed {seed} {i} {j}");
+            }
+        }
+    }
+}

@@ -1,0 +1,276 @@
+//! The candidate windows of `S_vpr`'s screening: for each submap pair, every frame pair
+//! whose screening key lies within the products' rounding bound of the smallest key seen.
+//!
+//! The windows of a task are kept in buffers its worker reuses ([`TaskWindows`]), and what
+//! a worker found in all its tasks goes into one growing store ([`Found`]), merged in task
+//! order at the end: no allocation made during the tile products outlives them, so the
+//! allocator's freed blocks are not pinned by small results (see [`crate::scratch`]).
+
+use std::collections::HashMap;
+
+/// A candidate minimum of one submap pair: (screening key, frame in the lower submap,
+/// frame in the higher submap). The key is the distance from the matrix product for the
+/// cosine metric and its square for the Euclidean one.
+pub(crate) type Candidate = (f64, usize, usize);
+
+/// The cosine distance of an all-zero descriptor to any other (and its screening key).
+pub(crate) const ZERO_DISTANCE: f64 = 1.0;
+
+/// Candidates by key, then frames.
+pub(crate) fn order(a: &Candidate, b: &Candidate) -> std::cmp::Ordering {
+    a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2))
+}
+
+/// The candidates of one submap pair whose key lies within `window` of the smallest key
+/// seen: every frame pair that could be the exact minimum once rounding is accounted for.
+/// A window that would hold more than its limit overflows instead: it keeps only the
+/// smallest key, and the submap pair is measured again in double precision. Pairs with an
+/// all-zero descriptor (cosine) are exact already: only the earliest is kept, apart.
+#[derive(Debug, Clone)]
+pub(crate) struct Window {
+    best: f64,
+    items: Vec<Candidate>,
+    overflow: bool,
+    /// The earliest frame pair with an all-zero descriptor, at [`ZERO_DISTANCE`].
+    zero: Option<(usize, usize)>,
+}
+
+/// A submap pair's window after the screening: the candidates to measure (`None` when the
+/// window overflowed) and the earliest pair at the exact distance [`ZERO_DISTANCE`].
+pub(crate) struct Finished {
+    /// The candidates in [`order`], or `None` after an overflow.
+    pub candidates: Option<Vec<Candidate>>,
+    /// The earliest frame pair with an all-zero descriptor.
+    pub zero: Option<(usize, usize)>,
+}
+
+impl Window {
+    /// An empty window.
+    pub fn new() -> Self {
+        Window {
+            best: f64::INFINITY,
+            items: Vec::new(),
+            overflow: false,
+            zero: None,
+        }
+    }
+
+    /// Empties the window, keeping its buffer.
+    fn reset(&mut self) {
+        self.best = f64::INFINITY;
+        self.items.clear();
+        self.overflow = false;
+        self.zero = None;
+    }
+
+    /// The smallest key seen.
+    pub fn best(&self) -> f64 {
+        self.best
+    }
+
+    /// Lowers the smallest key to `key` where it is smaller, dropping what falls outside.
+    fn lower(&mut self, key: f64, window: f64) {
+        if key < self.best {
+            self.best = key;
+            let keep = self.best + window;
+            self.items.retain(|x| x.0 <= keep);
+        }
+    }
+
+    /// Adds a candidate (kept when within `window` of the smallest key).
+    pub fn push(&mut self, c: Candidate, window: f64, limit: usize) {
+        if c.0 > self.best + window {
+            return;
+        }
+        self.lower(c.0, window);
+        if self.overflow {
+            return;
+        }
+        self.items.push(c);
+        if self.items.len() > limit {
+            self.overflow = true;
+            self.items.clear();
+        }
+    }
+
+    /// A frame pair with an all-zero descriptor: at [`ZERO_DISTANCE`] exactly.
+    pub fn push_zero(&mut self, pair: (usize, usize), window: f64) {
+        if self.zero.is_none_or(|z| pair < z) {
+            self.zero = Some(pair);
+        }
+        self.lower(ZERO_DISTANCE, window);
+    }
+
+    /// Adds what another window holds (`items` its candidates).
+    fn merge(&mut self, other: &Head, items: &[Candidate], window: f64, limit: usize) {
+        self.best = self.best.min(other.best);
+        if let Some(z) = other.zero {
+            self.push_zero(z, window);
+        }
+        if other.overflow && !self.overflow {
+            self.overflow = true;
+            self.items.clear();
+        }
+        for &c in items {
+            self.push(c, window, limit);
+        }
+    }
+
+    /// The candidates in order, or `None` when the window overflowed, and the zero pair.
+    pub fn finish(mut self, window: f64) -> Finished {
+        let candidates = (!self.overflow).then(|| {
+            let keep = self.best + window;
+            self.items.retain(|x| x.0 <= keep);
+            self.items.sort_by(order);
+            self.items
+        });
+        Finished {
+            candidates,
+            zero: self.zero,
+        }
+    }
+}
+
+/// The windows of the submap pairs one task touches, in buffers kept from task to task.
+#[derive(Default)]
+pub(crate) struct TaskWindows {
+    /// The slot of each submap pair of the current task.
+    index: HashMap<(usize, usize), usize>,
+    /// `(i, j, window)`; the first `used` are the current task's, the rest spare buffers.
+    windows: Vec<(usize, usize, Window)>,
+    used: usize,
+}
+
+impl TaskWindows {
+    /// Starts a new task.
+    pub fn clear(&mut self) {
+        self.index.clear();
+        self.used = 0;
+    }
+
+    /// The slot of the window of submaps `i < j`, empty when it is new to the task.
+    pub fn slot(&mut self, i: usize, j: usize) -> usize {
+        let next = self.used;
+        let k = *self.index.entry((i, j)).or_insert(next);
+        if k == next {
+            self.used += 1;
+            match self.windows.get_mut(k) {
+                Some(w) => {
+                    (w.0, w.1) = (i, j);
+                    w.2.reset();
+                }
+                None => self.windows.push((i, j, Window::new())),
+            }
+        }
+        k
+    }
+
+    /// The window in slot `k`.
+    pub fn window(&mut self, k: usize) -> &mut Window {
+        &mut self.windows[k].2
+    }
+
+    /// The windows of the current task: `(i, j, window)`.
+    pub fn current(&self) -> &[(usize, usize, Window)] {
+        &self.windows[..self.used]
+    }
+}
+
+/// A window as stored in [`Found`]: its state and where its candidates lie.
+#[derive(Debug, Clone)]
+struct Head {
+    task: usize,
+    i: usize,
+    j: usize,
+    best: f64,
+    overflow: bool,
+    zero: Option<(usize, usize)>,
+    items: std::ops::Range<usize>,
+}
+
+/// The windows one worker found in all its tasks.
+#[derive(Default)]
+pub(crate) struct Found {
+    heads: Vec<Head>,
+    items: Vec<Candidate>,
+}
+
+impl Found {
+    /// Stores the windows of task `task`.
+    pub fn keep(&mut self, task: usize, windows: &TaskWindows) {
+        for (i, j, w) in windows.current() {
+            let start = self.items.len();
+            self.items.extend_from_slice(&w.items);
+            self.heads.push(Head {
+                task,
+                i: *i,
+                j: *j,
+                best: w.best,
+                overflow: w.overflow,
+                zero: w.zero,
+                items: start..self.items.len(),
+            });
+        }
+    }
+}
+
+/// The windows of every worker merged into one per submap pair (`i * m + j`), in task
+/// order, so the result does not depend on which worker ran which task.
+pub(crate) fn merge_in_task_order(
+    found: &[Found],
+    m: usize,
+    window: f64,
+    limit: usize,
+) -> Vec<Window> {
+    let mut heads: Vec<(&Head, &[Candidate])> = found
+        .iter()
+        .flat_map(|f| f.heads.iter().map(move |h| (h, &f.items[h.items.clone()])))
+        .collect();
+    heads.sort_by_key(|(h, _)| (h.task, h.i, h.j));
+    let mut best: Vec<Window> = vec![Window::new(); m * m];
+    for (h, items) in heads {
+        best[h.i * m + h.j].merge(h, items, window, limit);
+    }
+    best
+}
+
+/// The window of a task that touched a single submap pair (a screening again of one
+/// pair), finished.
+pub(crate) fn finish_single(windows: &TaskWindows, window: f64) -> Finished {
+    debug_assert!(windows.current().len() <= 1, "one submap pair");
+    let w = windows.current().first().map(|(_, _, w)| w.clone());
+    w.unwrap_or_else(Window::new).finish(window)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_zero_pair_is_exact_and_prunes_what_lies_beyond_it() {
+        let mut w = Window::new();
+        w.push((1.5, 0, 9), 0.1, 10);
+        w.push((0.95, 1, 9), 0.1, 10);
+        w.push_zero((3, 8), 0.1);
+        w.push_zero((2, 9), 0.1);
+        w.push((1.2, 4, 9), 0.1, 10);
+        let done = w.finish(0.1);
+        assert_eq!(done.zero, Some((2, 9)));
+        assert_eq!(done.candidates, Some(vec![(0.95, 1, 9)]));
+    }
+
+    #[test]
+    fn windows_merged_in_task_order_whatever_the_worker() {
+        let mut tasks = TaskWindows::default();
+        let (mut a, mut b) = (Found::default(), Found::default());
+        for (task, key) in [(1usize, 0.5), (0, 0.2), (2, 0.25)] {
+            tasks.clear();
+            let k = tasks.slot(0, 1);
+            tasks.window(k).push((key, task, 1), 0.1, 10);
+            if task == 1 { &mut a } else { &mut b }.keep(task, &tasks);
+        }
+        let merged = merge_in_task_order(&[a, b], 2, 0.1, 10);
+        let done = merged.into_iter().nth(1).unwrap().finish(0.1);
+        assert_eq!(done.candidates, Some(vec![(0.2, 0, 1), (0.25, 2, 1)]));
+    }
+}
