@@ -57,12 +57,21 @@ fn read_similarity(path: &PathBuf, layout: Layout, distance: bool) -> Result<Arr
 fn descriptor_similarity(db: &std::path::Path, queries: &std::path::Path) -> Result<Array2<f64>> {
     let d = read_descriptor_file(db)?;
     let q = read_descriptor_file(queries)?;
+    warn_zero_rows(db, &d.matrix);
+    warn_zero_rows(queries, &q.matrix);
     let (dr, qr): (Vec<usize>, Vec<usize>) = (
         (0..d.matrix.rows()).collect(),
         (0..q.matrix.rows()).collect(),
     );
     similarity_matrix((&d.matrix, &dr), (&q.matrix, &qr), Metric::Cosine)
         .with_context(|| format!("{} against {}", db.display(), queries.display()))
+}
+
+/// Prints the warning for a descriptor file with all-zero rows (blank images), if any.
+fn warn_zero_rows(path: &std::path::Path, matrix: &submerge::descriptors::DescriptorMatrix) {
+    if let Some(w) = submerge::descriptors::zero_rows_warning(path, matrix) {
+        eprintln!("warning: {w}");
+    }
 }
 
 /// A curve serialised point by point, without a copy.
@@ -172,6 +181,9 @@ fn load_sequence(
         .iter()
         .map(|p| read_descriptor_file(p))
         .collect::<submerge::Result<Vec<_>>>()?;
+    for (p, f) in descriptors.iter().zip(&files) {
+        warn_zero_rows(p, &f.matrix);
+    }
     let refs: Vec<_> = files.iter().collect();
     let prepared = prepare(
         &trajectory,

@@ -98,14 +98,8 @@ pub(crate) fn tile_products_blocked(
     }
 }
 
-/// `A B^T` (row-major, `ma x mb`) of two row-major `f64` tiles of `dim` columns.
-pub(crate) fn tile_dots(a: &[f64], b: &[f64], ma: usize, mb: usize, dim: usize) -> Vec<f64> {
-    let mut dots = Vec::new();
-    tile_dots_into(a, b, ma, mb, dim, &mut dots);
-    dots
-}
-
-/// [`tile_dots`] into `dots`, whose allocation is reused between calls.
+/// `A B^T` (row-major, `ma x mb`) of two row-major `f64` tiles of `dim` columns, into
+/// `dots`, whose allocation is reused between calls.
 pub(crate) fn tile_dots_into(
     a: &[f64],
     b: &[f64],

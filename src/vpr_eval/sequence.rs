@@ -29,12 +29,13 @@ use rayon::prelude::*;
 use super::pr::{Decisions, PrPoint, auc, linspace, r_at_100p};
 use super::{Mode, Thresholds, VprResult, snap};
 use crate::descriptors::{DescriptorMatrix, Metric};
-use crate::distances::kernel::tile_dots;
+use crate::distances::kernel::tile_dots_into;
 use crate::distances::vpr::{TILE, tile_range};
 use crate::error::{Error, Result};
 use crate::geometry::Pose;
 use crate::ground_truth::AdjacencyParams;
 use crate::progress::Progress;
+use crate::scratch::PerWorker;
 
 /// What makes two frames of one sequence a decision, and a true one.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -142,6 +143,16 @@ impl ValueIndex {
     }
 }
 
+/// The buffers of one worker's tile pair: the rows of both tiles, their products, and which
+/// entries are true pairs; kept from tile to tile (see [`crate::scratch`]).
+#[derive(Default)]
+struct TileBuffers {
+    a: Vec<f64>,
+    b: Vec<f64>,
+    dots: Vec<f64>,
+    mask: Vec<bool>,
+}
+
 /// Per-worker sums of the pass over the tiles.
 #[derive(Debug, Clone)]
 struct Acc {
@@ -157,7 +168,11 @@ struct Acc {
 }
 
 impl Acc {
-    fn new(groups: usize, n: usize) -> Self {
+    /// Empty sums for `groups` true values and `n` frames, with room for the `k` best of
+    /// each query that has a true match (`has_true`), so that the pass over the tiles
+    /// allocates nothing that outlives a tile (see [`crate::scratch`]).
+    fn new(groups: usize, has_true: &[bool], k: usize) -> Self {
+        let n = has_true.len();
         Acc {
             ge: vec![0; groups + 1],
             gt: vec![0; groups + 1],
@@ -167,7 +182,16 @@ impl Acc {
             max: f64::NEG_INFINITY,
             min: f64::INFINITY,
             best: vec![None; n],
-            top: vec![Vec::new(); n],
+            top: has_true
+                .iter()
+                .map(|&t| {
+                    if t {
+                        Vec::with_capacity(k + 1)
+                    } else {
+                        Vec::new()
+                    }
+                })
+                .collect(),
         }
     }
 
@@ -221,15 +245,6 @@ pub fn evaluate_sequence(
     let metric = params.metric;
     let norms_all = descriptors.row_norms();
     let norms: Vec<f64> = rows.iter().map(|&r| norms_all[r]).collect();
-    if bow.is_none()
-        && metric == Metric::Cosine
-        && let Some(f) = norms.iter().position(|&x| x == 0.0)
-    {
-        return Err(Error::Invalid(format!(
-            "descriptor row {} is all zeros: the cosine similarity is undefined for it",
-            rows[f]
-        )));
-    }
     let window = params.exclude_window;
     let far = |i: usize, j: usize| (times[j] - times[i]).abs() >= window;
     // 1. the true pairs
@@ -285,17 +300,19 @@ pub fn evaluate_sequence(
             }
         }
     }
-    let load = |range: std::ops::Range<usize>| -> Vec<f64> {
-        let mut buf = vec![0.0; range.len() * dim];
+    // The rows of frames `range` into `buf`, to unit length for the cosine metric: an
+    // all-zero descriptor stays zero, so its similarity to every frame is 0.
+    let load = |range: std::ops::Range<usize>, buf: &mut Vec<f64>| {
+        buf.clear();
+        buf.resize(range.len() * dim, 0.0);
         for (k, f) in range.enumerate() {
             let out = &mut buf[k * dim..(k + 1) * dim];
             descriptors.row_into(rows[f], out);
             if metric == Metric::Cosine {
-                let inv = 1.0 / norms[f];
+                let inv = if norms[f] > 0.0 { 1.0 / norms[f] } else { 0.0 };
                 out.iter_mut().for_each(|x| *x *= inv);
             }
         }
-        buf
     };
     let similarity = |dot: f64, i: usize, j: usize| {
         snap(match metric {
@@ -306,55 +323,56 @@ pub fn evaluate_sequence(
                 .sqrt(),
         })
     };
-    let tile = |a: usize, b: usize| {
+    // The products of tile pair (a, b) into `buf.dots`; each worker keeps its buffers.
+    let workers: PerWorker<TileBuffers> = PerWorker::new();
+    let tile = |a: usize, b: usize, buf: &mut TileBuffers| {
         let (ra, rb) = (tile_range(a, n), tile_range(b, n));
         if let Some(vectors) = bow {
             let pick = |r: std::ops::Range<usize>| -> Vec<&crate::descriptors::bow::BowVector> {
                 r.map(|f| &vectors[rows[f]]).collect()
             };
-            let scores = crate::distances::bow::bow_tile(&pick(ra.clone()), &pick(rb.clone()));
-            return (ra, rb, scores);
+            buf.dots = crate::distances::bow::bow_tile(&pick(ra.clone()), &pick(rb.clone()));
+            return (ra, rb);
         }
-        let buf_a = load(ra.clone());
-        let buf_b = if a == b {
-            buf_a.clone()
-        } else {
-            load(rb.clone())
-        };
-        (
-            ra.clone(),
-            rb.clone(),
-            tile_dots(&buf_a, &buf_b, ra.len(), rb.len(), dim),
-        )
+        load(ra.clone(), &mut buf.a);
+        if a != b {
+            load(rb.clone(), &mut buf.b);
+        }
+        let right = if a == b { &buf.a } else { &buf.b };
+        tile_dots_into(&buf.a, right, ra.len(), rb.len(), dim, &mut buf.dots);
+        (ra, rb)
     };
     // which entries of a tile pair are true pairs
-    let truth_mask = |ra: &std::ops::Range<usize>, rb: &std::ops::Range<usize>| -> Vec<bool> {
-        let mb = rb.len();
-        let mut mask = vec![false; ra.len() * mb];
-        for i in ra.clone() {
-            let t = &true_of[i];
-            let from = t.partition_point(|&j| j < rb.start);
-            for &j in t[from..].iter().take_while(|&&j| j < rb.end) {
-                mask[(i - ra.start) * mb + (j - rb.start)] = true;
+    let truth_mask =
+        |ra: &std::ops::Range<usize>, rb: &std::ops::Range<usize>, mask: &mut Vec<bool>| {
+            let mb = rb.len();
+            mask.clear();
+            mask.resize(ra.len() * mb, false);
+            for i in ra.clone() {
+                let t = &true_of[i];
+                let from = t.partition_point(|&j| j < rb.start);
+                for &j in t[from..].iter().take_while(|&&j| j < rb.end) {
+                    mask[(i - ra.start) * mb + (j - rb.start)] = true;
+                }
             }
-        }
-        mask
-    };
+        };
     // every decision of tile pair (a, b): frames i < j far enough apart, their similarity,
     // and whether they are a true pair
     let decisions_of = |a: usize, b: usize, visit: &mut dyn FnMut(usize, usize, f64, bool)| {
-        let (ra, rb, dots) = tile(a, b);
-        let mb = rb.len();
-        let mask = truth_mask(&ra, &rb);
-        for i in ra.clone() {
-            for j in rb.clone() {
-                if j <= i || !far(i, j) {
-                    continue;
+        workers.with(TileBuffers::default, |buf| {
+            let (ra, rb) = tile(a, b, buf);
+            let mb = rb.len();
+            truth_mask(&ra, &rb, &mut buf.mask);
+            for i in ra.clone() {
+                for j in rb.clone() {
+                    if j <= i || !far(i, j) {
+                        continue;
+                    }
+                    let e = (i - ra.start) * mb + (j - rb.start);
+                    visit(i, j, similarity(buf.dots[e], i, j), buf.mask[e]);
                 }
-                let e = (i - ra.start) * mb + (j - rb.start);
-                visit(i, j, similarity(dots[e], i, j), mask[e]);
             }
-        }
+        })
     };
     // 2. the similarities of the true pairs, from the tiles that hold them
     let mut with_true: Vec<(usize, usize)> = true_of
@@ -368,23 +386,36 @@ pub fn evaluate_sequence(
         .collect();
     with_true.sort_unstable();
     with_true.dedup();
-    let mut true_values: Vec<f64> = with_true
-        .par_iter()
-        .flat_map_iter(|&(a, b)| {
-            let (ra, rb, dots) = tile(a, b);
-            let mb = rb.len();
-            let mut out = Vec::new();
-            for i in ra.clone() {
-                for &j in &true_of[i] {
-                    if j > i && rb.contains(&j) {
-                        let d = dots[(i - ra.start) * mb + (j - rb.start)];
-                        out.push(similarity(d, i, j));
+    // (in a few chunks, each with room for its values from the start)
+    let true_in = |&(a, b): &(usize, usize)| -> usize {
+        let (ra, rb) = (tile_range(a, n), tile_range(b, n));
+        let later = |i: usize, j: &usize| *j > i && rb.contains(j);
+        ra.map(|i| true_of[i].iter().filter(|j| later(i, j)).count())
+            .sum()
+    };
+    let true_chunk = with_true.len().div_ceil(rayon::current_num_threads() * 2);
+    let parts: Vec<Vec<f64>> = with_true
+        .par_chunks(true_chunk.max(1))
+        .map(|pairs| {
+            let mut out = Vec::with_capacity(pairs.iter().map(true_in).sum());
+            for &(a, b) in pairs {
+                workers.with(TileBuffers::default, |buf| {
+                    let (ra, rb) = tile(a, b, buf);
+                    let mb = rb.len();
+                    for i in ra.clone() {
+                        for &j in &true_of[i] {
+                            if j > i && rb.contains(&j) {
+                                let d = buf.dots[(i - ra.start) * mb + (j - rb.start)];
+                                out.push(similarity(d, i, j));
+                            }
+                        }
                     }
-                }
+                });
             }
             out
         })
         .collect();
+    let mut true_values: Vec<f64> = parts.concat();
     true_values.sort_by(|a, b| b.total_cmp(a));
     let mut groups: Vec<(f64, u64)> = Vec::new();
     for v in &true_values {
@@ -397,13 +428,13 @@ pub fn evaluate_sequence(
     let index = ValueIndex::new(&u);
     // 3. every pair: bins of the false ones, each query's best and K best
     let kmax = ks.iter().copied().max().unwrap_or(1);
-    let workers = (rayon::current_num_threads() * 2).max(1);
-    let chunk = tile_pairs.len().div_ceil(workers).max(1);
+    let chunks = (rayon::current_num_threads() * 2).max(1);
+    let chunk = tile_pairs.len().div_ceil(chunks).max(1);
     progress.start("pairs", tile_pairs.len() as u64);
     let accs: Vec<Acc> = tile_pairs
         .par_chunks(chunk)
         .map(|pairs| {
-            let mut acc = Acc::new(u.len(), n);
+            let mut acc = Acc::new(u.len(), &has_true, kmax);
             for &(a, b) in pairs {
                 decisions_of(a, b, &mut |i, j, v, truth| {
                     acc.max = acc.max.max(v);
@@ -440,7 +471,7 @@ pub fn evaluate_sequence(
     let acc = accs
         .into_iter()
         .reduce(|x, y| x.merge(y, kmax))
-        .unwrap_or_else(|| Acc::new(u.len(), n));
+        .unwrap_or_else(|| Acc::new(u.len(), &has_true, kmax));
     let recall_at_k = ks
         .iter()
         .map(|&k| {
@@ -577,25 +608,24 @@ pub fn similarity_matrix(
             qm.dim()
         )));
     }
-    let gather = |m: &DescriptorMatrix, rows: &[usize]| -> Result<ndarray::Array2<f64>> {
+    // Rows to unit length for the cosine metric; an all-zero row stays zero (similarity 0
+    // to every frame).
+    let gather = |m: &DescriptorMatrix, rows: &[usize]| -> ndarray::Array2<f64> {
         let mut a = ndarray::Array2::zeros((rows.len(), m.dim()));
         for (k, &r) in rows.iter().enumerate() {
             let mut row = m.row_f64(r);
             if metric == Metric::Cosine {
                 let n = row.iter().map(|x| x * x).sum::<f64>().sqrt();
-                if n == 0.0 {
-                    return Err(Error::Invalid(format!(
-                        "descriptor row {r} is all zeros: the cosine similarity is undefined for it"
-                    )));
+                if n > 0.0 {
+                    row.iter_mut().for_each(|x| *x /= n);
                 }
-                row.iter_mut().for_each(|x| *x /= n);
             }
             a.row_mut(k).assign(&ndarray::ArrayView1::from(&row));
         }
-        Ok(a)
+        a
     };
-    let a = gather(dm, dr)?;
-    let b = gather(qm, qr)?;
+    let a = gather(dm, dr);
+    let b = gather(qm, qr);
     let dots = a.dot(&b.t());
     Ok(match metric {
         Metric::Cosine => dots.mapv(snap),

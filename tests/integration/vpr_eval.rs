@@ -701,6 +701,84 @@ mod sequence {
     }
 
     #[test]
+    fn all_zero_rows_have_similarity_zero_streaming_equals_all_pairs() {
+        // Blank frames (all-zero descriptors) across tiles: cosine similarity 0 to every
+        // frame, literally; uniform descriptors so that similarities below 0 occur too.
+        for seed in [1u64, 3, 5] {
+            let n = 420;
+            let mut s = random_sequence(seed, n);
+            let mut rng = StdRng::seed_from_u64(seed + 40);
+            for d in &mut s.desc {
+                *d = (0..4).map(|_| rng.gen_range(-1.0..1.0)).collect();
+                if rng.gen_bool(0.15) {
+                    d.iter_mut().for_each(|x| *x = 0.0);
+                }
+            }
+            let zero = |v: &[f64]| v.iter().all(|&x| x == 0.0);
+            let similarity = |i: usize, j: usize| {
+                if zero(&s.desc[i]) || zero(&s.desc[j]) {
+                    0.0
+                } else {
+                    cosine(&s.desc[i], &s.desc[j])
+                }
+            };
+            let matrix = DescriptorMatrix::from_rows_f64(&s.desc).unwrap();
+            assert!(matrix.zero_rows() > 0);
+            let rows: Vec<usize> = (0..n).collect();
+            let params = SequenceParams {
+                exclude_window: 20.0,
+                adjacency: AdjacencyParams::default(),
+                metric: Metric::Cosine,
+            };
+            let r = evaluate_sequence(
+                &s.times,
+                &s.poses,
+                &matrix,
+                &rows,
+                &params,
+                Mode::Multi,
+                Thresholds::Exact,
+                &[1],
+                None,
+                &NoProgress,
+            )
+            .unwrap();
+            let (auc, r100, curve) = brute_multi_with(&s, &params, similarity);
+            assert!(
+                (r.auc - auc).abs() < 1e-12,
+                "seed {seed}: {} vs {auc}",
+                r.auc
+            );
+            assert_eq!(r.r_at_100p, r100, "seed {seed}");
+            for p in &r.curve {
+                assert!(
+                    curve.iter().any(|c| (c.0 - p.threshold).abs() < 1e-12
+                        && c.1 == p.precision
+                        && c.2 == p.recall),
+                    "seed {seed}: {p:?}"
+                );
+            }
+            // Two sequences (the dense similarity matrix): the same rule.
+            let (db, q) = (&rows[..200], &rows[200..]);
+            let dense = submerge::vpr_eval::sequence::similarity_matrix(
+                (&matrix, db),
+                (&matrix, q),
+                Metric::Cosine,
+            )
+            .unwrap();
+            for (a, &i) in db.iter().enumerate() {
+                for (b, &j) in q.iter().enumerate() {
+                    let want = similarity(i, j);
+                    assert!((dense[[a, b]] - want).abs() < 1e-12, "{i} {j}");
+                    if zero(&s.desc[i]) || zero(&s.desc[j]) {
+                        assert_eq!(dense[[a, b]], 0.0);
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
     fn orb_bow_streaming_equals_all_pairs() {
         use submerge::descriptors::bow::{BowVector, l1_score};
         for seed in 0..8u64 {
