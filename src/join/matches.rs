@@ -2,6 +2,13 @@
 //! descriptor distance is below the threshold (the pairs a Sim(3) between the submaps is
 //! estimated from). Screened by single-precision tile products like `S_vpr`, then measured
 //! exactly, so the set is exactly `{(a, b) : Metric::distance(a, b) < threshold}`.
+//!
+//! The edges of a join are scanned in parallel, one call per edge; each thread keeps its
+//! tile buffers from call to call (a few megabytes, kept while the thread lives) instead
+//! of allocating them per edge, so the memory does not depend on how the allocator reuses
+//! freed blocks (see [`crate::scratch`]).
+
+use std::cell::Cell;
 
 use crate::descriptors::bow::l1_score;
 use crate::descriptors::{DescriptorMatrix, Metric};
@@ -127,17 +134,25 @@ fn scan(
             descriptors.row_into_f32(rows[f], scale_of(sq[k]), row);
         }
     };
-    let (mut left, mut right, mut scratch, mut dots) =
-        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    let (mut a, mut b) = (vec![0.0; dim], vec![0.0; dim]);
+    let mut buffers = BUFFERS.take().unwrap_or_default();
+    let ScanBuffers {
+        left,
+        right,
+        scratch,
+        dots,
+        a,
+        b,
+    } = &mut buffers;
+    a.resize(dim, 0.0);
+    b.resize(dim, 0.0);
     for ti in (0..fi.len()).step_by(TILE) {
         let ri = ti..(ti + TILE).min(fi.len());
-        load(&fi[ri.clone()], &sq_i[ri.clone()], &mut left);
+        load(&fi[ri.clone()], &sq_i[ri.clone()], left);
         for tj in (0..fj.len()).step_by(TILE) {
             let rj = tj..(tj + TILE).min(fj.len());
-            load(&fj[rj.clone()], &sq_j[rj.clone()], &mut right);
+            load(&fj[rj.clone()], &sq_j[rj.clone()], right);
             let (ma, mb) = (ri.len(), rj.len());
-            tile_products_blocked(&left, &right, ma, mb, dim, &mut scratch, &mut dots);
+            tile_products_blocked(left, right, ma, mb, dim, scratch, dots);
             for r in 0..ma {
                 for c in 0..mb {
                     let (pi, pj) = (ri.start + r, rj.start + c);
@@ -146,9 +161,9 @@ fn scan(
                     if key > limit + window {
                         continue;
                     }
-                    descriptors.row_into(rows[fi[pi]], &mut a);
-                    descriptors.row_into(rows[fj[pj]], &mut b);
-                    let d = metric.distance_with_norms(&a, &b, sq_i[pi], sq_j[pj]);
+                    descriptors.row_into(rows[fi[pi]], a);
+                    descriptors.row_into(rows[fj[pj]], b);
+                    let d = metric.distance_with_norms(a, b, sq_i[pi], sq_j[pj]);
                     if d < threshold {
                         visit((fi[pi], fj[pj], d));
                     }
@@ -156,6 +171,23 @@ fn scan(
             }
         }
     }
+    BUFFERS.set(Some(buffers));
+}
+
+/// The tile buffers of a [`scan`].
+#[derive(Default)]
+struct ScanBuffers {
+    left: Vec<f32>,
+    right: Vec<f32>,
+    scratch: Vec<f32>,
+    dots: Vec<f64>,
+    a: Vec<f64>,
+    b: Vec<f64>,
+}
+
+thread_local! {
+    /// Each thread's [`ScanBuffers`], taken out while a scan runs.
+    static BUFFERS: Cell<Option<ScanBuffers>> = const { Cell::new(None) };
 }
 
 #[cfg(test)]

@@ -752,3 +752,58 @@ fn join_outputs_are_byte_identical_across_threads_and_stale_files_go() {
     let k = doc["components"].as_array().unwrap().len();
     assert!(!a.join(format!("joined_{k}.tum")).exists());
 }
+
+#[test]
+fn matched_pairs_with_blank_frames_equal_the_dense_rule() {
+    use submerge::join::{best_partners, matched_pairs};
+    use submerge::submaps::Submaps;
+    // Two submaps across tiles with blank frames (all-zero descriptors): their cosine
+    // distance to every frame is 1, so they match exactly when the threshold exceeds 1.
+    let mut rng = ChaCha8Rng::seed_from_u64(31);
+    let (wi, wj) = (300, 280);
+    let n = wi + wj;
+    let rows: Vec<Vec<f64>> = (0..n)
+        .map(|_| {
+            if rng.gen_bool(0.1) {
+                vec![0.0; 24]
+            } else {
+                (0..24).map(|_| rng.gen_range(-1.0..1.0)).collect()
+            }
+        })
+        .collect();
+    let zero = |v: &[f64]| v.iter().all(|&x| x == 0.0);
+    let dense = |a: &[f64], b: &[f64]| {
+        if zero(a) || zero(b) {
+            1.0
+        } else {
+            Metric::Cosine.distance(a, b)
+        }
+    };
+    let times: Vec<f64> = (0..n).map(|k| k as f64).collect();
+    let labels: Vec<i64> = (0..n).map(|k| i64::from(k >= wi)).collect();
+    let submaps = Submaps::new(&times, &labels);
+    let matrix = DescriptorMatrix::from_rows_f64(&rows).unwrap();
+    let order: Vec<usize> = (0..n).collect();
+    for threshold in [0.8, 1.0, 1.0 + 1e-9, 1.3] {
+        let fast = matched_pairs(&matrix, &order, &submaps, (0, 1), Metric::Cosine, threshold);
+        let mut slow: Vec<(usize, usize, f64)> = Vec::new();
+        for &a in submaps.frames_of(0) {
+            for &b in submaps.frames_of(1) {
+                let d = dense(&rows[a], &rows[b]);
+                if d < threshold {
+                    slow.push((a, b, d));
+                }
+            }
+        }
+        slow.sort_by(|x, y| x.2.total_cmp(&y.2).then(x.0.cmp(&y.0)).then(x.1.cmp(&y.1)));
+        assert_eq!(fast.len(), slow.len(), "{threshold}");
+        for (f, l) in fast.iter().zip(&slow) {
+            assert_eq!((f.0, f.1), (l.0, l.1), "{threshold}");
+            assert!((f.2 - l.2).abs() < 1e-12, "{threshold}");
+        }
+        let blank_matches = fast.iter().filter(|m| zero(&rows[m.0]) || zero(&rows[m.1]));
+        assert_eq!(blank_matches.count() > 0, threshold > 1.0, "{threshold}");
+        let best = best_partners(&matrix, &order, &submaps, (0, 1), Metric::Cosine, threshold);
+        assert!(best.iter().all(|m| m.2.is_finite() && m.2 < threshold));
+    }
+}
