@@ -9,6 +9,7 @@ use rayon::prelude::*;
 use super::VprDistances;
 use crate::descriptors::bow::BowVector;
 use crate::progress::Progress;
+use crate::scratch::PerWorker;
 use crate::submaps::Submaps;
 
 /// For every word, the `(item, weight)` pairs that contain it, items ascending.
@@ -73,28 +74,33 @@ pub fn bow_distances(
     let index = inverted_index(&frames);
     progress.start("S_vpr (inverted index)", n as u64);
     // For every frame f, the best later frame g of each other submap: (submap, d, g).
+    // Each worker's sums over all frames, made once per call (see `crate::scratch`).
+    let workers = PerWorker::new();
     let best: Vec<Vec<(usize, f64, usize)>> = (0..n)
         .into_par_iter()
-        .map_init(
-            || (vec![0.0; n], Vec::new()),
-            |(sums, touched), f| {
-                let sf = submaps.of_frame[f];
-                let mut per: std::collections::BTreeMap<usize, (f64, usize)> = Default::default();
-                scores_against(frames[f], &index, sums, touched, |g, s| {
-                    let sg = submaps.of_frame[g];
-                    if g <= f || sg == sf {
-                        return;
-                    }
-                    let d = 1.0 - s;
-                    let e = per.entry(sg).or_insert((d, g));
-                    if d < e.0 {
-                        *e = (d, g);
-                    }
-                });
-                progress.advance(1);
-                per.into_iter().map(|(j, (d, g))| (j, d, g)).collect()
-            },
-        )
+        .map(|f| {
+            workers.with(
+                || (vec![0.0; n], Vec::new()),
+                |(sums, touched)| {
+                    let sf = submaps.of_frame[f];
+                    let mut per: std::collections::BTreeMap<usize, (f64, usize)> =
+                        Default::default();
+                    scores_against(frames[f], &index, sums, touched, |g, s| {
+                        let sg = submaps.of_frame[g];
+                        if g <= f || sg == sf {
+                            return;
+                        }
+                        let d = 1.0 - s;
+                        let e = per.entry(sg).or_insert((d, g));
+                        if d < e.0 {
+                            *e = (d, g);
+                        }
+                    });
+                    progress.advance(1);
+                    per.into_iter().map(|(j, (d, g))| (j, d, g)).collect()
+                },
+            )
+        })
         .collect();
     progress.finish();
     let mut distances = Array2::from_elem((m, m), 1.0);
