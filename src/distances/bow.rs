@@ -12,20 +12,47 @@ use crate::progress::Progress;
 use crate::scratch::PerWorker;
 use crate::submaps::Submaps;
 
-/// For every word, the `(item, weight)` pairs that contain it, items ascending.
-fn inverted_index(vectors: &[&BowVector]) -> Vec<Vec<(usize, f64)>> {
-    let words = vectors
-        .iter()
-        .flat_map(|v| v.iter().map(|&(w, _)| w as usize + 1))
-        .max()
-        .unwrap_or(0);
-    let mut index = vec![Vec::new(); words];
-    for (item, v) in vectors.iter().enumerate() {
-        for &(w, x) in v.iter() {
-            index[w as usize].push((item, x));
+/// For every word, the `(item, weight)` pairs that contain it, items ascending, in one flat
+/// list: word `w`'s at `entries[start[w]..start[w + 1]]` (exactly their number, where a
+/// vector per word grown by doubling can take twice the room).
+struct InvertedIndex {
+    start: Vec<usize>,
+    entries: Vec<(usize, f64)>,
+}
+
+impl InvertedIndex {
+    fn new(vectors: &[&BowVector]) -> Self {
+        let words = vectors
+            .iter()
+            .flat_map(|v| v.iter().map(|&(w, _)| w as usize + 1))
+            .max()
+            .unwrap_or(0);
+        let mut start = vec![0usize; words + 1];
+        for &(w, _) in vectors.iter().flat_map(|v| v.iter()) {
+            start[w as usize + 1] += 1;
+        }
+        for k in 0..words {
+            start[k + 1] += start[k];
+        }
+        let mut next = start.clone();
+        let mut entries = vec![(0, 0.0); start[words]];
+        for (item, v) in vectors.iter().enumerate() {
+            for &(w, x) in v.iter() {
+                entries[next[w as usize]] = (item, x);
+                next[w as usize] += 1;
+            }
+        }
+        InvertedIndex { start, entries }
+    }
+
+    /// The items that contain word `w`, ascending, with their weights.
+    fn list(&self, w: u32) -> &[(usize, f64)] {
+        let w = w as usize;
+        match (self.start.get(w), self.start.get(w + 1)) {
+            (Some(&a), Some(&b)) => &self.entries[a..b],
+            _ => &[],
         }
     }
-    index
 }
 
 /// The L1 scores of `query` against every indexed item sharing a word with it, by item
@@ -34,16 +61,13 @@ fn inverted_index(vectors: &[&BowVector]) -> Vec<Vec<(usize, f64)>> {
 /// [`l1_score`](crate::descriptors::bow::l1_score) of the two vectors.
 fn scores_against(
     query: &BowVector,
-    index: &[Vec<(usize, f64)>],
+    index: &InvertedIndex,
     sums: &mut [f64],
     touched: &mut Vec<usize>,
     mut accumulate: impl FnMut(usize, f64),
 ) {
     for &(w, a) in query {
-        let Some(list) = index.get(w as usize) else {
-            continue;
-        };
-        for &(item, b) in list {
+        for &(item, b) in index.list(w) {
             if sums[item] == 0.0 {
                 touched.push(item);
             }
@@ -59,6 +83,21 @@ fn scores_against(
     touched.clear();
 }
 
+/// Frames per piece of work of [`bow_distances`].
+const FRAME_CHUNK: usize = 256;
+
+/// The first smallest distance of each submap pair `{i, j}` (`i < j`) over frames in
+/// order: `(d, f, g)`, `f` the earlier frame. Keeping the first strictly smaller one, pieces
+/// of frames folded in order give what all frames in order give.
+type Firsts = std::collections::BTreeMap<(usize, usize), (f64, usize, usize)>;
+
+fn keep_first(firsts: &mut Firsts, key: (usize, usize), value: (f64, usize, usize)) {
+    let e = firsts.entry(key).or_insert(value);
+    if value.0 < e.0 {
+        *e = value;
+    }
+}
+
 /// `S_vpr` of bag-of-words descriptors (frame `f` has row `rows[f]`): for every submap
 /// pair the smallest `1 - s` over their frame pairs, and that pair (the first in frame
 /// order among equals; the two first frames when no pair shares a word, at distance 1).
@@ -71,38 +110,49 @@ pub fn bow_distances(
     let n = rows.len();
     let m = submaps.len();
     let frames: Vec<&BowVector> = rows.iter().map(|&r| &vectors[r]).collect();
-    let index = inverted_index(&frames);
+    let index = InvertedIndex::new(&frames);
     progress.start("S_vpr (inverted index)", n as u64);
-    // For every frame f, the best later frame g of each other submap: (submap, d, g).
-    // Each worker's sums over all frames, made once per call (see `crate::scratch`).
+    // Pieces of frames in parallel, each folded to the first minimum of every submap pair
+    // it touches; each worker's sums over all frames made once per call (`crate::scratch`).
     let workers = PerWorker::new();
-    let best: Vec<Vec<(usize, f64, usize)>> = (0..n)
+    let pieces: Vec<Firsts> = (0..n.div_ceil(FRAME_CHUNK))
         .into_par_iter()
-        .map(|f| {
-            workers.with(
-                || (vec![0.0; n], Vec::new()),
-                |(sums, touched)| {
-                    let sf = submaps.of_frame[f];
-                    let mut per: std::collections::BTreeMap<usize, (f64, usize)> =
-                        Default::default();
-                    scores_against(frames[f], &index, sums, touched, |g, s| {
-                        let sg = submaps.of_frame[g];
-                        if g <= f || sg == sf {
-                            return;
+        .map(|c| {
+            let mut firsts = Firsts::new();
+            for f in c * FRAME_CHUNK..((c + 1) * FRAME_CHUNK).min(n) {
+                workers.with(
+                    || (vec![0.0; n], Vec::new()),
+                    |(sums, touched)| {
+                        let sf = submaps.of_frame[f];
+                        // The best later frame g of each other submap.
+                        let mut per: std::collections::BTreeMap<usize, (f64, usize)> =
+                            Default::default();
+                        scores_against(frames[f], &index, sums, touched, |g, s| {
+                            let sg = submaps.of_frame[g];
+                            if g <= f || sg == sf {
+                                return;
+                            }
+                            let d = 1.0 - s;
+                            let e = per.entry(sg).or_insert((d, g));
+                            if d < e.0 {
+                                *e = (d, g);
+                            }
+                        });
+                        for (sg, (d, g)) in per {
+                            keep_first(&mut firsts, (sf.min(sg), sf.max(sg)), (d, f, g));
                         }
-                        let d = 1.0 - s;
-                        let e = per.entry(sg).or_insert((d, g));
-                        if d < e.0 {
-                            *e = (d, g);
-                        }
-                    });
-                    progress.advance(1);
-                    per.into_iter().map(|(j, (d, g))| (j, d, g)).collect()
-                },
-            )
+                    },
+                );
+                progress.advance(1);
+            }
+            firsts
         })
         .collect();
     progress.finish();
+    let mut all = Firsts::new();
+    for (key, value) in pieces.into_iter().flatten() {
+        keep_first(&mut all, key, value);
+    }
     let mut distances = Array2::from_elem((m, m), 1.0);
     let mut pairs = Array2::from_elem((m, m), (usize::MAX, usize::MAX));
     for i in 0..m {
@@ -113,19 +163,13 @@ pub fn bow_distances(
             }
         }
     }
-    let mut found = Array2::from_elem((m, m), false);
-    for (f, list) in best.iter().enumerate() {
-        let i = submaps.of_frame[f];
-        for &(j, d, g) in list {
-            if !found[[i, j]] || d < distances[[i, j]] {
-                found[[i, j]] = true;
-                found[[j, i]] = true;
-                distances[[i, j]] = d;
-                distances[[j, i]] = d;
-                pairs[[i, j]] = (f, g);
-                pairs[[j, i]] = (g, f);
-            }
-        }
+    for ((a, b), (d, f, g)) in all {
+        let (i, j) = (submaps.of_frame[f], submaps.of_frame[g]);
+        debug_assert_eq!((a, b), (i.min(j), i.max(j)));
+        distances[[i, j]] = d;
+        distances[[j, i]] = d;
+        pairs[[i, j]] = (f, g);
+        pairs[[j, i]] = (g, f);
     }
     VprDistances { distances, pairs }
 }
