@@ -10,7 +10,7 @@ use submerge::descriptors::bow::describe::{
 use submerge::descriptors::bow::{Vocabulary, train};
 use submerge::descriptors::hdc::describe::{describe_local_features, describe_orb_images};
 use submerge::descriptors::hdc::{Basis, HdcParams};
-use submerge::descriptors::holistic_file::holistic_file_bytes;
+use submerge::descriptors::holistic_file::write_holistic_file;
 use submerge::descriptors::orb::OrbParams;
 use submerge::input::images::{list_images, read_image_list};
 use submerge::input::local_features::LocalFeatureSource;
@@ -183,13 +183,15 @@ fn hdc(a: &HdcArgs) -> Result<()> {
     if let Some(p) = &a.save_basis {
         write_atomic(p, &basis.npz_bytes()?)?;
     }
-    let bytes = holistic_file_bytes(&a.out, &rows, basis.params.dims, timestamps.as_deref())?;
-    write_atomic(&a.out, &bytes)?;
-    let empty = rows.iter().filter(|r| r.iter().all(|&x| x == 0.0)).count();
+    let dims = basis.params.dims;
+    write_holistic_file(&a.out, &rows, dims, timestamps.as_deref())?;
+    let empty = rows
+        .chunks(dims.max(1))
+        .filter(|r| r.iter().all(|&x| x == 0.0))
+        .count();
     println!(
-        "{} HDC descriptors of {} dimensions from {what}{}{}: {}",
-        rows.len(),
-        basis.params.dims,
+        "{} HDC descriptors of {dims} dimensions from {what}{}{}: {}",
+        rows.len() / dims.max(1),
         if timestamps.is_some() {
             ", with timestamps"
         } else {
@@ -229,13 +231,10 @@ fn onnx(a: &OnnxArgs) -> Result<()> {
     let model = timed(&bar, "load model", || OnnxModel::load(&a.model, &params))?;
     let rows = model.describe(&files, &bar)?;
     let timestamps = timestamps_of(&files);
-    write_atomic(
-        &a.out,
-        &holistic_file_bytes(&a.out, &rows, model.dims, timestamps.as_deref())?,
-    )?;
+    write_holistic_file(&a.out, &rows, model.dims, timestamps.as_deref())?;
     println!(
         "{} descriptors of {} dimensions from {} ({} x {} input, batches of {}): {}",
-        rows.len(),
+        files.len(),
         model.dims,
         a.model.display(),
         model.size.0,

@@ -1,34 +1,68 @@
 //! Writing holistic descriptors (one vector per image) as the files submerge and NumPy
-//! read: a float32 `.npy` matrix, or an `.npz` with `descriptors` and `timestamps`.
+//! read: a float32 `.npy` matrix, or an `.npz` with `descriptors` and `timestamps`. The
+//! file is streamed from the matrix (atomically, through a temporary file), so writing it
+//! needs no second copy of the descriptors in memory.
 
+use std::io::Write;
 use std::path::Path;
 
-use crate::error::{Error, Result};
-use crate::input::npy::{npy_bytes, npy_vector, npz_bytes};
+use crate::error::Result;
+use crate::input::npy::{npy_bytes, npy_vector};
+use crate::report::write_atomic_with;
 
-/// The bytes of a holistic descriptor file: for an `.npy` path the float32 matrix, for an
-/// `.npz` path `descriptors` plus `timestamps` (seconds) when given.
-pub fn holistic_file_bytes(
+/// Writes the holistic descriptors `data` (float32, row-major, `dims` values per image) to
+/// `path`: for an `.npy` path the matrix, for an `.npz` path `descriptors` plus
+/// `timestamps` (seconds) when given.
+pub fn write_holistic_file(
     path: &Path,
-    rows: &[Vec<f32>],
+    data: &[f32],
     dims: usize,
     timestamps: Option<&[f64]>,
-) -> Result<Vec<u8>> {
-    let data: Vec<u8> = rows
-        .iter()
-        .flatten()
-        .flat_map(|v| v.to_le_bytes())
-        .collect();
-    let matrix = npy_bytes("<f4", false, &format!("({}, {dims})", rows.len()), &data);
-    if path.extension().is_some_and(|e| e == "npy") {
-        return Ok(matrix);
+) -> Result<()> {
+    let npy = path.extension().is_some_and(|e| e == "npy");
+    write_atomic_with(path, |w| {
+        if npy {
+            write_matrix(w, data, dims)
+        } else {
+            write_npz(w, data, dims, timestamps)
+        }
+    })
+}
+
+/// The `.npy` of the float32 matrix, header then rows.
+fn write_matrix(w: &mut dyn Write, data: &[f32], dims: usize) -> std::io::Result<()> {
+    let rows = data.len().checked_div(dims).unwrap_or(0);
+    // The header alone: the bytes `npy_bytes` writes before the data.
+    w.write_all(&npy_bytes("<f4", false, &format!("({rows}, {dims})"), &[]))?;
+    let mut bytes = Vec::with_capacity(dims.max(1) * 4);
+    for row in data.chunks(dims.max(1)) {
+        bytes.clear();
+        bytes.extend(row.iter().flat_map(|v| v.to_le_bytes()));
+        w.write_all(&bytes)?;
     }
-    let mut members = vec![("descriptors", matrix)];
+    Ok(())
+}
+
+/// The `.npz` (a zip archive of stored `.npy` members), streamed.
+fn write_npz(
+    w: &mut dyn Write,
+    data: &[f32],
+    dims: usize,
+    timestamps: Option<&[f64]>,
+) -> std::io::Result<()> {
+    let mut zip = zip::ZipWriter::new_stream(w);
+    let options = zip::write::SimpleFileOptions::default()
+        .compression_method(zip::CompressionMethod::Stored)
+        .last_modified_time(zip::DateTime::default())
+        .large_file(data.len() * 4 >= u32::MAX as usize);
+    zip.start_file("descriptors.npy", options)
+        .map_err(std::io::Error::other)?;
+    write_matrix(&mut zip, data, dims)?;
     if let Some(t) = timestamps {
-        members.push((
-            "timestamps",
-            npy_vector("<f8", t, |v: f64| v.to_le_bytes().to_vec()),
-        ));
+        zip.start_file("timestamps.npy", options)
+            .map_err(std::io::Error::other)?;
+        zip.write_all(&npy_vector("<f8", t, |v: f64| v.to_le_bytes().to_vec()))?;
     }
-    npz_bytes(&members).map_err(|e| Error::file(path, format!("cannot write the archive: {e}")))
+    zip.finish().map_err(std::io::Error::other)?;
+    Ok(())
 }

@@ -15,6 +15,7 @@ use tract_onnx::tract_hir::internal::DimLike;
 use crate::error::{Error, Result};
 use crate::input::images::read_rgb;
 use crate::progress::Progress;
+use crate::scratch::try_for_each_in_order;
 
 /// ImageNet's channel means (RGB), as torchvision normalises.
 pub const IMAGENET_MEAN: [f32; 3] = [0.485, 0.456, 0.406];
@@ -208,9 +209,10 @@ impl OnnxModel {
         Ok(out)
     }
 
-    /// The model's output for up to `batch` images, one L2-normalised float32 row each (a batch
-    /// that is not full is padded with zeros, whose outputs are dropped).
-    pub fn run_batch(&self, images: &[PathBuf]) -> Result<Vec<Vec<f32>>> {
+    /// The model's output for up to `batch` images into `out` (`images.len() x dims`), one
+    /// L2-normalised float32 row each (a batch that is not full is padded with zeros, whose
+    /// outputs are dropped).
+    pub fn run_batch(&self, images: &[PathBuf], out: &mut [f32]) -> Result<()> {
         let (h, w) = self.size;
         let per = 3 * h * w;
         let mut data = vec![0f32; self.batch * per];
@@ -219,44 +221,54 @@ impl OnnxModel {
         }
         let input = tract_ndarray::Array4::from_shape_vec((self.batch, 3, h, w), data)
             .map_err(|e| model_error(&self.path, "cannot build the input", e))?;
-        let out = self
+        let result = self
             .plan
             .run(tvec!(Tensor::from(input).into()))
             .map_err(|e| model_error(&self.path, "inference failed", e))?;
-        let view = out[0]
+        let view = result[0]
             .to_plain_array_view::<f32>()
             .map_err(|e| model_error(&self.path, "expected a float32 output", e))?;
         let flat: Vec<f32> = view.iter().copied().collect();
-        flat.chunks(self.dims)
-            .take(images.len())
-            .enumerate()
-            .map(|(k, r)| {
-                let row: Vec<f64> = r.iter().map(|&v| f64::from(v)).collect();
-                if let Some(c) = row.iter().position(|v| !v.is_finite()) {
-                    return Err(Error::file(
-                        &images[k],
-                        format!("the model's output has a non-finite value at dimension {c}"),
-                    ));
-                }
-                let norm = row.iter().map(|v| v * v).sum::<f64>().sqrt();
-                let scale = if norm > 0.0 { 1.0 / norm } else { 1.0 };
-                Ok(row.iter().map(|v| (v * scale) as f32).collect())
-            })
-            .collect()
+        let rows = flat.chunks(self.dims).zip(out.chunks_mut(self.dims));
+        for (k, (r, o)) in rows.take(images.len()).enumerate() {
+            if let Some(c) = r.iter().position(|v| !v.is_finite()) {
+                return Err(Error::file(
+                    &images[k],
+                    format!("the model's output has a non-finite value at dimension {c}"),
+                ));
+            }
+            let norm = r
+                .iter()
+                .map(|&v| f64::from(v) * f64::from(v))
+                .sum::<f64>()
+                .sqrt();
+            let scale = if norm > 0.0 { 1.0 / norm } else { 1.0 };
+            o.iter_mut()
+                .zip(r)
+                .for_each(|(o, &v)| *o = (f64::from(v) * scale) as f32);
+        }
+        Ok(())
     }
 
-    /// The descriptors of all images, in order: batches run in parallel.
-    pub fn describe(&self, images: &[PathBuf], progress: &dyn Progress) -> Result<Vec<Vec<f32>>> {
+    /// The descriptors of all images, in order, float32 row-major (`images x dims`): batches
+    /// run in parallel, each writing its rows in place (on failure, the error of the first
+    /// failing batch).
+    pub fn describe(&self, images: &[PathBuf], progress: &dyn Progress) -> Result<Vec<f32>> {
         progress.start("ONNX descriptors", images.len() as u64);
-        let out: Result<Vec<Vec<Vec<f32>>>> = images
+        let mut out = vec![0f32; images.len() * self.dims];
+        let batches = images
             .par_chunks(self.batch)
-            .map(|chunk| {
-                let rows = self.run_batch(chunk)?;
+            .zip(out.par_chunks_mut(self.batch * self.dims));
+        let done = try_for_each_in_order(
+            batches,
+            || (),
+            |(chunk, rows), ()| {
+                self.run_batch(chunk, rows)?;
                 progress.advance(chunk.len() as u64);
-                Ok(rows)
-            })
-            .collect();
+                Ok(())
+            },
+        );
         progress.finish();
-        Ok(out?.into_iter().flatten().collect())
+        done.map(|()| out)
     }
 }

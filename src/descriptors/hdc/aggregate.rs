@@ -7,9 +7,10 @@ use super::basis::encode_axis_into;
 use super::{Basis, ImageFeatures};
 
 /// The features in a canonical order (by x, then y, then descriptor), so the bundle's sum
-/// runs in the same order whatever order the features came in.
-fn canonical_order(f: &ImageFeatures) -> Vec<usize> {
-    let mut order: Vec<usize> = (0..f.len()).collect();
+/// runs in the same order whatever order the features came in; into `order`.
+fn canonical_order(f: &ImageFeatures, order: &mut Vec<usize>) {
+    order.clear();
+    order.extend(0..f.len());
     order.sort_by(|&a, &b| {
         let (pa, pb) = (f.keypoints[a], f.keypoints[b]);
         pa.0.total_cmp(&pb.0)
@@ -23,16 +24,16 @@ fn canonical_order(f: &ImageFeatures) -> Vec<usize> {
                     .unwrap_or(Ordering::Equal)
             })
     });
-    order
 }
 
 /// `features (n x input) * projection^T`: the projected descriptors, `n x dims`, by a
-/// float32 matrix product (the descriptors are written as float32).
-fn project(basis: &Basis, features: &[f32], n: usize) -> Vec<f32> {
+/// float32 matrix product (the descriptors are written as float32), into `out`.
+fn project(basis: &Basis, features: &[f32], n: usize, out: &mut Vec<f32>) {
     let (input, dims) = (basis.input, basis.params.dims);
-    let mut out = vec![0.0; n * dims];
+    out.clear();
+    out.resize(n * dims, 0.0);
     if n == 0 {
-        return out;
+        return;
     }
     // SAFETY: the slices hold n x input, dims x input and n x dims elements, which the
     // dimensions and strides below describe exactly.
@@ -54,7 +55,20 @@ fn project(basis: &Basis, features: &[f32], n: usize) -> Vec<f32> {
             1,
         );
     }
-    out
+}
+
+/// The buffers of [`aggregate_in`], kept from image to image by each worker (the
+/// projected features alone are `features x dims` values; see [`crate::scratch`]).
+#[derive(Debug, Default)]
+pub struct Workspace {
+    order: Vec<usize>,
+    sorted: Vec<f32>,
+    projected: Vec<f32>,
+    mean: Vec<f64>,
+    scale: Vec<f64>,
+    ex: Vec<f64>,
+    ey: Vec<f64>,
+    out: Vec<f64>,
 }
 
 /// The holistic descriptor of an image's features (L2-normalised; all zeros when the image
@@ -62,50 +76,46 @@ fn project(basis: &Basis, features: &[f32], n: usize) -> Vec<f32> {
 /// The projection is a float32 product; standardising, binding and bundling are in
 /// float64.
 pub fn aggregate(basis: &Basis, features: &ImageFeatures) -> Vec<f64> {
+    aggregate_in(basis, features, &mut Workspace::default()).to_vec()
+}
+
+/// [`aggregate`] in the buffers of `w`: the same values, without allocating once the
+/// buffers have grown to the largest image.
+pub fn aggregate_in<'w>(
+    basis: &Basis,
+    features: &ImageFeatures,
+    w: &'w mut Workspace,
+) -> &'w [f64] {
     assert_eq!(
         features.dim, basis.input,
         "the basis is for descriptors of another dimension"
     );
     let dims = basis.params.dims;
     let n = features.len();
-    let order = canonical_order(features);
-    let mut sorted = Vec::with_capacity(n * basis.input);
-    for &k in &order {
-        sorted.extend(features.descriptor(k).iter().map(|&v| v as f32));
+    canonical_order(features, &mut w.order);
+    w.sorted.clear();
+    for &k in &w.order {
+        w.sorted
+            .extend(features.descriptor(k).iter().map(|&v| v as f32));
     }
-    let projected = project(basis, &sorted, n);
-    let mut out = vec![0.0; dims];
+    project(basis, &w.sorted, n, &mut w.projected);
+    let out = &mut w.out;
+    out.clear();
+    out.resize(dims, 0.0);
     if n == 0 {
         return out;
     }
-    // Standardise each dimension over the image's features (population deviation).
-    let mut mean = vec![0.0; dims];
-    for v in projected.chunks_exact(dims) {
-        mean.iter_mut()
-            .zip(v)
-            .for_each(|(m, &x)| *m += f64::from(x));
-    }
-    mean.iter_mut().for_each(|m| *m /= n as f64);
-    let mut var = vec![0.0; dims];
-    for v in projected.chunks_exact(dims) {
-        var.iter_mut()
-            .zip(v.iter().zip(&mean))
-            .for_each(|(s, (&x, m))| *s += (f64::from(x) - m) * (f64::from(x) - m));
-    }
-    let scale: Vec<f64> = var
-        .iter()
-        .map(|s| {
-            let std = (s / n as f64).sqrt();
-            if std > 0.0 { 1.0 / std } else { 0.0 }
-        })
-        .collect();
+    standardisation(&w.projected, dims, n, &mut w.mean, &mut w.scale);
+    let (mean, scale) = (&w.mean, &w.scale);
     // Bind each feature with its position, bundle.
     let (width, height) = features.size;
-    let (mut ex, mut ey) = (vec![0.0; dims], vec![0.0; dims]);
-    for (v, &k) in projected.chunks_exact(dims).zip(&order) {
+    let (ex, ey) = (&mut w.ex, &mut w.ey);
+    ex.resize(dims, 0.0);
+    ey.resize(dims, 0.0);
+    for (v, &k) in w.projected.chunks_exact(dims).zip(&w.order) {
         let (x, y) = features.keypoints[k];
-        encode_axis_into(x / width, &basis.x_attractors, &mut ex);
-        encode_axis_into(y / height, &basis.y_attractors, &mut ey);
+        encode_axis_into(x / width, &basis.x_attractors, ex);
+        encode_axis_into(y / height, &basis.y_attractors, ey);
         for i in 0..dims {
             out[i] += (f64::from(v[i]) - mean[i]) * scale[i] * ex[i] * ey[i];
         }
@@ -115,6 +125,37 @@ pub fn aggregate(basis: &Basis, features: &ImageFeatures) -> Vec<f64> {
         out.iter_mut().for_each(|x| *x /= norm);
     }
     out
+}
+
+/// Each dimension's mean over the `n` projected features and the inverse of its population
+/// standard deviation (0 for a dimension with no spread), into `mean` and `scale`.
+fn standardisation(
+    projected: &[f32],
+    dims: usize,
+    n: usize,
+    mean: &mut Vec<f64>,
+    scale: &mut Vec<f64>,
+) {
+    mean.clear();
+    mean.resize(dims, 0.0);
+    for v in projected.chunks_exact(dims) {
+        mean.iter_mut()
+            .zip(v)
+            .for_each(|(m, &x)| *m += f64::from(x));
+    }
+    mean.iter_mut().for_each(|m| *m /= n as f64);
+    scale.clear();
+    scale.resize(dims, 0.0);
+    for v in projected.chunks_exact(dims) {
+        scale
+            .iter_mut()
+            .zip(v.iter().zip(mean.iter()))
+            .for_each(|(s, (&x, m))| *s += (f64::from(x) - m) * (f64::from(x) - m));
+    }
+    scale.iter_mut().for_each(|s| {
+        let std = (*s / n as f64).sqrt();
+        *s = if std > 0.0 { 1.0 / std } else { 0.0 };
+    });
 }
 
 #[cfg(test)]

@@ -5,12 +5,14 @@ use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
 
-use super::{Basis, ImageFeatures, aggregate};
+use super::aggregate::{Workspace, aggregate_in};
+use super::{Basis, ImageFeatures};
 use crate::descriptors::orb::{OrbParams, extract};
 use crate::error::{Error, Result};
 use crate::input::images::read_grey;
 use crate::input::local_features::LocalFeatureSource;
 use crate::progress::Progress;
+use crate::scratch::try_for_each_in_order;
 
 /// The ORB features of an image as local features for HDC: level-0 keypoint positions,
 /// and each of the 256 descriptor bits as +1 (set) or -1 (clear), bit `j` being bit
@@ -43,59 +45,75 @@ pub fn orb_local_features(path: &Path, params: &OrbParams) -> Result<ImageFeatur
     })
 }
 
-/// A descriptor as it is written (float32), so a run holds half the memory.
-fn to_f32(v: &[f64]) -> Vec<f32> {
-    v.iter().map(|&x| x as f32).collect()
+/// The descriptor of every image `0..count` as float32, row-major (`count x dims`), in
+/// parallel: `describe` gives image `i`'s descriptor in the worker's [`Workspace`], or
+/// `None` for an all-zero row. Rows are written in place in one matrix, and each worker
+/// keeps its workspace from image to image, so the memory is the output and a workspace
+/// per thread (see [`crate::scratch`]). On failure, the error of the first failing image.
+fn describe_all(
+    count: usize,
+    dims: usize,
+    label: &str,
+    progress: &dyn Progress,
+    describe: impl for<'w> Fn(usize, &'w mut Workspace) -> Result<Option<&'w [f64]>> + Sync,
+) -> Result<Vec<f32>> {
+    progress.start(label, count as u64);
+    let mut out = vec![0f32; count * dims];
+    let rows = out.par_chunks_mut(dims.max(1)).enumerate();
+    let done = try_for_each_in_order(rows, Workspace::default, |(i, row), w| {
+        if let Some(v) = describe(i, w)? {
+            // As it is written (float32).
+            row.iter_mut().zip(v).for_each(|(o, &x)| *o = x as f32);
+        }
+        progress.advance(1);
+        Ok(())
+    });
+    progress.finish();
+    done.map(|()| out)
 }
 
-/// The HDC descriptor (float32) of every image of a local-feature source, in order, in parallel.
+/// The HDC descriptor of every image of a local-feature source, in order, in parallel:
+/// float32, row-major (one row of `dims` values per image).
 pub fn describe_local_features(
     source: &LocalFeatureSource,
     basis: &Basis,
     progress: &dyn Progress,
-) -> Result<Vec<Vec<f32>>> {
-    progress.start("HDC descriptors", source.len() as u64);
-    let out = (0..source.len())
-        .into_par_iter()
-        .map(|i| {
-            let f = source.image(i)?;
-            if f.is_empty() {
-                progress.advance(1);
-                return Ok(vec![0.0; basis.params.dims]);
-            }
-            if f.dim != basis.input {
-                return Err(Error::Invalid(format!(
-                    "{}: expected local descriptors of {} dimensions (as the basis), found {}",
-                    source.label(i),
-                    basis.input,
-                    f.dim
-                )));
-            }
-            let v = to_f32(&aggregate(basis, &f));
-            progress.advance(1);
-            Ok(v)
-        })
-        .collect::<Result<Vec<_>>>();
-    progress.finish();
-    out
+) -> Result<Vec<f32>> {
+    let dims = basis.params.dims;
+    describe_all(source.len(), dims, "HDC descriptors", progress, |i, w| {
+        let f = source.image(i)?;
+        if f.is_empty() {
+            return Ok(None);
+        }
+        if f.dim != basis.input {
+            return Err(Error::Invalid(format!(
+                "{}: expected local descriptors of {} dimensions (as the basis), found {}",
+                source.label(i),
+                basis.input,
+                f.dim
+            )));
+        }
+        Ok(Some(aggregate_in(basis, &f, w)))
+    })
 }
 
-/// The HDC descriptor (float32) of the ORB features (bits as +1/-1) of every image, in parallel.
+/// The HDC descriptor of the ORB features (bits as +1/-1) of every image, in parallel:
+/// float32, row-major (one row of `dims` values per image).
 pub fn describe_orb_images(
     images: &[PathBuf],
     params: &OrbParams,
     basis: &Basis,
     progress: &dyn Progress,
-) -> Result<Vec<Vec<f32>>> {
-    progress.start("ORB-HDC descriptors", images.len() as u64);
-    let out = images
-        .par_iter()
-        .map(|p| {
-            let v = to_f32(&aggregate(basis, &orb_local_features(p, params)?));
-            progress.advance(1);
-            Ok(v)
-        })
-        .collect::<Result<Vec<_>>>();
-    progress.finish();
-    out
+) -> Result<Vec<f32>> {
+    let dims = basis.params.dims;
+    describe_all(
+        images.len(),
+        dims,
+        "ORB-HDC descriptors",
+        progress,
+        |i, w| {
+            let f = orb_local_features(&images[i], params)?;
+            Ok(Some(aggregate_in(basis, &f, w)))
+        },
+    )
 }
