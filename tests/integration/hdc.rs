@@ -278,6 +278,90 @@ fn one_archive_for_all_images_equals_one_file_per_image() {
 }
 
 #[test]
+fn a_blank_image_s_zero_row_is_read_back_by_evaluate_and_vpr_eval_with_a_warning() {
+    // Ten images 10 s apart on a loop: the last revisits the first; image 5 has a single
+    // feature, so its descriptor is all zeros.
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let folder = d.join("features");
+    std::fs::create_dir_all(&folder).unwrap();
+    let (mut slam_text, mut gt_text) = (String::new(), String::new());
+    for i in 0..10 {
+        let f = random_image(&mut rng, if i == 5 { 1 } else { 25 }, 8);
+        let t = 1000 + 10 * i;
+        write_image_file(&folder.join(format!("{t}.npz")), &f);
+        let angle = std::f64::consts::TAU * f64::from(i) / 9.0;
+        let (x, y) = (40.0 * angle.cos(), 40.0 * angle.sin());
+        slam_text.push_str(&format!("{t} {x} {y} 0 0 0 0 1 {}\n", i / 5));
+        gt_text.push_str(&format!("{t} {x} {y} 0 0 0 0 1\n"));
+    }
+    let (slam, gt) = (d.join("slam.txt"), d.join("gt.txt"));
+    std::fs::write(&slam, slam_text).unwrap();
+    std::fs::write(&gt, gt_text).unwrap();
+    let out = d.join("hdc.npz");
+    let printed = run_ok(&[
+        "describe",
+        "hdc",
+        "--local-features",
+        s(&folder),
+        "--dims",
+        "256",
+        "--out",
+        s(&out),
+        "-q",
+    ]);
+    assert!(
+        printed.contains("(1 images with fewer than two"),
+        "{printed}"
+    );
+    let file = read_descriptor_file(&out).unwrap();
+    assert_eq!(file.matrix.zero_rows(), 1);
+    let spec = format!("hdc={}", s(&out));
+    let warning = "1 descriptor row is all zeros (blank images?): their cosine similarity to every frame is 0";
+    let json = d.join("e.json");
+    let run = |args: &[&str]| {
+        let o = crate::util::submerge().args(args).output().unwrap();
+        assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+        stderr(&o)
+    };
+    run(&[
+        "evaluate",
+        "--slam",
+        s(&slam),
+        "--gt",
+        s(&gt),
+        "--descriptors",
+        &spec,
+        "--json",
+        s(&json),
+        "-q",
+    ]);
+    let e: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert!(
+        e["results"].as_array().is_some_and(|r| !r.is_empty()),
+        "{e}"
+    );
+    let said = run(&[
+        "vpr-eval",
+        "--slam",
+        s(&slam),
+        "--gt",
+        s(&gt),
+        "--descriptors",
+        &spec,
+        "--json",
+        s(&json),
+    ]);
+    assert!(
+        said.contains(&format!("warning: {}: {warning}", out.display())),
+        "{said}"
+    );
+    assert_eq!(said.matches("all zeros").count(), 1, "{said}");
+}
+
+#[test]
 fn the_output_is_byte_identical_on_one_and_two_threads() {
     let dir = tempfile::tempdir().unwrap();
     let (folder, _) = feature_folder(dir.path(), 4);
