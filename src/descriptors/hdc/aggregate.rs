@@ -116,8 +116,11 @@ pub fn aggregate_in<'w>(
         let (x, y) = features.keypoints[k];
         encode_axis_into(x / width, &basis.x_attractors, ex);
         encode_axis_into(y / height, &basis.y_attractors, ey);
-        for i in 0..dims {
-            out[i] += (f64::from(v[i]) - mean[i]) * scale[i] * ex[i] * ey[i];
+        // (zipped, so that no index is checked and the loop vectorises)
+        let terms = v.iter().zip(mean.iter().zip(scale.iter()));
+        let position = ex.iter().zip(ey.iter());
+        for ((o, (&x, (&m, &s))), (&a, &b)) in out.iter_mut().zip(terms).zip(position) {
+            *o += (f64::from(x) - m) * s * a * b;
         }
     }
     let norm = out.iter().map(|x| x * x).sum::<f64>().sqrt();
