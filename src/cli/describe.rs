@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::{Result, bail};
 use submerge::descriptors::bow::describe::{
-    bow_npz, describe_images, orb_descriptors, timestamps_of,
+    describe_images, orb_descriptors, timestamps_of, write_bow_npz,
 };
 use submerge::descriptors::bow::{Vocabulary, train};
 use submerge::descriptors::hdc::describe::{describe_local_features, describe_orb_images};
@@ -99,14 +99,13 @@ fn orb_bow(o: &OrbBowArgs) -> Result<()> {
     let vocabulary = timed(&bar, "read vocabulary", || Vocabulary::read(&o.vocabulary))?;
     let vectors = describe_images(&files, &vocabulary, &params, &bar)?;
     let timestamps = timestamps_of(&files);
-    let bytes = bow_npz(
+    write_bow_npz(
         &o.out,
         &vectors,
         vocabulary.len(),
         timestamps.as_deref(),
         o.dense,
     )?;
-    write_atomic(&o.out, &bytes)?;
     let empty = vectors.iter().filter(|v| v.is_empty()).count();
     println!(
         "{} ORB-BOW descriptors over {} words ({} images without features){}: {}",

@@ -5,6 +5,7 @@
 //! `format`), with `timestamps` when every file name is a number, or dense (a `descriptors`
 //! matrix marked by a `scoring` member, read back as bags of words).
 
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
@@ -15,8 +16,9 @@ use crate::descriptors::orb::brief::Descriptor;
 use crate::descriptors::orb::{OrbParams, extract};
 use crate::error::{Error, Result};
 use crate::input::images::{read_grey, timestamp_of};
-use crate::input::npy::{npy_bytes, npy_vector, npz_bytes};
+use crate::input::npy::{npy_bytes, npy_vector};
 use crate::progress::Progress;
+use crate::report::write_atomic_with;
 
 /// `per_image` of the ORB descriptors of every image, in order, in parallel (a progress
 /// unit per image, under `label`).
@@ -79,73 +81,138 @@ pub fn bow_npz(
     timestamps: Option<&[f64]>,
     dense: bool,
 ) -> Result<Vec<u8>> {
+    check_dense(path, vectors.len(), words, dense)?;
+    let mut bytes = Vec::new();
+    write_npz(&mut bytes, vectors, words, timestamps, dense)
+        .map_err(|e| Error::file(path, format!("cannot write the archive: {e}")))?;
+    Ok(bytes)
+}
+
+/// Writes [`bow_npz`]'s archive to `path` (atomically), streamed from the vectors: no
+/// copy of them is made in memory.
+pub fn write_bow_npz(
+    path: &Path,
+    vectors: &[BowVector],
+    words: usize,
+    timestamps: Option<&[f64]>,
+    dense: bool,
+) -> Result<()> {
+    check_dense(path, vectors.len(), words, dense)?;
+    write_atomic_with(path, |w| write_npz(w, vectors, words, timestamps, dense))
+}
+
+/// The refusal of a dense matrix larger than [`MAX_DENSE_ELEMENTS`].
+fn check_dense(path: &Path, n: usize, words: usize, dense: bool) -> Result<()> {
+    if dense && n.saturating_mul(words) > MAX_DENSE_ELEMENTS {
+        return Err(Error::file(
+            path,
+            format!(
+                "a dense {n} x {words} matrix is too large; write the sparse form (without --dense)"
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// The archive's members, one after the other, each streamed: a `.npy` header, then its
+/// values vector by vector.
+fn write_npz(
+    w: &mut dyn Write,
+    vectors: &[BowVector],
+    words: usize,
+    timestamps: Option<&[f64]>,
+    dense: bool,
+) -> std::io::Result<()> {
     let n = vectors.len();
-    let mut members: Vec<(&str, Vec<u8>)> = Vec::new();
+    let entries: usize = vectors.iter().map(Vec::len).sum();
+    let mut zip = zip::ZipWriter::new_stream(w);
+    let large = (n.saturating_mul(words) * 4).max(entries * 8) >= u32::MAX as usize;
+    let options = zip::write::SimpleFileOptions::default()
+        .compression_method(zip::CompressionMethod::Stored)
+        .last_modified_time(zip::DateTime::default())
+        .large_file(large);
+    let mut member = |name: &str,
+                      header: Vec<u8>,
+                      body: &mut dyn FnMut(&mut dyn Write) -> std::io::Result<()>|
+     -> std::io::Result<()> {
+        zip.start_file(format!("{name}.npy"), options)
+            .map_err(std::io::Error::other)?;
+        zip.write_all(&header)?;
+        body(&mut zip)
+    };
+    let header = |descr: &str, shape: String| npy_bytes(descr, false, &shape, &[]);
+    // A 0-d array of a string (NumPy's <U: four bytes a character).
+    let text = |t: &str| -> Vec<u8> { t.chars().flat_map(|c| (c as u32).to_le_bytes()).collect() };
     if dense {
-        if n.saturating_mul(words) > MAX_DENSE_ELEMENTS {
-            return Err(Error::file(
-                path,
-                format!(
-                    "a dense {n} x {words} matrix is too large; write the sparse form (without --dense)"
-                ),
-            ));
-        }
-        let mut data = vec![0f32; n * words];
-        for (i, v) in vectors.iter().enumerate() {
-            for &(w, x) in v {
-                data[i * words + w as usize] = x as f32;
-            }
-        }
-        let bytes: Vec<u8> = data.iter().flat_map(|v| v.to_le_bytes()).collect();
         // Marks the matrix as bags of words, compared by the L1 score (a 0-d "L1").
-        let l1: Vec<u8> = "L1"
-            .chars()
-            .flat_map(|c| (c as u32).to_le_bytes())
-            .collect();
-        members.push(("scoring", npy_bytes("<U2", false, "()", &l1)));
-        members.push((
+        member(
+            "scoring",
+            npy_bytes("<U2", false, "()", &text("L1")),
+            &mut |_| Ok(()),
+        )?;
+        member(
             "descriptors",
-            npy_bytes("<f4", false, &format!("({n}, {words})"), &bytes),
-        ));
+            header("<f4", format!("({n}, {words})")),
+            &mut |w| {
+                let mut row = vec![0f32; words];
+                for v in vectors {
+                    row.iter_mut().for_each(|x| *x = 0.0);
+                    for &(word, x) in v {
+                        row[word as usize] = x as f32;
+                    }
+                    let bytes: Vec<u8> = row.iter().flat_map(|v| v.to_le_bytes()).collect();
+                    w.write_all(&bytes)?;
+                }
+                Ok(())
+            },
+        )?;
     } else {
-        let mut indptr = vec![0i64];
-        let (mut indices, mut data) = (Vec::new(), Vec::new());
-        for v in vectors {
-            for &(w, x) in v {
-                indices.push(i64::from(w));
-                data.push(x);
-            }
-            indptr.push(indices.len() as i64);
-        }
-        members.push((
+        member(
             "indices",
-            npy_vector("<i8", &indices, |v: i64| v.to_le_bytes().to_vec()),
-        ));
-        members.push((
-            "indptr",
-            npy_vector("<i8", &indptr, |v: i64| v.to_le_bytes().to_vec()),
-        ));
-        // A 0-d array of the string "csr" (NumPy's <U3: four bytes a character).
-        let csr: Vec<u8> = "csr"
-            .chars()
-            .flat_map(|c| (c as u32).to_le_bytes())
-            .collect();
-        members.push(("format", npy_bytes("<U3", false, "()", &csr)));
+            header("<i8", format!("({entries},)")),
+            &mut |w| {
+                for v in vectors {
+                    let bytes: Vec<u8> = v
+                        .iter()
+                        .flat_map(|&(x, _)| i64::from(x).to_le_bytes())
+                        .collect();
+                    w.write_all(&bytes)?;
+                }
+                Ok(())
+            },
+        )?;
+        member("indptr", header("<i8", format!("({},)", n + 1)), &mut |w| {
+            let mut at = 0i64;
+            w.write_all(&at.to_le_bytes())?;
+            for v in vectors {
+                at += v.len() as i64;
+                w.write_all(&at.to_le_bytes())?;
+            }
+            Ok(())
+        })?;
+        member(
+            "format",
+            npy_bytes("<U3", false, "()", &text("csr")),
+            &mut |_| Ok(()),
+        )?;
         let shape = [n as i64, words as i64];
-        members.push((
+        member(
             "shape",
             npy_vector("<i8", &shape, |v: i64| v.to_le_bytes().to_vec()),
-        ));
-        members.push((
-            "data",
-            npy_vector("<f8", &data, |v: f64| v.to_le_bytes().to_vec()),
-        ));
+            &mut |_| Ok(()),
+        )?;
+        member("data", header("<f8", format!("({entries},)")), &mut |w| {
+            for v in vectors {
+                let bytes: Vec<u8> = v.iter().flat_map(|&(_, x)| x.to_le_bytes()).collect();
+                w.write_all(&bytes)?;
+            }
+            Ok(())
+        })?;
     }
     if let Some(t) = timestamps {
-        members.push((
-            "timestamps",
-            npy_vector("<f8", t, |v: f64| v.to_le_bytes().to_vec()),
-        ));
+        let bytes = npy_vector("<f8", t, |v: f64| v.to_le_bytes().to_vec());
+        member("timestamps", bytes, &mut |_| Ok(()))?;
     }
-    npz_bytes(&members).map_err(|e| Error::file(path, format!("cannot write the archive: {e}")))
+    zip.finish().map_err(std::io::Error::other)?;
+    Ok(())
 }
