@@ -41,7 +41,8 @@ pub enum Command {
     Vocabulary(VocabularyArgs),
     /// Compute native descriptors of images (ORB-BOW).
     Describe(DescribeArgs),
-    /// Time evaluate on generated inputs of any size (and the NumPy baseline with --numpy).
+    /// Time evaluate (or vpr-eval, join) on generated inputs of any size, with its peak
+    /// memory on 1 and 2 threads (and the NumPy baseline with --numpy).
     Bench(BenchArgs),
 }
 
@@ -81,6 +82,16 @@ pub struct BenchArgs {
     /// Seed of the generated inputs.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// The command measured: evaluate, vpr-eval (--slam) or join (the vpr rule).
+    #[arg(
+        long,
+        default_value = "evaluate",
+        value_name = "evaluate|vpr-eval|join"
+    )]
+    pub command: String,
+    /// The threshold of --command join.
+    #[arg(long, default_value_t = 0.32, value_name = "TAU")]
+    pub join_threshold: f64,
     /// No progress bars.
     #[arg(long, short)]
     pub quiet: bool,

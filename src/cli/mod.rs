@@ -32,7 +32,7 @@ pub fn main() -> std::process::ExitCode {
         Command::Join(a) => join::run(a),
         Command::Vocabulary(a) => describe::vocabulary(a),
         Command::Describe(a) => describe::describe(a),
-        Command::Bench(a) => bench::run(a, cli.threads),
+        Command::Bench(a) => bench::run(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

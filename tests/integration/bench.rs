@@ -11,7 +11,7 @@ use submerge::input::descriptors::read_descriptor_file;
 use submerge::input::npy::npy_bytes;
 use submerge::progress::NoProgress;
 
-use crate::util::{run_ok, s};
+use crate::util::{run_err, run_ok, s, stderr};
 
 fn size(frames: usize, dim: usize, submaps: usize, half: bool) -> BenchSize {
     BenchSize {
@@ -185,6 +185,18 @@ fn bench_prints_a_row_per_size_against_the_ceiling() {
     assert!(rows[0].starts_with("| frames |"), "{out}");
     assert!(rows[1].starts_with("| 600 | 8 | 6 |"), "{out}");
     assert!(rows[2].starts_with("| 900 | 8 | 6 |"), "{out}");
+    // the peak memory on 1 and on 2 threads, each from a run of its own
+    assert!(
+        rows[0].contains("| user+sys s | peak MB | peak MB 1 thread | peak MB 2 threads |"),
+        "{out}"
+    );
+    if cfg!(target_os = "linux") {
+        for row in &rows[1..3] {
+            for column in [10, 11, 12] {
+                assert!(megabytes(row, column) > 1.0, "{row}");
+            }
+        }
+    }
     // and the seconds of every step, one column per size
     assert!(
         rows[3].starts_with("| step | 600 frames | 900 frames |"),
@@ -197,6 +209,54 @@ fn bench_prints_a_row_per_size_against_the_ceiling() {
     assert!(
         rows.iter().any(|r| r.starts_with("| read trajectory |")),
         "{out}"
+    );
+}
+
+/// The number in column `k` (from 1) of a table row.
+fn megabytes(row: &str, k: usize) -> f64 {
+    let cell = row.split('|').nth(k).unwrap_or("").trim();
+    cell.parse()
+        .unwrap_or_else(|_| panic!("column {k} of {row}"))
+}
+
+#[test]
+fn bench_measures_the_peak_memory_of_vpr_eval_and_join() {
+    for (command, extra) in [("vpr-eval", None), ("join", Some("0.05"))] {
+        let mut args = vec![
+            "bench",
+            "--command",
+            command,
+            "--frames",
+            "700",
+            "--dim",
+            "8",
+            "--submaps",
+            "6",
+            "--quiet",
+        ];
+        if let Some(t) = extra {
+            args.extend(["--join-threshold", t]);
+        }
+        let out = run_ok(&args);
+        assert!(out.contains(&format!("submerge {command}")), "{out}");
+        let rows: Vec<&str> = out.lines().filter(|l| l.starts_with("| ")).collect();
+        assert_eq!(
+            rows[0],
+            "| frames | dims | submaps | total s | user+sys s | peak MB | peak MB 1 thread | peak MB 2 threads |",
+            "{out}"
+        );
+        assert!(rows[1].starts_with("| 700 | 8 | 6 |"), "{out}");
+        if cfg!(target_os = "linux") {
+            for column in [6, 7, 8] {
+                assert!(megabytes(rows[1], column) > 1.0, "{out}");
+            }
+        }
+    }
+    let e = run_err(&["bench", "--command", "report", "--frames", "700"]);
+    assert!(
+        stderr(&e).contains("expected evaluate, vpr-eval or join"),
+        "{}",
+        stderr(&e)
     );
 }
 
