@@ -115,11 +115,13 @@ pub fn bow_distances(
     // Pieces of frames in parallel, each folded to the first minimum of every submap pair
     // it touches; each worker's sums over all frames made once per call (`crate::scratch`).
     let workers = PerWorker::new();
-    let pieces: Vec<Firsts> = (0..n.div_ceil(FRAME_CHUNK))
-        .into_par_iter()
-        .map(|c| {
+    let pieces: Vec<Firsts> = frames
+        .par_chunks(FRAME_CHUNK)
+        .enumerate()
+        .map(|(c, piece)| {
             let mut firsts = Firsts::new();
-            for f in c * FRAME_CHUNK..((c + 1) * FRAME_CHUNK).min(n) {
+            for (k, &query) in piece.iter().enumerate() {
+                let f = c * FRAME_CHUNK + k;
                 workers.with(
                     || (vec![0.0; n], Vec::new()),
                     |(sums, touched)| {
@@ -127,7 +129,7 @@ pub fn bow_distances(
                         // The best later frame g of each other submap.
                         let mut per: std::collections::BTreeMap<usize, (f64, usize)> =
                             Default::default();
-                        scores_against(frames[f], &index, sums, touched, |g, s| {
+                        scores_against(query, &index, sums, touched, |g, s| {
                             let sg = submaps.of_frame[g];
                             if g <= f || sg == sf {
                                 return;
