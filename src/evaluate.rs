@@ -382,6 +382,9 @@ pub fn evaluate_files(
             .map(|(_, p)| read_descriptor_file(p))
             .collect::<Result<Vec<_>>>()
     })?;
+    for ((_, path), file) in files.descriptors.iter().zip(&descriptor_files) {
+        warnings.extend(crate::descriptors::zero_rows_warning(path, &file.matrix));
+    }
     let refs: Vec<&DescriptorFile> = descriptor_files.iter().collect();
     let prepared = timed(progress, "associate ground truth", || {
         prepare(

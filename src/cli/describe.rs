@@ -4,11 +4,11 @@
 use std::path::PathBuf;
 
 use anyhow::{Result, bail};
-use submerge::descriptors::bow::describe::{bow_npz, describe_images, orb_descriptors};
+use submerge::descriptors::bow::describe::{describe_images, orb_descriptors, write_bow_npz};
 use submerge::descriptors::bow::{Vocabulary, train};
 use submerge::descriptors::hdc::describe::{describe_local_features, describe_orb_images};
 use submerge::descriptors::hdc::{Basis, HdcParams};
-use submerge::descriptors::holistic_file::holistic_file_bytes;
+use submerge::descriptors::holistic_file::write_holistic_file;
 use submerge::descriptors::orb::OrbParams;
 use submerge::error::plural;
 use submerge::input::images::{list_images, read_image_list, timestamps_of};
@@ -100,14 +100,13 @@ fn orb_bow(o: &OrbBowArgs) -> Result<()> {
     let vocabulary = timed(&bar, "read vocabulary", || Vocabulary::read(&o.vocabulary))?;
     let vectors = describe_images(&files, &vocabulary, &params, &bar)?;
     let timestamps = timestamps_of(&files);
-    let bytes = bow_npz(
+    write_bow_npz(
         &o.out,
         &vectors,
         vocabulary.len(),
         timestamps.as_deref(),
         o.dense,
     )?;
-    write_atomic(&o.out, &bytes)?;
     let empty = vectors.iter().filter(|v| v.is_empty()).count();
     println!(
         "{} over {} ({} without features){}: {}",
@@ -184,13 +183,15 @@ fn hdc(a: &HdcArgs) -> Result<()> {
     if let Some(p) = &a.save_basis {
         write_atomic(p, &basis.npz_bytes()?)?;
     }
-    let bytes = holistic_file_bytes(&a.out, &rows, basis.params.dims, timestamps.as_deref())?;
-    write_atomic(&a.out, &bytes)?;
-    let empty = rows.iter().filter(|r| r.iter().all(|&x| x == 0.0)).count();
+    let dims = basis.params.dims;
+    write_holistic_file(&a.out, &rows, dims, timestamps.as_deref())?;
+    let empty = rows
+        .chunks(dims.max(1))
+        .filter(|r| r.iter().all(|&x| x == 0.0))
+        .count();
     println!(
-        "{} of {} dimensions from {what}{}{}: {}",
-        plural(rows.len(), "HDC descriptor"),
-        basis.params.dims,
+        "{} of {dims} dimensions from {what}{}{}: {}",
+        plural(rows.len() / dims.max(1), "HDC descriptor"),
         if timestamps.is_some() {
             ", with timestamps"
         } else {
@@ -234,13 +235,10 @@ fn onnx(a: &OnnxArgs) -> Result<()> {
     let model = timed(&bar, "load model", || OnnxModel::load(&a.model, &params))?;
     let rows = model.describe(&files, &bar)?;
     let timestamps = timestamps_of(&files);
-    write_atomic(
-        &a.out,
-        &holistic_file_bytes(&a.out, &rows, model.dims, timestamps.as_deref())?,
-    )?;
+    write_holistic_file(&a.out, &rows, model.dims, timestamps.as_deref())?;
     println!(
         "{} of {} dimensions from {} ({} x {} input, batches of {}): {}",
-        plural(rows.len(), "descriptor"),
+        plural(files.len(), "descriptor"),
         model.dims,
         a.model.display(),
         model.size.0,

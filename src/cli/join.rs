@@ -60,6 +60,9 @@ pub fn run(a: &JoinArgs) -> Result<()> {
         })?),
         None => None,
     };
+    if let (Some((_, path)), Some(f)) = (&named, &file) {
+        warnings.extend(submerge::descriptors::zero_rows_warning(path, &f.matrix));
+    }
     let input = match &a.gt {
         Some(gt_path) => {
             let (gt, _) = timed(&bar, "read ground truth", || {
