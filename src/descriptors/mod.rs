@@ -320,6 +320,17 @@ impl DescriptorMatrix {
         Some((pos / self.dim.max(1), pos % self.dim.max(1)))
     }
 
+    /// The first row whose squared norm overflows a double (values beyond about 1e154, which
+    /// only float64 descriptors can hold), if any.
+    pub fn first_overflowing_row(&self) -> Option<usize> {
+        if !matches!(self.storage, Storage::F64(_)) {
+            return None;
+        }
+        (0..self.rows)
+            .into_par_iter()
+            .find_first(|&r| !self.row_squared_norm(r).is_finite())
+    }
+
     /// The squared Euclidean norm of every row, as [`metric::squared_norm`] computes it from
     /// the row in `f64` (so [`Metric::distance_with_norms`] gives [`Metric::distance`]).
     pub fn row_squared_norms(&self) -> Vec<f64> {

@@ -134,6 +134,11 @@ pub fn vpr_distances_with(
         return Err(Error::Invalid("descriptors have 0 dimensions".to_string()));
     }
     let frames = Frames::new(descriptors, rows, submaps, metric);
+    if let Some(p) = frames.squared.iter().position(|x| !x.is_finite()) {
+        return Err(Error::Invalid(format!(
+            "descriptor row {p}: its squared norm overflows a double (values beyond about 1e154): scale the descriptors"
+        )));
+    }
     let ctx = Reduction {
         frames: &frames,
         window: screening_window(

@@ -324,6 +324,16 @@ fn descriptors_npy_orders_and_types() {
         e.contains("nan.npy: row 0, column 1: expected finite descriptor values"),
         "{e}"
     );
+    // float64 values whose squared norm overflows (no distance can be computed for them)
+    let huge = Array2::from_shape_vec((2, 2), vec![1.0f64, 0.0, 1e200, 1e200]).unwrap();
+    ndarray_npy::write_npy(dir.path().join("huge.npy"), &huge).unwrap();
+    let e = read_descriptor_file(&dir.path().join("huge.npy"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("huge.npy: row 1: expected descriptor values whose squared norm fits a double"),
+        "{e}"
+    );
     let ints = Array2::from_shape_vec((1, 2), vec![1i32, 2]).unwrap();
     ndarray_npy::write_npy(dir.path().join("int.npy"), &ints).unwrap();
     let e = read_descriptor_file(&dir.path().join("int.npy"))
