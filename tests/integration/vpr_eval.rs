@@ -648,6 +648,36 @@ mod sequence {
 
     /// (AUC, R@100P, all points (threshold, precision, recall)) over every pair, literally,
     /// with cosine similarities.
+    /// `evaluate_sequence` of the whole sequence (multi mode, exact thresholds, a 20 s
+    /// window, cosine), with its parameters.
+    fn streamed(
+        s: &Seq,
+        matrix: &DescriptorMatrix,
+        ks: &[usize],
+        at: Option<f64>,
+    ) -> (submerge::vpr_eval::VprResult, SequenceParams) {
+        let params = SequenceParams {
+            exclude_window: 20.0,
+            adjacency: AdjacencyParams::default(),
+            metric: Metric::Cosine,
+        };
+        let rows: Vec<usize> = (0..s.times.len()).collect();
+        let r = evaluate_sequence(
+            &s.times,
+            &s.poses,
+            matrix,
+            &rows,
+            &params,
+            Mode::Multi,
+            Thresholds::Exact,
+            ks,
+            at,
+            &NoProgress,
+        )
+        .unwrap();
+        (r, params)
+    }
+
     fn brute_multi(s: &Seq, p: &SequenceParams) -> (f64, f64, Vec<(f64, f64, f64)>) {
         brute_multi_with(s, p, |i, j| cosine(&s.desc[i], &s.desc[j]))
     }
@@ -724,25 +754,7 @@ mod sequence {
             };
             let matrix = DescriptorMatrix::from_rows_f64(&s.desc).unwrap();
             assert!(matrix.zero_rows() > 0);
-            let rows: Vec<usize> = (0..n).collect();
-            let params = SequenceParams {
-                exclude_window: 20.0,
-                adjacency: AdjacencyParams::default(),
-                metric: Metric::Cosine,
-            };
-            let r = evaluate_sequence(
-                &s.times,
-                &s.poses,
-                &matrix,
-                &rows,
-                &params,
-                Mode::Multi,
-                Thresholds::Exact,
-                &[1],
-                None,
-                &NoProgress,
-            )
-            .unwrap();
+            let (r, params) = streamed(&s, &matrix, &[1], None);
             let (auc, r100, curve) = brute_multi_with(&s, &params, similarity);
             assert!(
                 (r.auc - auc).abs() < 1e-12,
@@ -759,6 +771,7 @@ mod sequence {
                 );
             }
             // Two sequences (the dense similarity matrix): the same rule.
+            let rows: Vec<usize> = (0..n).collect();
             let (db, q) = (&rows[..200], &rows[200..]);
             let dense = submerge::vpr_eval::sequence::similarity_matrix(
                 (&matrix, db),
@@ -809,25 +822,7 @@ mod sequence {
                 })
                 .collect();
             let matrix = DescriptorMatrix::from_bow(bow.clone());
-            let rows: Vec<usize> = (0..n).collect();
-            let params = SequenceParams {
-                exclude_window: 20.0,
-                adjacency: AdjacencyParams::default(),
-                metric: Metric::Cosine,
-            };
-            let r = evaluate_sequence(
-                &s.times,
-                &s.poses,
-                &matrix,
-                &rows,
-                &params,
-                Mode::Multi,
-                Thresholds::Exact,
-                &[1],
-                None,
-                &NoProgress,
-            )
-            .unwrap();
+            let (r, params) = streamed(&s, &matrix, &[1], None);
             let (auc, r100, _) = brute_multi_with(&s, &params, |i, j| {
                 submerge::vpr_eval::snap(l1_score(&bow[i], &bow[j]))
             });
@@ -850,25 +845,8 @@ mod sequence {
             };
             let s = random_sequence(seed, n);
             let matrix = DescriptorMatrix::from_rows_f64(&s.desc).unwrap();
+            let (r, params) = streamed(&s, &matrix, &[1, 3], Some(0.9));
             let rows: Vec<usize> = (0..n).collect();
-            let params = SequenceParams {
-                exclude_window: 20.0,
-                adjacency: AdjacencyParams::default(),
-                metric: Metric::Cosine,
-            };
-            let r = evaluate_sequence(
-                &s.times,
-                &s.poses,
-                &matrix,
-                &rows,
-                &params,
-                Mode::Multi,
-                Thresholds::Exact,
-                &[1, 3],
-                Some(0.9),
-                &NoProgress,
-            )
-            .unwrap();
             let (auc, r100, curve) = brute_multi(&s, &params);
             if std::env::var("DEBUG_SEQ").is_ok() {
                 eprintln!(
