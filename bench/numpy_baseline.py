@@ -14,6 +14,7 @@ its peak memory and the AUC of every rule.
 """
 
 import argparse
+import decimal
 import json
 import resource
 import sys
@@ -24,12 +25,26 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+# (tau_time in nanoseconds, f_time, f_vpr): time is integer nanoseconds, as in submerge.
 RULES = {
     "time": None,
     "vpr": None,
-    "comb1": (2.0, 10.0, 2.0),
-    "comb2": (0.5, 10.0, 4.0),
+    "comb1": (2_000_000_000, 10, 2.0),
+    "comb2": (500_000_000, 10, 4.0),
 }
+
+
+def nanoseconds(path):
+    """The first column of a text file as exact integer nanoseconds. Through float64
+    seconds, equal gaps between frames come out unequal (at 1e9 s a double resolves 0.1 us)
+    and split one threshold of the time rule into several, which changes its AUC."""
+    out = []
+    with open(path) as f:
+        for line in f:
+            fields = line.split()
+            if fields and not fields[0].startswith("#"):
+                out.append(int(decimal.Decimal(fields[0]).scaleb(9).to_integral_value()))
+    return np.array(out, dtype=np.int64)
 
 
 def quat_to_matrix(q):
@@ -49,7 +64,7 @@ def quat_to_matrix(q):
 
 def activation(rule, s_time, s_vpr):
     if rule == "time":
-        return s_time
+        return s_time.astype(np.float64)  # exact: gaps below 2^53 ns (104 days)
     if rule == "vpr":
         return s_vpr
     tau_time, f_time, f_vpr = RULES[rule]
@@ -111,15 +126,16 @@ def main():
     t = time.perf_counter()
     slam = np.loadtxt(a.slam)
     gt = np.loadtxt(a.gt)
+    slam_ns, gt_ns = nanoseconds(a.slam), nanoseconds(a.gt)
     stages["read trajectory and ground truth"] = time.perf_counter() - t
 
     t = time.perf_counter()
-    order = np.argsort(slam[:, 0], kind="stable")
+    order = np.argsort(slam_ns, kind="stable")
     slam = slam[order]
-    times, labels = slam[:, 0], slam[:, 8].astype(np.int64)
-    k = np.clip(np.searchsorted(gt[:, 0], times), 1, len(gt) - 1)
-    nearest = np.where(np.abs(gt[k - 1, 0] - times) <= np.abs(gt[k, 0] - times), k - 1, k)
-    keep = np.abs(gt[nearest, 0] - times) <= 0.02
+    times, labels = slam_ns[order], slam[:, 8].astype(np.int64)
+    k = np.clip(np.searchsorted(gt_ns, times), 1, len(gt) - 1)
+    nearest = np.where(np.abs(gt_ns[k - 1] - times) <= np.abs(gt_ns[k] - times), k - 1, k)
+    keep = np.abs(gt_ns[nearest] - times) <= 20_000_000
     times, labels, nearest = times[keep], labels[keep], nearest[keep]
     pos, rot = gt[nearest, 1:4], quat_to_matrix(gt[nearest, 4:8])
     ids, sub = np.unique(labels, return_inverse=True)
@@ -127,8 +143,8 @@ def main():
     weights = np.bincount(sub, minlength=m)
     first = np.array([times[sub == i].min() for i in range(m)])
     last = np.array([times[sub == i].max() for i in range(m)])
-    s_time = np.maximum(0.0, np.maximum(first[:, None], first[None, :]) - np.minimum(last[:, None], last[None, :]))
-    np.fill_diagonal(s_time, 0.0)
+    s_time = np.maximum(0, np.maximum(first[:, None], first[None, :]) - np.minimum(last[:, None], last[None, :]))
+    np.fill_diagonal(s_time, 0)
     stages["associate, submaps, S_time"] = time.perf_counter() - t
 
     t = time.perf_counter()

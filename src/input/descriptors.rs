@@ -59,20 +59,20 @@ pub fn read_descriptor_file(path: &Path) -> Result<DescriptorFile> {
             ),
         ));
     }
+    if let Some((r, c)) = matrix.first_non_finite() {
+        return Err(Error::file(
+            path,
+            format!(
+                "row {r}, column {c}: expected finite descriptor values, found NaN or infinity"
+            ),
+        ));
+    }
     if let Some(r) = matrix.first_overflowing_row() {
         return Err(Error::file(
             path,
             format!(
                 "row {r}: expected descriptor values whose squared norm fits a double (below about 1e154), \
                  found larger ones: scale the descriptors"
-            ),
-        ));
-    }
-    if let Some((r, c)) = matrix.first_non_finite() {
-        return Err(Error::file(
-            path,
-            format!(
-                "row {r}, column {c}: expected finite descriptor values, found NaN or infinity"
             ),
         ));
     }
