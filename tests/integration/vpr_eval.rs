@@ -678,6 +678,29 @@ mod sequence {
         (r, params)
     }
 
+    /// The streamed result equals the brute-force one: AUC, R@100P, and every kept point
+    /// is a point of the full curve.
+    fn assert_matches_brute(
+        r: &submerge::vpr_eval::VprResult,
+        (auc, r100, curve): (f64, f64, &[(f64, f64, f64)]),
+        seed: u64,
+    ) {
+        assert!(
+            (r.auc - auc).abs() < 1e-12,
+            "seed {seed}: {} vs {auc}",
+            r.auc
+        );
+        assert_eq!(r.r_at_100p, r100, "seed {seed}");
+        for p in &r.curve {
+            assert!(
+                curve.iter().any(|c| (c.0 - p.threshold).abs() < 1e-12
+                    && c.1 == p.precision
+                    && c.2 == p.recall),
+                "seed {seed}: {p:?}"
+            );
+        }
+    }
+
     fn brute_multi(s: &Seq, p: &SequenceParams) -> (f64, f64, Vec<(f64, f64, f64)>) {
         brute_multi_with(s, p, |i, j| cosine(&s.desc[i], &s.desc[j]))
     }
@@ -756,20 +779,7 @@ mod sequence {
             assert!(matrix.zero_rows() > 0);
             let (r, params) = streamed(&s, &matrix, &[1], None);
             let (auc, r100, curve) = brute_multi_with(&s, &params, similarity);
-            assert!(
-                (r.auc - auc).abs() < 1e-12,
-                "seed {seed}: {} vs {auc}",
-                r.auc
-            );
-            assert_eq!(r.r_at_100p, r100, "seed {seed}");
-            for p in &r.curve {
-                assert!(
-                    curve.iter().any(|c| (c.0 - p.threshold).abs() < 1e-12
-                        && c.1 == p.precision
-                        && c.2 == p.recall),
-                    "seed {seed}: {p:?}"
-                );
-            }
+            assert_matches_brute(&r, (auc, r100, &curve), seed);
             // Two sequences (the dense similarity matrix): the same rule.
             let rows: Vec<usize> = (0..n).collect();
             let (db, q) = (&rows[..200], &rows[200..]);
@@ -858,21 +868,7 @@ mod sequence {
                 );
                 eprintln!("full {curve:?}");
             }
-            assert!(
-                (r.auc - auc).abs() < 1e-12,
-                "seed {seed}: {} vs {auc}",
-                r.auc
-            );
-            assert_eq!(r.r_at_100p, r100, "seed {seed}");
-            // every kept point is a point of the full curve
-            for p in &r.curve {
-                assert!(
-                    curve.iter().any(|c| (c.0 - p.threshold).abs() < 1e-12
-                        && c.1 == p.precision
-                        && c.2 == p.recall),
-                    "seed {seed}: {p:?}"
-                );
-            }
+            assert_matches_brute(&r, (auc, r100, &curve), seed);
             assert_eq!(r.curve.last().unwrap().recall, 1.0);
             // single mode and Recall@K, literally
             let mut single = Vec::new();
