@@ -433,7 +433,7 @@ fn print_table(rows: &[Row], ceiling: f64, threads: usize, half: bool) {
             None => Default::default(),
         };
         println!(
-            "| {} | {} | {} | {:.2} | {:.1} | {:.0}% | {:.2} | {:.2} | {} | {} | {} | {} | {np_s} | {np_mb} | {speed} | {mem} | {diff} |",
+            "| {} | {} | {} | {:.2} | {:.1} | {:.0}% | {:.2} | {:.2} | {} | {np_s} | {np_mb} | {speed} | {mem} | {diff} |",
             r.frames,
             r.dim,
             r.submaps,
@@ -442,10 +442,7 @@ fn print_table(rows: &[Row], ceiling: f64, threads: usize, half: bool) {
             100.0 * r.gflops / ceiling,
             r.rest,
             r.run.wall,
-            r.run.cpu.map_or("n/a".to_string(), |c| format!("{c:.2}")),
-            mb_or_na(r.run.peak),
-            mb_or_na(r.peaks[0]),
-            mb_or_na(r.peaks[1]),
+            cpu_and_peaks(r),
         );
     }
     print_steps(rows);
@@ -503,15 +500,23 @@ fn print_command_table(rows: &[Row], measured: Measured, a: &BenchArgs, threads:
     println!("|---:|---:|---:|---:|---:|---:|---:|---:|");
     for r in rows {
         println!(
-            "| {} | {} | {} | {:.2} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {:.2} | {} |",
             r.frames,
             r.dim,
             r.submaps,
             r.run.wall,
-            r.run.cpu.map_or("n/a".to_string(), |c| format!("{c:.2}")),
-            mb_or_na(r.run.peak),
-            mb_or_na(r.peaks[0]),
-            mb_or_na(r.peaks[1]),
+            cpu_and_peaks(r)
         );
     }
+}
+
+/// The cells `user+sys s | peak MB | peak MB 1 thread | peak MB 2 threads` of a row.
+fn cpu_and_peaks(r: &Row) -> String {
+    format!(
+        "{} | {} | {} | {}",
+        r.run.cpu.map_or("n/a".to_string(), |c| format!("{c:.2}")),
+        mb_or_na(r.run.peak),
+        mb_or_na(r.peaks[0]),
+        mb_or_na(r.peaks[1])
+    )
 }

@@ -191,14 +191,14 @@ fn load_sequence(
         warn_zero_rows(p, &f.matrix);
     }
     let refs: Vec<_> = files.iter().collect();
+    let association = AssociationParams::default();
     let prepared = prepare(
         &trajectory,
         &gt,
         &gt_path.display().to_string(),
         &refs,
-        &AssociationParams::default(),
+        &association,
     )?;
-    let association = AssociationParams::default();
     if let Some(w) = prepared.frames_without_gt_warning(&gt, &trajectory, &association) {
         eprintln!("warning: {}: {w}", slam.display());
     }

@@ -7,7 +7,7 @@
 
 use crate::geometry::Pose;
 use crate::input::ground_truth::GroundTruth;
-use crate::timestamp::Nanos;
+use crate::timestamp::{Nanos, nearest};
 
 /// Tolerances of the association, in seconds (compared, to the nearest nanosecond, with
 /// the integer timestamps).
@@ -64,11 +64,8 @@ fn pose_at(gt: &GroundTruth, t: Nanos, (max_gap, max_diff): (Nanos, Nanos)) -> O
         let s = (t - ts[a]).0 as f64 / (ts[b] - ts[a]).0 as f64;
         return Some(gt.poses[a].interpolate(&gt.poses[b], s));
     }
-    [before, after]
-        .into_iter()
-        .flatten()
+    nearest(ts, t)
         .filter(|&i| ts[i].abs_diff(t) <= max_diff)
-        .min_by_key(|&i| ts[i].abs_diff(t))
         .map(|i| gt.poses[i])
 }
 
