@@ -1,8 +1,6 @@
-//! The `submerge` command: flags in `cli::args`, one file per command in `cli`, all the work
-//! in the library.
-
-mod cli;
+//! The `submerge` command. Its flags and front end are the `submerge-cli` crate, the work
+//! the `submerge-core` and `submerge-describe` libraries.
 
 fn main() -> std::process::ExitCode {
-    cli::main()
+    submerge_cli::main()
 }

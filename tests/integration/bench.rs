@@ -4,12 +4,12 @@
 use std::path::Path;
 use std::process::Command;
 
-use submerge::bench::{BenchSize, Timings, write_bench_inputs};
-use submerge::descriptors::Storage;
-use submerge::evaluate::{EvaluateOptions, RunFiles, evaluate_files};
-use submerge::input::descriptors::read_descriptor_file;
-use submerge::input::npy::npy_bytes;
-use submerge::progress::NoProgress;
+use submerge_core::bench::{BenchSize, Timings, write_bench_inputs};
+use submerge_core::descriptors::Storage;
+use submerge_core::evaluate::{EvaluateOptions, RunFiles, evaluate_files};
+use submerge_core::input::descriptors::read_descriptor_file;
+use submerge_core::input::npy::npy_bytes;
+use submerge_core::progress::NoProgress;
 
 use crate::util::{run_err, run_ok, s, stderr};
 
@@ -23,7 +23,7 @@ fn size(frames: usize, dim: usize, submaps: usize, half: bool) -> BenchSize {
     }
 }
 
-fn files_of(b: &submerge::bench::BenchFiles) -> RunFiles {
+fn files_of(b: &submerge_core::bench::BenchFiles) -> RunFiles {
     RunFiles {
         slam: b.slam.clone(),
         gt: b.gt.clone(),

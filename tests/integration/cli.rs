@@ -273,7 +273,7 @@ fn time_rule_alone_needs_no_descriptors() {
 
 #[test]
 fn more_bad_inputs_get_one_clear_line() {
-    use submerge::input::npy::npy_bytes;
+    use submerge_core::input::npy::npy_bytes;
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let (slam, gt, desc) = small_run(d);
@@ -358,8 +358,8 @@ fn more_bad_inputs_get_one_clear_line() {
 
 #[test]
 fn outputs_are_byte_identical_for_any_thread_count_on_many_tiles() {
-    use submerge::bench::{BenchSize, write_bench_inputs};
-    use submerge::progress::NoProgress;
+    use submerge_core::bench::{BenchSize, write_bench_inputs};
+    use submerge_core::progress::NoProgress;
     // 3000 frames (twelve tiles, several tasks per thread) in 60 submaps, with the JSON, the
     // CSV curves and the per-run folder compared byte for byte.
     let dir = tempfile::tempdir().unwrap();

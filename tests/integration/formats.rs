@@ -5,13 +5,13 @@ use std::path::Path;
 use half::f16;
 use ndarray::{Array1, Array2, ShapeBuilder};
 use ndarray_npy::NpzWriter;
-use submerge::input::TimeUnit;
-use submerge::input::descriptors::{read_descriptor_file, rows_for_frames};
-use submerge::input::frame_times::read_frame_times;
-use submerge::input::ground_truth::{GtFormat, read_ground_truth};
-use submerge::input::npy::npy_bytes;
-use submerge::input::trajectory::read_multimap;
-use submerge::timestamp::Nanos;
+use submerge_core::input::TimeUnit;
+use submerge_core::input::descriptors::{read_descriptor_file, rows_for_frames};
+use submerge_core::input::frame_times::read_frame_times;
+use submerge_core::input::ground_truth::{GtFormat, read_ground_truth};
+use submerge_core::input::npy::npy_bytes;
+use submerge_core::input::trajectory::read_multimap;
+use submerge_core::timestamp::Nanos;
 
 use crate::util::write;
 

@@ -9,14 +9,14 @@ use std::path::Path;
 
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
-use submerge::input::descriptors::read_descriptor_file;
-use submerge::input::frame_times::read_frame_times;
-use submerge::input::ground_truth::{GtFormat, read_ground_truth};
-use submerge::input::npy::npy_bytes;
-use submerge::input::trajectory::read_multimap;
-use submerge::report::experiments::read_experiments;
-use submerge::vpr_eval::Layout;
-use submerge::vpr_eval::ground_truth::read_vpr_ground_truth;
+use submerge_core::input::descriptors::read_descriptor_file;
+use submerge_core::input::frame_times::read_frame_times;
+use submerge_core::input::ground_truth::{GtFormat, read_ground_truth};
+use submerge_core::input::npy::npy_bytes;
+use submerge_core::input::trajectory::read_multimap;
+use submerge_core::report::experiments::read_experiments;
+use submerge_core::vpr_eval::Layout;
+use submerge_core::vpr_eval::ground_truth::read_vpr_ground_truth;
 
 fn cases() -> usize {
     std::env::var("SUBMERGE_FUZZ_CASES")
@@ -185,11 +185,11 @@ fn npz_seed() -> Vec<u8> {
 /// An ORB-BOW archive (SciPy's CSR arrays and timestamps) of three images.
 fn bow_seed() -> Vec<u8> {
     let vectors = vec![vec![(0, 0.25), (3, 0.75)], vec![], vec![(1, 1.0)]];
-    submerge::descriptors::bow::describe::bow_npz(
+    submerge_describe::bow::describe::bow_npz(
         Path::new("seed.npz"),
         &vectors,
         5,
-        Some(&[0, 500, 1000].map(submerge::timestamp::Nanos::from_millis)),
+        Some(&[0, 500, 1000].map(submerge_core::timestamp::Nanos::from_millis)),
         false,
     )
     .unwrap()
@@ -267,8 +267,8 @@ fn descriptor_readers_never_panic() {
 
 #[test]
 fn vocabulary_and_image_readers_never_panic() {
-    use submerge::descriptors::bow::Vocabulary;
-    use submerge::input::images::{read_grey, read_image_list};
+    use submerge_describe::bow::Vocabulary;
+    use submerge_describe::images::{read_grey, read_image_list};
     let dir = tempfile::tempdir().unwrap();
     let node = |parent: usize, leaf: u8, w: f64| {
         let bytes: Vec<String> = (0..32)
@@ -303,7 +303,7 @@ fn vocabulary_and_image_readers_never_panic() {
     }
     fuzz(dir.path(), "img.png", &images, 51, |p| {
         if let Ok(g) = read_grey(p) {
-            let _ = submerge::descriptors::orb::extract(&g, &Default::default());
+            let _ = submerge_describe::orb::extract(&g, &Default::default());
         }
     });
     let lists = vec![
@@ -340,7 +340,7 @@ fn text_list_readers_never_panic() {
 
 /// Local features of one image, and of two images in one archive.
 fn local_feature_seeds() -> Vec<Vec<u8>> {
-    use submerge::input::npy::{npy_vector, npz_bytes};
+    use submerge_core::input::npy::{npy_vector, npz_bytes};
     let f32s = |v: &[f32]| -> Vec<u8> { v.iter().flat_map(|x| x.to_le_bytes()).collect() };
     let kp = f32s(&[1.0, 2.0, 30.0, 40.0, 5.5, 6.5]);
     let desc = f32s(&[0.1, -0.2, 0.3, 0.4, 0.5, -0.6, 0.7, 0.8, -0.9]);
@@ -383,8 +383,8 @@ fn local_feature_seeds() -> Vec<Vec<u8>> {
 
 #[test]
 fn local_feature_and_basis_readers_never_panic() {
-    use submerge::descriptors::hdc::{Basis, HdcParams, aggregate};
-    use submerge::input::local_features::LocalFeatureSource;
+    use submerge_describe::hdc::{Basis, HdcParams, aggregate};
+    use submerge_describe::local_features::LocalFeatureSource;
     let dir = tempfile::tempdir().unwrap();
     let params = HdcParams {
         dims: 16,

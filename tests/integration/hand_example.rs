@@ -16,12 +16,12 @@
 //! A-B 12, A-C 24, A-D 6, B-C 16, B-D 4, C-D 8; correct when all joined: 24 + 6 + 8 = 38.
 
 use nalgebra::{UnitQuaternion, Vector3};
-use submerge::descriptors::Metric;
-use submerge::evaluate::{EvaluateOptions, NamedDescriptors, evaluate_run};
-use submerge::geometry::Pose;
-use submerge::progress::NoProgress;
-use submerge::rules::Rule;
-use submerge::timestamp::Nanos;
+use submerge_core::descriptors::Metric;
+use submerge_core::evaluate::{EvaluateOptions, NamedDescriptors, evaluate_run};
+use submerge_core::geometry::Pose;
+use submerge_core::progress::NoProgress;
+use submerge_core::rules::Rule;
+use submerge_core::timestamp::Nanos;
 
 use crate::literal::Case;
 use crate::util::{run_ok, s, write, write_npy_f64};
@@ -302,16 +302,16 @@ fn the_same_through_the_command_line() {
         .collect();
     assert_eq!(rules, vec!["comb:2,10,2", "vpr"]);
     // the same parameters as comb1, so the same AUC
-    let comb1 = Rule::Combined(submerge::rules::COMB1);
+    let comb1 = Rule::Combined(submerge_core::rules::COMB1);
     assert_eq!(comb1.to_string(), "comb1");
     assert!((v["results"][0]["auc"].as_f64().unwrap() - 11533.0 / 31850.0).abs() < 1e-15);
 }
 
 #[test]
 fn a_blank_frame_is_at_cosine_distance_one_from_every_frame() {
-    use submerge::descriptors::DescriptorMatrix;
-    use submerge::distances::{Screening, vpr_distances_with};
-    use submerge::submaps::Submaps;
+    use submerge_core::descriptors::DescriptorMatrix;
+    use submerge_core::distances::{Screening, vpr_distances_with};
+    use submerge_core::submaps::Submaps;
     // Frames in time order: f0 blank (submap 0, its only frame); f1 [1, 0] and f2 blank
     // (submap 1); f3 [0, 1] (submap 2); f4 [-1, 0] (submap 3).
     let rows = vec![

@@ -8,8 +8,8 @@ use ndarray::{Array1, Array2};
 use ndarray_npy::NpzWriter;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use submerge::descriptors::hdc::{Basis, ImageFeatures, aggregate};
-use submerge::input::descriptors::read_descriptor_file;
+use submerge_core::input::descriptors::read_descriptor_file;
+use submerge_describe::hdc::{Basis, ImageFeatures, aggregate};
 
 use crate::util::{python_imports, run_err, run_ok, s, stderr};
 
@@ -109,13 +109,15 @@ fn local_feature_files_give_the_library_s_aggregation() {
     let file = read_descriptor_file(&out).unwrap();
     assert_eq!(
         file.timestamps.as_deref(),
-        Some(&[1000, 1001, 1002, 1003, 1004].map(submerge::timestamp::Nanos::from_seconds)[..])
+        Some(
+            &[1000, 1001, 1002, 1003, 1004].map(submerge_core::timestamp::Nanos::from_seconds)[..]
+        )
     );
     let b = Basis::read(&basis).unwrap();
     assert_eq!(b, {
         let mut seeded = Basis::new(
             16,
-            submerge::descriptors::hdc::HdcParams {
+            submerge_describe::hdc::HdcParams {
                 dims: 512,
                 ..Default::default()
             },
@@ -258,7 +260,7 @@ fn one_archive_for_all_images_equals_one_file_per_image() {
     assert_eq!(read_rows(&a), read_rows(&b));
     assert_eq!(
         read_descriptor_file(&b).unwrap().timestamps.unwrap(),
-        [5, 6, 7, 8, 9].map(submerge::timestamp::Nanos::from_seconds)
+        [5, 6, 7, 8, 9].map(submerge_core::timestamp::Nanos::from_seconds)
     );
     // One image's file on its own is one descriptor, the same as in the folder.
     let one = dir.path().join("one.npz");

@@ -7,20 +7,20 @@ use nalgebra::{UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
-use submerge::descriptors::{DescriptorMatrix, Metric};
-use submerge::geometry::Pose;
-use submerge::join::{
+use submerge_core::descriptors::{DescriptorMatrix, Metric};
+use submerge_core::geometry::Pose;
+use submerge_core::join::{
     EdgeKind, JoinContext, JoinInput, JoinOptions, Joining, RelativePose, Sim3, join_at,
 };
-use submerge::progress::NoProgress;
-use submerge::rules::Rule;
+use submerge_core::progress::NoProgress;
+use submerge_core::rules::Rule;
 
 use crate::util::{run_err, run_ok, s, stderr, write, write_npy_f64};
 
 /// A run with known submap transforms: `slam[f] = truth[j]^-1 (gt[f])` for frame `f` of
 /// submap `j`.
 struct Scenario {
-    times: Vec<submerge::timestamp::Nanos>,
+    times: Vec<submerge_core::timestamp::Nanos>,
     labels: Vec<i64>,
     gt: Vec<Pose>,
     slam: Vec<Pose>,
@@ -103,7 +103,7 @@ fn scenario(seed: u64, chunk: usize) -> Scenario {
         };
         let inv = t.inverse();
         for (f, &g) in gt.iter().enumerate().take(k + chunk).skip(k) {
-            times.push(submerge::timestamp::Nanos::from_millis(f as i64 * 500));
+            times.push(submerge_core::timestamp::Nanos::from_millis(f as i64 * 500));
             labels.push(truth.len() as i64);
             gt_kept.push(g);
             slam.push(inv.apply_pose(&g));
@@ -344,7 +344,7 @@ fn a_planted_false_edge_shows_in_the_ate() {
 }
 
 fn write_scenario(dir: &Path, sc: &Scenario) -> (String, String, String) {
-    let line = |t: submerge::timestamp::Nanos, p: &Pose| {
+    let line = |t: submerge_core::timestamp::Nanos, p: &Pose| {
         let q = p.rotation.quaternion();
         let v = p.translation;
         format!(
@@ -756,8 +756,8 @@ fn join_outputs_are_byte_identical_across_threads_and_stale_files_go() {
 
 #[test]
 fn matched_pairs_with_blank_frames_equal_the_dense_rule() {
-    use submerge::join::{best_partners, matched_pairs};
-    use submerge::submaps::Submaps;
+    use submerge_core::join::{best_partners, matched_pairs};
+    use submerge_core::submaps::Submaps;
     // Two submaps across tiles with blank frames (all-zero descriptors): their cosine
     // distance to every frame is 1, so they match exactly when the threshold exceeds 1.
     let mut rng = ChaCha8Rng::seed_from_u64(31);
@@ -780,8 +780,8 @@ fn matched_pairs_with_blank_frames_equal_the_dense_rule() {
             Metric::Cosine.distance(a, b)
         }
     };
-    let times: Vec<submerge::timestamp::Nanos> = (0..n)
-        .map(|k| submerge::timestamp::Nanos::from_seconds(k as i64))
+    let times: Vec<submerge_core::timestamp::Nanos> = (0..n)
+        .map(|k| submerge_core::timestamp::Nanos::from_seconds(k as i64))
         .collect();
     let labels: Vec<i64> = (0..n).map(|k| i64::from(k >= wi)).collect();
     let submaps = Submaps::new(&times, &labels);

@@ -9,11 +9,11 @@
 #![allow(clippy::needless_range_loop)]
 
 use nalgebra::Matrix3;
-use submerge::descriptors::{DescriptorMatrix, Metric};
-use submerge::evaluate::Run;
-use submerge::geometry::Pose;
-use submerge::rules::Rule;
-use submerge::timestamp::Nanos;
+use submerge_core::descriptors::{DescriptorMatrix, Metric};
+use submerge_core::evaluate::Run;
+use submerge_core::geometry::Pose;
+use submerge_core::rules::Rule;
+use submerge_core::timestamp::Nanos;
 
 /// A run given directly: frames in ascending time.
 #[derive(Debug, Clone)]
@@ -368,7 +368,7 @@ pub fn literal_curve_from(matrices: &Matrices, rule: &Rule) -> (Vec<Point>, f64)
 /// to rounding (the two sum distances in different orders), coverage, precision and AUC
 /// to 1e-12.
 pub fn assert_equals_literal(
-    fast: &[submerge::sweep::CurvePoint],
+    fast: &[submerge_core::sweep::CurvePoint],
     fast_auc: f64,
     (points, auc): &(Vec<Point>, f64),
     label: &str,

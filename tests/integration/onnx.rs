@@ -38,7 +38,7 @@ mod with_tract {
     use ndarray::{Array2, Array3};
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
-    use submerge::input::descriptors::read_descriptor_file;
+    use submerge_core::input::descriptors::read_descriptor_file;
 
     use super::model;
     use crate::util::{python_imports, run_ok, s};
@@ -208,7 +208,7 @@ mod with_tract {
         let d = read_descriptor_file(&a).unwrap();
         assert_eq!(
             d.timestamps.unwrap(),
-            [0, 1, 2, 3, 4].map(submerge::timestamp::Nanos::from_seconds)
+            [0, 1, 2, 3, 4].map(submerge_core::timestamp::Nanos::from_seconds)
         );
     }
 

@@ -7,8 +7,8 @@ use std::path::Path;
 use std::process::Command;
 
 use ndarray::{Array2, Axis};
-use submerge::descriptors::orb::{brief, fast, filters, orientation};
-use submerge::input::images::{GreyImage, read_grey};
+use submerge_describe::images::{GreyImage, read_grey};
+use submerge_describe::orb::{brief, fast, filters, orientation};
 
 use crate::util::shared_data;
 
@@ -204,7 +204,7 @@ fn vocabulary_train_and_describe_orb_bow_write_what_they_promise() {
         "-q",
     ]);
     assert!(out.contains("words (k = 5, L = 3)"), "{out}");
-    let vocabulary = submerge::descriptors::bow::Vocabulary::read(&voc).unwrap();
+    let vocabulary = submerge_describe::bow::Vocabulary::read(&voc).unwrap();
     assert!(vocabulary.len() > 10 && vocabulary.len() <= 125);
     let npz = dir.path().join("desc.npz");
     run_ok(&[
@@ -246,12 +246,12 @@ fn vocabulary_train_and_describe_orb_bow_write_what_they_promise() {
         );
     }
     // The same vectors as the library computes.
-    let files = submerge::input::images::list_images(&images).unwrap();
-    let lib = submerge::descriptors::bow::describe::describe_images(
+    let files = submerge_describe::images::list_images(&images).unwrap();
+    let lib = submerge_describe::bow::describe::describe_images(
         &files,
         &vocabulary,
-        &submerge::descriptors::orb::OrbParams::default(),
-        &submerge::progress::NoProgress,
+        &submerge_describe::orb::OrbParams::default(),
+        &submerge_core::progress::NoProgress,
     )
     .unwrap();
     let first: Vec<(u32, f64)> = (indptr[0] as usize..indptr[1] as usize)
@@ -350,14 +350,14 @@ fn vocabulary_train_and_describe_orb_bow_write_what_they_promise() {
 
 /// Reads the bag-of-words rows of an ORB-BOW `.npz`.
 fn read_bow(path: &Path) -> Vec<Vec<(u32, f64)>> {
-    let file = submerge::input::descriptors::read_descriptor_file(path).unwrap();
+    let file = submerge_core::input::descriptors::read_descriptor_file(path).unwrap();
     file.matrix.bow().expect("an ORB-BOW file").to_vec()
 }
 
 #[test]
 fn evaluate_and_join_take_orb_bow_descriptors() {
     use crate::util::{run_ok, s, write};
-    use submerge::descriptors::bow::l1_score;
+    use submerge_core::descriptors::bow::l1_score;
     let dir = tempfile::tempdir().unwrap();
     let images = dir.path().join("images");
     // Twelve frames: two passes over six places (shifted views), in four submaps.
@@ -511,7 +511,7 @@ fn orb_bow_on_corridor_against_the_published_methods() {
     // The similarity is the L1 score of every pair: the same AUC from the brute-force matrix.
     let (qb, rb) = (read_bow(&q), read_bow(&r));
     let s_qr = ndarray::Array2::from_shape_fn((qb.len(), rb.len()), |(i, j)| {
-        submerge::descriptors::bow::l1_score(&qb[i], &rb[j])
+        submerge_core::descriptors::bow::l1_score(&qb[i], &rb[j])
     });
     let path = dir.path().join("s.npy");
     ndarray_npy::write_npy(&path, &s_qr).unwrap();

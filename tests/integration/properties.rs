@@ -5,10 +5,10 @@
 use rand::rngs::StdRng;
 use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
-use submerge::descriptors::{DescriptorMatrix, Metric};
-use submerge::evaluate::{EvaluateOptions, Evaluation, NamedDescriptors, evaluate_run};
-use submerge::progress::NoProgress;
-use submerge::rules::Rule;
+use submerge_core::descriptors::{DescriptorMatrix, Metric};
+use submerge_core::evaluate::{EvaluateOptions, Evaluation, NamedDescriptors, evaluate_run};
+use submerge_core::progress::NoProgress;
+use submerge_core::rules::Rule;
 
 use crate::literal::Case;
 use crate::random_cases::random_case;
@@ -122,7 +122,7 @@ fn curves_rise_to_full_coverage() {
 fn a_ground_truth_joining_everything_gives_precision_one() {
     let mut case = random_case(7, 6, 4, 3);
     for p in case.poses.iter_mut() {
-        *p = submerge::geometry::Pose::identity();
+        *p = submerge_core::geometry::Pose::identity();
     }
     let e = evaluate(&case, &case.matrix(), (0..case.times.len()).collect());
     for r in &e.results {

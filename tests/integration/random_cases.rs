@@ -6,15 +6,15 @@
 use nalgebra::{UnitQuaternion, Vector3};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
-use submerge::descriptors::Metric;
-use submerge::distances::vpr_distances;
-use submerge::evaluate::{EvaluateOptions, NamedDescriptors, evaluate_run};
-use submerge::geometry::Pose;
-use submerge::ground_truth::{AdjacencyParams, gt_adjacency};
-use submerge::progress::NoProgress;
-use submerge::rules::Rule;
-use submerge::submaps::Submaps;
-use submerge::timestamp::Nanos;
+use submerge_core::descriptors::Metric;
+use submerge_core::distances::vpr_distances;
+use submerge_core::evaluate::{EvaluateOptions, NamedDescriptors, evaluate_run};
+use submerge_core::geometry::Pose;
+use submerge_core::ground_truth::{AdjacencyParams, gt_adjacency};
+use submerge_core::progress::NoProgress;
+use submerge_core::rules::Rule;
+use submerge_core::submaps::Submaps;
+use submerge_core::timestamp::Nanos;
 
 use crate::literal::{Case, assert_equals_literal, literal_curve, literal_matrices};
 
@@ -167,8 +167,8 @@ fn blocked_distances_and_kd_tree_equal_dense_across_tiles() {
 
 #[test]
 fn single_and_double_precision_screening_give_the_same_bits() {
-    use submerge::descriptors::DescriptorMatrix;
-    use submerge::distances::{Screening, vpr_distances_with};
+    use submerge_core::descriptors::DescriptorMatrix;
+    use submerge_core::distances::{Screening, vpr_distances_with};
     // 512-D descriptors in clusters of near-duplicates (differences of 1e-5, far inside the
     // single-precision window), so that many candidates must be measured exactly
     let mut rng = StdRng::seed_from_u64(77);
@@ -254,8 +254,8 @@ fn brute_force_minima(
 
 #[test]
 fn many_bands_of_tiles_and_mapped_files_equal_brute_force() {
-    use submerge::input::descriptors::{read_descriptor_file, rows_for_frames};
-    use submerge::input::npy::npy_bytes;
+    use submerge_core::input::descriptors::{read_descriptor_file, rows_for_frames};
+    use submerge_core::input::npy::npy_bytes;
     // 2600 frames of 5-D descriptors: eleven tiles, so the row tiles form two bands; the
     // submaps interleave in time, so the grouped order is a permutation of the frames.
     let mut rng = StdRng::seed_from_u64(2600);
@@ -296,7 +296,7 @@ fn many_bands_of_tiles_and_mapped_files_equal_brute_force() {
 
 #[test]
 fn all_zero_rows_equal_literal_under_both_screenings() {
-    use submerge::distances::{Screening, vpr_distances_with};
+    use submerge_core::distances::{Screening, vpr_distances_with};
     // Runs across tiles with a blank submap and scattered blank frames: a blank frame is at
     // cosine distance 1 from every frame (the literal rule), the same bits either way.
     let large = (2000u64..).filter(|&seed| random_case(seed, 12, 60, 6).times.len() > 256);

@@ -4,13 +4,13 @@
 use nalgebra::Vector3;
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
-use submerge::descriptors::Metric;
-use submerge::evaluate::{EvaluateOptions, NamedDescriptors, evaluate_run};
-use submerge::ground_truth::{AssociationParams, associate};
-use submerge::input::ground_truth::{GtFormat, read_ground_truth};
-use submerge::progress::NoProgress;
-use submerge::rules::Rule;
-use submerge::timestamp::Nanos;
+use submerge_core::descriptors::Metric;
+use submerge_core::evaluate::{EvaluateOptions, NamedDescriptors, evaluate_run};
+use submerge_core::ground_truth::{AssociationParams, associate};
+use submerge_core::input::ground_truth::{GtFormat, read_ground_truth};
+use submerge_core::progress::NoProgress;
+use submerge_core::rules::Rule;
+use submerge_core::timestamp::Nanos;
 
 use crate::literal::{Case, assert_equals_literal, literal_curve_from, literal_matrices};
 use crate::util::{run_ok, s, shared_data, write, write_npy_f64};

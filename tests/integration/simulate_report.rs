@@ -3,12 +3,12 @@
 
 use std::path::Path;
 
-use submerge::evaluate::{EvaluateOptions, RunFiles, evaluate_files};
-use submerge::input::trajectory::read_multimap;
-use submerge::progress::NoProgress;
-use submerge::report::experiments::read_experiments;
-use submerge::simulate::write::write_dataset;
-use submerge::simulate::{SimulationConfig, simulate_campus};
+use submerge_core::evaluate::{EvaluateOptions, RunFiles, evaluate_files};
+use submerge_core::input::trajectory::read_multimap;
+use submerge_core::progress::NoProgress;
+use submerge_core::report::experiments::read_experiments;
+use submerge_core::simulate::write::write_dataset;
+use submerge_core::simulate::{SimulationConfig, simulate_campus};
 
 use crate::util::{run_err, run_ok, s, shared_data, stderr, write};
 

@@ -10,13 +10,13 @@ use std::path::{Path, PathBuf};
 use nalgebra::{UnitQuaternion, Vector3};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
-use submerge::descriptors::Metric;
-use submerge::geometry::Pose;
-use submerge::input::ground_truth::read_ground_truth;
-use submerge::input::trajectory::read_multimap;
-use submerge::rules::Rule;
-use submerge::sweep::CurvePoint;
-use submerge::timestamp::Nanos;
+use submerge_core::descriptors::Metric;
+use submerge_core::geometry::Pose;
+use submerge_core::input::ground_truth::read_ground_truth;
+use submerge_core::input::trajectory::read_multimap;
+use submerge_core::rules::Rule;
+use submerge_core::sweep::CurvePoint;
+use submerge_core::timestamp::Nanos;
 
 use crate::literal::{Case, assert_equals_literal, literal_curve};
 use crate::util::{

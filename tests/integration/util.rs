@@ -101,8 +101,8 @@ pub fn s(p: &Path) -> &str {
 
 /// Simulates campus sessions and writes them (with `experiments.toml`) into `dir`.
 pub fn simulated(dir: &Path, sessions: usize, seed: u64, fps: f64, minutes: (f64, f64)) {
-    use submerge::simulate::write::write_dataset;
-    use submerge::simulate::{SimulationConfig, simulate_campus};
+    use submerge_core::simulate::write::write_dataset;
+    use submerge_core::simulate::{SimulationConfig, simulate_campus};
     let sessions = simulate_campus(&SimulationConfig {
         sessions,
         seed,

@@ -4,8 +4,8 @@
 use ndarray::Array2;
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
-use submerge::vpr_eval::ground_truth::read_vpr_ground_truth;
-use submerge::vpr_eval::{Layout, Mode, Thresholds, evaluate_matrix};
+use submerge_core::vpr_eval::ground_truth::read_vpr_ground_truth;
+use submerge_core::vpr_eval::{Layout, Mode, Thresholds, evaluate_matrix};
 
 use crate::util::{run_err, run_ok, s, shared_data, stderr, write, write_npy_f64};
 
@@ -590,15 +590,15 @@ mod sequence {
     use nalgebra::{UnitQuaternion, Vector3};
     use rand::rngs::StdRng;
     use rand::{Rng, SeedableRng};
-    use submerge::descriptors::{DescriptorMatrix, Metric};
-    use submerge::geometry::Pose;
-    use submerge::ground_truth::AdjacencyParams;
-    use submerge::progress::NoProgress;
-    use submerge::vpr_eval::sequence::{SequenceParams, evaluate_sequence};
-    use submerge::vpr_eval::{Mode, Thresholds};
+    use submerge_core::descriptors::{DescriptorMatrix, Metric};
+    use submerge_core::geometry::Pose;
+    use submerge_core::ground_truth::AdjacencyParams;
+    use submerge_core::progress::NoProgress;
+    use submerge_core::vpr_eval::sequence::{SequenceParams, evaluate_sequence};
+    use submerge_core::vpr_eval::{Mode, Thresholds};
 
     struct Seq {
-        times: Vec<submerge::timestamp::Nanos>,
+        times: Vec<submerge_core::timestamp::Nanos>,
         poses: Vec<Pose>,
         desc: Vec<Vec<f64>>,
     }
@@ -619,7 +619,7 @@ mod sequence {
             } else {
                 pos += Vector3::new(yaw.cos(), yaw.sin(), 0.0) * rng.gen_range(0.0..2.0);
             }
-            times.push(submerge::timestamp::Nanos::from_seconds(k as i64 * 2));
+            times.push(submerge_core::timestamp::Nanos::from_seconds(k as i64 * 2));
             poses.push(Pose {
                 translation: pos,
                 rotation: UnitQuaternion::from_euler_angles(0.0, 0.0, yaw),
@@ -643,7 +643,7 @@ mod sequence {
         let dot: f64 = a.iter().zip(b).map(|(x, y)| x * y).sum();
         let na = a.iter().map(|x| x * x).sum::<f64>().sqrt();
         let nb = b.iter().map(|x| x * x).sum::<f64>().sqrt();
-        submerge::vpr_eval::snap(dot / (na * nb))
+        submerge_core::vpr_eval::snap(dot / (na * nb))
     }
 
     /// (AUC, R@100P, all points (threshold, precision, recall)) over every pair, literally,
@@ -655,7 +655,7 @@ mod sequence {
         matrix: &DescriptorMatrix,
         ks: &[usize],
         at: Option<f64>,
-    ) -> (submerge::vpr_eval::VprResult, SequenceParams) {
+    ) -> (submerge_core::vpr_eval::VprResult, SequenceParams) {
         let params = SequenceParams {
             exclude_window: 20.0,
             adjacency: AdjacencyParams::default(),
@@ -681,7 +681,7 @@ mod sequence {
     /// The streamed result equals the brute-force one: AUC, R@100P, and every kept point
     /// is a point of the full curve.
     fn assert_matches_brute(
-        r: &submerge::vpr_eval::VprResult,
+        r: &submerge_core::vpr_eval::VprResult,
         (auc, r100, curve): (f64, f64, &[(f64, f64, f64)]),
         seed: u64,
     ) {
@@ -783,7 +783,7 @@ mod sequence {
             // Two sequences (the dense similarity matrix): the same rule.
             let rows: Vec<usize> = (0..n).collect();
             let (db, q) = (&rows[..200], &rows[200..]);
-            let dense = submerge::vpr_eval::sequence::similarity_matrix(
+            let dense = submerge_core::vpr_eval::sequence::similarity_matrix(
                 (&matrix, db),
                 (&matrix, q),
                 Metric::Cosine,
@@ -803,7 +803,7 @@ mod sequence {
 
     #[test]
     fn orb_bow_streaming_equals_all_pairs() {
-        use submerge::descriptors::bow::{BowVector, l1_score};
+        use submerge_core::descriptors::bow::{BowVector, l1_score};
         for seed in 0..8u64 {
             let n = if seed < 2 {
                 300 + 150 * seed as usize
@@ -834,7 +834,7 @@ mod sequence {
             let matrix = DescriptorMatrix::from_bow(bow.clone());
             let (r, params) = streamed(&s, &matrix, &[1], None);
             let (auc, r100, _) = brute_multi_with(&s, &params, |i, j| {
-                submerge::vpr_eval::snap(l1_score(&bow[i], &bow[j]))
+                submerge_core::vpr_eval::snap(l1_score(&bow[i], &bow[j]))
             });
             assert!(
                 (r.auc - auc).abs() < 1e-12,
@@ -921,8 +921,8 @@ mod sequence {
                 &NoProgress,
             )
             .unwrap();
-            let dec = submerge::vpr_eval::Decisions::from_items(single, queries);
-            let want = submerge::vpr_eval::pr::auc(&dec.exact_curve());
+            let dec = submerge_core::vpr_eval::Decisions::from_items(single, queries);
+            let want = submerge_core::vpr_eval::pr::auc(&dec.exact_curve());
             assert!((rs.auc - want).abs() < 1e-12, "seed {seed} single");
             // N thresholds: the same as the full curve's counts at those thresholds
             let rl = evaluate_sequence(
@@ -1016,12 +1016,12 @@ fn one_sequence_against_itself_through_the_command_line() {
 
 #[test]
 fn two_sequences_database_and_queries() {
-    use submerge::evaluate::prepare;
-    use submerge::ground_truth::{AdjacencyParams, AssociationParams};
-    use submerge::input::descriptors::read_descriptor_file;
-    use submerge::input::ground_truth::read_ground_truth;
-    use submerge::input::trajectory::read_multimap;
-    use submerge::vpr_eval::sequence::two_sequences;
+    use submerge_core::evaluate::prepare;
+    use submerge_core::ground_truth::{AdjacencyParams, AssociationParams};
+    use submerge_core::input::descriptors::read_descriptor_file;
+    use submerge_core::input::ground_truth::read_ground_truth;
+    use submerge_core::input::trajectory::read_multimap;
+    use submerge_core::vpr_eval::sequence::two_sequences;
     let dir = tempfile::tempdir().unwrap();
     crate::util::simulated(dir.path(), 2, 6, 0.25, (80.0, 80.0));
     let load = |name: &str| {
@@ -1039,7 +1039,7 @@ fn two_sequences_database_and_queries() {
         (&dbp.run.gt_poses, &dbf.matrix, &dbp.rows[0]),
         (&qp.run.gt_poses, &qf.matrix, &qp.rows[0]),
         &adj,
-        submerge::descriptors::Metric::Cosine,
+        submerge_core::descriptors::Metric::Cosine,
     )
     .unwrap();
     // the ground truth and similarities, pair by pair
@@ -1049,7 +1049,7 @@ fn two_sequences_database_and_queries() {
             assert_eq!(gt[[d, q]], want);
             let a = dbf.matrix.row_f64(dbp.rows[0][d]);
             let b = qf.matrix.row_f64(qp.rows[0][q]);
-            let cos = 1.0 - submerge::descriptors::Metric::Cosine.distance(&a, &b);
+            let cos = 1.0 - submerge_core::descriptors::Metric::Cosine.distance(&a, &b);
             assert!((s_mat[[d, q]] - cos).abs() < 1e-9);
         }
     }

@@ -1,0 +1,554 @@
+//! The flags of every command, apart from what the commands do.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand};
+use submerge_core::descriptors::Metric;
+use submerge_core::distances::Screening;
+use submerge_core::input::TimeUnit;
+use submerge_core::input::ground_truth::GtFormat;
+use submerge_core::join::RelativePose;
+use submerge_core::vpr_eval::{Layout, Mode, Thresholds};
+
+/// How much of a multimap SLAM run could place recognition join, and how much of it correctly?
+#[derive(Debug, Parser)]
+#[command(name = "submerge", version, about, long_about = None)]
+pub struct Cli {
+    /// Worker threads (default: RAYON_NUM_THREADS, else all cores).
+    #[arg(long, global = true)]
+    pub threads: Option<usize>,
+    /// The command.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The commands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Precision-coverage curves and AUC of joining rules on one run.
+    Evaluate(EvaluateArgs),
+    /// Simulate multimap SLAM sessions (or tracking losses over a real ground truth).
+    Simulate(SimulateArgs),
+    /// Evaluate every dataset of an experiments.toml: tables, figures, report.html.
+    Report(ReportArgs),
+    /// The whole pipeline on the built-in simulated campus dataset.
+    Demo(DemoArgs),
+    /// Frame-level precision-recall of VPR methods (the VPR tutorial's metrics).
+    VprEval(VprEvalArgs),
+    /// Join the submaps with a rule at a threshold: joined trajectories, ATE, figures.
+    Join(JoinArgs),
+    /// Train a bag-of-words vocabulary on images.
+    Vocabulary(VocabularyArgs),
+    /// Compute native descriptors of images (ORB-BOW).
+    Describe(DescribeArgs),
+    /// Time evaluate (or vpr-eval, join) on generated inputs of any size, with its peak
+    /// memory on 1 and 2 threads (and the NumPy baseline with --numpy).
+    Bench(BenchArgs),
+}
+
+/// `submerge bench`.
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Frame counts to run, comma-separated (a scaling table).
+    #[arg(long, default_value = "25000", value_name = "N,N,...")]
+    pub frames: String,
+    /// Descriptor dimensions.
+    #[arg(long, default_value_t = 4096, value_name = "D")]
+    pub dim: usize,
+    /// Submaps.
+    #[arg(long, default_value_t = 200, value_name = "M")]
+    pub submaps: usize,
+    /// Write the descriptors as float16 (memory-mapped and converted per tile).
+    #[arg(long)]
+    pub half: bool,
+    /// Also run the NumPy/SciPy baseline on the same files.
+    #[arg(long)]
+    pub numpy: bool,
+    /// The baseline script.
+    #[arg(long, default_value = "bench/numpy_baseline.py", value_name = "PATH")]
+    pub numpy_script: PathBuf,
+    /// The Python interpreter for the baseline.
+    #[arg(long, default_value = "python3", value_name = "PATH")]
+    pub python: PathBuf,
+    /// Skip the baseline above this many frames (its dense N x N matrices need 8 N^2 bytes).
+    #[arg(long, default_value_t = 25000, value_name = "N")]
+    pub numpy_max_frames: usize,
+    /// Keep the generated inputs in this folder (default: a temporary folder, removed).
+    #[arg(long, value_name = "DIR")]
+    pub dir: Option<PathBuf>,
+    /// Seconds spent measuring each GEMM ceiling.
+    #[arg(long, default_value_t = 3.0, value_name = "S")]
+    pub ceiling_seconds: f64,
+    /// Seed of the generated inputs.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// The command measured: evaluate, vpr-eval (--slam) or join (the vpr rule).
+    #[arg(
+        long,
+        default_value = "evaluate",
+        value_name = "evaluate|vpr-eval|join"
+    )]
+    pub command: String,
+    /// The threshold of --command join.
+    #[arg(long, default_value_t = 0.32, value_name = "TAU")]
+    pub join_threshold: f64,
+    /// No progress bars.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+/// `submerge vpr-eval`.
+#[derive(Debug, Args)]
+#[command(allow_negative_numbers = true)]
+pub struct VprEvalArgs {
+    /// Similarity matrices as NAME=PATH (.npy, higher = more similar); several may follow.
+    #[arg(long, value_name = "NAME=PATH", num_args = 1..)]
+    pub similarity: Vec<String>,
+    /// The matrices hold distances (lower = more similar): they are negated.
+    #[arg(long)]
+    pub distance: bool,
+    /// Database descriptors as NAME=PATH (.npy or .npz, rows = image order); several may follow.
+    #[arg(long, value_name = "NAME=PATH", num_args = 1..)]
+    pub database: Vec<String>,
+    /// Query descriptors, one file per --database method in the same order.
+    #[arg(long, value_name = "PATH", num_args = 1..)]
+    pub queries: Vec<PathBuf>,
+    /// Ground truth: VPR-Bench CSV (query,matching_references) or a boolean .npy in the
+    /// matrix's layout; with --slam, the ground-truth trajectory (any evaluate format).
+    #[arg(long, value_name = "PATH")]
+    pub gt: PathBuf,
+    /// One sequence against itself: its trajectory (as evaluate reads it) ...
+    #[arg(long, value_name = "PATH")]
+    pub slam: Option<PathBuf>,
+    /// Time unit of --slam (and --query-slam) (default: ns when any timestamp exceeds 1e10,
+    /// else s).
+    #[arg(long, value_name = "s|ns")]
+    pub slam_time_unit: Option<TimeUnit>,
+    /// ... and its descriptors as NAME=PATH (rows in frame order, or .npz with timestamps).
+    #[arg(long, value_name = "NAME=PATH", num_args = 1..)]
+    pub descriptors: Vec<String>,
+    /// Ground-truth format with --slam (default: detected).
+    #[arg(long, value_name = "F")]
+    pub gt_format: Option<GtFormat>,
+    /// KITTI times file with --slam.
+    #[arg(long, value_name = "PATH")]
+    pub gt_times: Option<PathBuf>,
+    /// Two sequences: the query trajectory (with --slam as the database) ...
+    #[arg(long, value_name = "PATH")]
+    pub query_slam: Option<PathBuf>,
+    /// ... its ground truth (any evaluate format, detected) ...
+    #[arg(long, value_name = "PATH")]
+    pub query_gt: Option<PathBuf>,
+    /// ... and its descriptor files, one per --descriptors method in the same order.
+    #[arg(long, value_name = "PATH", num_args = 1..)]
+    pub query_descriptors: Vec<PathBuf>,
+    /// With --slam: pairs closer in time than this (seconds) are left out.
+    #[arg(long, default_value_t = 30.0, value_name = "S")]
+    pub exclude_window: f64,
+    /// With --slam: a true match is closer than this (metres, strict <).
+    #[arg(long, default_value_t = 10.0, value_name = "M")]
+    pub eps_dist: f64,
+    /// With --slam: ... and turned by less than this (degrees, strict <).
+    #[arg(long, default_value_t = 20.0, value_name = "DEG")]
+    pub eps_rot: f64,
+    /// With --slam: the descriptor metric (similarity = cosine, or minus the distance).
+    #[arg(long, default_value = "cosine", value_name = "cosine|euclidean")]
+    pub metric: Metric,
+    /// Soft ground truth (entries neither true nor false), same formats.
+    #[arg(long, value_name = "PATH")]
+    pub gt_soft: Option<PathBuf>,
+    /// Layout of the matrix files.
+    #[arg(
+        long,
+        default_value = "query-by-db",
+        value_name = "query-by-db|db-by-query"
+    )]
+    pub layout: Layout,
+    /// multi: every entry is a decision; single: the best database entry per query.
+    #[arg(long, default_value = "multi", value_name = "multi|single")]
+    pub mode: Mode,
+    /// exact (every distinct value) or N (the tutorial's N linearly spaced thresholds).
+    #[arg(long, default_value = "exact", value_name = "exact|N")]
+    pub thresholds: Thresholds,
+    /// The K of Recall@K, comma-separated.
+    #[arg(long, default_value = "1,5,10", value_delimiter = ',')]
+    pub k: Vec<usize>,
+    /// Also report precision and recall at this threshold.
+    #[arg(long, value_name = "T")]
+    pub at: Option<f64>,
+    /// Write the results as JSON.
+    #[arg(long, value_name = "PATH")]
+    pub json: Option<PathBuf>,
+    /// Draw the PR curves of all methods (.png or .svg).
+    #[arg(long, value_name = "PATH")]
+    pub plot: Option<PathBuf>,
+}
+
+/// `submerge simulate`.
+#[derive(Debug, Args)]
+pub struct SimulateArgs {
+    /// Folder to write the sessions and experiments.toml into.
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Number of sessions over the campus.
+    #[arg(long, default_value_t = 5)]
+    pub sessions: usize,
+    /// Seed: the same seed gives the same files.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Camera frames per second.
+    #[arg(long, default_value_t = 2.0)]
+    pub fps: f64,
+    /// Shortest session, minutes.
+    #[arg(long, default_value_t = 40.0)]
+    pub min_minutes: f64,
+    /// Longest session, minutes.
+    #[arg(long, default_value_t = 80.0)]
+    pub max_minutes: f64,
+    /// Simulate tracking losses and descriptors over this real ground truth instead.
+    #[arg(long, value_name = "PATH")]
+    pub from_gt: Option<PathBuf>,
+    /// Format of --from-gt (default: detected).
+    #[arg(long, value_name = "F")]
+    pub gt_format: Option<GtFormat>,
+    /// KITTI times file of --from-gt.
+    #[arg(long, value_name = "PATH")]
+    pub gt_times: Option<PathBuf>,
+    /// Name of the --from-gt session (default: the ground truth's folder and file name).
+    #[arg(long)]
+    pub name: Option<String>,
+}
+
+/// `submerge report`.
+#[derive(Debug, Args)]
+pub struct ReportArgs {
+    /// The experiments file.
+    #[arg(long, value_name = "PATH")]
+    pub config: PathBuf,
+    /// Output folder.
+    #[arg(long, value_name = "DIR", default_value = "submerge-report")]
+    pub out: PathBuf,
+    /// Title of report.html.
+    #[arg(long, default_value = "submerge report")]
+    pub title: String,
+    /// No progress bars.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+/// `submerge demo`.
+#[derive(Debug, Args)]
+pub struct DemoArgs {
+    /// Output folder (the simulated data go into DIR/data).
+    #[arg(long, value_name = "DIR", default_value = "submerge-demo")]
+    pub out: PathBuf,
+    /// Number of simulated sessions.
+    #[arg(long, default_value_t = 5)]
+    pub sessions: usize,
+    /// Seed of the simulation.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// No progress bars.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+/// `submerge evaluate`.
+#[derive(Debug, Args)]
+#[command(allow_negative_numbers = true)]
+pub struct EvaluateArgs {
+    /// Multimap trajectory: a tum-submap file (t tx ty tz qx qy qz qw submap) or a folder
+    /// with one trajectory file per submap (id = the number in the file name).
+    #[arg(long, value_name = "PATH")]
+    pub slam: PathBuf,
+    /// Time unit of the trajectory (default: ns when any timestamp exceeds 1e10, else s).
+    #[arg(long, value_name = "s|ns")]
+    pub slam_time_unit: Option<TimeUnit>,
+    /// Ground truth of the run.
+    #[arg(long, value_name = "PATH")]
+    pub gt: PathBuf,
+    /// How frames meet the ground truth and what counts as the same place.
+    #[command(flatten)]
+    pub ground_truth: GroundTruthArgs,
+    /// Descriptors of VPR methods as NAME=PATH (.npy rows in frame order, or .npz with
+    /// descriptors and timestamps); several may follow one flag.
+    #[arg(long, value_name = "NAME=PATH", num_args = 1..)]
+    pub descriptors: Vec<String>,
+    /// Rules, comma-separated: time, vpr, comb1, comb2, comb:TAU_TIME,F_TIME,F_VPR
+    /// [default: time,vpr,comb1,comb2; time alone without descriptors].
+    #[arg(long, value_name = "RULES")]
+    pub rules: Option<String>,
+    /// Descriptor distance.
+    #[arg(long, default_value = "cosine", value_name = "cosine|euclidean")]
+    pub metric: Metric,
+    /// Timestamps of every input image, tracked or not: adds the tracked fraction.
+    #[arg(long, value_name = "PATH")]
+    pub frame_times: Option<PathBuf>,
+    /// Write the results as JSON to this file.
+    #[arg(long, value_name = "PATH")]
+    pub json: Option<PathBuf>,
+    /// Write results.json and one CSV per curve into this folder.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Precision of the products that screen frame pairs for S_vpr; the result is the
+    /// same either way (for benchmarks).
+    #[arg(long, default_value = "f32", value_name = "f32|f64")]
+    pub screening: Screening,
+    /// Write the seconds of every step and the peak memory as JSON to this file.
+    #[arg(long, value_name = "PATH")]
+    pub timings: Option<PathBuf>,
+    /// No progress bars.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+/// `submerge join`.
+#[derive(Debug, Args)]
+#[command(allow_negative_numbers = true)]
+pub struct JoinArgs {
+    /// Multimap trajectory (as evaluate reads it).
+    #[arg(long, value_name = "PATH")]
+    pub slam: PathBuf,
+    /// Time unit of the trajectory (default: ns when any timestamp exceeds 1e10, else s).
+    #[arg(long, value_name = "s|ns")]
+    pub slam_time_unit: Option<TimeUnit>,
+    /// Ground truth of the run: confirms edges, gives the ATE, and --relative-pose gt.
+    /// Only frames with ground truth are joined, as evaluate uses them.
+    #[arg(long, value_name = "PATH")]
+    pub gt: Option<PathBuf>,
+    /// How frames meet the ground truth and what counts as the same place (which confirms
+    /// edges).
+    #[command(flatten)]
+    pub ground_truth: GroundTruthArgs,
+    /// The VPR method's descriptors as NAME=PATH (needed by the vpr and comb rules).
+    #[arg(long, value_name = "NAME=PATH")]
+    pub descriptors: Option<String>,
+    /// The rule: time, vpr, comb1, comb2 or comb:TAU_TIME,F_TIME,F_VPR.
+    #[arg(long, value_name = "R")]
+    pub rule: String,
+    /// The threshold (seconds for the time rule, a descriptor distance otherwise).
+    #[arg(long, value_name = "TAU")]
+    pub threshold: f64,
+    /// Transforms of VPR edges from matched frames taken at the same place, or from their
+    /// ground-truth relative pose (an upper bound).
+    #[arg(long, default_value = "same-place", value_name = "same-place|gt")]
+    pub relative_pose: RelativePose,
+    /// Descriptor distance.
+    #[arg(long, default_value = "cosine", value_name = "cosine|euclidean")]
+    pub metric: Metric,
+    /// Thresholds of the trade-off plot, spread over the range where the rule merges
+    /// submaps (0: none).
+    #[arg(long, default_value_t = 24, value_name = "N")]
+    pub tradeoff_points: usize,
+    /// Output folder: joined_<k>.tum per component, join.json, tradeoff.csv, figures.
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Also write the JSON document here.
+    #[arg(long, value_name = "PATH")]
+    pub json: Option<PathBuf>,
+    /// Write the seconds of every step and the peak memory as JSON to this file.
+    #[arg(long, value_name = "PATH")]
+    pub timings: Option<PathBuf>,
+    /// No progress bars.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+/// The ground-truth flags `evaluate` and `join` share.
+#[derive(Debug, Args)]
+pub struct GroundTruthArgs {
+    /// Ground-truth format: tum, euroc, kitti, nclt, newer-college (default: detected).
+    #[arg(long, value_name = "F")]
+    pub gt_format: Option<GtFormat>,
+    /// KITTI times file (default: times.txt beside the poses).
+    #[arg(long, value_name = "PATH")]
+    pub gt_times: Option<PathBuf>,
+    /// Ground-truth place radius in metres (strict <).
+    #[arg(long, default_value_t = 10.0, value_name = "M")]
+    pub eps_dist: f64,
+    /// Ground-truth orientation difference in degrees (strict <).
+    #[arg(long, default_value_t = 20.0, value_name = "DEG")]
+    pub eps_rot: f64,
+    /// Nearest ground-truth sample tolerance, seconds.
+    #[arg(long, default_value_t = 0.02, value_name = "S")]
+    pub t_max_diff: f64,
+    /// Interpolate ground truth when both bracketing samples are within this, seconds.
+    #[arg(long, default_value_t = 0.1, value_name = "S")]
+    pub gt_max_gap: f64,
+}
+
+/// Where the images come from: a folder (file names in lexicographic order) or a list.
+#[derive(Debug, Args)]
+pub struct ImagesArgs {
+    /// A folder of images (PNG, JPEG, TIFF), taken in the lexicographic order of their names.
+    #[arg(long, value_name = "DIR", conflicts_with = "image_list")]
+    pub images: Option<PathBuf>,
+    /// A list of image paths, one per line (relative to the list; TUM rgb.txt works).
+    #[arg(long, value_name = "FILE")]
+    pub image_list: Option<PathBuf>,
+}
+
+/// How ORB features are extracted.
+#[derive(Debug, Args)]
+pub struct OrbArgs {
+    /// ORB features per image (ORB-SLAM3's default).
+    #[arg(long, default_value_t = 1000, value_name = "N")]
+    pub features: usize,
+}
+
+/// `submerge vocabulary`.
+#[derive(Debug, Args)]
+pub struct VocabularyArgs {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: VocabularyCommand,
+}
+
+/// The vocabulary commands.
+#[derive(Debug, Subcommand)]
+pub enum VocabularyCommand {
+    /// Train a DBoW2 vocabulary (ORBvoc.txt format) on the ORB features of images.
+    Train(TrainArgs),
+}
+
+/// `submerge vocabulary train`.
+#[derive(Debug, Args)]
+pub struct TrainArgs {
+    /// The training images.
+    #[command(flatten)]
+    pub images: ImagesArgs,
+    /// The ORB features.
+    #[command(flatten)]
+    pub orb: OrbArgs,
+    /// Branching factor.
+    #[arg(long, default_value_t = 10)]
+    pub k: usize,
+    /// Levels.
+    #[arg(long, default_value_t = 6)]
+    pub levels: usize,
+    /// Seed of the k-means++ seeding.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// The vocabulary file to write (text, as ORB-SLAM's ORBvoc.txt).
+    #[arg(long, value_name = "VOC.txt")]
+    pub out: PathBuf,
+    /// No progress bars.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+/// `submerge describe`.
+#[derive(Debug, Args)]
+pub struct DescribeArgs {
+    /// The method.
+    #[command(subcommand)]
+    pub command: DescribeCommand,
+}
+
+/// The native descriptors.
+#[derive(Debug, Subcommand)]
+pub enum DescribeCommand {
+    /// ORB-BOW: ORB features as ORB-SLAM3 extracts them, as a DBoW2 bag of words.
+    OrbBow(OrbBowArgs),
+    /// HDC: local features (from files, or ORB features of images) aggregated by
+    /// hyperdimensional computing into one vector per image (as HDC-DELF).
+    Hdc(HdcArgs),
+    /// An ONNX model (NetVLAD, CosPlace, MixVPR, ...) run on images, outputs L2-normalised.
+    Onnx(OnnxArgs),
+}
+
+/// `submerge describe hdc`.
+#[derive(Debug, Args)]
+pub struct HdcArgs {
+    /// Local features: a folder of .npz files, one per image (keypoints K x 2 as x, y in
+    /// pixels; descriptors K x d; image_size as width, height), or one .npz with all of
+    /// them concatenated plus counts (features per image).
+    #[arg(long, value_name = "PATH", conflicts_with_all = ["images", "image_list"])]
+    pub local_features: Option<PathBuf>,
+    /// Or images, whose ORB features (bits as +1/-1) are aggregated.
+    #[command(flatten)]
+    pub images: ImagesArgs,
+    /// The ORB features (with --images or --image-list).
+    #[command(flatten)]
+    pub orb: OrbArgs,
+    /// Dimensions of the holistic vector.
+    #[arg(long, default_value_t = 4096, value_name = "D")]
+    pub dims: usize,
+    /// Attractors along x (the image's width) of the position encoding.
+    #[arg(long, default_value_t = 5, value_name = "N")]
+    pub grid_x: usize,
+    /// Attractors along y (the image's height).
+    #[arg(long, default_value_t = 7, value_name = "N")]
+    pub grid_y: usize,
+    /// Seed of the projection and the attractors.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Use the projection and attractors in this .npz (arrays projection D x d,
+    /// x_attractors and y_attractors n x D) instead of seeded ones.
+    #[arg(long, value_name = "BASIS.npz", conflicts_with_all = ["dims", "grid_x", "grid_y", "seed"])]
+    pub basis: Option<PathBuf>,
+    /// Also write the projection and attractors used, as such an .npz.
+    #[arg(long, value_name = "BASIS.npz")]
+    pub save_basis: Option<PathBuf>,
+    /// The descriptors file: .npz (descriptors, float32, plus timestamps when known) or
+    /// .npy (the matrix alone).
+    #[arg(long, value_name = "DESC.npz")]
+    pub out: PathBuf,
+    /// No progress bars.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+/// `submerge describe onnx`.
+#[derive(Debug, Args)]
+pub struct OnnxArgs {
+    /// The model: one float32 input N x 3 x H x W, first output N x D.
+    #[arg(long, value_name = "MODEL.onnx")]
+    pub model: PathBuf,
+    /// The images.
+    #[command(flatten)]
+    pub images: ImagesArgs,
+    /// Input height and width (default: the model's, when fixed).
+    #[arg(long, num_args = 2, value_names = ["H", "W"])]
+    pub size: Option<Vec<usize>>,
+    /// Channel means (RGB, on the [0, 1] scale) subtracted; ImageNet's by default.
+    #[arg(long, num_args = 3, value_names = ["R", "G", "B"], allow_negative_numbers = true)]
+    pub mean: Option<Vec<f32>>,
+    /// Channel standard deviations divided by; ImageNet's by default.
+    #[arg(long, num_args = 3, value_names = ["R", "G", "B"])]
+    pub std: Option<Vec<f32>>,
+    /// Images per inference call (when the model's batch axis is dynamic).
+    #[arg(long, default_value_t = 8, value_name = "N")]
+    pub batch: usize,
+    /// The descriptors file: .npz (descriptors, float32, plus timestamps when every image
+    /// name is a number) or .npy.
+    #[arg(long, value_name = "DESC.npz")]
+    pub out: PathBuf,
+    /// No progress bars.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+/// `submerge describe orb-bow`.
+#[derive(Debug, Args)]
+pub struct OrbBowArgs {
+    /// The images.
+    #[command(flatten)]
+    pub images: ImagesArgs,
+    /// The ORB features.
+    #[command(flatten)]
+    pub orb: OrbArgs,
+    /// The vocabulary (ORBvoc.txt, or one from `submerge vocabulary train`).
+    #[arg(long, value_name = "VOC.txt")]
+    pub vocabulary: PathBuf,
+    /// The descriptors file: sparse CSR arrays (scipy.sparse.load_npz reads them), plus
+    /// `timestamps` when every file name is a number.
+    #[arg(long, value_name = "DESC.npz")]
+    pub out: PathBuf,
+    /// Write a dense `descriptors` matrix (images x words, float32) instead.
+    #[arg(long)]
+    pub dense: bool,
+    /// No progress bars.
+    #[arg(long, short)]
+    pub quiet: bool,
+}

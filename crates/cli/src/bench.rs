@@ -1,0 +1,522 @@
+//! `submerge bench`: generate inputs of the sizes asked for, run `evaluate` (or `vpr-eval
+//! --slam`, or `join`) on them in child processes (so each peak memory is its own): once
+//! on the bench's threads for the timings, and on 1 and 2 threads for the peak memory; run
+//! the NumPy/SciPy baseline on the same files when asked, and print one table.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, ExitStatus, Stdio};
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use serde::Deserialize;
+use submerge_core::bench::{BenchFiles, BenchSize, Timings, write_bench_inputs};
+use submerge_core::distances::kernel::gemm_throughput;
+
+use super::args::BenchArgs;
+use super::progress::Bar;
+
+/// What the baseline script prints as JSON.
+#[derive(Debug, Deserialize)]
+struct Baseline {
+    total_seconds: f64,
+    peak_memory_bytes: u64,
+    gemm_gflops: f64,
+    auc: std::collections::BTreeMap<String, f64>,
+}
+
+/// The command a bench measures.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Measured {
+    /// `evaluate` with every rule (the full table, with the GEMM ceiling and NumPy).
+    Evaluate,
+    /// `vpr-eval --slam` (the sequence against itself).
+    VprEval,
+    /// `join` with the vpr rule.
+    Join,
+}
+
+impl Measured {
+    fn parse(s: &str) -> Result<Self> {
+        Ok(match s {
+            "evaluate" => Measured::Evaluate,
+            "vpr-eval" => Measured::VprEval,
+            "join" => Measured::Join,
+            _ => bail!("--command {s:?}: expected evaluate, vpr-eval or join"),
+        })
+    }
+}
+
+/// One run of a child process: its wall-clock seconds, peak resident memory and CPU
+/// seconds (user + system), where the system reports them.
+#[derive(Debug, Clone, Copy)]
+struct ChildRun {
+    wall: f64,
+    peak: Option<u64>,
+    cpu: Option<f64>,
+}
+
+/// One row of the table.
+struct Row {
+    frames: usize,
+    dim: usize,
+    submaps: usize,
+    /// The run on the bench's threads.
+    run: ChildRun,
+    /// The peak memory on 1 and on 2 threads.
+    peaks: [Option<u64>; 2],
+    /// `evaluate` only: S_vpr seconds and GFLOP/s, the other steps, every step.
+    svpr: f64,
+    gflops: f64,
+    rest: f64,
+    stages: Vec<submerge_core::bench::StageTime>,
+    baseline: Option<Baseline>,
+    auc_diff: Option<f64>,
+}
+
+fn mb(bytes: u64) -> String {
+    format!("{:.0}", bytes as f64 / (1 << 20) as f64)
+}
+
+fn mb_or_na(bytes: Option<u64>) -> String {
+    bytes.map_or("n/a".to_string(), mb)
+}
+
+/// The frame counts of `--frames`.
+fn frame_counts(frames: &str) -> Result<Vec<usize>> {
+    frames
+        .split(',')
+        .map(|s| {
+            s.trim()
+                .replace('_', "")
+                .parse::<usize>()
+                .ok()
+                .filter(|&n| n >= 2)
+                .with_context(|| format!("--frames {s:?}: expected frame counts of at least 2"))
+        })
+        .collect()
+}
+
+/// Runs `bench`.
+pub fn run(a: &BenchArgs) -> Result<()> {
+    let sizes = frame_counts(&a.frames)?;
+    let measured = Measured::parse(&a.command)?;
+    if a.dim == 0 || a.submaps < 2 {
+        bail!("--dim must be positive and --submaps at least 2");
+    }
+    if a.numpy && measured != Measured::Evaluate {
+        bail!(
+            "--numpy compares evaluate only (not --command {})",
+            a.command
+        );
+    }
+    if a.numpy && !a.numpy_script.is_file() {
+        bail!(
+            "{}: the NumPy baseline script is missing (run from the repository root, or give --numpy-script)",
+            a.numpy_script.display()
+        );
+    }
+    let (root, temporary) = match &a.dir {
+        Some(d) => (d.clone(), false),
+        None => (
+            std::env::temp_dir().join(format!("submerge-bench-{}", std::process::id())),
+            true,
+        ),
+    };
+    let threads_now = rayon::current_num_threads();
+    let ceiling = (measured == Measured::Evaluate).then(|| {
+        eprintln!(
+            "measuring the f32 GEMM ceiling on {threads_now} threads ({} s) ...",
+            a.ceiling_seconds
+        );
+        gemm_throughput(a.dim, a.ceiling_seconds)
+    });
+    let mut rows = Vec::new();
+    let result = (|| -> Result<()> {
+        for &frames in &sizes {
+            let dir = root.join(format!("n{frames}-d{}", a.dim));
+            rows.push(bench_size(a, measured, frames, &dir, threads_now)?);
+            if temporary {
+                let _ = std::fs::remove_dir_all(&dir);
+            }
+        }
+        Ok(())
+    })();
+    if temporary {
+        let _ = std::fs::remove_dir_all(&root);
+    }
+    result?;
+    match ceiling {
+        Some(c) => print_table(&rows, c, threads_now, a.half),
+        None => print_command_table(&rows, measured, a, threads_now),
+    }
+    Ok(())
+}
+
+/// Generates the inputs of one size and measures the command on them.
+fn bench_size(
+    a: &BenchArgs,
+    measured: Measured,
+    frames: usize,
+    dir: &Path,
+    threads: usize,
+) -> Result<Row> {
+    let size = BenchSize {
+        frames,
+        dim: a.dim,
+        submaps: a.submaps.min(frames),
+        half: a.half,
+        seed: a.seed,
+    };
+    eprintln!(
+        "generating {frames} frames x {} dimensions in {} ...",
+        a.dim,
+        dir.display()
+    );
+    let files = write_bench_inputs(dir, &size, &Bar::new(a.quiet))?;
+    let name = match measured {
+        Measured::Evaluate => "evaluate",
+        Measured::VprEval => "vpr-eval",
+        Measured::Join => "join",
+    };
+    // The peak runs write their outputs apart (`peak-` names), leaving the main run's.
+    let command = |t: usize, prefix: &str| child_command(measured, a, &files, dir, t, prefix);
+    eprintln!("submerge {name} on {frames} frames, {threads} threads ...");
+    let run = run_child(command(threads, ""), name)?;
+    let mut row = Row {
+        frames,
+        dim: a.dim,
+        submaps: files.submap_frames.len(),
+        run,
+        peaks: [None; 2],
+        svpr: 0.0,
+        gflops: 0.0,
+        rest: 0.0,
+        stages: Vec::new(),
+        baseline: None,
+        auc_diff: None,
+    };
+    if measured == Measured::Evaluate {
+        evaluate_details(a, &files, dir, &mut row)?;
+    }
+    // The peak memory on 1 and 2 threads (the run above where the thread count is one).
+    for (slot, t) in row.peaks.iter_mut().zip([1, 2]) {
+        *slot = if t == threads {
+            row.run.peak
+        } else {
+            eprintln!("submerge {name} on {frames} frames, {t} thread(s) (peak memory) ...");
+            run_child(command(t, "peak-"), name)?.peak
+        };
+    }
+    Ok(row)
+}
+
+/// The child process measuring `measured` on `files` with `threads` worker threads; its
+/// outputs go into `dir`, their names after `prefix`.
+fn child_command(
+    measured: Measured,
+    a: &BenchArgs,
+    files: &BenchFiles,
+    dir: &Path,
+    threads: usize,
+    prefix: &str,
+) -> Command {
+    let out = |name: &str| dir.join(format!("{prefix}{name}"));
+    let exe = std::env::current_exe().unwrap_or_else(|_| PathBuf::from("submerge"));
+    let mut cmd = Command::new(exe);
+    cmd.arg("--threads").arg(threads.to_string());
+    let descriptors = format!("bench={}", files.descriptors.display());
+    let inputs = |cmd: &mut Command| {
+        cmd.arg("--slam")
+            .arg(&files.slam)
+            .arg("--gt")
+            .arg(&files.gt)
+            .arg("--descriptors")
+            .arg(&descriptors);
+    };
+    match measured {
+        Measured::Evaluate => {
+            cmd.arg("evaluate");
+            inputs(&mut cmd);
+            cmd.args(["--rules", "time,vpr,comb1,comb2", "--json"])
+                .arg(out("submerge.json"))
+                .arg("--timings")
+                .arg(out("timings.json"));
+        }
+        Measured::VprEval => {
+            // (no --quiet: vpr-eval draws no bars when its error output is not a terminal)
+            cmd.arg("vpr-eval");
+            inputs(&mut cmd);
+            cmd.arg("--json").arg(out("vpr-eval.json"));
+            return cmd;
+        }
+        Measured::Join => {
+            cmd.arg("join");
+            inputs(&mut cmd);
+            cmd.args(["--rule", "vpr", "--threshold"])
+                .arg(a.join_threshold.to_string())
+                .arg("--out")
+                .arg(out("join"));
+        }
+    }
+    cmd.arg("--quiet");
+    cmd
+}
+
+/// Runs a child to its end, failing with its error output when it fails.
+fn run_child(mut cmd: Command, name: &str) -> Result<ChildRun> {
+    let start = Instant::now();
+    let mut child = cmd
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .with_context(|| format!("cannot run submerge {name}"))?;
+    let mut pipe = child.stderr.take().context("the child's error output")?;
+    let reader = std::thread::spawn(move || {
+        let mut text = String::new();
+        let _ = std::io::Read::read_to_string(&mut pipe, &mut text);
+        text
+    });
+    let (status, peak, cpu) = wait_with_usage(child)?;
+    let wall = start.elapsed().as_secs_f64();
+    let stderr = reader.join().unwrap_or_default();
+    if !status.success() {
+        bail!("submerge {name} failed: {}", stderr.trim());
+    }
+    Ok(ChildRun { wall, peak, cpu })
+}
+
+/// Waits for `child`; with its peak resident memory (bytes) and CPU seconds, from the
+/// kernel's accounting of that one process (`wait4`).
+#[cfg(target_os = "linux")]
+fn wait_with_usage(child: std::process::Child) -> Result<(ExitStatus, Option<u64>, Option<f64>)> {
+    use std::os::unix::process::ExitStatusExt;
+    let pid = libc::pid_t::try_from(child.id()).context("process id")?;
+    let mut status: libc::c_int = 0;
+    // SAFETY: `rusage` is plain data, for which all zeros is a valid value.
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    loop {
+        // SAFETY: `pid` is our own child, which nothing else waits for; `status` and
+        // `usage` are valid for writes for the duration of the call.
+        let r = unsafe { libc::wait4(pid, &mut status, 0, &mut usage) };
+        if r == pid {
+            break;
+        }
+        let e = std::io::Error::last_os_error();
+        if e.kind() != std::io::ErrorKind::Interrupted {
+            return Err(e).context("waiting for the child");
+        }
+    }
+    let seconds = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    let cpu = seconds(usage.ru_utime) + seconds(usage.ru_stime);
+    // Linux reports the peak in kilobytes.
+    let peak = u64::try_from(usage.ru_maxrss).ok().map(|kb| kb * 1024);
+    Ok((ExitStatus::from_raw(status), peak, Some(cpu)))
+}
+
+/// Waits for `child` (no per-process accounting here).
+#[cfg(not(target_os = "linux"))]
+fn wait_with_usage(
+    mut child: std::process::Child,
+) -> Result<(ExitStatus, Option<u64>, Option<f64>)> {
+    Ok((child.wait().context("waiting for the child")?, None, None))
+}
+
+/// `evaluate`'s timings, its AUC, and the NumPy baseline when asked.
+fn evaluate_details(a: &BenchArgs, files: &BenchFiles, dir: &Path, row: &mut Row) -> Result<()> {
+    let timings: Timings = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("timings.json")).context("reading the timings")?,
+    )
+    .context("parsing the timings")?;
+    row.svpr = timings
+        .stages
+        .iter()
+        .filter(|s| s.stage.starts_with("S_vpr "))
+        .map(|s| s.seconds)
+        .sum();
+    row.gflops = 2.0 * a.dim as f64 * files.cross_pairs() / row.svpr / 1e9;
+    row.rest = timings.total_seconds - row.svpr;
+    row.stages = timings.stages;
+    row.run.peak = row.run.peak.or(timings.peak_memory_bytes);
+    let ours = auc_of(&dir.join("submerge.json"))?;
+    if a.numpy && row.frames <= a.numpy_max_frames {
+        let b = numpy_baseline(a, files, dir)?;
+        row.auc_diff = Some(
+            ours.iter()
+                .map(|(rule, v)| b.auc.get(rule).map_or(f64::INFINITY, |w| (v - w).abs()))
+                .fold(0.0, f64::max),
+        );
+        row.baseline = Some(b);
+    }
+    Ok(())
+}
+
+/// Runs the NumPy/SciPy baseline on the files.
+fn numpy_baseline(a: &BenchArgs, files: &BenchFiles, dir: &Path) -> Result<Baseline> {
+    eprintln!(
+        "NumPy/SciPy baseline on {} frames ...",
+        files.submap_frames.iter().sum::<usize>()
+    );
+    let np_json = dir.join("numpy.json");
+    let out = Command::new(&a.python)
+        .arg(&a.numpy_script)
+        .arg("--slam")
+        .arg(&files.slam)
+        .arg("--gt")
+        .arg(&files.gt)
+        .arg("--descriptors")
+        .arg(&files.descriptors)
+        .arg("--json")
+        .arg(&np_json)
+        .env_remove("OPENBLAS_CORETYPE")
+        .output()
+        .with_context(|| format!("cannot run {}", a.python.display()))?;
+    if !out.status.success() {
+        bail!(
+            "the NumPy baseline failed: {}",
+            String::from_utf8_lossy(&out.stderr).trim()
+        );
+    }
+    serde_json::from_str(&std::fs::read_to_string(&np_json).context("reading the baseline's JSON")?)
+        .context("parsing the baseline's JSON")
+}
+
+/// The AUC of every rule in an `evaluate --json` file.
+fn auc_of(path: &Path) -> Result<Vec<(String, f64)>> {
+    let v: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?,
+    )?;
+    let results = v["results"].as_array().context("results")?;
+    Ok(results
+        .iter()
+        .map(|r| {
+            (
+                r["rule"].as_str().unwrap_or("").to_string(),
+                r["auc"].as_f64().unwrap_or(f64::NAN),
+            )
+        })
+        .collect())
+}
+
+fn print_table(rows: &[Row], ceiling: f64, threads: usize, half: bool) {
+    println!(
+        "f32 GEMM ceiling on {threads} threads (matrixmultiply, 2048 x 2048 x D in 256 x 256 tiles, \
+         no reduction): {ceiling:.1} GFLOP/s"
+    );
+    if let Some(b) = rows.iter().find_map(|r| r.baseline.as_ref()) {
+        println!(
+            "NumPy's X @ X.T (its BLAS, same threads): {:.1} GFLOP/s",
+            b.gemm_gflops
+        );
+    }
+    println!("descriptors: {}", if half { "float16" } else { "float32" });
+    println!(
+        "total s, user+sys s and peak MB on {threads} threads; the peaks on 1 and 2 threads from runs of their own"
+    );
+    println!();
+    println!(
+        "| frames | dims | submaps | S_vpr s | GFLOP/s | of ceiling | other steps s | total s | user+sys s | peak MB | peak MB 1 thread | peak MB 2 threads | NumPy s | NumPy peak MB | speed-up | memory | max AUC diff |"
+    );
+    println!(
+        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+    );
+    for r in rows {
+        let (np_s, np_mb, speed, mem, diff) = match &r.baseline {
+            Some(b) => (
+                format!("{:.1}", b.total_seconds),
+                mb(b.peak_memory_bytes),
+                format!("{:.1}x", b.total_seconds / r.run.wall),
+                r.run.peak.map_or("n/a".to_string(), |p| {
+                    format!("1/{:.0}", b.peak_memory_bytes as f64 / p as f64)
+                }),
+                format!("{:.1e}", r.auc_diff.unwrap_or(f64::NAN)),
+            ),
+            None => Default::default(),
+        };
+        println!(
+            "| {} | {} | {} | {:.2} | {:.1} | {:.0}% | {:.2} | {:.2} | {} | {np_s} | {np_mb} | {speed} | {mem} | {diff} |",
+            r.frames,
+            r.dim,
+            r.submaps,
+            r.svpr,
+            r.gflops,
+            100.0 * r.gflops / ceiling,
+            r.rest,
+            r.run.wall,
+            cpu_and_peaks(r),
+        );
+    }
+    print_steps(rows);
+}
+
+/// Seconds of every step, one column per size.
+fn print_steps(rows: &[Row]) {
+    println!();
+    print!("| step |");
+    for r in rows {
+        print!(" {} frames |", r.frames);
+    }
+    println!();
+    println!("|---|{}", "---:|".repeat(rows.len()));
+    let Some(first) = rows.first() else { return };
+    for (k, step) in first.stages.iter().enumerate() {
+        // The refinement step names its number of candidates: give it per size.
+        let name = if step.stage.starts_with("exact distances") {
+            "exact distances of the candidate pairs (within S_vpr)"
+        } else {
+            step.stage.as_str()
+        };
+        print!("| {name} |");
+        for r in rows {
+            match r.stages.get(k) {
+                Some(x) if x.stage.starts_with("exact distances") => {
+                    let count = x.stage.split_whitespace().nth(3).unwrap_or("?");
+                    print!(" {:.3} ({count} pairs) |", x.seconds);
+                }
+                Some(x) => print!(" {:.3} |", x.seconds),
+                None => print!(" |"),
+            }
+        }
+        println!();
+    }
+}
+
+/// The table of `--command vpr-eval` or `join`: seconds and peak memory.
+fn print_command_table(rows: &[Row], measured: Measured, a: &BenchArgs, threads: usize) {
+    match measured {
+        Measured::VprEval => println!("submerge vpr-eval --slam (multi mode, exact thresholds)"),
+        _ => println!(
+            "submerge join --rule vpr --threshold {} (with the trade-off over thresholds)",
+            a.join_threshold
+        ),
+    }
+    println!(
+        "descriptors: {}; total s, user+sys s and peak MB on {threads} threads; the peaks on 1 and 2 threads from runs of their own",
+        if a.half { "float16" } else { "float32" }
+    );
+    println!();
+    println!(
+        "| frames | dims | submaps | total s | user+sys s | peak MB | peak MB 1 thread | peak MB 2 threads |"
+    );
+    println!("|---:|---:|---:|---:|---:|---:|---:|---:|");
+    for r in rows {
+        println!(
+            "| {} | {} | {} | {:.2} | {} |",
+            r.frames,
+            r.dim,
+            r.submaps,
+            r.run.wall,
+            cpu_and_peaks(r)
+        );
+    }
+}
+
+/// The cells `user+sys s | peak MB | peak MB 1 thread | peak MB 2 threads` of a row.
+fn cpu_and_peaks(r: &Row) -> String {
+    format!(
+        "{} | {} | {} | {}",
+        r.run.cpu.map_or("n/a".to_string(), |c| format!("{c:.2}")),
+        mb_or_na(r.run.peak),
+        mb_or_na(r.peaks[0]),
+        mb_or_na(r.peaks[1])
+    )
+}

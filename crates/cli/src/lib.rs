@@ -1,0 +1,45 @@
+//! The command line: parse the flags, run the command, print one clear line on error.
+
+pub mod args;
+mod bench;
+mod describe;
+mod evaluate;
+mod join;
+mod progress;
+mod report;
+mod simulate;
+mod vpr_eval;
+
+use clap::Parser;
+
+use args::{Cli, Command};
+
+/// Runs the command line and turns errors into one line on stderr and exit status 1.
+pub fn main() -> std::process::ExitCode {
+    let cli = Cli::parse();
+    if let Some(n) = cli.threads {
+        // Only fails when a pool already exists, which cannot happen this early.
+        let _ = rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global();
+    }
+    let result = match &cli.command {
+        Command::Evaluate(a) => evaluate::run(a),
+        Command::Simulate(a) => simulate::run(a),
+        Command::Report(a) => report::run(a),
+        Command::Demo(a) => report::demo(a),
+        Command::VprEval(a) => vpr_eval::run(a),
+        Command::Join(a) => join::run(a),
+        Command::Vocabulary(a) => describe::vocabulary(a),
+        Command::Describe(a) => describe::describe(a),
+        Command::Bench(a) => bench::run(a),
+    };
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            let msg = format!("{e:#}").replace('\n', " ");
+            eprintln!("error: {msg}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,84 @@
+//! Progress bars on stderr, drawn only when stderr is a terminal.
+
+use std::io::IsTerminal;
+use std::sync::Mutex;
+
+use indicatif::{ProgressBar, ProgressStyle};
+use submerge_core::bench::StageTime;
+use submerge_core::progress::Progress;
+
+/// An indicatif bar per stage; silent when stderr is not a terminal or when quiet.
+pub struct Bar {
+    enabled: bool,
+    bar: Mutex<Option<ProgressBar>>,
+    times: Mutex<Vec<StageTime>>,
+}
+
+impl Bar {
+    /// A bar that draws when stderr is a terminal and `quiet` is false.
+    pub fn new(quiet: bool) -> Self {
+        Bar {
+            enabled: !quiet && std::io::stderr().is_terminal(),
+            bar: Mutex::new(None),
+            times: Mutex::new(Vec::new()),
+        }
+    }
+
+    /// Writes the `--timings` file: every step so far, the total since `started`, the peak
+    /// resident memory and the thread count.
+    pub fn write_timings(
+        &self,
+        path: &std::path::Path,
+        started: std::time::Instant,
+    ) -> anyhow::Result<()> {
+        let timings = submerge_core::bench::Timings {
+            stages: self.stage_times(),
+            total_seconds: started.elapsed().as_secs_f64(),
+            peak_memory_bytes: submerge_core::bench::peak_memory_bytes(),
+            threads: rayon::current_num_threads(),
+        };
+        let text = serde_json::to_string_pretty(&timings)?;
+        submerge_core::report::write_atomic(path, text.as_bytes())?;
+        Ok(())
+    }
+
+    /// The steps reported so far, in order.
+    pub fn stage_times(&self) -> Vec<StageTime> {
+        self.times.lock().expect("progress lock").clone()
+    }
+}
+
+impl Progress for Bar {
+    fn start(&self, label: &str, total: u64) {
+        if !self.enabled {
+            return;
+        }
+        let bar = ProgressBar::new(total);
+        bar.set_style(
+            ProgressStyle::with_template("{msg:>8} [{bar:40}] {pos}/{len}, eta {eta}")
+                .expect("valid template")
+                .progress_chars("=> "),
+        );
+        bar.set_message(label.to_string());
+        *self.bar.lock().expect("progress lock") = Some(bar);
+    }
+
+    fn advance(&self, n: u64) {
+        if let Some(b) = self.bar.lock().expect("progress lock").as_ref() {
+            b.inc(n);
+        }
+    }
+
+    fn timed(&self, name: &str, seconds: f64) {
+        self.times.lock().expect("progress lock").push(StageTime {
+            stage: name.to_string(),
+            seconds,
+        });
+    }
+
+    fn finish(&self) {
+        if let Some(b) = self.bar.lock().expect("progress lock").take() {
+            b.finish_and_clear();
+        }
+    }
+}

@@ -1,0 +1,476 @@
+//! Descriptor files: a `.npy` matrix (one row per trajectory frame, in time order), or an
+//! `.npz` archive with arrays `descriptors` (N x D) and `timestamps` (N, seconds or
+//! nanoseconds), matched to the frames by timestamp (without `timestamps`, one row per
+//! frame as in a `.npy` file).
+
+use std::fs::File;
+use std::io::BufReader;
+use std::path::{Path, PathBuf};
+
+use super::SAME_IMAGE_TOLERANCE;
+use super::npy::{open_matrix, open_matrix_at, read_matrix, read_timestamps, read_vector_f64};
+use crate::descriptors::DescriptorMatrix;
+use crate::error::{Error, Result};
+use crate::timestamp::{Nanos, nearest, span};
+
+/// The contents of one descriptor file.
+#[derive(Debug, Clone)]
+pub struct DescriptorFile {
+    /// Where it was read from.
+    pub path: PathBuf,
+    /// One descriptor per row.
+    pub matrix: DescriptorMatrix,
+    /// The timestamp of each row (`.npz` only).
+    pub timestamps: Option<Vec<Nanos>>,
+}
+
+/// Reads a `.npy` or `.npz` descriptor file and checks that every value is finite.
+pub fn read_descriptor_file(path: &Path) -> Result<DescriptorFile> {
+    let file = File::open(path).map_err(|e| Error::io(path, "read", e))?;
+    let mut reader = BufReader::new(file);
+    let mut magic = [0u8; 4];
+    {
+        use std::io::{Read, Seek, SeekFrom};
+        let n = reader
+            .read(&mut magic)
+            .map_err(|e| Error::io(path, "read", e))?;
+        reader
+            .seek(SeekFrom::Start(0))
+            .map_err(|e| Error::io(path, "read", e))?;
+        if n < 4 {
+            return Err(Error::file(
+                path,
+                "expected a NumPy .npy or .npz file, found a file of fewer than 4 bytes",
+            ));
+        }
+    }
+    let (matrix, timestamps) = if &magic == b"PK\x03\x04" {
+        read_npz(path, reader)?
+    } else {
+        drop(reader);
+        (open_matrix(path)?, None)
+    };
+    if matrix.bow().is_none() && matrix.dim() == 0 {
+        return Err(Error::file(
+            path,
+            format!(
+                "expected descriptors of at least one dimension, found {} x 0",
+                matrix.rows()
+            ),
+        ));
+    }
+    if let Some((r, c)) = matrix.first_non_finite() {
+        return Err(Error::file(
+            path,
+            format!(
+                "row {r}, column {c}: expected finite descriptor values, found NaN or infinity"
+            ),
+        ));
+    }
+    if let Some(r) = matrix.first_overflowing_row() {
+        return Err(Error::file(
+            path,
+            format!(
+                "row {r}: expected descriptor values whose squared norm fits a double (below about 1e154), \
+                 found larger ones: scale the descriptors"
+            ),
+        ));
+    }
+    Ok(DescriptorFile {
+        path: path.to_path_buf(),
+        matrix,
+        timestamps,
+    })
+}
+
+fn read_npz(
+    path: &Path,
+    reader: BufReader<File>,
+) -> Result<(DescriptorMatrix, Option<Vec<Nanos>>)> {
+    let mut archive = zip::ZipArchive::new(reader).map_err(|e| {
+        Error::file(
+            path,
+            format!("expected a NumPy .npz archive, found a broken zip file ({e})"),
+        )
+    })?;
+    let names: Vec<String> = archive.file_names().map(str::to_string).collect();
+    let find = |key: &str| {
+        names
+            .iter()
+            .find(|n| n.as_str() == format!("{key}.npy") || n.as_str() == key)
+            .cloned()
+    };
+    let member_label = |m: &str| format!("{}[{}]", path.display(), m.trim_end_matches(".npy"));
+    if let (Some(ip), Some(ix), Some(dt), Some(sh)) =
+        (find("indptr"), find("indices"), find("data"), find("shape"))
+    {
+        let mut vector = |name: &str| -> Result<Vec<f64>> {
+            let mut entry = archive
+                .by_name(name)
+                .map_err(|e| Error::file(path, format!("cannot open {name}: {e}")))?;
+            read_vector_f64(&mut entry, &member_label(name))
+        };
+        let (indptr, indices, data, shape) =
+            (vector(&ip)?, vector(&ix)?, vector(&dt)?, vector(&sh)?);
+        let times = match find("timestamps") {
+            Some(t) => {
+                let mut entry = archive
+                    .by_name(&t)
+                    .map_err(|e| Error::file(path, format!("cannot open {t}: {e}")))?;
+                Some(read_timestamps(&mut entry, &member_label(&t))?)
+            }
+            None => None,
+        };
+        let vectors = bow_rows(path, &indptr, &indices, &data, &shape)?;
+        let times = times
+            .map(|t| checked_timestamps(path, t, vectors.len()))
+            .transpose()?;
+        return Ok((DescriptorMatrix::from_bow(vectors), times));
+    }
+    if let (Some(_), Some(desc_name)) = (find("scoring"), find("descriptors")) {
+        // A dense ORB-BOW matrix (`describe orb-bow --dense`): its non-zero entries are the
+        // bag of words, compared by the L1 score like the sparse form.
+        let matrix = {
+            let mut entry = archive
+                .by_name(&desc_name)
+                .map_err(|e| Error::file(path, format!("cannot open {desc_name}: {e}")))?;
+            read_matrix(&mut entry, &member_label(&desc_name))?
+        };
+        let mut vectors = Vec::with_capacity(matrix.rows());
+        for r in 0..matrix.rows() {
+            let row = matrix.row_f64(r);
+            if let Some(c) = row.iter().position(|x| !(x.is_finite() && *x >= 0.0)) {
+                return Err(Error::file(
+                    path,
+                    format!(
+                        "row {r}, column {c}: expected a finite non-negative word weight, found {}",
+                        row[c]
+                    ),
+                ));
+            }
+            vectors.push(
+                row.iter()
+                    .enumerate()
+                    .filter(|(_, x)| **x > 0.0)
+                    .map(|(w, &x)| (w as u32, x))
+                    .collect(),
+            );
+        }
+        let times = match find("timestamps") {
+            Some(t) => {
+                let mut entry = archive
+                    .by_name(&t)
+                    .map_err(|e| Error::file(path, format!("cannot open {t}: {e}")))?;
+                Some(read_timestamps(&mut entry, &member_label(&t))?)
+            }
+            None => None,
+        };
+        let times = times
+            .map(|t| checked_timestamps(path, t, vectors.len()))
+            .transpose()?;
+        return Ok((DescriptorMatrix::from_bow(vectors), times));
+    }
+    let Some(desc_name) = find("descriptors") else {
+        return Err(Error::file(
+            path,
+            format!(
+                "expected an array 'descriptors' (and 'timestamps'), or ORB-BOW's 'indptr', 'indices', 'data', 'shape', in the archive, found {:?}",
+                names
+                    .iter()
+                    .map(|n| n.trim_end_matches(".npy"))
+                    .collect::<Vec<_>>()
+            ),
+        ));
+    };
+    let matrix = {
+        let mut entry = archive
+            .by_name(&desc_name)
+            .map_err(|e| Error::file(path, format!("cannot open {desc_name}: {e}")))?;
+        let label = member_label(&desc_name);
+        if entry.compression() == zip::CompressionMethod::Stored
+            && entry.size() == entry.compressed_size()
+        {
+            // np.savez stores members uncompressed: map the array in place.
+            let (start, len) = (entry.data_start(), entry.size());
+            drop(entry);
+            open_matrix_at(path, start, len, &label)?
+        } else {
+            read_matrix(&mut entry, &label)?
+        }
+    };
+    let Some(time_name) = find("timestamps") else {
+        // No timestamps: one row per frame, in order, as a `.npy` file.
+        return Ok((matrix, None));
+    };
+    let raw_times = {
+        let mut entry = archive
+            .by_name(&time_name)
+            .map_err(|e| Error::file(path, format!("cannot open {time_name}: {e}")))?;
+        read_timestamps(&mut entry, &member_label(&time_name))?
+    };
+    let times = checked_timestamps(path, raw_times, matrix.rows())?;
+    Ok((matrix, Some(times)))
+}
+
+/// The timestamps, checked to be one per row.
+fn checked_timestamps(path: &Path, times: Vec<Nanos>, rows: usize) -> Result<Vec<Nanos>> {
+    if times.len() != rows {
+        return Err(Error::file(
+            path,
+            format!(
+                "expected one timestamp per descriptor row ({rows}), found {} timestamps",
+                times.len()
+            ),
+        ));
+    }
+    Ok(times)
+}
+
+/// The bag-of-words rows of SciPy's CSR arrays, checked: `indptr` from 0, non-decreasing,
+/// ending at the number of entries; words below `shape[1]`, ascending within a row;
+/// weights finite and positive.
+fn bow_rows(
+    path: &Path,
+    indptr: &[f64],
+    indices: &[f64],
+    data: &[f64],
+    shape: &[f64],
+) -> Result<Vec<crate::descriptors::bow::BowVector>> {
+    let bad = |what: String| Error::file(path, format!("ORB-BOW arrays: {what}"));
+    let [rows, words] = shape else {
+        return Err(bad(format!(
+            "expected shape with 2 values, found {}",
+            shape.len()
+        )));
+    };
+    let whole = |v: f64| v >= 0.0 && v.fract() == 0.0 && v < 9.0e15;
+    if !whole(*rows) || !whole(*words) {
+        return Err(bad(format!(
+            "expected a whole-number shape, found {shape:?}"
+        )));
+    }
+    let (rows, words) = (*rows as usize, *words as usize);
+    if indptr.len() != rows + 1 || indptr[0] != 0.0 {
+        return Err(bad(format!(
+            "expected indptr of {} values starting at 0, found {} values",
+            rows + 1,
+            indptr.len()
+        )));
+    }
+    if indices.len() != data.len() || indptr[rows] != indices.len() as f64 {
+        return Err(bad(format!(
+            "indptr ends at {}, with {} indices and {} weights",
+            indptr[rows],
+            indices.len(),
+            data.len()
+        )));
+    }
+    let mut out = Vec::with_capacity(rows);
+    for r in 0..rows {
+        let (a, b) = (indptr[r], indptr[r + 1]);
+        if !whole(a) || !whole(b) || b < a {
+            return Err(bad(format!("row {r}: indptr {a} .. {b} is not a range")));
+        }
+        let mut v = Vec::with_capacity((b - a) as usize);
+        for k in a as usize..b as usize {
+            let (w, x) = (indices[k], data[k]);
+            if !whole(w) || w as usize >= words || w > f64::from(u32::MAX) {
+                return Err(bad(format!(
+                    "row {r}: expected a word below {words}, found {w}"
+                )));
+            }
+            if !(x.is_finite() && x > 0.0) {
+                return Err(bad(format!(
+                    "row {r}: expected positive finite weights, found {x}"
+                )));
+            }
+            if v.last().is_some_and(|&(p, _): &(u32, f64)| p as f64 >= w) {
+                return Err(bad(format!(
+                    "row {r}: expected ascending words, found {w} after {}",
+                    v.last().map_or(0, |p: &(u32, f64)| p.0)
+                )));
+            }
+            v.push((w as u32, x));
+        }
+        out.push(v);
+    }
+    Ok(out)
+}
+
+/// The descriptor row of every trajectory frame (`frame_times` ascending): row `i` for
+/// frame `i` of a `.npy` file, the row with the nearest timestamp (within 1 ms) for an
+/// `.npz` file.
+pub fn rows_for_frames(file: &DescriptorFile, frame_times: &[Nanos]) -> Result<Vec<usize>> {
+    let rows = file.matrix.rows();
+    let Some(times) = &file.timestamps else {
+        if rows != frame_times.len() {
+            return Err(Error::file(
+                &file.path,
+                format!(
+                    "expected one descriptor row per trajectory frame ({}), found {}; \
+                     rows must follow the frames in time order (or use an .npz with timestamps)",
+                    crate::error::plural(frame_times.len(), "frame"),
+                    crate::error::plural(rows, "row")
+                ),
+            ));
+        }
+        return Ok((0..rows).collect());
+    };
+    let mut order: Vec<usize> = (0..rows).collect();
+    order.sort_by_key(|&r| (times[r], r));
+    for w in order.windows(2) {
+        if times[w[0]] == times[w[1]] {
+            return Err(Error::file(
+                &file.path,
+                format!(
+                    "rows {} and {} have the same timestamp {} s",
+                    w[0].min(w[1]),
+                    w[0].max(w[1]),
+                    times[w[0]]
+                ),
+            ));
+        }
+    }
+    let sorted: Vec<Nanos> = order.iter().map(|&r| times[r]).collect();
+    let mut out = Vec::with_capacity(frame_times.len());
+    let mut missing = Vec::new();
+    for &t in frame_times {
+        match nearest(&sorted, t) {
+            Some(b) if sorted[b].abs_diff(t) <= SAME_IMAGE_TOLERANCE => out.push(order[b]),
+            _ => missing.push(t),
+        }
+    }
+    if !missing.is_empty() {
+        return Err(Error::file(
+            &file.path,
+            format!(
+                "expected a descriptor for every trajectory frame, found none within 1 ms for {} of {} frames \
+                 (the first at t = {} s); the file's timestamps span {}, the frames' {}",
+                missing.len(),
+                frame_times.len(),
+                missing[0],
+                span(&sorted),
+                span(frame_times)
+            ),
+        ));
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod bow_tests {
+    use super::*;
+    use crate::input::bow_file::bow_npz;
+
+    fn write(dir: &Path, name: &str, members: &[(&str, Vec<u8>)]) -> PathBuf {
+        let p = dir.join(name);
+        std::fs::write(&p, crate::input::npy::npz_bytes(members).unwrap()).unwrap();
+        p
+    }
+
+    fn vector_i8(v: &[i64]) -> Vec<u8> {
+        crate::input::npy::npy_vector("<i8", v, |x: i64| x.to_le_bytes().to_vec())
+    }
+
+    fn vector_f8(v: &[f64]) -> Vec<u8> {
+        crate::input::npy::npy_vector("<f8", v, |x: f64| x.to_le_bytes().to_vec())
+    }
+
+    #[test]
+    fn orb_bow_archives_round_trip_and_bad_ones_say_what_is_wrong() {
+        let dir = tempfile::tempdir().unwrap();
+        let vectors = vec![vec![(1, 0.5), (4, 0.5)], vec![], vec![(0, 1.0)]];
+        let p = dir.path().join("ok.npz");
+        let stamps = [1, 2, 3].map(Nanos::from_seconds);
+        std::fs::write(&p, bow_npz(&p, &vectors, 6, Some(&stamps), false).unwrap()).unwrap();
+        let f = read_descriptor_file(&p).unwrap();
+        assert_eq!(f.matrix.bow().unwrap(), vectors.as_slice());
+        assert_eq!(
+            f.timestamps,
+            Some(vec![
+                Nanos::from_seconds(1),
+                Nanos::from_seconds(2),
+                Nanos::from_seconds(3)
+            ])
+        );
+        assert_eq!(f.matrix.rows(), 3);
+        // Without timestamps: rows in frame order.
+        let p = dir.path().join("plain.npz");
+        std::fs::write(&p, bow_npz(&p, &vectors, 6, None, false).unwrap()).unwrap();
+        assert_eq!(read_descriptor_file(&p).unwrap().timestamps, None);
+        // The dense form reads back as the same bags of words (weights as float32).
+        let p = dir.path().join("dense.npz");
+        std::fs::write(&p, bow_npz(&p, &vectors, 6, None, true).unwrap()).unwrap();
+        let dense = read_descriptor_file(&p).unwrap();
+        assert_eq!(dense.matrix.bow().unwrap(), vectors.as_slice());
+
+        // indptr, indices, data, shape, the expected message.
+        type Case<'a> = (&'a [i64], &'a [i64], &'a [f64], &'a [i64], &'a str);
+        let cases: Vec<Case> = vec![
+            (
+                &[0, 2, 2],
+                &[1, 4],
+                &[0.5, 0.5],
+                &[3, 6],
+                "expected indptr of 4 values",
+            ),
+            (
+                &[0, 2, 2, 4],
+                &[1, 4, 0],
+                &[0.5, 0.5, 1.0],
+                &[3, 6],
+                "indptr ends at 4",
+            ),
+            (
+                &[0, 2, 2, 3],
+                &[1, 9, 0],
+                &[0.5, 0.5, 1.0],
+                &[3, 6],
+                "row 0: expected a word below 6",
+            ),
+            (
+                &[0, 2, 2, 3],
+                &[4, 1, 0],
+                &[0.5, 0.5, 1.0],
+                &[3, 6],
+                "ascending words",
+            ),
+            (
+                &[0, 2, 2, 3],
+                &[1, 4, 0],
+                &[0.5, -0.5, 1.0],
+                &[3, 6],
+                "positive finite weights",
+            ),
+            (
+                &[0, 2, 1, 3],
+                &[1, 4, 0],
+                &[0.5, 0.5, 1.0],
+                &[3, 6],
+                "row 1: indptr 2 .. 1",
+            ),
+            (
+                &[0, 2, 2, 3],
+                &[1, 4, 0],
+                &[0.5, 0.5, 1.0],
+                &[3],
+                "shape with 2 values",
+            ),
+        ];
+        for (k, (indptr, indices, data, shape, expected)) in cases.into_iter().enumerate() {
+            let p = write(
+                dir.path(),
+                &format!("bad{k}.npz"),
+                &[
+                    ("indptr", vector_i8(indptr)),
+                    ("indices", vector_i8(indices)),
+                    ("data", vector_f8(data)),
+                    ("shape", vector_i8(shape)),
+                ],
+            );
+            let e = read_descriptor_file(&p).unwrap_err().to_string();
+            assert!(e.contains(expected), "case {k}: {e}");
+            assert!(e.contains("bad"), "names the file: {e}");
+        }
+    }
+}

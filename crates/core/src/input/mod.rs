@@ -1,0 +1,18 @@
+//! Input formats: the multimap trajectory of the SLAM system, the ground truth of the run,
+//! holistic descriptors (`.npy` / `.npz`) and lists of image timestamps.
+
+pub mod bow_file;
+pub mod descriptors;
+pub mod frame_times;
+pub mod ground_truth;
+pub mod npy;
+pub mod text;
+pub mod trajectory;
+
+use crate::timestamp::Nanos;
+pub use crate::timestamp::TimeUnit;
+
+/// Two timestamps closer than this name the same image: ORB-SLAM3 prints its nanosecond
+/// stamps through a double in seconds, which moves them by up to a few hundred
+/// nanoseconds, and no camera runs at 1 kHz.
+pub const SAME_IMAGE_TOLERANCE: Nanos = Nanos::from_millis(1);

@@ -1,0 +1,15 @@
+//! Outputs: the `--json` document, one CSV per curve, the table on stdout, all written
+//! atomically (a temporary file in the same folder, then a rename).
+
+pub mod build;
+pub mod csv;
+pub mod experiments;
+pub mod figures;
+pub mod html;
+pub mod join;
+pub mod join_figures;
+pub mod json;
+pub mod summary;
+pub mod table;
+
+pub use crate::atomic::{write_atomic, write_atomic_with};

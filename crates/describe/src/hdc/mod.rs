@@ -1,0 +1,82 @@
+//! HDC aggregation of local features into one holistic descriptor per image (Neubert and
+//! Schubert, "Hyperdimensional computing as a framework for systematic aggregation of
+//! image descriptors", CVPR 2021; the method behind HDC-DELF).
+//!
+//! For each image, every local descriptor is
+//! 1. projected to `D` dimensions (4096) by a seeded Gaussian random matrix with
+//!    orthonormal columns ([`basis::orthonormal_projection`]),
+//! 2. standardised per dimension over the image's features (mean 0, population standard
+//!    deviation 1; a dimension with no spread contributes nothing),
+//! 3. bound (multiplied element-wise) with the encoding of its position, and
+//! 4. bundled (summed) with all others; the sum is L2-normalised.
+//!
+//! The position encoding ([`basis::encode_axis`]) uses bipolar (+1/-1) attractor vectors
+//! spread evenly over each normalised image axis, 5 along x and 7 along y as in the
+//! published HDC-DELF: between the two nearest attractors, the first `(1 - f) D`
+//! dimensions come from the left one and the rest from the right one, `f` being the
+//! position between them; the x and y encodings are bound by multiplication.
+//!
+//! The same aggregation runs over any local features: DELF or SuperPoint features from
+//! Python ([`crate::local_features`]), or the project's own ORB features with each
+//! bit as +1/-1 ([`describe::orb_local_features`]), which needs no deep model.
+
+pub mod aggregate;
+pub mod basis;
+pub mod describe;
+
+pub use aggregate::aggregate;
+pub use basis::Basis;
+
+/// The parameters of the aggregation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct HdcParams {
+    /// Dimensions of the holistic vector.
+    pub dims: usize,
+    /// Attractors along x (the image's width).
+    pub grid_x: usize,
+    /// Attractors along y (the image's height).
+    pub grid_y: usize,
+    /// Seed of the projection and the attractors.
+    pub seed: u64,
+}
+
+impl Default for HdcParams {
+    fn default() -> Self {
+        HdcParams {
+            dims: 4096,
+            grid_x: 5,
+            grid_y: 7,
+            seed: 1,
+        }
+    }
+}
+
+/// The local features of one image.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ImageFeatures {
+    /// `(x, y)` of each feature in pixels.
+    pub keypoints: Vec<(f64, f64)>,
+    /// The local descriptors, one row of `dim` values per keypoint (row-major).
+    pub descriptors: Vec<f64>,
+    /// Dimensions of a local descriptor.
+    pub dim: usize,
+    /// `(width, height)` of the image in pixels.
+    pub size: (f64, f64),
+}
+
+impl ImageFeatures {
+    /// The number of features.
+    pub fn len(&self) -> usize {
+        self.keypoints.len()
+    }
+
+    /// Whether the image has no features.
+    pub fn is_empty(&self) -> bool {
+        self.keypoints.is_empty()
+    }
+
+    /// The local descriptor of feature `k`.
+    pub fn descriptor(&self, k: usize) -> &[f64] {
+        &self.descriptors[k * self.dim..(k + 1) * self.dim]
+    }
+}

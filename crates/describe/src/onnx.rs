@@ -1,0 +1,274 @@
+//! Holistic descriptors from an ONNX model (NetVLAD, CosPlace, MixVPR, EigenPlaces, ...
+//! exported from PyTorch), run by tract in pure Rust: each image is decoded to RGB,
+//! resized to the model's input size (bilinear, with the filter widened when shrinking,
+//! as PIL's and torchvision's antialiased resize), scaled to `[0, 1]`, normalised per
+//! channel (`(x - mean) / std`, ImageNet's by default), batched as `N x 3 x H x W`
+//! float32, and the model's output per image flattened and L2-normalised.
+
+use std::path::{Path, PathBuf};
+
+use rayon::prelude::*;
+use tract_onnx::prelude::*;
+use tract_onnx::tract_hir::infer::Factoid;
+use tract_onnx::tract_hir::internal::DimLike;
+
+use crate::images::read_rgb;
+use submerge_core::error::{Error, Result};
+use submerge_core::progress::Progress;
+use submerge_core::scratch::try_for_each_in_order;
+
+/// ImageNet's channel means (RGB), as torchvision normalises.
+pub const IMAGENET_MEAN: [f32; 3] = [0.485, 0.456, 0.406];
+/// ImageNet's channel standard deviations (RGB).
+pub const IMAGENET_STD: [f32; 3] = [0.229, 0.224, 0.225];
+
+/// How images become the model's input.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OnnxParams {
+    /// `(height, width)` of the input; `None` takes the model's own, when it is fixed.
+    pub size: Option<(usize, usize)>,
+    /// Channel means subtracted after scaling to `[0, 1]`.
+    pub mean: [f32; 3],
+    /// Channel standard deviations divided by.
+    pub std: [f32; 3],
+    /// Images per inference call (when the model's batch axis is dynamic).
+    pub batch: usize,
+}
+
+impl Default for OnnxParams {
+    fn default() -> Self {
+        OnnxParams {
+            size: None,
+            mean: IMAGENET_MEAN,
+            std: IMAGENET_STD,
+            batch: 8,
+        }
+    }
+}
+
+/// A model ready to run on batches of images.
+pub struct OnnxModel {
+    plan: Arc<TypedRunnableModel>,
+    /// Images per call.
+    pub batch: usize,
+    /// `(height, width)` of the input.
+    pub size: (usize, usize),
+    /// Dimensions of a descriptor (the model's output per image, flattened).
+    pub dims: usize,
+    params: OnnxParams,
+    path: PathBuf,
+}
+
+fn model_error(path: &Path, what: &str, e: impl std::fmt::Display) -> Error {
+    // tract's errors chain their causes on separate lines; keep one line.
+    let message = e.to_string().replace('\n', "; ");
+    Error::file(path, format!("{what}: {message}"))
+}
+
+/// The fixed size of each input axis (`None` where the axis is dynamic or unknown).
+fn input_axes(fact: &InferenceFact) -> Option<Vec<Option<usize>>> {
+    if fact.shape.is_open() {
+        return None;
+    }
+    Some(
+        fact.shape
+            .dims()
+            .map(|d| d.concretize().and_then(|d| d.as_usize()))
+            .collect(),
+    )
+}
+
+impl OnnxModel {
+    /// Loads and checks a model: one float input of `N x 3 x H x W`.
+    pub fn load(path: &Path, params: &OnnxParams) -> Result<Self> {
+        let model = tract_onnx::onnx()
+            .model_for_path(path)
+            .map_err(|e| model_error(path, "cannot read the ONNX model", e))?;
+        let inputs = model.inputs.len();
+        if inputs != 1 {
+            return Err(Error::file(
+                path,
+                format!("expected a model with one input (the images), found {inputs}"),
+            ));
+        }
+        let fact = model
+            .input_fact(0)
+            .map_err(|e| model_error(path, "cannot read the model's input", e))?
+            .clone();
+        let shape_text = format!("{:?}", fact.shape).replace('\n', " ");
+        let wrong = |why: &str| {
+            Error::file(
+                path,
+                format!(
+                    "the model's input has shape {shape_text}; expected N x 3 x H x W (batch, RGB channels, height, width): {why}"
+                ),
+            )
+        };
+        let axes = input_axes(&fact).unwrap_or_else(|| vec![None; 4]);
+        if axes.len() != 4 {
+            return Err(wrong(&format!("it has {} axes", axes.len())));
+        }
+        if let Some(c) = axes[1]
+            && c != 3
+        {
+            return Err(wrong(&format!("it has {c} channels")));
+        }
+        if let Some(t) = fact.datum_type.concretize()
+            && t != f32::datum_type()
+        {
+            return Err(wrong(&format!("its element type is {t:?}, not float32")));
+        }
+        let size = match (params.size, axes[2], axes[3]) {
+            (Some((h, w)), Some(mh), Some(mw)) if (h, w) != (mh, mw) => {
+                return Err(wrong(&format!(
+                    "--size {h} {w} differs from the model's fixed {mh} x {mw}"
+                )));
+            }
+            (Some(s), _, _) => s,
+            (None, Some(h), Some(w)) => (h, w),
+            (None, _, _) => {
+                return Err(Error::file(
+                    path,
+                    "the model's input height and width are dynamic; give them with --size H W",
+                ));
+            }
+        };
+        if size.0 == 0 || size.1 == 0 {
+            return Err(Error::Invalid(
+                "--size: expected a positive height and width".into(),
+            ));
+        }
+        let batch = axes[0].unwrap_or(params.batch.max(1));
+        let typed = model
+            .with_input_fact(0, f32::fact([batch, 3, size.0, size.1]).into())
+            .and_then(|m| m.into_optimized())
+            .map_err(|e| {
+                model_error(
+                    path,
+                    &format!(
+                        "cannot prepare the model for {batch} x 3 x {} x {}",
+                        size.0, size.1
+                    ),
+                    e,
+                )
+            })?;
+        let outputs = typed.outputs.len();
+        if outputs == 0 {
+            return Err(Error::file(path, "the model has no output"));
+        }
+        let out_fact = typed
+            .output_fact(0)
+            .map_err(|e| model_error(path, "cannot read the model's output", e))?;
+        let out_shape: Option<Vec<usize>> = out_fact.shape.as_concrete().map(|s| s.to_vec());
+        let dims = match out_shape.as_deref() {
+            Some([b, rest @ ..]) if *b == batch && !rest.is_empty() => rest.iter().product(),
+            _ => {
+                return Err(Error::file(
+                    path,
+                    format!(
+                        "expected the model's first output to be {batch} x D (one descriptor per image), found {:?}",
+                        out_fact.shape
+                    ),
+                ));
+            }
+        };
+        let plan = typed
+            .into_runnable()
+            .map_err(|e| model_error(path, "cannot prepare the model", e))?;
+        Ok(OnnxModel {
+            plan,
+            batch,
+            size,
+            dims,
+            params: params.clone(),
+            path: path.to_path_buf(),
+        })
+    }
+
+    /// The normalised `3 x H x W` input of one image (channel-major, as the model takes it).
+    pub fn input_of(&self, image: &Path) -> Result<Vec<f32>> {
+        let rgb = read_rgb(image)?;
+        let (h, w) = self.size;
+        let rgb = if (rgb.width() as usize, rgb.height() as usize) == (w, h) {
+            rgb
+        } else {
+            image::imageops::resize(
+                &rgb,
+                w as u32,
+                h as u32,
+                image::imageops::FilterType::Triangle,
+            )
+        };
+        let mut out = vec![0f32; 3 * h * w];
+        for (i, p) in rgb.pixels().enumerate() {
+            for c in 0..3 {
+                let x = f32::from(p.0[c]) / 255.0;
+                out[c * h * w + i] = (x - self.params.mean[c]) / self.params.std[c];
+            }
+        }
+        Ok(out)
+    }
+
+    /// The model's output for up to `batch` images into `out` (`images.len() x dims`), one
+    /// L2-normalised float32 row each (a batch that is not full is padded with zeros, whose
+    /// outputs are dropped).
+    pub fn run_batch(&self, images: &[PathBuf], out: &mut [f32]) -> Result<()> {
+        let (h, w) = self.size;
+        let per = 3 * h * w;
+        let mut data = vec![0f32; self.batch * per];
+        for (k, p) in images.iter().enumerate() {
+            data[k * per..(k + 1) * per].copy_from_slice(&self.input_of(p)?);
+        }
+        let input = tract_ndarray::Array4::from_shape_vec((self.batch, 3, h, w), data)
+            .map_err(|e| model_error(&self.path, "cannot build the input", e))?;
+        let result = self
+            .plan
+            .run(tvec!(Tensor::from(input).into()))
+            .map_err(|e| model_error(&self.path, "inference failed", e))?;
+        let view = result[0]
+            .to_plain_array_view::<f32>()
+            .map_err(|e| model_error(&self.path, "expected a float32 output", e))?;
+        let flat: Vec<f32> = view.iter().copied().collect();
+        let rows = flat.chunks(self.dims).zip(out.chunks_mut(self.dims));
+        for (k, (r, o)) in rows.take(images.len()).enumerate() {
+            if let Some(c) = r.iter().position(|v| !v.is_finite()) {
+                return Err(Error::file(
+                    &images[k],
+                    format!("the model's output has a non-finite value at dimension {c}"),
+                ));
+            }
+            let norm = r
+                .iter()
+                .map(|&v| f64::from(v) * f64::from(v))
+                .sum::<f64>()
+                .sqrt();
+            let scale = if norm > 0.0 { 1.0 / norm } else { 1.0 };
+            o.iter_mut()
+                .zip(r)
+                .for_each(|(o, &v)| *o = (f64::from(v) * scale) as f32);
+        }
+        Ok(())
+    }
+
+    /// The descriptors of all images, in order, float32 row-major (`images x dims`): batches
+    /// run in parallel, each writing its rows in place (on failure, the error of the first
+    /// failing batch).
+    pub fn describe(&self, images: &[PathBuf], progress: &dyn Progress) -> Result<Vec<f32>> {
+        progress.start("ONNX descriptors", images.len() as u64);
+        let mut out = vec![0f32; images.len() * self.dims];
+        let batches = images
+            .par_chunks(self.batch)
+            .zip(out.par_chunks_mut(self.batch * self.dims));
+        let done = try_for_each_in_order(
+            batches,
+            || (),
+            |(chunk, rows), ()| {
+                self.run_batch(chunk, rows)?;
+                progress.advance(chunk.len() as u64);
+                Ok(())
+            },
+        );
+        progress.finish();
+        done.map(|()| out)
+    }
+}
