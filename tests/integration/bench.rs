@@ -6,10 +6,11 @@ use std::process::Command;
 
 use submerge_core::bench::{BenchSize, Timings, write_bench_inputs};
 use submerge_core::descriptors::Storage;
-use submerge_core::evaluate::{EvaluateOptions, RunFiles, evaluate_files};
+use submerge_core::evaluate::{EvaluateOptions, evaluate_files};
 use submerge_core::input::descriptors::read_descriptor_file;
 use submerge_core::input::npy::npy_bytes;
 use submerge_core::progress::NoProgress;
+use submerge_core::run::RunFiles;
 
 use crate::util::{run_err, run_ok, s, stderr};
 
@@ -24,12 +25,9 @@ fn size(frames: usize, dim: usize, submaps: usize, half: bool) -> BenchSize {
 }
 
 fn files_of(b: &submerge_core::bench::BenchFiles) -> RunFiles {
-    RunFiles {
-        slam: b.slam.clone(),
-        gt: b.gt.clone(),
-        descriptors: vec![("bench".into(), b.descriptors.clone())],
-        ..RunFiles::default()
-    }
+    let mut files = RunFiles::new(&b.slam, Some(b.gt.clone()));
+    files.descriptors = vec![("bench".into(), b.descriptors.clone())];
+    files
 }
 
 #[test]
@@ -46,7 +44,7 @@ fn generated_inputs_read_back_with_the_sizes_asked_for() {
     assert_eq!((file.matrix.rows(), file.matrix.dim()), (3000, 24));
     let e = evaluate_files(&files_of(&b), &EvaluateOptions::default(), &NoProgress).unwrap();
     assert_eq!(e.evaluation.submaps.len(), 40);
-    assert_eq!(e.prepared.frames_without_gt, 0);
+    assert_eq!(e.run.frames_without_gt, 0);
     // Not trivial: revisits join submaps (A_gt has off-diagonal entries), excursions and
     // the distance driven while lost keep several ground-truth classes apart.
     let classes: std::collections::BTreeSet<usize> =

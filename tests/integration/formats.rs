@@ -204,7 +204,7 @@ fn format_detection_and_explicit_formats() {
     // an unknown layout asks for --gt-format
     let odd = write(dir.path(), "odd.txt", "1 2 3 4 5\n");
     let e = read_ground_truth(&odd, None, None).unwrap_err().to_string();
-    assert!(e.contains("--gt-format"), "{e}");
+    assert!(e.contains("`gt_format`"), "{e}");
     // a TUM file given as KITTI: the line and the count
     let e = read_ground_truth(&tum, Some(GtFormat::Kitti), None)
         .unwrap_err()
@@ -219,7 +219,7 @@ fn format_detection_and_explicit_formats() {
         .to_string();
     assert!(
         e.contains("gt.txt:1: expected EuRoC timestamps in nanoseconds (above 1e10), found all below 1e10 (the first 1.0)")
-            && e.contains("--gt-format tum"),
+            && e.contains("`gt_format` tum"),
         "{e}"
     );
     // KITTI poses need times
@@ -228,7 +228,7 @@ fn format_detection_and_explicit_formats() {
     let e = read_ground_truth(&kitti, Some(GtFormat::Tum), None)
         .unwrap_err()
         .to_string();
-    assert!(e.ends_with("00.txt:1: expected TUM: timestamp tx ty tz qx qy qz qw (8 fields), found 12, as KITTI poses have: give --gt-format kitti"), "{e}");
+    assert!(e.ends_with("00.txt:1: expected TUM: timestamp tx ty tz qx qy qz qw (8 fields), found 12, as KITTI poses have: give `gt_format` kitti"), "{e}");
     let e = read_ground_truth(&kitti, Some(GtFormat::Kitti), Some(&kitti))
         .unwrap_err()
         .to_string();
@@ -244,14 +244,14 @@ fn format_detection_and_explicit_formats() {
         .to_string();
     assert!(
         e.contains(
-            "a line of 1 field (a list of times? KITTI poses go to --gt, their times to --gt-times)"
+            "a line of 1 field (a list of times? KITTI poses go to `gt`, their times to `gt_times`)"
         ),
         "{e}"
     );
     let e = read_ground_truth(&kitti, None, None)
         .unwrap_err()
         .to_string();
-    assert!(e.contains("--gt-times"), "{e}");
+    assert!(e.contains("`gt_times`"), "{e}");
     let times = write(dir.path(), "k/t.txt", "0.0\n0.1\n");
     let e = read_ground_truth(&kitti, Some(GtFormat::Kitti), Some(&times))
         .unwrap_err()

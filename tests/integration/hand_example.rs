@@ -17,7 +17,7 @@
 
 use nalgebra::{UnitQuaternion, Vector3};
 use submerge_core::descriptors::Metric;
-use submerge_core::evaluate::{EvaluateOptions, NamedDescriptors, evaluate_run};
+use submerge_core::evaluate::{EvaluateOptions, evaluate_run};
 use submerge_core::geometry::Pose;
 use submerge_core::progress::NoProgress;
 use submerge_core::rules::Rule;
@@ -134,16 +134,15 @@ fn check(rule: &str, got: &[Point], got_auc: f64, points: &[Point], auc: f64) {
 fn matrices_points_and_auc_by_hand() {
     let case = case();
     let matrix = case.matrix();
-    let named = [NamedDescriptors {
-        name: "d".into(),
-        matrix: &matrix,
-        rows: (0..10).collect(),
-    }];
-    let options = EvaluateOptions {
-        metric: Metric::Euclidean,
-        ..EvaluateOptions::default()
+    let run =
+        case.run()
+            .with_descriptors("d", std::sync::Arc::new(matrix.clone()), (0..10).collect());
+    let options = {
+        let mut o = EvaluateOptions::default();
+        o.metric = Metric::Euclidean;
+        o
     };
-    let eval = evaluate_run(&case.run(), &named, &options, &NoProgress).unwrap();
+    let eval = evaluate_run(&run, &options, &NoProgress).unwrap();
     let ids = &eval.submaps.ids;
     assert_eq!(ids, &vec![2, 5, 7, 9]);
     let ix = |name: char| match name {

@@ -10,10 +10,11 @@ use rand_distr::StandardNormal;
 use submerge_core::descriptors::{DescriptorMatrix, Metric};
 use submerge_core::geometry::Pose;
 use submerge_core::join::{
-    EdgeKind, JoinContext, JoinInput, JoinOptions, Joining, RelativePose, Sim3, join_at,
+    EdgeKind, JoinContext, JoinOptions, Joining, RelativePose, Sim3, join_at,
 };
 use submerge_core::progress::NoProgress;
 use submerge_core::rules::Rule;
+use submerge_core::run::LoadedRun;
 
 use crate::util::{run_err, run_ok, s, stderr, write, write_npy_f64};
 
@@ -130,26 +131,19 @@ fn scenario(seed: u64, chunk: usize) -> Scenario {
     }
 }
 
-fn context<'a>(
+fn context(
     sc: &Scenario,
-    matrix: &'a DescriptorMatrix,
+    matrix: &DescriptorMatrix,
     rule: &str,
     relative_pose: RelativePose,
-) -> JoinContext<'a> {
-    let input = JoinInput {
-        timestamps: sc.times.clone(),
-        submap_labels: sc.labels.clone(),
-        slam_poses: sc.slam.clone(),
-        gt_poses: Some(sc.gt.clone()),
-        descriptors: Some((matrix, (0..sc.times.len()).collect())),
-    };
-    let options = JoinOptions {
-        rule: Rule::parse_list(rule).unwrap()[0],
-        metric: Metric::Cosine,
-        relative_pose,
-        adjacency: Default::default(),
-        screening: Default::default(),
-    };
+) -> JoinContext {
+    let rows = (0..sc.times.len()).collect();
+    let input = LoadedRun::new(sc.times.clone(), sc.labels.clone(), sc.slam.clone())
+        .with_gt(sc.gt.clone())
+        .with_descriptors("d", std::sync::Arc::new(matrix.clone()), rows);
+    let mut options = JoinOptions::new(Rule::parse_list(rule).unwrap()[0]);
+    options.metric = Metric::Cosine;
+    options.relative_pose = relative_pose;
     JoinContext::new(input, options, &NoProgress).unwrap()
 }
 

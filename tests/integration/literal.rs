@@ -10,9 +10,9 @@
 
 use nalgebra::Matrix3;
 use submerge_core::descriptors::{DescriptorMatrix, Metric};
-use submerge_core::evaluate::Run;
 use submerge_core::geometry::Pose;
 use submerge_core::rules::Rule;
+use submerge_core::run::LoadedRun;
 use submerge_core::timestamp::Nanos;
 
 /// A run given directly: frames in ascending time.
@@ -25,12 +25,11 @@ pub struct Case {
 }
 
 impl Case {
-    pub fn run(&self) -> Run {
-        Run {
-            timestamps: self.times.clone(),
-            submap_labels: self.labels.clone(),
-            gt_poses: self.poses.clone(),
-        }
+    /// The case as a run with ground truth (its SLAM poses are the ground truth's:
+    /// evaluation does not use them).
+    pub fn run(&self) -> LoadedRun {
+        LoadedRun::new(self.times.clone(), self.labels.clone(), self.poses.clone())
+            .with_gt(self.poses.clone())
     }
 
     pub fn matrix(&self) -> DescriptorMatrix {

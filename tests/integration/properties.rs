@@ -6,7 +6,7 @@ use rand::rngs::StdRng;
 use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use submerge_core::descriptors::{DescriptorMatrix, Metric};
-use submerge_core::evaluate::{EvaluateOptions, Evaluation, NamedDescriptors, evaluate_run};
+use submerge_core::evaluate::{EvaluateOptions, Evaluation, evaluate_run};
 use submerge_core::progress::NoProgress;
 use submerge_core::rules::Rule;
 
@@ -14,17 +14,16 @@ use crate::literal::Case;
 use crate::random_cases::random_case;
 
 fn evaluate(case: &Case, matrix: &DescriptorMatrix, rows: Vec<usize>) -> Evaluation {
-    let named = [NamedDescriptors {
-        name: "d".into(),
-        matrix,
-        rows,
-    }];
-    let options = EvaluateOptions {
-        rules: Rule::parse_list("time,vpr,comb1,comb2,comb:1,3,1.5").unwrap(),
-        metric: Metric::Cosine,
-        ..EvaluateOptions::default()
+    let run = case
+        .run()
+        .with_descriptors("d", std::sync::Arc::new(matrix.clone()), rows);
+    let options = {
+        let mut o = EvaluateOptions::default();
+        o.rules = Rule::parse_list("time,vpr,comb1,comb2,comb:1,3,1.5").unwrap();
+        o.metric = Metric::Cosine;
+        o
     };
-    evaluate_run(&case.run(), &named, &options, &NoProgress).unwrap()
+    evaluate_run(&run, &options, &NoProgress).unwrap()
 }
 
 /// Rule name, points (threshold, coverage, precision) and AUC of every result.

@@ -8,7 +8,7 @@ use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use submerge_core::descriptors::Metric;
 use submerge_core::distances::vpr_distances;
-use submerge_core::evaluate::{EvaluateOptions, NamedDescriptors, evaluate_run};
+use submerge_core::evaluate::{EvaluateOptions, evaluate_run};
 use submerge_core::geometry::Pose;
 use submerge_core::ground_truth::{AdjacencyParams, gt_adjacency};
 use submerge_core::progress::NoProgress;
@@ -110,17 +110,16 @@ fn fast_pipeline_equals_literal_on_random_runs() {
         };
         let matrix = case.matrix();
         let rows: Vec<usize> = (0..case.times.len()).collect();
-        let named = [NamedDescriptors {
-            name: "d".into(),
-            matrix: &matrix,
-            rows,
-        }];
-        let options = EvaluateOptions {
-            rules: rules(),
-            metric,
-            ..EvaluateOptions::default()
+        let run = case
+            .run()
+            .with_descriptors("d", std::sync::Arc::new(matrix.clone()), rows);
+        let options = {
+            let mut o = EvaluateOptions::default();
+            o.rules = rules();
+            o.metric = metric;
+            o
         };
-        let eval = evaluate_run(&case.run(), &named, &options, &NoProgress).unwrap();
+        let eval = evaluate_run(&run, &options, &NoProgress).unwrap();
         for (rule, result) in options.rules.iter().zip(&eval.results) {
             let literal = literal_curve(&case, rule, metric, 10.0, 20.0);
             let label = format!("seed {seed} rule {rule}");

@@ -5,7 +5,7 @@ use nalgebra::Vector3;
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use submerge_core::descriptors::Metric;
-use submerge_core::evaluate::{EvaluateOptions, NamedDescriptors, evaluate_run};
+use submerge_core::evaluate::{EvaluateOptions, evaluate_run};
 use submerge_core::ground_truth::{AssociationParams, associate};
 use submerge_core::input::ground_truth::{GtFormat, read_ground_truth};
 use submerge_core::progress::NoProgress;
@@ -158,16 +158,17 @@ fn kitti_00_fast_equals_literal() {
         return;
     };
     let matrix = case.matrix();
-    let named = [NamedDescriptors {
-        name: "place".into(),
-        matrix: &matrix,
-        rows: (0..case.times.len()).collect(),
-    }];
-    let options = EvaluateOptions {
-        rules: Rule::parse_list("time,vpr,comb1,comb2").unwrap(),
-        ..EvaluateOptions::default()
+    let run = case.run().with_descriptors(
+        "place",
+        std::sync::Arc::new(matrix.clone()),
+        (0..case.times.len()).collect(),
+    );
+    let options = {
+        let mut o = EvaluateOptions::default();
+        o.rules = Rule::parse_list("time,vpr,comb1,comb2").unwrap();
+        o
     };
-    let eval = evaluate_run(&case.run(), &named, &options, &NoProgress).unwrap();
+    let eval = evaluate_run(&run, &options, &NoProgress).unwrap();
     assert!(eval.submaps.len() >= 8, "{} submaps", eval.submaps.len());
     let joined_by_gt = eval.a_gt.iter().filter(|&&x| x).count() - eval.submaps.len();
     assert!(joined_by_gt > 0, "KITTI 00 revisits places across submaps");
@@ -220,18 +221,12 @@ fn kitti_00_through_the_command_line_with_per_submap_files() {
     assert_eq!(v["frames"], case.times.len());
     assert_eq!(v["frames_without_gt"], 0);
     let matrix = case.matrix();
-    let named = [NamedDescriptors {
-        name: "place".into(),
-        matrix: &matrix,
-        rows: (0..case.times.len()).collect(),
-    }];
-    let eval = evaluate_run(
-        &case.run(),
-        &named,
-        &EvaluateOptions::default(),
-        &NoProgress,
-    )
-    .unwrap();
+    let run = case.run().with_descriptors(
+        "place",
+        std::sync::Arc::new(matrix.clone()),
+        (0..case.times.len()).collect(),
+    );
+    let eval = evaluate_run(&run, &EvaluateOptions::default(), &NoProgress).unwrap();
     for (j, r) in v["results"].as_array().unwrap().iter().zip(&eval.results) {
         assert_eq!(j["rule"], r.rule.to_string());
         assert!((j["auc"].as_f64().unwrap() - r.auc).abs() < 1e-12);

@@ -3,10 +3,11 @@
 
 use std::path::Path;
 
-use submerge_core::evaluate::{EvaluateOptions, RunFiles, evaluate_files};
+use submerge_core::evaluate::{EvaluateOptions, evaluate_files};
 use submerge_core::input::trajectory::read_multimap;
 use submerge_core::progress::NoProgress;
 use submerge_core::report::experiments::read_experiments;
+use submerge_core::run::RunFiles;
 use submerge_core::simulate::write::write_dataset;
 use submerge_core::simulate::{SimulationConfig, simulate_campus};
 
@@ -35,9 +36,9 @@ fn simulated_sessions_read_back_with_what_was_generated() {
         assert_eq!(d.files.descriptors.len(), 3);
         let fe = evaluate_files(&d.files, &experiments.options, &NoProgress).unwrap();
         assert_eq!(fe.evaluation.submaps.len(), truth.submaps, "{}", d.name);
-        assert_eq!(fe.prepared.frames_total, truth.tracked_frames);
-        assert_eq!(fe.prepared.frames_without_gt, 0);
-        assert_eq!(fe.tracked_fraction, Some(truth.tracked_fraction));
+        assert_eq!(fe.run.frames_total, truth.tracked_frames);
+        assert_eq!(fe.run.frames_without_gt, 0);
+        assert_eq!(fe.run.tracked_fraction, Some(truth.tracked_fraction));
         assert!(
             truth.submaps >= 2,
             "tracking losses split the run: {}",

@@ -1016,28 +1016,28 @@ fn one_sequence_against_itself_through_the_command_line() {
 
 #[test]
 fn two_sequences_database_and_queries() {
-    use submerge_core::evaluate::prepare;
     use submerge_core::ground_truth::{AdjacencyParams, AssociationParams};
-    use submerge_core::input::descriptors::read_descriptor_file;
-    use submerge_core::input::ground_truth::read_ground_truth;
-    use submerge_core::input::trajectory::read_multimap;
+    use submerge_core::progress::NoProgress;
+    use submerge_core::run::{LoadedRun, RunFiles};
     use submerge_core::vpr_eval::sequence::two_sequences;
     let dir = tempfile::tempdir().unwrap();
     crate::util::simulated(dir.path(), 2, 6, 0.25, (80.0, 80.0));
     let load = |name: &str| {
         let sd = dir.path().join(name);
-        let t = read_multimap(&sd.join("slam.txt"), None).unwrap();
-        let (g, _) = read_ground_truth(&sd.join("gt.txt"), None, None).unwrap();
-        let f = read_descriptor_file(&sd.join("descriptors/sim-medium.npy")).unwrap();
-        let p = prepare(&t, &g, "gt", &[&f], &AssociationParams::default()).unwrap();
-        (p, f)
+        let mut files = RunFiles::new(sd.join("slam.txt"), Some(sd.join("gt.txt")));
+        files.descriptors = vec![("m".into(), sd.join("descriptors/sim-medium.npy"))];
+        LoadedRun::read(&files, &AssociationParams::default(), &NoProgress).unwrap()
     };
-    let (dbp, dbf) = load("session-1");
-    let (qp, qf) = load("session-2");
+    let (dbp, qp) = (load("session-1"), load("session-2"));
+    let (dbf, qf) = (&dbp.descriptors[0], &qp.descriptors[0]);
+    let (dbg, qg) = (
+        dbp.gt_poses.as_ref().unwrap(),
+        qp.gt_poses.as_ref().unwrap(),
+    );
     let adj = AdjacencyParams::default();
     let (s_mat, gt) = two_sequences(
-        (&dbp.run.gt_poses, &dbf.matrix, &dbp.rows[0]),
-        (&qp.run.gt_poses, &qf.matrix, &qp.rows[0]),
+        (dbg, &dbf.matrix, &dbf.rows),
+        (qg, &qf.matrix, &qf.rows),
         &adj,
         submerge_core::descriptors::Metric::Cosine,
     )
@@ -1045,10 +1045,10 @@ fn two_sequences_database_and_queries() {
     // the ground truth and similarities, pair by pair
     for d in (0..s_mat.nrows()).step_by(7) {
         for q in (0..s_mat.ncols()).step_by(5) {
-            let want = adj.same_place(&dbp.run.gt_poses[d], &qp.run.gt_poses[q]);
+            let want = adj.same_place(&dbg[d], &qg[q]);
             assert_eq!(gt[[d, q]], want);
-            let a = dbf.matrix.row_f64(dbp.rows[0][d]);
-            let b = qf.matrix.row_f64(qp.rows[0][q]);
+            let a = dbf.matrix.row_f64(dbf.rows[d]);
+            let b = qf.matrix.row_f64(qf.rows[q]);
             let cos = 1.0 - submerge_core::descriptors::Metric::Cosine.distance(&a, &b);
             assert!((s_mat[[d, q]] - cos).abs() < 1e-9);
         }

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use clap::{Args, Parser, Subcommand};
+use clap::{Args, CommandFactory, Parser, Subcommand};
 use submerge_core::descriptors::Metric;
 use submerge_core::distances::Screening;
 use submerge_core::input::TimeUnit;
@@ -20,6 +20,32 @@ pub struct Cli {
     /// The command.
     #[command(subcommand)]
     pub command: Command,
+}
+
+/// The long flags of every command, as `eps-dist` (no dashes in front).
+fn long_flags() -> std::collections::BTreeSet<String> {
+    fn walk(c: &clap::Command, out: &mut std::collections::BTreeSet<String>) {
+        out.extend(
+            c.get_arguments()
+                .filter_map(|a| a.get_long().map(str::to_string)),
+        );
+        for sub in c.get_subcommands() {
+            walk(sub, out);
+        }
+    }
+    let mut out = std::collections::BTreeSet::new();
+    walk(&Cli::command(), &mut out);
+    out
+}
+
+/// A library message with the parameters it names (`` `eps_dist` ``) shown as their flags
+/// (`--eps-dist`).
+pub fn with_flags(message: &str) -> String {
+    let flags = long_flags();
+    submerge_core::error::map_parameters(message, |field| {
+        let flag = field.replace('_', "-");
+        flags.contains(&flag).then(|| format!("--{flag}"))
+    })
 }
 
 /// The commands.

@@ -37,7 +37,7 @@ pub fn main() -> std::process::ExitCode {
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            let msg = format!("{e:#}").replace('\n', " ");
+            let msg = args::with_flags(&format!("{e:#}")).replace('\n', " ");
             eprintln!("error: {msg}");
             std::process::ExitCode::FAILURE
         }

@@ -10,20 +10,15 @@ use submerge_core::report::experiments::read_experiments;
 use submerge_core::simulate::write::write_dataset;
 use submerge_core::simulate::{SimulationConfig, simulate_campus};
 
-use submerge_core::evaluate::{EvaluateOptions, RunFiles, evaluate_files};
-use submerge_core::join::RelativePose;
-use submerge_core::rules::Rule;
-
-use super::args::{DemoArgs, GroundTruthArgs, JoinArgs, ReportArgs};
+use super::args::{DemoArgs, ReportArgs};
+use super::evaluate::print_warnings;
 use super::progress::Bar;
 
 fn report(config: &Path, out: &Path, title: &str, note: Option<&str>, quiet: bool) -> Result<()> {
     let experiments = read_experiments(config)?;
     let bar = Bar::new(quiet);
     let output = build_report(&experiments, out, title, note, &bar)?;
-    for w in &output.warnings {
-        eprintln!("warning: {w}");
-    }
+    print_warnings(&output.warnings);
     print!("{}", output.summary.markdown());
     println!(
         "\nwrote {} files into {}; open {}",
@@ -81,57 +76,18 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
 }
 
 /// Joins the first session with comb1 and `sim-strong` at the largest threshold whose
-/// precision is still 1 (read off its curve), into `out`.
+/// precision is still 1, into `out`.
 fn demo_join(data: &Path, out: &Path, quiet: bool) -> Result<()> {
-    let session = data.join("session-1");
-    let descriptors = session.join("descriptors/sim-strong.npy");
-    let rule = Rule::parse_list("comb1").map_err(anyhow::Error::msg)?[0];
-    let files = RunFiles {
-        slam: session.join("slam.txt"),
-        gt: session.join("gt.txt"),
-        descriptors: vec![("sim-strong".into(), descriptors.clone())],
-        ..RunFiles::default()
-    };
-    let options = EvaluateOptions {
-        rules: vec![rule],
-        ..EvaluateOptions::default()
-    };
-    let evaluation = evaluate_files(&files, &options, &submerge_core::progress::NoProgress)?;
-    let curve = &evaluation.evaluation.results[0].curve;
-    let Some(tau) = curve
-        .points
-        .iter()
-        .rev()
-        .find(|p| p.precision == 1.0 && p.threshold.is_finite())
-        .map(|p| p.threshold.next_up())
-    else {
+    let bar = Bar::new(quiet);
+    let Some(report) = submerge_core::report::demo::demo_join(data, &bar)? else {
         return Ok(());
     };
     eprintln!(
-        "joining session-1 with comb1 and sim-strong at threshold {tau:.4} (the largest with precision 1) ..."
+        "joined session-1 with comb1 and sim-strong at threshold {:.4} (the largest with precision 1)",
+        report.joining.threshold
     );
-    let args = JoinArgs {
-        slam: files.slam,
-        slam_time_unit: None,
-        gt: Some(files.gt),
-        ground_truth: GroundTruthArgs {
-            gt_format: None,
-            gt_times: None,
-            eps_dist: options.adjacency.eps_dist,
-            eps_rot: options.adjacency.eps_rot_deg,
-            t_max_diff: options.association.max_diff,
-            gt_max_gap: options.association.max_gap,
-        },
-        descriptors: Some(format!("sim-strong={}", descriptors.display())),
-        rule: "comb1".into(),
-        threshold: tau,
-        relative_pose: RelativePose::SamePlace,
-        metric: Default::default(),
-        tradeoff_points: 24,
-        out: out.to_path_buf(),
-        json: None,
-        timings: None,
-        quiet,
-    };
-    super::join::run(&args)
+    print_warnings(report.warnings());
+    report.write_dir(out)?;
+    print!("{}", report.summary());
+    Ok(())
 }

@@ -1,10 +1,15 @@
 //! The one error type of the library: every message names the file, the line or row, and
 //! what was expected, so that a user can fix the input without reading the source.
+//!
+//! Messages name a parameter by its field name in backticks (`` `eps_dist` ``), which is
+//! also the keyword of the Python package; a front end shows it in its own terms (the
+//! command line as its flag, `--eps-dist`) by [`Error::map_parameters`].
 
 use std::path::{Path, PathBuf};
 
 /// Everything that can go wrong while reading inputs or computing results.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum Error {
     /// A problem with a whole file (wrong shape, too few rows, unknown format).
     #[error("{}: {message}", path.display())]
@@ -35,9 +40,36 @@ pub enum Error {
         /// chains do not print it twice).
         cause: std::io::Error,
     },
-    /// Inputs that are each valid but do not fit together, or invalid parameters.
+    /// A parameter outside its range: the field of the options struct (the Python
+    /// keyword) and what was expected.
+    #[error("`{field}`: {message}")]
+    Parameter {
+        /// The field, as the options struct names it.
+        field: &'static str,
+        /// What was expected and what was found.
+        message: String,
+    },
+    /// Inputs that are each valid but do not fit together.
     #[error("{0}")]
     Invalid(String),
+    /// A figure could not be drawn or encoded.
+    #[error("cannot draw {figure}: {message}")]
+    Plot {
+        /// The figure's file name without extension.
+        figure: String,
+        /// What the plotting or encoding library said.
+        message: String,
+    },
+    /// An error while working on `what` (a descriptor, a dataset): the chain is kept, and
+    /// the message reads `what: cause` (the cause is in the message, not a separate
+    /// `source`, so that error chains do not print it twice).
+    #[error("{what}: {cause}")]
+    Context {
+        /// What was being worked on.
+        what: String,
+        /// The error underneath.
+        cause: Box<Error>,
+    },
 }
 
 /// The library's result type.
@@ -71,6 +103,98 @@ impl Error {
     }
 }
 
+impl Error {
+    /// A parameter `field` outside its range.
+    pub fn parameter(field: &'static str, message: impl Into<String>) -> Self {
+        Error::Parameter {
+            field,
+            message: message.into(),
+        }
+    }
+
+    /// This error as the cause of a failure while working on `what`.
+    pub fn context(self, what: impl Into<String>) -> Self {
+        Error::Context {
+            what: what.into(),
+            cause: Box::new(self),
+        }
+    }
+
+    /// The error under every [`Error::Context`].
+    pub fn root(&self) -> &Error {
+        match self {
+            Error::Context { cause, .. } => cause.root(),
+            e => e,
+        }
+    }
+
+    /// The message with every backticked parameter name that `name` knows replaced by
+    /// what it returns (the command line gives each field its flag).
+    pub fn map_parameters(&self, name: impl Fn(&str) -> Option<String>) -> String {
+        map_parameters(&self.to_string(), name)
+    }
+}
+
+/// `text` with every backticked name that `name` knows replaced by what it returns; other
+/// backticks stay as they are.
+pub fn map_parameters(text: &str, name: impl Fn(&str) -> Option<String>) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    while let Some(start) = rest.find('`') {
+        out.push_str(&rest[..start]);
+        let after = &rest[start + 1..];
+        let known = after
+            .find('`')
+            .and_then(|end| name(&after[..end]).map(|flag| (flag, end + 1)));
+        match known {
+            Some((flag, len)) => {
+                out.push_str(&flag);
+                rest = &after[len..];
+            }
+            None => {
+                out.push('`');
+                rest = after;
+            }
+        }
+    }
+    out.push_str(rest);
+    out
+}
+
+/// Adds what was being worked on to an error, as [`Error::context`] does.
+pub trait ResultExt<T> {
+    /// The error, if any, as the cause of a failure while working on `what`.
+    fn context(self, what: impl FnOnce() -> String) -> Result<T>;
+}
+
+impl<T> ResultExt<T> for Result<T> {
+    fn context(self, what: impl FnOnce() -> String) -> Result<T> {
+        self.map_err(|e| e.context(what()))
+    }
+}
+
+/// Fails unless `value` of parameter `field` is a positive finite number.
+pub fn check_positive(field: &'static str, value: f64) -> Result<()> {
+    match value.is_finite() && value > 0.0 {
+        true => Ok(()),
+        false => Err(Error::parameter(
+            field,
+            format!("expected a positive number, found {value}"),
+        )),
+    }
+}
+
+/// Fails unless `value` of parameter `field` is a non-negative number of seconds.
+pub fn check_seconds(field: &'static str, value: f64) -> Result<()> {
+    match value >= 0.0 {
+        true => Ok(()),
+        false => Err(Error::parameter(
+            field,
+            format!("expected a non-negative number of seconds, found {value}"),
+        )),
+    }
+}
+
 /// `n` and the noun, plural unless `n` is 1: "1 frame", "3 frames", "2 losses".
 pub fn plural(n: usize, noun: &str) -> String {
     match (n, noun.ends_with('s')) {
@@ -82,6 +206,32 @@ pub fn plural(n: usize, noun: &str) -> String {
 
 #[cfg(test)]
 mod tests {
+    use super::Error;
+
+    #[test]
+    fn parameters_are_named_by_the_front_end_and_contexts_keep_the_chain() {
+        let e = Error::parameter("eps_dist", "expected a positive number").context("dataset \"a\"");
+        assert_eq!(
+            e.to_string(),
+            "dataset \"a\": `eps_dist`: expected a positive number"
+        );
+        let flag = |f: &str| (f == "eps_dist").then(|| "--eps-dist".to_string());
+        assert_eq!(
+            e.map_parameters(flag),
+            "dataset \"a\": --eps-dist: expected a positive number"
+        );
+        assert!(matches!(
+            e.root(),
+            Error::Parameter {
+                field: "eps_dist",
+                ..
+            }
+        ));
+        // Unknown names and lone backticks stay as they are.
+        let e = Error::Invalid("`other` and ` alone".into());
+        assert_eq!(e.map_parameters(flag), "`other` and ` alone");
+    }
+
     #[test]
     fn plurals() {
         assert_eq!(super::plural(1, "edge"), "1 edge");

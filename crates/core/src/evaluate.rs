@@ -1,29 +1,27 @@
 //! The whole pipeline for one run: frames with ground truth, submaps, `S_time`, `S_vpr` per
 //! descriptor, `A_gt` and its reachability classes, and for every rule the curve and its AUC.
 
-use std::path::PathBuf;
-
 use ndarray::Array2;
 
-use crate::descriptors::{DescriptorMatrix, Metric};
+use crate::descriptors::Metric;
 use crate::distances::{Screening, VprDistances, time_distances, vpr_distances_with};
-use crate::error::{Error, Result, plural};
-use crate::geometry::Pose;
-use crate::ground_truth::{AdjacencyParams, AssociationParams, associate, gt_adjacency};
-use crate::input::TimeUnit;
-use crate::input::descriptors::{DescriptorFile, read_descriptor_file, rows_for_frames};
-use crate::input::frame_times::checked_tracked_fraction;
-use crate::input::ground_truth::{GroundTruth, GtFormat, read_ground_truth};
-use crate::input::trajectory::{MultimapTrajectory, read_multimap};
+use crate::error::{Error, Result};
+use crate::ground_truth::{AdjacencyParams, AssociationParams, gt_adjacency};
 use crate::progress::{Progress, timed};
 use crate::rules::{DEFAULT_RULES, Rule};
+use crate::run::{LoadedRun, RunFiles, too_few_submaps};
 use crate::submaps::Submaps;
 use crate::sweep::curve::Edge;
 use crate::sweep::{Curve, components, sweep};
-use crate::timestamp::{Nanos, span};
+use crate::timestamp::Nanos;
+
+/// Why rules that use descriptors cannot run.
+const NEEDS_DESCRIPTORS: &str =
+    "the rules vpr and comb need descriptors: give `descriptors` NAME=PATH";
 
 /// The parameters of an evaluation; `Default` gives the paper's.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct EvaluateOptions {
     /// The rules to evaluate, in output order.
     pub rules: Vec<Rule>,
@@ -38,6 +36,14 @@ pub struct EvaluateOptions {
     pub screening: Screening,
 }
 
+impl EvaluateOptions {
+    /// Fails, naming the field, when a parameter is outside its range.
+    pub fn validate(&self) -> Result<()> {
+        self.adjacency.validate()?;
+        self.association.validate()
+    }
+}
+
 impl Default for EvaluateOptions {
     fn default() -> Self {
         EvaluateOptions {
@@ -48,28 +54,6 @@ impl Default for EvaluateOptions {
             screening: Screening::default(),
         }
     }
-}
-
-/// The frames of a run that take part in the evaluation, each with its ground-truth pose.
-#[derive(Debug, Clone)]
-pub struct Run {
-    /// Timestamps, ascending.
-    pub timestamps: Vec<Nanos>,
-    /// The SLAM submap id of each frame.
-    pub submap_labels: Vec<i64>,
-    /// The ground-truth pose of each frame.
-    pub gt_poses: Vec<Pose>,
-}
-
-/// One VPR method's descriptors for the frames of a [`Run`].
-#[derive(Debug, Clone)]
-pub struct NamedDescriptors<'a> {
-    /// The method's name, as given on the command line.
-    pub name: String,
-    /// The descriptor matrix.
-    pub matrix: &'a DescriptorMatrix,
-    /// The descriptor row of each frame of the run.
-    pub rows: Vec<usize>,
 }
 
 /// The curve of one rule with one descriptor (none for `time`).
@@ -120,38 +104,34 @@ pub fn rule_edges(rule: &Rule, s_time: &Array2<Nanos>, s_vpr: Option<&Array2<f64
     edges
 }
 
-/// Runs the pipeline on the frames of `run` with the given descriptors.
+/// Runs the pipeline on the frames of `run` with its descriptors (every method's, in
+/// order); the run needs ground truth.
 pub fn evaluate_run(
-    run: &Run,
-    descriptors: &[NamedDescriptors<'_>],
+    run: &LoadedRun,
     options: &EvaluateOptions,
     progress: &dyn Progress,
 ) -> Result<Evaluation> {
-    let n = run.timestamps.len();
-    if run.submap_labels.len() != n || run.gt_poses.len() != n {
-        return Err(Error::Invalid(
-            "every frame needs a timestamp, a submap id and a ground-truth pose".into(),
-        ));
-    }
+    options.validate()?;
+    run.check()?;
+    let gt_poses = run.require_gt("evaluating joining")?;
+    let descriptors = &run.descriptors;
     let submaps = Submaps::new(&run.timestamps, &run.submap_labels);
     if submaps.len() < 2 {
         return Err(Error::Invalid(too_few_submaps(submaps.len())));
     }
     if options.rules.iter().any(Rule::uses_descriptors) && descriptors.is_empty() {
-        return Err(Error::Invalid(
-            "the rules vpr and comb need descriptors: give --descriptors NAME=PATH".into(),
-        ));
+        return Err(Error::Invalid(NEEDS_DESCRIPTORS.into()));
     }
     let s_time = timed(progress, "S_time", || time_distances(&submaps));
     let a_gt = timed(progress, "ground-truth adjacency", || {
-        gt_adjacency(&run.gt_poses, &submaps, &options.adjacency)
+        gt_adjacency(gt_poses, &submaps, &options.adjacency)
     });
     let gt_class = components(&a_gt);
     let mut s_vpr = Vec::with_capacity(descriptors.len());
     for d in descriptors {
         let v = timed(progress, &format!("S_vpr {}", d.name), || {
             vpr_distances_with(
-                d.matrix,
+                &d.matrix,
                 &d.rows,
                 &submaps,
                 options.metric,
@@ -159,7 +139,7 @@ pub fn evaluate_run(
                 progress,
             )
         })
-        .map_err(|e| Error::Invalid(format!("descriptors {}: {e}", d.name)))?;
+        .map_err(|e| e.context(format!("descriptors {}", d.name)))?;
         s_vpr.push((d.name.clone(), v));
     }
     let sweep_start = std::time::Instant::now();
@@ -195,233 +175,46 @@ pub fn evaluate_run(
     })
 }
 
-/// The frames of a trajectory that have ground truth, ready for [`evaluate_run`], with the
-/// descriptor rows of each descriptor file for those frames.
-#[derive(Debug, Clone)]
-pub struct Prepared {
-    /// The frames with ground truth.
-    pub run: Run,
-    /// Frames in the trajectory.
-    pub frames_total: usize,
-    /// Frames left out because no ground truth lies close enough in time.
-    pub frames_without_gt: usize,
-    /// For each descriptor file, the row of each frame of `run`.
-    pub rows: Vec<Vec<usize>>,
-    /// The SLAM pose (in its submap's frame) of each frame of `run`.
-    pub slam_poses: Vec<Pose>,
-}
-
-/// Why a run cannot be evaluated with `submaps` submaps.
-fn too_few_submaps(submaps: usize) -> String {
-    format!(
-        "the run has {} with ground truth: at least two are needed to evaluate joining",
-        plural(submaps, "submap")
-    )
-}
-
-/// The clocks of the trajectory and of the ground truth, for messages about frames left
-/// out: both ranges exactly, and what to try.
-fn clocks(gt: &GroundTruth, times: &[Nanos]) -> String {
-    format!(
-        "trajectory {}, ground truth {}; check that both use the same clock and unit \
-         (--slam-time-unit s|ns sets the trajectory's)",
-        span(times),
-        span(&gt.timestamps)
-    )
-}
-
-/// Associates ground truth with the trajectory's frames, keeps the frames that have it, and
-/// matches every descriptor file to those frames.
-pub fn prepare(
-    trajectory: &MultimapTrajectory,
-    gt: &GroundTruth,
-    gt_label: &str,
-    descriptor_files: &[&DescriptorFile],
-    association: &AssociationParams,
-) -> Result<Prepared> {
-    let times = trajectory.timestamps();
-    let poses = associate(gt, &times, association);
-    let kept: Vec<usize> = (0..times.len()).filter(|&i| poses[i].is_some()).collect();
-    if kept.is_empty() {
-        return Err(Error::Invalid(format!(
-            "{gt_label}: the ground truth covers none of the trajectory's {} ({})",
-            plural(times.len(), "frame"),
-            clocks(gt, &times)
-        )));
-    }
-    let mut rows = Vec::with_capacity(descriptor_files.len());
-    for file in descriptor_files {
-        let all = rows_for_frames(file, &times)?;
-        rows.push(kept.iter().map(|&i| all[i]).collect());
-    }
-    let run = Run {
-        timestamps: kept.iter().map(|&i| times[i]).collect(),
-        submap_labels: kept.iter().map(|&i| trajectory.frames[i].submap).collect(),
-        gt_poses: kept.iter().map(|&i| poses[i].expect("kept")).collect(),
-    };
-    Ok(Prepared {
-        run,
-        frames_total: times.len(),
-        frames_without_gt: times.len() - kept.len(),
-        rows,
-        slam_poses: kept.iter().map(|&i| trajectory.frames[i].pose).collect(),
-    })
-}
-
-impl Prepared {
-    /// The warning about frames left out for lack of ground truth (`None` when every frame
-    /// has it); when most are left out, it names both clocks.
-    pub fn frames_without_gt_warning(
-        &self,
-        gt: &GroundTruth,
-        trajectory: &MultimapTrajectory,
-        association: &AssociationParams,
-    ) -> Option<String> {
-        let (left, total) = (self.frames_without_gt, self.frames_total);
-        if left == 0 {
-            return None;
-        }
-        let mut w = format!(
-            "{left} of {total} frames have no ground truth within {} s and are left out",
-            association.max_diff
-        );
-        if 2 * left > total {
-            w.push_str(&format!(" ({})", clocks(gt, &trajectory.timestamps())));
-        }
-        Some(w)
-    }
-
-    /// Fails, naming the trajectory file, when fewer than two submaps have ground truth.
-    pub fn check_submaps(
-        &self,
-        slam: &std::path::Path,
-        gt: &GroundTruth,
-        trajectory: &MultimapTrajectory,
-    ) -> Result<()> {
-        let mut ids = self.run.submap_labels.clone();
-        ids.sort_unstable();
-        ids.dedup();
-        if ids.len() >= 2 {
-            return Ok(());
-        }
-        let mut message = too_few_submaps(ids.len());
-        if self.frames_without_gt > 0 {
-            message.push_str(&format!(
-                " ({} of {} frames have ground truth: {})",
-                self.frames_total - self.frames_without_gt,
-                self.frames_total,
-                clocks(gt, &trajectory.timestamps())
-            ));
-        }
-        Err(Error::file(slam, message))
-    }
-}
-
-/// Where the inputs of one run are, as the command line and `experiments.toml` name them.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct RunFiles {
-    /// The multimap trajectory (file or folder).
-    pub slam: PathBuf,
-    /// Overrides the detection of the trajectory's time unit.
-    pub slam_time_unit: Option<TimeUnit>,
-    /// The ground truth.
-    pub gt: PathBuf,
-    /// Its format (detected when `None`).
-    pub gt_format: Option<GtFormat>,
-    /// The KITTI times file.
-    pub gt_times: Option<PathBuf>,
-    /// The descriptor files, by method name.
-    pub descriptors: Vec<(String, PathBuf)>,
-    /// Timestamps of every image, for the tracked fraction.
-    pub frame_times: Option<PathBuf>,
-}
-
 /// The evaluation of a run read from files, with what was read.
 #[derive(Debug, Clone)]
 pub struct FileEvaluation {
     /// The pipeline's results.
     pub evaluation: Evaluation,
-    /// The evaluated frames and their descriptor rows.
-    pub prepared: Prepared,
-    /// The ground truth as read.
-    pub gt: GroundTruth,
-    /// The tracked fraction of the images, when their timestamps were given.
-    pub tracked_fraction: Option<f64>,
-    /// Warnings for the user (frames without ground truth, skipped rows).
-    pub warnings: Vec<String>,
+    /// The evaluated frames, their descriptors and the warnings of reading them.
+    pub run: LoadedRun,
+    /// The parameters it was evaluated with.
+    pub options: EvaluateOptions,
 }
 
-/// Reads the inputs of a run and evaluates it.
+/// Reads the inputs of a run (it needs ground truth) and evaluates it.
 pub fn evaluate_files(
     files: &RunFiles,
     options: &EvaluateOptions,
     progress: &dyn Progress,
 ) -> Result<FileEvaluation> {
-    let mut warnings = Vec::new();
-    for (k, (name, _)) in files.descriptors.iter().enumerate() {
-        if files.descriptors[..k].iter().any(|(n, _)| n == name) {
-            return Err(Error::Invalid(format!(
-                "descriptors: the name {name:?} is given twice"
-            )));
-        }
+    options.validate()?;
+    if files.gt.is_none() {
+        return Err(Error::parameter(
+            "gt",
+            "evaluating joining needs the ground truth",
+        ));
     }
-    let trajectory = timed(progress, "read trajectory", || {
-        read_multimap(&files.slam, files.slam_time_unit)
-    })?;
-    if let Some(r) = &trajectory.repeated {
-        warnings.push(r.warning());
-    }
-    let (gt, _) = timed(progress, "read ground truth", || {
-        read_ground_truth(&files.gt, files.gt_format, files.gt_times.as_deref())
-    })?;
-    warnings.extend(gt.warnings(&files.gt));
-    let descriptor_files = timed(progress, "read descriptors", || {
-        files
-            .descriptors
-            .iter()
-            .map(|(_, p)| read_descriptor_file(p))
-            .collect::<Result<Vec<_>>>()
-    })?;
-    for ((_, path), file) in files.descriptors.iter().zip(&descriptor_files) {
-        warnings.extend(crate::descriptors::zero_rows_warning(path, &file.matrix));
-    }
-    let refs: Vec<&DescriptorFile> = descriptor_files.iter().collect();
-    let prepared = timed(progress, "associate ground truth", || {
-        prepare(
-            &trajectory,
-            &gt,
-            &files.gt.display().to_string(),
-            &refs,
-            &options.association,
-        )
-    })?;
-    warnings.extend(prepared.frames_without_gt_warning(&gt, &trajectory, &options.association));
-    prepared.check_submaps(&files.slam, &gt, &trajectory)?;
-    let tracked_fraction = match &files.frame_times {
-        Some(p) => {
-            let (fraction, warning) = checked_tracked_fraction(p, &trajectory.timestamps())?;
-            warnings.extend(warning);
-            Some(fraction)
-        }
-        None => None,
-    };
-    let named: Vec<NamedDescriptors<'_>> = files
-        .descriptors
-        .iter()
-        .zip(&descriptor_files)
-        .zip(&prepared.rows)
-        .map(|(((name, _), file), rows)| NamedDescriptors {
-            name: name.clone(),
-            matrix: &file.matrix,
-            rows: rows.clone(),
-        })
-        .collect();
-    let evaluation = evaluate_run(&prepared.run, &named, options, progress)?;
+    let run = LoadedRun::read(files, &options.association, progress)?;
+    run.check_submaps(&files.slam)?;
+    let evaluation = evaluate_run(&run, options, progress)?;
     Ok(FileEvaluation {
         evaluation,
-        prepared,
-        gt,
-        tracked_fraction,
-        warnings,
+        run,
+        options: options.clone(),
     })
+}
+
+impl FileEvaluation {
+    /// The ground truth as read.
+    pub fn ground_truth(&self) -> &crate::input::ground_truth::GroundTruth {
+        self.run
+            .ground_truth
+            .as_deref()
+            .expect("an evaluation has ground truth")
+    }
 }

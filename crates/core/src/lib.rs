@@ -35,6 +35,7 @@ pub mod progress;
 #[cfg(feature = "report")]
 pub mod report;
 pub mod rules;
+pub mod run;
 pub mod scratch;
 #[cfg(feature = "simulate")]
 pub mod simulate;

@@ -121,7 +121,7 @@ impl OnnxModel {
         let size = match (params.size, axes[2], axes[3]) {
             (Some((h, w)), Some(mh), Some(mw)) if (h, w) != (mh, mw) => {
                 return Err(wrong(&format!(
-                    "--size {h} {w} differs from the model's fixed {mh} x {mw}"
+                    "`size` {h} {w} differs from the model's fixed {mh} x {mw}"
                 )));
             }
             (Some(s), _, _) => s,
@@ -129,13 +129,13 @@ impl OnnxModel {
             (None, _, _) => {
                 return Err(Error::file(
                     path,
-                    "the model's input height and width are dynamic; give them with --size H W",
+                    "the model's input height and width are dynamic; give them with `size` H W",
                 ));
             }
         };
         if size.0 == 0 || size.1 == 0 {
             return Err(Error::Invalid(
-                "--size: expected a positive height and width".into(),
+                "`size`: expected a positive height and width".into(),
             ));
         }
         let batch = axes[0].unwrap_or(params.batch.max(1));

@@ -30,6 +30,12 @@ impl Default for AdjacencyParams {
 }
 
 impl AdjacencyParams {
+    /// Fails unless both thresholds are positive (`eps_dist`, `eps_rot`).
+    pub fn validate(&self) -> crate::error::Result<()> {
+        crate::error::check_positive("eps_dist", self.eps_dist)?;
+        crate::error::check_positive("eps_rot", self.eps_rot_deg)
+    }
+
     /// True when two ground-truth poses show the same place.
     pub fn same_place(&self, a: &Pose, b: &Pose) -> bool {
         (a.translation - b.translation).norm_squared() < self.eps_dist * self.eps_dist

@@ -29,6 +29,12 @@ impl Default for AssociationParams {
 }
 
 impl AssociationParams {
+    /// Fails unless both tolerances are non-negative (`gt_max_gap`, `t_max_diff`).
+    pub fn validate(&self) -> crate::error::Result<()> {
+        crate::error::check_seconds("t_max_diff", self.max_diff)?;
+        crate::error::check_seconds("gt_max_gap", self.max_gap)
+    }
+
     /// `(max_gap, max_diff)` in nanoseconds (negative or NaN tolerances match nothing).
     fn tolerances(&self) -> (Nanos, Nanos) {
         let ns = |s: f64| match s >= 0.0 {

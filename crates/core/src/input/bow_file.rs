@@ -51,7 +51,7 @@ fn check_dense(path: &Path, n: usize, words: usize, dense: bool) -> Result<()> {
         return Err(Error::file(
             path,
             format!(
-                "a dense {n} x {words} matrix is too large; write the sparse form (without --dense)"
+                "a dense {n} x {words} matrix is too large; write the sparse form (without `dense`)"
             ),
         ));
     }

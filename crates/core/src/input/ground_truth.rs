@@ -181,7 +181,7 @@ fn kitti_times_beside(path: &Path) -> Result<PathBuf> {
     } else {
         Err(Error::file(
             path,
-            "KITTI poses carry no timestamps: give the sequence's times.txt with --gt-times",
+            "KITTI poses carry no timestamps: give the sequence's times.txt with `gt_times`",
         ))
     }
 }
@@ -227,7 +227,7 @@ pub fn detect_format(path: &Path, text: &str) -> Result<GtFormat> {
         _ => None,
     };
     let hint = if n == 1 {
-        " (a list of times? KITTI poses go to --gt, their times to --gt-times)"
+        " (a list of times? KITTI poses go to `gt`, their times to `gt_times`)"
     } else {
         ""
     };
@@ -236,7 +236,7 @@ pub fn detect_format(path: &Path, text: &str) -> Result<GtFormat> {
             path,
             first.line,
             format!(
-                "cannot tell the ground-truth format from a line of {}{hint}: give --gt-format tum|euroc|kitti|nclt|newer-college",
+                "cannot tell the ground-truth format from a line of {}{hint}: give `gt_format` tum|euroc|kitti|nclt|newer-college",
                 plural(n, "field")
             ),
         )
@@ -255,8 +255,8 @@ fn parse_tum(path: &Path, text: &str) -> Result<GroundTruth> {
     let mut samples = Vec::new();
     for rec in records(text) {
         let other = match rec.fields.len() {
-            12 => "KITTI poses have: give --gt-format kitti",
-            n if n >= 17 => "EuRoC's data.csv has: give --gt-format euroc",
+            12 => "KITTI poses have: give `gt_format` kitti",
+            n if n >= 17 => "EuRoC's data.csv has: give `gt_format` euroc",
             _ => "",
         };
         if !other.is_empty() {
@@ -300,7 +300,7 @@ fn parse_euroc(path: &Path, text: &str) -> Result<GroundTruth> {
             first.line,
             format!(
                 "expected EuRoC timestamps in nanoseconds (above 1e10), found all below 1e10 (the first {}), \
-                 as TUM's seconds are: a TUM file (timestamp tx ty tz qx qy qz qw) needs --gt-format tum",
+                 as TUM's seconds are: a TUM file (timestamp tx ty tz qx qy qz qw) needs `gt_format` tum",
                 first.fields[0]
             ),
         ));

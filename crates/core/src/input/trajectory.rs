@@ -135,7 +135,7 @@ pub fn read_multimap(path: &Path, unit: Option<TimeUnit>) -> Result<MultimapTraj
     let unit = unit.unwrap_or_else(|| TimeUnit::detect(raw.iter().map(|f| &f.raw_time)));
     let hint = match (detected, unit) {
         (true, TimeUnit::Seconds) => {
-            "; no timestamp exceeds 1e10, so they are read as seconds: nanoseconds need --slam-time-unit ns"
+            "; no timestamp exceeds 1e10, so they are read as seconds: nanoseconds need `slam_time_unit` ns"
         }
         _ => "",
     };

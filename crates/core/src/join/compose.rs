@@ -54,7 +54,7 @@ impl Joining {
 }
 
 /// Joins the submaps at threshold `tau`.
-pub fn join_at(ctx: &JoinContext<'_>, tau: f64) -> Joining {
+pub fn join_at(ctx: &JoinContext, tau: f64) -> Joining {
     let m = ctx.submaps.len();
     let (forest, component_of) = spanning_forest(
         &ctx.options.rule,
@@ -146,7 +146,7 @@ pub fn compose(rank: &[usize], edges: &[JoinedEdge]) -> Vec<Sim3> {
         .collect()
 }
 
-fn component(ctx: &JoinContext<'_>, submaps: Vec<usize>, transforms: &[Sim3]) -> JoinedComponent {
+fn component(ctx: &JoinContext, submaps: Vec<usize>, transforms: &[Sim3]) -> JoinedComponent {
     let mut frames: Vec<usize> = submaps
         .iter()
         .flat_map(|&j| ctx.submaps.frames_of(j).iter().copied())

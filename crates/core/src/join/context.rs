@@ -13,6 +13,7 @@ use crate::geometry::Pose;
 use crate::ground_truth::{AdjacencyParams, gt_adjacency};
 use crate::progress::{Progress, timed};
 use crate::rules::Rule;
+use crate::run::{LoadedRun, NamedDescriptors};
 use crate::submaps::Submaps;
 use crate::timestamp::Nanos;
 
@@ -49,24 +50,9 @@ impl std::str::FromStr for RelativePose {
     }
 }
 
-/// The frames of a run to join (time-ordered), with their SLAM poses and optional ground
-/// truth and descriptors.
-#[derive(Debug, Clone)]
-pub struct JoinInput<'a> {
-    /// Timestamps, ascending.
-    pub timestamps: Vec<Nanos>,
-    /// The SLAM submap id of each frame.
-    pub submap_labels: Vec<i64>,
-    /// The SLAM pose of each frame, in its submap's frame.
-    pub slam_poses: Vec<Pose>,
-    /// The ground-truth pose of each frame, when known.
-    pub gt_poses: Option<Vec<Pose>>,
-    /// The descriptor matrix and the row of each frame (needed by rules that use them).
-    pub descriptors: Option<(&'a DescriptorMatrix, Vec<usize>)>,
-}
-
 /// The parameters of joining (besides the threshold).
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct JoinOptions {
     /// The rule whose edges join submaps.
     pub rule: Rule,
@@ -80,11 +66,30 @@ pub struct JoinOptions {
     pub screening: Screening,
 }
 
+impl JoinOptions {
+    /// The options of joining by `rule`, with the defaults of the command line.
+    pub fn new(rule: Rule) -> Self {
+        JoinOptions {
+            rule,
+            metric: Metric::Cosine,
+            relative_pose: RelativePose::default(),
+            adjacency: AdjacencyParams::default(),
+            screening: Screening::default(),
+        }
+    }
+
+    /// Fails, naming the field, when a parameter is outside its range.
+    pub fn validate(&self) -> Result<()> {
+        self.adjacency.validate()
+    }
+}
+
 /// Everything joining needs that does not depend on the threshold.
 #[derive(Debug, Clone)]
-pub struct JoinContext<'a> {
-    /// The input frames.
-    pub input: JoinInput<'a>,
+pub struct JoinContext {
+    /// The run: its frames (time-ordered), SLAM poses, optional ground truth, and the
+    /// descriptors of the rule (the first method's).
+    pub input: LoadedRun,
     /// The options.
     pub options: JoinOptions,
     /// The submaps.
@@ -103,31 +108,20 @@ pub struct JoinContext<'a> {
     pub alignments: Vec<Option<(Sim3, f64)>>,
 }
 
-impl<'a> JoinContext<'a> {
+impl JoinContext {
     /// Checks the input and computes the distances and alignments.
-    pub fn new(
-        input: JoinInput<'a>,
-        options: JoinOptions,
-        progress: &dyn Progress,
-    ) -> Result<Self> {
-        let n = input.timestamps.len();
-        if input.submap_labels.len() != n
-            || input.slam_poses.len() != n
-            || input.gt_poses.as_ref().is_some_and(|g| g.len() != n)
-        {
-            return Err(Error::Invalid(
-                "every frame needs a timestamp, a submap id and a pose".into(),
-            ));
-        }
-        if options.rule.uses_descriptors() && input.descriptors.is_none() {
+    pub fn new(input: LoadedRun, options: JoinOptions, progress: &dyn Progress) -> Result<Self> {
+        options.validate()?;
+        input.check()?;
+        if options.rule.uses_descriptors() && input.descriptors.is_empty() {
             return Err(Error::Invalid(format!(
-                "the rule {} needs descriptors: give --descriptors NAME=PATH",
+                "the rule {} needs descriptors: give `descriptors` NAME=PATH",
                 options.rule
             )));
         }
         if options.relative_pose == RelativePose::GroundTruth && input.gt_poses.is_none() {
             return Err(Error::Invalid(
-                "--relative-pose gt needs the ground truth: give --gt PATH".into(),
+                "`relative_pose` gt needs the ground truth: give `gt` PATH".into(),
             ));
         }
         let submaps = Submaps::new(&input.timestamps, &input.submap_labels);
@@ -135,17 +129,19 @@ impl<'a> JoinContext<'a> {
             return Err(Error::Invalid("the run has no frames to join".into()));
         }
         let s_time = timed(progress, "S_time", || time_distances(&submaps));
-        let s_vpr = match (&input.descriptors, options.rule.uses_descriptors()) {
-            (Some((matrix, rows)), true) => Some(timed(progress, "S_vpr", || {
-                vpr_distances_with(
-                    matrix,
-                    rows,
-                    &submaps,
-                    options.metric,
-                    options.screening,
-                    progress,
-                )
-            })?),
+        let s_vpr = match (input.descriptors.first(), options.rule.uses_descriptors()) {
+            (Some(NamedDescriptors { matrix, rows, .. }), true) => {
+                Some(timed(progress, "S_vpr", || {
+                    vpr_distances_with(
+                        matrix,
+                        rows,
+                        &submaps,
+                        options.metric,
+                        options.screening,
+                        progress,
+                    )
+                })?)
+            }
             _ => None,
         };
         let a_gt = input.gt_poses.as_ref().map(|gt| {
@@ -179,6 +175,12 @@ impl<'a> JoinContext<'a> {
             a_gt,
             alignments,
         })
+    }
+
+    /// The descriptor matrix of the rule and each frame's row in it.
+    pub fn descriptors(&self) -> Option<(&DescriptorMatrix, &[usize])> {
+        let d = self.input.descriptors.first()?;
+        Some((&d.matrix, &d.rows))
     }
 
     /// The time-ordered frames of submap `j` (their times as [`JoinContext::elapsed`])

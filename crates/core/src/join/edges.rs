@@ -68,7 +68,7 @@ pub struct JoinedEdge {
 }
 
 /// The transforms of the forest's edges at threshold `tau` (in parallel over edges).
-pub fn edge_transforms(ctx: &JoinContext<'_>, forest: &[ForestEdge], tau: f64) -> Vec<JoinedEdge> {
+pub fn edge_transforms(ctx: &JoinContext, forest: &[ForestEdge], tau: f64) -> Vec<JoinedEdge> {
     forest
         .par_iter()
         .map(|e| match e.kind {
@@ -80,7 +80,7 @@ pub fn edge_transforms(ctx: &JoinContext<'_>, forest: &[ForestEdge], tau: f64) -
 
 /// The VPR threshold under which the edge's frames count as matched: `tau`, or the relaxed
 /// `f_vpr * tau` of a combined rule for submaps close in time.
-fn pair_threshold(ctx: &JoinContext<'_>, e: &ForestEdge, tau: f64) -> f64 {
+fn pair_threshold(ctx: &JoinContext, e: &ForestEdge, tau: f64) -> f64 {
     match ctx.options.rule {
         Rule::Combined(c) if c.within_relaxed(ctx.s_time[[e.a, e.b]]) => tau.max(c.f_vpr * tau),
         _ => tau,
@@ -90,7 +90,7 @@ fn pair_threshold(ctx: &JoinContext<'_>, e: &ForestEdge, tau: f64) -> f64 {
 /// The pose of frame `g` of submap `b` expressed in submap `a`'s frame, from the matched
 /// frame `f` of `a`: `f`'s pose moved by the ground-truth offset from `f` to `g`, both
 /// expressed through `a`'s alignment to the ground truth `s_a` (`x_world = s_a(x_a)`).
-fn gt_target(ctx: &JoinContext<'_>, s_a: &Sim3, f: usize, g: usize) -> Pose {
+fn gt_target(ctx: &JoinContext, s_a: &Sim3, f: usize, g: usize) -> Pose {
     let gt = ctx
         .input
         .gt_poses
@@ -107,7 +107,7 @@ fn gt_target(ctx: &JoinContext<'_>, s_a: &Sim3, f: usize, g: usize) -> Pose {
 
 /// The alignments of both submaps when the edge uses ground-truth relative poses and both
 /// exist.
-fn gt_alignments(ctx: &JoinContext<'_>, a: usize, b: usize) -> Option<(Sim3, Sim3)> {
+fn gt_alignments(ctx: &JoinContext, a: usize, b: usize) -> Option<(Sim3, Sim3)> {
     if ctx.options.relative_pose != RelativePose::GroundTruth {
         return None;
     }
@@ -117,7 +117,7 @@ fn gt_alignments(ctx: &JoinContext<'_>, a: usize, b: usize) -> Option<(Sim3, Sim
 /// The scale from `b`'s frame to `a`'s for a single correspondence `(f, g)`: from the
 /// ground-truth alignments, else the ratio of the submaps' speeds around the frames
 /// (constant speed), else 1.
-fn single_scale(ctx: &JoinContext<'_>, (a, b): (usize, usize), f: usize, g: usize) -> f64 {
+fn single_scale(ctx: &JoinContext, (a, b): (usize, usize), f: usize, g: usize) -> f64 {
     if let Some((s_a, s_b)) = gt_alignments(ctx, a, b) {
         return s_b.scale / s_a.scale;
     }
@@ -135,7 +135,7 @@ fn single_scale(ctx: &JoinContext<'_>, (a, b): (usize, usize), f: usize, g: usiz
 /// The edge's submaps as (earlier, later) by their first frames, and whether that is the
 /// edge's own order `(a, b)`. Transforms are estimated from the later submap into the
 /// earlier one whatever the submaps' ids, so that relabelling submaps changes nothing.
-fn in_time_order(ctx: &JoinContext<'_>, e: &ForestEdge) -> (usize, usize, bool) {
+fn in_time_order(ctx: &JoinContext, e: &ForestEdge) -> (usize, usize, bool) {
     if ctx.rank[e.a] < ctx.rank[e.b] {
         (e.a, e.b, true)
     } else {
@@ -147,7 +147,7 @@ fn in_time_order(ctx: &JoinContext<'_>, e: &ForestEdge) -> (usize, usize, bool) 
 /// `fp` of `p` and `fq` of `q` it rests on).
 #[allow(clippy::too_many_arguments)]
 fn oriented(
-    ctx: &JoinContext<'_>,
+    ctx: &JoinContext,
     e: &ForestEdge,
     forward: bool,
     transform: Sim3,
@@ -175,13 +175,9 @@ fn oriented(
 }
 
 /// A VPR edge: the Sim(3) from the matched pairs below `threshold`.
-fn vpr_edge(ctx: &JoinContext<'_>, e: &ForestEdge, threshold: f64) -> JoinedEdge {
+fn vpr_edge(ctx: &JoinContext, e: &ForestEdge, threshold: f64) -> JoinedEdge {
     let (p, q, forward) = in_time_order(ctx, e);
-    let (matrix, rows) = ctx
-        .input
-        .descriptors
-        .as_ref()
-        .expect("checked by the context");
+    let (matrix, rows) = ctx.descriptors().expect("checked by the context");
     let best = best_partners(
         matrix,
         rows,
@@ -248,7 +244,7 @@ fn median_step(poses: &[Pose]) -> f64 {
 /// A time edge: the frames of the two submaps closest in time, and the later submap's
 /// frame placed where the earlier submap's motion carries its frame at constant velocity
 /// (or by ground truth).
-fn time_edge(ctx: &JoinContext<'_>, e: &ForestEdge) -> JoinedEdge {
+fn time_edge(ctx: &JoinContext, e: &ForestEdge) -> JoinedEdge {
     let (p, q, forward) = in_time_order(ctx, e);
     let (fp, fq) = (ctx.submaps.frames_of(p), ctx.submaps.frames_of(q));
     let t = &ctx.input.timestamps;

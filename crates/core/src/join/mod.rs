@@ -13,6 +13,7 @@ pub mod alignment;
 pub mod compose;
 pub mod context;
 pub mod edges;
+pub mod files;
 pub mod forest;
 pub mod matches;
 pub mod relative;
@@ -20,8 +21,9 @@ pub mod tradeoff;
 
 pub use alignment::{Sim3, ate_rmse, umeyama};
 pub use compose::{JoinedComponent, Joining, join_at};
-pub use context::{JoinContext, JoinInput, JoinOptions, RelativePose};
+pub use context::{JoinContext, JoinOptions, RelativePose};
 pub use edges::{EdgeMethod, JoinedEdge};
+pub use files::{JoinAt, JoinReport, join_files, join_run};
 pub use forest::{EdgeKind, ForestEdge, spanning_forest};
 pub use matches::{Match, best_partners, matched_pairs};
 pub use tradeoff::{TradeoffPoint, tradeoff, tradeoff_thresholds};

@@ -42,7 +42,7 @@ impl TradeoffPoint {
 /// `points` thresholds spread evenly from the first to the last finite threshold at which
 /// the rule merges two components, each just above that value (edges are present below
 /// the threshold); ascending, distinct.
-pub fn tradeoff_thresholds(ctx: &JoinContext<'_>, points: usize) -> Vec<f64> {
+pub fn tradeoff_thresholds(ctx: &JoinContext, points: usize) -> Vec<f64> {
     let (forest, _) = spanning_forest(
         &ctx.options.rule,
         &ctx.s_time,
@@ -74,7 +74,7 @@ pub fn tradeoff_thresholds(ctx: &JoinContext<'_>, points: usize) -> Vec<f64> {
 
 /// The trade-off at the given thresholds.
 pub fn tradeoff(
-    ctx: &JoinContext<'_>,
+    ctx: &JoinContext,
     thresholds: &[f64],
     progress: &dyn Progress,
 ) -> Vec<TradeoffPoint> {

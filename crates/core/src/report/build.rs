@@ -6,7 +6,6 @@ use std::path::{Path, PathBuf};
 use super::experiments::Experiments;
 use super::figures::{Figure, curves_figure, matrices_figure, runs_figure, trajectory_figure};
 use super::html::page;
-use super::json::EvaluationJson;
 use super::summary::{Summary, summarize};
 use super::write_atomic;
 use crate::error::{Error, Result};
@@ -38,8 +37,8 @@ pub fn build_report(
     let mut warnings = Vec::new();
     for d in &experiments.datasets {
         let fe = evaluate_files(&d.files, &experiments.options, progress)
-            .map_err(|e| Error::Invalid(format!("dataset {:?}: {e}", d.name)))?;
-        warnings.extend(fe.warnings.iter().map(|w| format!("{}: {w}", d.name)));
+            .map_err(|e| e.context(format!("dataset {:?}", d.name)))?;
+        warnings.extend(fe.run.warnings.iter().map(|w| format!("{}: {w}", d.name)));
         evaluated.push((d.name.clone(), fe));
     }
     let refs: Vec<(String, &FileEvaluation)> =
@@ -72,16 +71,9 @@ pub fn build_report(
         Ok(())
     };
     for (name, fe) in &evaluated {
-        let doc = EvaluationJson::new(
-            &fe.evaluation,
-            &experiments.options,
-            fe.prepared.frames_total,
-            fe.prepared.frames_without_gt,
-            fe.tracked_fraction,
-        );
         put(
             PathBuf::from("results").join(format!("{name}.json")),
-            doc.to_text().as_bytes(),
+            fe.json().as_bytes(),
         )?;
     }
     for f in &figures {

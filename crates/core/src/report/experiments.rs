@@ -24,9 +24,10 @@ use serde::Deserialize;
 
 use crate::descriptors::Metric;
 use crate::error::{Error, Result};
-use crate::evaluate::{EvaluateOptions, RunFiles};
+use crate::evaluate::EvaluateOptions;
 use crate::input::text::read_text;
 use crate::rules::{DEFAULT_RULES, Rule};
+use crate::run::RunFiles;
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -157,7 +158,7 @@ pub fn read_experiments(path: &Path) -> Result<Experiments> {
                 .map(str::parse)
                 .transpose()
                 .map_err(bad)?,
-            gt: resolve(&d.gt),
+            gt: Some(resolve(&d.gt)),
             gt_format: d
                 .gt_format
                 .as_deref()

@@ -383,10 +383,10 @@ fn plane(poses: &[crate::geometry::Pose]) -> Vec<(f64, f64)> {
 pub fn trajectory_figure(dataset: &str, fe: &FileEvaluation) -> Result<Figure> {
     let s = &fe.evaluation.submaps;
     // one projection for all ground-truth positions, so the frames line up with the grey path
-    let mut all_poses = fe.gt.poses.clone();
-    all_poses.extend(fe.prepared.run.gt_poses.iter().copied());
+    let mut all_poses = fe.ground_truth().poses.clone();
+    all_poses.extend(fe.run.require_gt("a trajectory figure")?.iter().copied());
     let projected = axis_plane(&all_poses);
-    let (all, frames) = projected.split_at(fe.gt.poses.len());
+    let (all, frames) = projected.split_at(fe.ground_truth().poses.len());
     let mut order: Vec<usize> = (0..s.len()).collect();
     order.sort_by_key(|&a| s.first[a]);
     let submaps_gt = order
@@ -404,7 +404,7 @@ pub fn trajectory_figure(dataset: &str, fe: &FileEvaluation) -> Result<Figure> {
             let poses: Vec<_> = s
                 .frames_of(j)
                 .iter()
-                .map(|&f| fe.prepared.slam_poses[f])
+                .map(|&f| fe.run.slam_poses[f])
                 .collect();
             (s.ids[j], plane(&poses))
         })
@@ -671,7 +671,7 @@ pub fn runs_figure(names: &[String], fes: &[&FileEvaluation]) -> Result<Figure> 
             names: names.to_vec(),
             tracked: fes
                 .iter()
-                .map(|f| 100.0 * f.tracked_fraction.unwrap_or(f64::NAN))
+                .map(|f| 100.0 * f.run.tracked_fraction.unwrap_or(f64::NAN))
                 .map(|v| if v.is_finite() { v } else { 0.0 })
                 .collect(),
             submaps: fes

@@ -115,7 +115,7 @@ pub fn trajectory_file_name(k: usize) -> String {
 impl JoinJson {
     /// The document of a joining.
     pub fn new(
-        ctx: &JoinContext<'_>,
+        ctx: &JoinContext,
         descriptor: Option<&str>,
         joining: &Joining,
         tradeoff: &[TradeoffPoint],
@@ -191,7 +191,7 @@ fn edge_json(ids: &[i64], times: &[Nanos], e: &JoinedEdge) -> EdgeJson {
 /// A component's joined trajectory as TUM text (`t x y z qx qy qz qw`, seconds), the
 /// timestamps exactly as the integer nanoseconds they were read as, every other number in
 /// its shortest exact form.
-pub fn component_tum(ctx: &JoinContext<'_>, c: &JoinedComponent) -> String {
+pub fn component_tum(ctx: &JoinContext, c: &JoinedComponent) -> String {
     let mut s = String::with_capacity(c.frames.len() * 96);
     s.push_str("# timestamp tx ty tz qx qy qz qw (joined by submaps ");
     let ids: Vec<String> = c
@@ -234,4 +234,98 @@ pub fn tradeoff_csv(points: &[TradeoffPoint]) -> String {
         ));
     }
     s
+}
+
+impl crate::join::JoinReport {
+    /// The `--json` document (`join.json`), pretty-printed with a final newline.
+    pub fn json(&self) -> String {
+        let descriptor = self.descriptor.as_deref();
+        JoinJson::new(&self.context, descriptor, &self.joining, &self.tradeoff).to_text()
+    }
+
+    /// The figures: the joined map, and the trade-off when it was swept.
+    pub fn figures(&self) -> crate::error::Result<Vec<super::figures::Figure>> {
+        use super::join_figures::{joined_map_figure, tradeoff_figure};
+        let (ctx, descriptor) = (&self.context, self.descriptor.as_deref());
+        let mut figures = vec![joined_map_figure(ctx, descriptor, &self.joining)?];
+        if !self.tradeoff.is_empty() {
+            figures.push(tradeoff_figure(
+                ctx,
+                descriptor,
+                &self.joining,
+                &self.tradeoff,
+            )?);
+        }
+        Ok(figures)
+    }
+
+    /// Writes `dir`: `joined_<k>.tum` per component (removing those left by an earlier run
+    /// with more), `join.json`, `tradeoff.csv` and the figures, each file complete or not
+    /// at all. Everything is computed before the first file is written.
+    pub fn write_dir(&self, dir: &std::path::Path) -> crate::error::Result<()> {
+        use super::write_atomic;
+        use crate::error::Error;
+        let (doc, figures) = (self.json(), self.figures()?);
+        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, "create the folder", e))?;
+        for (k, c) in self.joining.components.iter().enumerate() {
+            let tum = component_tum(&self.context, c);
+            write_atomic(&dir.join(trajectory_file_name(k)), tum.as_bytes())?;
+        }
+        remove_stale_trajectories(dir, self.joining.components.len())?;
+        write_atomic(&dir.join("join.json"), doc.as_bytes())?;
+        if !self.tradeoff.is_empty() {
+            write_atomic(
+                &dir.join("tradeoff.csv"),
+                tradeoff_csv(&self.tradeoff).as_bytes(),
+            )?;
+        }
+        for f in &figures {
+            write_atomic(&dir.join(format!("{}.svg", f.name)), f.svg.as_bytes())?;
+            write_atomic(&dir.join(format!("{}.png", f.name)), &f.png)?;
+        }
+        Ok(())
+    }
+
+    /// The three lines `join` prints: components and edges, the largest component, ATE.
+    pub fn summary(&self) -> String {
+        use crate::error::plural;
+        let (ctx, j) = (&self.context, &self.joining);
+        let ate = |v: Option<f64>| v.map_or("n/a".to_string(), |x| format!("{x:.3} m"));
+        let checked = match j.false_edges() {
+            Some(f) => format!(" ({f} false)"),
+            None => String::new(),
+        };
+        let mut s = format!(
+            "{} at threshold {}: {} joined into {} by {}{checked}\n",
+            ctx.options.rule,
+            j.threshold,
+            plural(ctx.submaps.len(), "submap"),
+            plural(j.components.len(), "component"),
+            plural(j.edges.len(), "edge"),
+        );
+        s.push_str(&format!(
+            "largest component: {:.1} % of {}, ATE {}\n",
+            100.0 * j.largest_component_fraction,
+            plural(ctx.submaps.frame_count(), "frame"),
+            ate(j.components.first().and_then(|c| c.ate.map(|a| a.0)))
+        ));
+        s.push_str(&format!(
+            "ATE of all components {}, of the unjoined submaps {}\n",
+            ate(j.joined_ate_rmse),
+            ate(j.unjoined_ate_rmse)
+        ));
+        s
+    }
+}
+
+/// Removes `joined_<k>.tum` files left by an earlier run with more components.
+fn remove_stale_trajectories(dir: &std::path::Path, count: usize) -> crate::error::Result<()> {
+    for k in count.. {
+        let p = dir.join(trajectory_file_name(k));
+        if !p.exists() {
+            break;
+        }
+        std::fs::remove_file(&p).map_err(|e| crate::error::Error::io(&p, "remove", e))?;
+    }
+    Ok(())
 }

@@ -107,7 +107,7 @@ impl Draw for JoinedMap {
 }
 
 /// How a figure names the run: rule, threshold and descriptor.
-fn run_label(ctx: &JoinContext<'_>, descriptor: Option<&str>, tau: f64) -> String {
+fn run_label(ctx: &JoinContext, descriptor: Option<&str>, tau: f64) -> String {
     match descriptor.filter(|_| ctx.options.rule.uses_descriptors()) {
         Some(d) => format!("{} at threshold {tau:.4} ({d})", ctx.options.rule),
         None => format!("{} at threshold {tau:.4}", ctx.options.rule),
@@ -122,7 +122,7 @@ fn ate_text(v: Option<f64>) -> String {
 /// drawn aligned to it (metres, the ground truth in grey); without, the largest component
 /// in its reference submap's frame.
 pub fn joined_map_figure(
-    ctx: &JoinContext<'_>,
+    ctx: &JoinContext,
     descriptor: Option<&str>,
     joining: &Joining,
 ) -> Result<Figure> {
@@ -400,7 +400,7 @@ impl Draw for Tradeoff {
 /// The largest component's share of the frames and the ATE over the threshold, the chosen
 /// threshold dashed.
 pub fn tradeoff_figure(
-    ctx: &JoinContext<'_>,
+    ctx: &JoinContext,
     descriptor: Option<&str>,
     joining: &Joining,
     points: &[TradeoffPoint],

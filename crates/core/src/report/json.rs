@@ -127,3 +127,42 @@ impl EvaluationJson {
         s
     }
 }
+
+impl crate::evaluate::FileEvaluation {
+    /// The `--json` document (`results.json`), pretty-printed with a final newline.
+    pub fn json(&self) -> String {
+        let run = &self.run;
+        EvaluationJson::new(
+            &self.evaluation,
+            &self.options,
+            run.frames_total,
+            run.frames_without_gt,
+            run.tracked_fraction,
+        )
+        .to_text()
+    }
+
+    /// The readable summary `evaluate` prints: frames, submaps, tracked fraction, AUCs.
+    pub fn table(&self) -> String {
+        let summary = super::table::RunSummary {
+            frames_total: self.run.frames_total,
+            frames_without_gt: self.run.frames_without_gt,
+            tracked_fraction: self.run.tracked_fraction,
+        };
+        super::table::auc_table(&self.evaluation, &summary)
+    }
+
+    /// Writes `dir`: `results.json` and one CSV per curve, each file complete or not at all.
+    pub fn write_dir(&self, dir: &std::path::Path) -> crate::error::Result<()> {
+        use super::csv::{curve_csv, curve_file_name};
+        use super::write_atomic;
+        std::fs::create_dir_all(dir)
+            .map_err(|e| crate::error::Error::io(dir, "create the folder", e))?;
+        write_atomic(&dir.join("results.json"), self.json().as_bytes())?;
+        for r in &self.evaluation.results {
+            let name = curve_file_name(&r.rule.to_string(), r.descriptor.as_deref());
+            write_atomic(&dir.join(name), curve_csv(&r.curve).as_bytes())?;
+        }
+        Ok(())
+    }
+}

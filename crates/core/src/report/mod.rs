@@ -3,6 +3,7 @@
 
 pub mod build;
 pub mod csv;
+pub mod demo;
 pub mod experiments;
 pub mod figures;
 pub mod html;
@@ -11,5 +12,6 @@ pub mod join_figures;
 pub mod json;
 pub mod summary;
 pub mod table;
+pub mod vpr_eval;
 
 pub use crate::atomic::{write_atomic, write_atomic_with};

@@ -91,10 +91,10 @@ pub fn summarize(results: &[(String, &FileEvaluation)]) -> Summary {
         .iter()
         .map(|(name, fe)| RunRow {
             dataset: name.clone(),
-            frames: fe.prepared.frames_total,
+            frames: fe.run.frames_total,
             frames_with_gt: fe.evaluation.submaps.frame_count(),
             submaps: fe.evaluation.submaps.len(),
-            tracked_fraction: fe.tracked_fraction,
+            tracked_fraction: fe.run.tracked_fraction,
         })
         .collect();
     Summary {

@@ -227,6 +227,18 @@ impl Rule {
         }
         Ok(out)
     }
+
+    /// Parses exactly one rule, as `join` takes it.
+    pub fn parse_one(s: &str) -> crate::error::Result<Rule> {
+        let rules = Rule::parse_list(s).map_err(crate::error::Error::Invalid)?;
+        match rules[..] {
+            [rule] => Ok(rule),
+            _ => Err(crate::error::Error::Invalid(format!(
+                "`rule` {s:?}: expected one rule, found {}",
+                rules.len()
+            ))),
+        }
+    }
 }
 
 /// A time threshold in seconds to the nearest nanosecond (`+inf` and beyond the range of

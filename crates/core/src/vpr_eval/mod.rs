@@ -16,7 +16,9 @@
 //!   among the K most similar entries (on ties the later database index ranks first, as a
 //!   stable ascending sort read from its end does).
 
+pub mod files;
 pub mod ground_truth;
+pub mod json;
 pub mod pr;
 pub mod recall_at_k;
 pub mod sequence;
@@ -27,7 +29,8 @@ use std::str::FromStr;
 use ndarray::Array2;
 
 use crate::error::{Error, Result};
-pub use pr::{Decisions, PrPoint};
+pub use files::{VprEvalFiles, VprEvalOptions, VprEvalReport, vpr_eval_files};
+pub use pr::{Decisions, PrPoint, thin};
 
 #[cfg(test)]
 mod tests {
@@ -129,7 +132,7 @@ impl FromStr for Thresholds {
         match s.parse::<usize>() {
             Ok(n) if n >= 2 => Ok(Thresholds::Linear(n)),
             _ => Err(format!(
-                "--thresholds {s:?}: expected exact or a number of thresholds >= 2"
+                "`thresholds` {s:?}: expected exact or a number of thresholds >= 2"
             )),
         }
     }

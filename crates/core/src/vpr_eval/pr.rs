@@ -173,3 +173,23 @@ pub fn r_at_100p(curve: &[PrPoint]) -> f64 {
         .map(|p| p.recall)
         .fold(0.0, f64::max)
 }
+
+/// At most about 4,000 points of a curve, for drawing only: a point is kept when recall or
+/// precision moved by at least 1/4,000 since the last kept one (the last point is kept).
+pub fn thin(curve: &[PrPoint]) -> Vec<(f64, f64)> {
+    let mut out: Vec<(f64, f64)> = Vec::new();
+    for (k, p) in curve.iter().enumerate() {
+        let keep = match out.last() {
+            None => true,
+            Some(&(r, q)) => {
+                k + 1 == curve.len()
+                    || (p.recall - r).abs() >= 2.5e-4
+                    || (p.precision - q).abs() >= 2.5e-4
+            }
+        };
+        if keep {
+            out.push((p.recall, p.precision));
+        }
+    }
+    out
+}

@@ -124,13 +124,13 @@ impl Basis {
     pub fn new(input: usize, params: HdcParams) -> Result<Self> {
         if input == 0 || input > params.dims {
             return Err(Error::Invalid(format!(
-                "--dims: the projection needs at least as many dimensions as the local descriptors ({input}), found {}",
+                "`dims`: the projection needs at least as many dimensions as the local descriptors ({input}), found {}",
                 params.dims
             )));
         }
         if params.grid_x == 0 || params.grid_y == 0 {
             return Err(Error::Invalid(
-                "--grid: expected at least one attractor along each axis".into(),
+                "`grid`: expected at least one attractor along each axis".into(),
             ));
         }
         Ok(Basis::from_parts(

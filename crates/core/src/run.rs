@@ -1,0 +1,376 @@
+//! A run loaded for the pipeline: the frames of a multimap trajectory (their timestamps,
+//! submaps and SLAM poses), their ground-truth poses when the ground truth is known, and
+//! each VPR method's descriptor row of every frame. `evaluate`, `join` and the sequence
+//! form of `vpr-eval` all start from one: read from files by [`LoadedRun::read`], or built
+//! in memory by [`LoadedRun::new`].
+//!
+//! With ground truth, only the frames that have a ground-truth pose (by
+//! [`associate`]) take part; without it, every frame does.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use crate::descriptors::{DescriptorMatrix, zero_rows_warning};
+use crate::error::{Error, Result, plural};
+use crate::geometry::Pose;
+use crate::ground_truth::{AssociationParams, associate};
+use crate::input::TimeUnit;
+use crate::input::descriptors::{DescriptorFile, read_descriptor_file, rows_for_frames};
+use crate::input::frame_times::checked_tracked_fraction;
+use crate::input::ground_truth::{GroundTruth, GtFormat, read_ground_truth};
+use crate::input::trajectory::{MultimapTrajectory, read_multimap};
+use crate::progress::{Progress, timed};
+use crate::timestamp::{Nanos, span};
+
+/// Where the inputs of one run are, as the command line and `experiments.toml` name them.
+#[derive(Debug, Clone, Default, PartialEq)]
+#[non_exhaustive]
+pub struct RunFiles {
+    /// The multimap trajectory (file or folder).
+    pub slam: PathBuf,
+    /// Overrides the detection of the trajectory's time unit.
+    pub slam_time_unit: Option<TimeUnit>,
+    /// The ground truth (`join` works without it).
+    pub gt: Option<PathBuf>,
+    /// Its format (detected when `None`).
+    pub gt_format: Option<GtFormat>,
+    /// The KITTI times file.
+    pub gt_times: Option<PathBuf>,
+    /// The descriptor files, by method name.
+    pub descriptors: Vec<(String, PathBuf)>,
+    /// Timestamps of every image, for the tracked fraction.
+    pub frame_times: Option<PathBuf>,
+}
+
+impl RunFiles {
+    /// A trajectory and its ground truth, nothing else.
+    pub fn new(slam: impl Into<PathBuf>, gt: Option<PathBuf>) -> Self {
+        RunFiles {
+            slam: slam.into(),
+            gt,
+            ..RunFiles::default()
+        }
+    }
+}
+
+/// One VPR method's descriptors for the frames of a [`LoadedRun`].
+#[derive(Debug, Clone)]
+pub struct NamedDescriptors {
+    /// The method's name.
+    pub name: String,
+    /// The descriptor matrix (shared, so that a front end may keep it).
+    pub matrix: Arc<DescriptorMatrix>,
+    /// The descriptor row of each frame of the run.
+    pub rows: Vec<usize>,
+}
+
+/// The frames of a run that take part in the pipeline, with what was learnt reading them.
+#[derive(Debug, Clone)]
+pub struct LoadedRun {
+    /// Timestamps, ascending.
+    pub timestamps: Vec<Nanos>,
+    /// The SLAM submap id of each frame.
+    pub submap_labels: Vec<i64>,
+    /// The SLAM pose of each frame, in its submap's frame.
+    pub slam_poses: Vec<Pose>,
+    /// The ground-truth pose of each frame, when the ground truth is known.
+    pub gt_poses: Option<Vec<Pose>>,
+    /// The descriptors of each VPR method, in the order given.
+    pub descriptors: Vec<NamedDescriptors>,
+    /// Frames in the trajectory, before frames without ground truth were left out.
+    pub frames_total: usize,
+    /// Frames left out because no ground truth lies close enough in time.
+    pub frames_without_gt: usize,
+    /// The tracked fraction of the images, when their timestamps were given.
+    pub tracked_fraction: Option<f64>,
+    /// Warnings for the user (repeated stamps, frames without ground truth, blank images).
+    pub warnings: Vec<String>,
+    /// The ground truth as read, when it was read from a file.
+    pub ground_truth: Option<Arc<GroundTruth>>,
+    /// Both clocks' ranges, for messages about frames without ground truth.
+    clocks: Option<String>,
+}
+
+impl LoadedRun {
+    /// A run of frames built in memory, without ground truth or descriptors.
+    pub fn new(timestamps: Vec<Nanos>, submap_labels: Vec<i64>, slam_poses: Vec<Pose>) -> Self {
+        LoadedRun {
+            frames_total: timestamps.len(),
+            timestamps,
+            submap_labels,
+            slam_poses,
+            gt_poses: None,
+            descriptors: Vec::new(),
+            frames_without_gt: 0,
+            tracked_fraction: None,
+            warnings: Vec::new(),
+            ground_truth: None,
+            clocks: None,
+        }
+    }
+
+    /// The run with the ground-truth pose of each frame.
+    pub fn with_gt(mut self, gt_poses: Vec<Pose>) -> Self {
+        self.gt_poses = Some(gt_poses);
+        self
+    }
+
+    /// The run with one more method's descriptors: `rows[f]` is frame `f`'s row.
+    pub fn with_descriptors(
+        mut self,
+        name: impl Into<String>,
+        matrix: Arc<DescriptorMatrix>,
+        rows: Vec<usize>,
+    ) -> Self {
+        self.descriptors.push(NamedDescriptors {
+            name: name.into(),
+            matrix,
+            rows,
+        });
+        self
+    }
+
+    /// Frames of the run.
+    pub fn len(&self) -> usize {
+        self.timestamps.len()
+    }
+
+    /// Whether the run has no frames.
+    pub fn is_empty(&self) -> bool {
+        self.timestamps.is_empty()
+    }
+
+    /// Fails unless every frame has a submap, a SLAM pose, a ground-truth pose (when
+    /// known) and a descriptor row inside each matrix.
+    pub fn check(&self) -> Result<()> {
+        let n = self.len();
+        if self.submap_labels.len() != n
+            || self.slam_poses.len() != n
+            || self.gt_poses.as_ref().is_some_and(|g| g.len() != n)
+        {
+            return Err(Error::Invalid(
+                "every frame needs a timestamp, a submap id and a pose".into(),
+            ));
+        }
+        for d in &self.descriptors {
+            let rows = d.matrix.rows();
+            if d.rows.len() != n || d.rows.iter().any(|&r| r >= rows) {
+                return Err(Error::Invalid(format!(
+                    "descriptors {}: expected a row below {rows} for each of the {}",
+                    d.name,
+                    plural(n, "frame")
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// The ground-truth poses, or an error saying that `what` needs them.
+    pub fn require_gt(&self, what: &str) -> Result<&[Pose]> {
+        self.gt_poses
+            .as_deref()
+            .ok_or_else(|| Error::Invalid(format!("{what} needs the ground truth: give `gt` PATH")))
+    }
+
+    /// Reads the run's files: the trajectory, the descriptors matched to its frames, and
+    /// with ground truth only the frames that have it.
+    pub fn read(
+        files: &RunFiles,
+        association: &AssociationParams,
+        progress: &dyn Progress,
+    ) -> Result<LoadedRun> {
+        check_names(&files.descriptors)?;
+        let trajectory = timed(progress, "read trajectory", || {
+            read_multimap(&files.slam, files.slam_time_unit)
+        })?;
+        let mut warnings: Vec<String> = trajectory.repeated.iter().map(|r| r.warning()).collect();
+        let gt = match &files.gt {
+            Some(path) => {
+                let (gt, _) = timed(progress, "read ground truth", || {
+                    read_ground_truth(path, files.gt_format, files.gt_times.as_deref())
+                })?;
+                warnings.extend(gt.warnings(path));
+                Some((path, gt))
+            }
+            None => None,
+        };
+        let descriptor_files = timed(progress, "read descriptors", || {
+            files
+                .descriptors
+                .iter()
+                .map(|(_, p)| read_descriptor_file(p))
+                .collect::<Result<Vec<_>>>()
+        })?;
+        for ((_, path), file) in files.descriptors.iter().zip(&descriptor_files) {
+            warnings.extend(zero_rows_warning(path, &file.matrix));
+        }
+        let mut run = match gt {
+            Some((path, gt)) => timed(progress, "associate ground truth", || {
+                let label = path.display().to_string();
+                with_ground_truth(&trajectory, gt, &label, &descriptor_files, association)
+            })?,
+            None => without_ground_truth(&trajectory, &descriptor_files)?,
+        };
+        warnings.extend(run.frames_without_gt_warning(association));
+        if let Some(p) = &files.frame_times {
+            let (fraction, warning) = checked_tracked_fraction(p, &trajectory.timestamps())?;
+            warnings.extend(warning);
+            run.tracked_fraction = Some(fraction);
+        }
+        let rows = std::mem::take(&mut run.rows);
+        let mut loaded = run.loaded;
+        for ((name, _), (file, rows)) in files
+            .descriptors
+            .iter()
+            .zip(descriptor_files.into_iter().zip(rows))
+        {
+            loaded = loaded.with_descriptors(name.clone(), Arc::new(file.matrix), rows);
+        }
+        loaded.warnings = warnings;
+        Ok(loaded)
+    }
+
+    /// The warning about frames left out for lack of ground truth (`None` when every frame
+    /// has it); when most are left out, it names both clocks.
+    fn frames_without_gt_warning(&self, association: &AssociationParams) -> Option<String> {
+        let (left, total) = (self.frames_without_gt, self.frames_total);
+        if left == 0 {
+            return None;
+        }
+        let mut w = format!(
+            "{left} of {total} frames have no ground truth within {} s and are left out",
+            association.max_diff
+        );
+        if 2 * left > total
+            && let Some(clocks) = &self.clocks
+        {
+            w.push_str(&format!(" ({clocks})"));
+        }
+        Some(w)
+    }
+
+    /// Fails, naming the trajectory file, when fewer than two submaps have ground truth.
+    pub fn check_submaps(&self, slam: &Path) -> Result<()> {
+        let mut ids = self.submap_labels.clone();
+        ids.sort_unstable();
+        ids.dedup();
+        if ids.len() >= 2 {
+            return Ok(());
+        }
+        let mut message = too_few_submaps(ids.len());
+        if self.frames_without_gt > 0 {
+            message.push_str(&format!(
+                " ({} of {} frames have ground truth: {})",
+                self.frames_total - self.frames_without_gt,
+                self.frames_total,
+                self.clocks.as_deref().unwrap_or_default()
+            ));
+        }
+        Err(Error::file(slam, message))
+    }
+}
+
+/// A run being read, with the descriptor rows not yet attached.
+struct Reading {
+    loaded: LoadedRun,
+    rows: Vec<Vec<usize>>,
+}
+
+impl std::ops::Deref for Reading {
+    type Target = LoadedRun;
+    fn deref(&self) -> &LoadedRun {
+        &self.loaded
+    }
+}
+
+impl std::ops::DerefMut for Reading {
+    fn deref_mut(&mut self) -> &mut LoadedRun {
+        &mut self.loaded
+    }
+}
+
+/// Fails when a method name is given twice.
+fn check_names(descriptors: &[(String, PathBuf)]) -> Result<()> {
+    for (k, (name, _)) in descriptors.iter().enumerate() {
+        if descriptors[..k].iter().any(|(n, _)| n == name) {
+            return Err(Error::Invalid(format!(
+                "descriptors: the name {name:?} is given twice"
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Why a run cannot be evaluated with `submaps` submaps.
+pub(crate) fn too_few_submaps(submaps: usize) -> String {
+    format!(
+        "the run has {} with ground truth: at least two are needed to evaluate joining",
+        plural(submaps, "submap")
+    )
+}
+
+/// The clocks of the trajectory and of the ground truth, for messages about frames left
+/// out: both ranges exactly, and what to try.
+fn clocks(gt: &GroundTruth, times: &[Nanos]) -> String {
+    format!(
+        "trajectory {}, ground truth {}; check that both use the same clock and unit \
+         (`slam_time_unit` s|ns sets the trajectory's)",
+        span(times),
+        span(&gt.timestamps)
+    )
+}
+
+/// Every frame of the trajectory, with each file's rows.
+fn without_ground_truth(
+    trajectory: &MultimapTrajectory,
+    files: &[DescriptorFile],
+) -> Result<Reading> {
+    let times = trajectory.timestamps();
+    let rows = files
+        .iter()
+        .map(|f| rows_for_frames(f, &times))
+        .collect::<Result<Vec<_>>>()?;
+    let loaded = LoadedRun::new(
+        times,
+        trajectory.frames.iter().map(|f| f.submap).collect(),
+        trajectory.frames.iter().map(|f| f.pose).collect(),
+    );
+    Ok(Reading { loaded, rows })
+}
+
+/// Associates ground truth with the trajectory's frames, keeps the frames that have it, and
+/// matches every descriptor file to those frames.
+fn with_ground_truth(
+    trajectory: &MultimapTrajectory,
+    gt: GroundTruth,
+    gt_label: &str,
+    files: &[DescriptorFile],
+    association: &AssociationParams,
+) -> Result<Reading> {
+    let times = trajectory.timestamps();
+    let poses = associate(&gt, &times, association);
+    let kept: Vec<usize> = (0..times.len()).filter(|&i| poses[i].is_some()).collect();
+    if kept.is_empty() {
+        return Err(Error::Invalid(format!(
+            "{gt_label}: the ground truth covers none of the trajectory's {} ({})",
+            plural(times.len(), "frame"),
+            clocks(&gt, &times)
+        )));
+    }
+    let mut rows = Vec::with_capacity(files.len());
+    for file in files {
+        let all = rows_for_frames(file, &times)?;
+        rows.push(kept.iter().map(|&i| all[i]).collect());
+    }
+    let mut loaded = LoadedRun::new(
+        kept.iter().map(|&i| times[i]).collect(),
+        kept.iter().map(|&i| trajectory.frames[i].submap).collect(),
+        kept.iter().map(|&i| trajectory.frames[i].pose).collect(),
+    )
+    .with_gt(kept.iter().map(|&i| poses[i].expect("kept")).collect());
+    loaded.frames_total = times.len();
+    loaded.frames_without_gt = times.len() - kept.len();
+    loaded.clocks = Some(clocks(&gt, &times));
+    loaded.ground_truth = Some(Arc::new(gt));
+    Ok(Reading { loaded, rows })
+}

@@ -1,0 +1,332 @@
+//! `vpr-eval` as one call on files, in its three forms: similarity matrices with a
+//! ground-truth matrix; a database and a query descriptor file (cosine similarities); or a
+//! SLAM sequence with its ground truth and descriptors, against itself or against a query
+//! sequence. [`vpr_eval_files`] returns a [`VprEvalReport`] of every method, which writes
+//! its JSON document and table.
+
+use std::path::{Path, PathBuf};
+
+use ndarray::Array2;
+
+use super::ground_truth::read_vpr_ground_truth;
+use super::sequence::{SequenceParams, evaluate_sequence, similarity_matrix, two_sequences};
+use super::{Layout, Mode, Thresholds, VprResult, evaluate_matrix};
+use crate::descriptors::{Metric, zero_rows_warning};
+use crate::error::{Error, Result, ResultExt, check_positive};
+use crate::ground_truth::{AdjacencyParams, AssociationParams};
+use crate::input::TimeUnit;
+use crate::input::descriptors::read_descriptor_file;
+use crate::input::ground_truth::GtFormat;
+use crate::input::npy::read_matrix;
+use crate::progress::Progress;
+use crate::run::{LoadedRun, RunFiles};
+
+/// Where the inputs of `vpr-eval` are: any of the three forms, all judged against `gt`.
+#[derive(Debug, Clone, Default, PartialEq)]
+#[non_exhaustive]
+pub struct VprEvalFiles {
+    /// The ground truth: a matrix for the first two forms, a trajectory's for the third.
+    pub gt: PathBuf,
+    /// A soft ground-truth matrix (first two forms).
+    pub gt_soft: Option<PathBuf>,
+    /// Similarity (or distance) matrices, by method name.
+    pub similarity: Vec<(String, PathBuf)>,
+    /// How the matrix files are laid out.
+    pub layout: Layout,
+    /// The matrices hold distances (lower = more similar), not similarities.
+    pub distance: bool,
+    /// Database descriptor files, by method name, each with the query file of `queries`.
+    pub database: Vec<(String, PathBuf)>,
+    /// The query descriptor file of each database file.
+    pub queries: Vec<PathBuf>,
+    /// A SLAM trajectory whose frames are matched against each other.
+    pub slam: Option<PathBuf>,
+    /// Overrides the detection of the trajectories' time unit.
+    pub slam_time_unit: Option<TimeUnit>,
+    /// The descriptors of the trajectory's frames, by method name.
+    pub descriptors: Vec<(String, PathBuf)>,
+    /// The format of the trajectory's ground truth (detected when `None`).
+    pub gt_format: Option<GtFormat>,
+    /// The KITTI times file of the trajectory's ground truth.
+    pub gt_times: Option<PathBuf>,
+    /// A query trajectory, matched against `slam` instead of `slam` against itself.
+    pub query_slam: Option<PathBuf>,
+    /// The query trajectory's ground truth.
+    pub query_gt: Option<PathBuf>,
+    /// The query trajectory's descriptor file of each method of `descriptors`.
+    pub query_descriptors: Vec<PathBuf>,
+}
+
+/// The parameters of `vpr-eval`; `Default` gives the command line's.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub struct VprEvalOptions {
+    /// Every entry a decision (`multi`) or each query's best (`single`).
+    pub mode: Mode,
+    /// Every distinct value, or N linearly spaced thresholds.
+    pub thresholds: Thresholds,
+    /// The K of Recall@K, each positive.
+    pub k: Vec<usize>,
+    /// Precision and recall at this threshold too.
+    pub at: Option<f64>,
+    /// Sequence pairs closer in time than this (seconds) are left out.
+    pub exclude_window: f64,
+    /// `eps_dist` and `eps_rot` of a true match between sequence frames.
+    pub adjacency: AdjacencyParams,
+    /// The descriptor metric of the sequence forms.
+    pub metric: Metric,
+}
+
+impl Default for VprEvalOptions {
+    fn default() -> Self {
+        VprEvalOptions {
+            mode: Mode::Multi,
+            thresholds: Thresholds::Exact,
+            k: vec![1, 5, 10],
+            at: None,
+            exclude_window: 30.0,
+            adjacency: AdjacencyParams::default(),
+            metric: Metric::Cosine,
+        }
+    }
+}
+
+impl VprEvalOptions {
+    /// Fails, naming the field, when a parameter is outside its range.
+    pub fn validate(&self) -> Result<()> {
+        if self.k.contains(&0) {
+            return Err(Error::parameter("k", "expected positive integers"));
+        }
+        check_positive("eps_dist", self.adjacency.eps_dist)?;
+        check_positive("eps_rot", self.adjacency.eps_rot_deg)
+    }
+
+    /// The parameters of the sequence forms.
+    fn sequence(&self) -> SequenceParams {
+        SequenceParams {
+            exclude_window: self.exclude_window,
+            adjacency: self.adjacency,
+            metric: self.metric,
+        }
+    }
+
+    /// The metrics of one similarity matrix.
+    fn matrix(
+        &self,
+        s: &Array2<f64>,
+        gt: &Array2<bool>,
+        soft: Option<&Array2<bool>>,
+    ) -> Result<VprResult> {
+        evaluate_matrix(s, gt, soft, self.mode, self.thresholds, &self.k, self.at)
+    }
+}
+
+/// The results of every method, in the order given (sequences, matrices, descriptor
+/// pairs), with the parameters that made them.
+#[derive(Debug, Clone)]
+pub struct VprEvalReport {
+    /// Each method's name and results.
+    pub methods: Vec<(String, VprResult)>,
+    /// The parameters.
+    pub options: VprEvalOptions,
+    /// Warnings for the user (blank images, frames without ground truth).
+    pub warnings: Vec<String>,
+}
+
+/// Evaluates every method of `files`.
+pub fn vpr_eval_files(
+    files: &VprEvalFiles,
+    options: &VprEvalOptions,
+    progress: &dyn Progress,
+) -> Result<VprEvalReport> {
+    options.validate()?;
+    let mut report = VprEvalReport {
+        methods: Vec::new(),
+        options: options.clone(),
+        warnings: Vec::new(),
+    };
+    if let Some(slam) = &files.slam {
+        sequences(files, slam, options, progress, &mut report)?;
+    }
+    let mut matrices: Vec<(String, Array2<f64>, Layout)> = Vec::new();
+    for (name, path) in &files.similarity {
+        let s = read_similarity(path, files.layout, files.distance)?;
+        matrices.push((name.clone(), s, files.layout));
+    }
+    if !files.database.is_empty() && files.database.len() != files.queries.len() {
+        return Err(Error::Invalid(format!(
+            "`database` and `queries`: expected one query file per database file, found {} and {}",
+            files.database.len(),
+            files.queries.len()
+        )));
+    }
+    for ((name, db), queries) in files.database.iter().zip(&files.queries) {
+        let s = descriptor_similarity(db, queries, &mut report.warnings)?;
+        // Descriptor similarities are computed database x query already.
+        matrices.push((name.clone(), s, Layout::DbByQuery));
+    }
+    if matrices.is_empty() && report.methods.is_empty() {
+        return Err(Error::Invalid(
+            "give `similarity` NAME=PATH, `database` NAME=PATH `queries` PATH, or `slam` PATH `descriptors` NAME=PATH".into(),
+        ));
+    }
+    for (name, s, layout) in &matrices {
+        let (n_db, n_q) = s.dim();
+        let gt = read_vpr_ground_truth(&files.gt, *layout, n_db, n_q)?;
+        let soft = match &files.gt_soft {
+            Some(p) => Some(read_vpr_ground_truth(p, *layout, n_db, n_q)?),
+            None => None,
+        };
+        let r = options
+            .matrix(s, &gt, soft.as_ref())
+            .context(|| name.clone())?;
+        report.methods.push((name.clone(), r));
+    }
+    Ok(report)
+}
+
+/// A similarity matrix `s[db, query]`, from a file in `layout` (negated for distances).
+fn read_similarity(path: &Path, layout: Layout, distance: bool) -> Result<Array2<f64>> {
+    let file = std::fs::File::open(path).map_err(|e| Error::io(path, "read", e))?;
+    let label = path.display().to_string();
+    let m = read_matrix(&mut std::io::BufReader::new(file), &label)?;
+    let (rows, cols) = (m.rows(), m.dim());
+    let sign = if distance { -1.0 } else { 1.0 };
+    let mut s = match layout {
+        Layout::QueryByDb => Array2::zeros((cols, rows)),
+        Layout::DbByQuery => Array2::zeros((rows, cols)),
+    };
+    let mut buf = vec![0.0; cols];
+    for r in 0..rows {
+        m.row_into(r, &mut buf);
+        for (c, &v) in buf.iter().enumerate() {
+            match layout {
+                Layout::QueryByDb => s[[c, r]] = sign * v,
+                Layout::DbByQuery => s[[r, c]] = sign * v,
+            }
+        }
+    }
+    Ok(s)
+}
+
+/// Cosine similarities `s[db, query]` of two descriptor files.
+fn descriptor_similarity(
+    db: &Path,
+    queries: &Path,
+    warnings: &mut Vec<String>,
+) -> Result<Array2<f64>> {
+    let d = read_descriptor_file(db)?;
+    let q = read_descriptor_file(queries)?;
+    warnings.extend(zero_rows_warning(db, &d.matrix));
+    warnings.extend(zero_rows_warning(queries, &q.matrix));
+    let dr: Vec<usize> = (0..d.matrix.rows()).collect();
+    let qr: Vec<usize> = (0..q.matrix.rows()).collect();
+    similarity_matrix((&d.matrix, &dr), (&q.matrix, &qr), Metric::Cosine)
+        .context(|| format!("{} against {}", db.display(), queries.display()))
+}
+
+/// A trajectory's frames with ground truth and its descriptor files matched to them.
+fn load_sequence(
+    slam: &Path,
+    unit: Option<TimeUnit>,
+    (gt, format, times): (&Path, Option<GtFormat>, Option<&Path>),
+    descriptors: Vec<(String, PathBuf)>,
+    progress: &dyn Progress,
+) -> Result<LoadedRun> {
+    let mut files = RunFiles::new(slam, Some(gt.to_path_buf()));
+    files.slam_time_unit = unit;
+    files.gt_format = format;
+    files.gt_times = times.map(Path::to_path_buf);
+    files.descriptors = descriptors;
+    LoadedRun::read(&files, &AssociationParams::default(), progress)
+}
+
+/// The sequence form: `slam` against itself, or against the query sequence.
+fn sequences(
+    files: &VprEvalFiles,
+    slam: &Path,
+    options: &VprEvalOptions,
+    progress: &dyn Progress,
+    report: &mut VprEvalReport,
+) -> Result<()> {
+    if files.descriptors.is_empty() {
+        return Err(Error::Invalid(
+            "`slam` needs `descriptors` NAME=PATH".into(),
+        ));
+    }
+    let gt = (
+        files.gt.as_path(),
+        files.gt_format,
+        files.gt_times.as_deref(),
+    );
+    let run = load_sequence(
+        slam,
+        files.slam_time_unit,
+        gt,
+        files.descriptors.clone(),
+        progress,
+    )?;
+    report.warnings.extend(run.warnings.iter().cloned());
+    let Some(query_slam) = &files.query_slam else {
+        return self_matches(&run, options, progress, report);
+    };
+    let query_gt = files
+        .query_gt
+        .as_deref()
+        .ok_or_else(|| Error::Invalid("`query_slam` needs `query_gt`".into()))?;
+    if files.query_descriptors.len() != files.descriptors.len() {
+        return Err(Error::Invalid(format!(
+            "`query_descriptors`: expected one file per `descriptors` method ({}), found {}",
+            files.descriptors.len(),
+            files.query_descriptors.len()
+        )));
+    }
+    let named = files.descriptors.iter().map(|(n, _)| n.clone());
+    let query_files = named.zip(files.query_descriptors.iter().cloned()).collect();
+    let queries = load_sequence(
+        query_slam,
+        files.slam_time_unit,
+        (query_gt, None, None),
+        query_files,
+        progress,
+    )?;
+    report.warnings.extend(queries.warnings.iter().cloned());
+    for (d, q) in run.descriptors.iter().zip(&queries.descriptors) {
+        let (s, gt) = two_sequences(
+            (run.require_gt("vpr-eval")?, &d.matrix, &d.rows),
+            (queries.require_gt("vpr-eval")?, &q.matrix, &q.rows),
+            &options.adjacency,
+            options.metric,
+        )?;
+        let r = options.matrix(&s, &gt, None).context(|| d.name.clone())?;
+        report.methods.push((d.name.clone(), r));
+    }
+    Ok(())
+}
+
+/// The sequence against itself, outside the exclusion window, for every method.
+fn self_matches(
+    run: &LoadedRun,
+    options: &VprEvalOptions,
+    progress: &dyn Progress,
+    report: &mut VprEvalReport,
+) -> Result<()> {
+    let params = options.sequence();
+    for d in &run.descriptors {
+        let r = evaluate_sequence(
+            &run.timestamps,
+            run.require_gt("vpr-eval")?,
+            &d.matrix,
+            &d.rows,
+            &params,
+            options.mode,
+            options.thresholds,
+            &options.k,
+            options.at,
+            progress,
+        )
+        .context(|| d.name.clone())?;
+        report.methods.push((d.name.clone(), r));
+    }
+    Ok(())
+}
