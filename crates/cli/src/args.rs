@@ -8,6 +8,7 @@ use submerge_core::distances::Screening;
 use submerge_core::input::TimeUnit;
 use submerge_core::input::ground_truth::GtFormat;
 use submerge_core::join::RelativePose;
+use submerge_core::rules::Rule;
 use submerge_core::vpr_eval::{Layout, Mode, Thresholds};
 
 /// How much of a multimap SLAM run could place recognition join, and how much of it correctly?
@@ -17,6 +18,9 @@ pub struct Cli {
     /// Worker threads (default: RAYON_NUM_THREADS, else all cores).
     #[arg(long, global = true)]
     pub threads: Option<usize>,
+    /// No progress bars.
+    #[arg(long, short, global = true)]
+    pub quiet: bool,
     /// The command.
     #[command(subcommand)]
     pub command: Command,
@@ -48,6 +52,61 @@ pub fn with_flags(message: &str) -> String {
     })
 }
 
+/// A file named by a method: `NAME=PATH`, or a bare path named by its file stem.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NamedPath {
+    /// The method's name.
+    pub name: String,
+    /// The file.
+    pub path: PathBuf,
+}
+
+impl std::str::FromStr for NamedPath {
+    type Err = String;
+    fn from_str(spec: &str) -> Result<Self, String> {
+        let (name, path) = match spec.split_once('=') {
+            Some((name, path)) if !name.is_empty() && !path.is_empty() => {
+                (name.to_string(), PathBuf::from(path))
+            }
+            Some(_) => return Err(format!("{spec:?}: expected NAME=PATH")),
+            None => {
+                let path = PathBuf::from(spec);
+                let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned());
+                (stem.unwrap_or_else(|| spec.to_string()), path)
+            }
+        };
+        Ok(NamedPath { name, path })
+    }
+}
+
+impl NamedPath {
+    /// `(name, path)`, as the library takes named files.
+    pub fn pair(&self) -> (String, PathBuf) {
+        (self.name.clone(), self.path.clone())
+    }
+}
+
+/// The pairs of named files.
+pub fn pairs(named: &[NamedPath]) -> Vec<(String, PathBuf)> {
+    named.iter().map(NamedPath::pair).collect()
+}
+
+/// A comma-separated list of rules (`time,vpr,comb:2,10,2`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RuleList(pub Vec<Rule>);
+
+impl std::str::FromStr for RuleList {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Rule::parse_list(s).map(RuleList)
+    }
+}
+
+/// Exactly one rule, for `join`.
+fn one_rule(s: &str) -> Result<Rule, String> {
+    Rule::parse_one(s).map_err(|e| e.to_string())
+}
+
 /// The commands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
@@ -65,7 +124,7 @@ pub enum Command {
     Join(JoinArgs),
     /// Train a bag-of-words vocabulary on images.
     Vocabulary(VocabularyArgs),
-    /// Compute native descriptors of images (ORB-BOW).
+    /// Compute descriptors of images: ORB-BOW, HDC of local features, an ONNX model.
     Describe(DescribeArgs),
     /// Time evaluate (or vpr-eval, join) on generated inputs of any size, with its peak
     /// memory on 1 and 2 threads (and the NumPy baseline with --numpy).
@@ -118,9 +177,6 @@ pub struct BenchArgs {
     /// The threshold of --command join.
     #[arg(long, default_value_t = 0.32, value_name = "TAU")]
     pub join_threshold: f64,
-    /// No progress bars.
-    #[arg(long, short)]
-    pub quiet: bool,
 }
 
 /// `submerge vpr-eval`.
@@ -129,13 +185,13 @@ pub struct BenchArgs {
 pub struct VprEvalArgs {
     /// Similarity matrices as NAME=PATH (.npy, higher = more similar); several may follow.
     #[arg(long, value_name = "NAME=PATH", num_args = 1..)]
-    pub similarity: Vec<String>,
+    pub similarity: Vec<NamedPath>,
     /// The matrices hold distances (lower = more similar): they are negated.
     #[arg(long)]
     pub distance: bool,
     /// Database descriptors as NAME=PATH (.npy or .npz, rows = image order); several may follow.
     #[arg(long, value_name = "NAME=PATH", num_args = 1..)]
-    pub database: Vec<String>,
+    pub database: Vec<NamedPath>,
     /// Query descriptors, one file per --database method in the same order.
     #[arg(long, value_name = "PATH", num_args = 1..)]
     pub queries: Vec<PathBuf>,
@@ -152,7 +208,7 @@ pub struct VprEvalArgs {
     pub slam_time_unit: Option<TimeUnit>,
     /// ... and its descriptors as NAME=PATH (rows in frame order, or .npz with timestamps).
     #[arg(long, value_name = "NAME=PATH", num_args = 1..)]
-    pub descriptors: Vec<String>,
+    pub descriptors: Vec<NamedPath>,
     /// Ground-truth format with --slam (default: detected).
     #[arg(long, value_name = "F")]
     pub gt_format: Option<GtFormat>,
@@ -257,9 +313,6 @@ pub struct ReportArgs {
     /// Title of report.html.
     #[arg(long, default_value = "submerge report")]
     pub title: String,
-    /// No progress bars.
-    #[arg(long, short)]
-    pub quiet: bool,
 }
 
 /// `submerge demo`.
@@ -274,9 +327,6 @@ pub struct DemoArgs {
     /// Seed of the simulation.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// No progress bars.
-    #[arg(long, short)]
-    pub quiet: bool,
 }
 
 /// `submerge evaluate`.
@@ -299,11 +349,11 @@ pub struct EvaluateArgs {
     /// Descriptors of VPR methods as NAME=PATH (.npy rows in frame order, or .npz with
     /// descriptors and timestamps); several may follow one flag.
     #[arg(long, value_name = "NAME=PATH", num_args = 1..)]
-    pub descriptors: Vec<String>,
+    pub descriptors: Vec<NamedPath>,
     /// Rules, comma-separated: time, vpr, comb1, comb2, comb:TAU_TIME,F_TIME,F_VPR
     /// [default: time,vpr,comb1,comb2; time alone without descriptors].
     #[arg(long, value_name = "RULES")]
-    pub rules: Option<String>,
+    pub rules: Option<RuleList>,
     /// Descriptor distance.
     #[arg(long, default_value = "cosine", value_name = "cosine|euclidean")]
     pub metric: Metric,
@@ -323,9 +373,6 @@ pub struct EvaluateArgs {
     /// Write the seconds of every step and the peak memory as JSON to this file.
     #[arg(long, value_name = "PATH")]
     pub timings: Option<PathBuf>,
-    /// No progress bars.
-    #[arg(long, short)]
-    pub quiet: bool,
 }
 
 /// `submerge join`.
@@ -348,10 +395,10 @@ pub struct JoinArgs {
     pub ground_truth: GroundTruthArgs,
     /// The VPR method's descriptors as NAME=PATH (needed by the vpr and comb rules).
     #[arg(long, value_name = "NAME=PATH")]
-    pub descriptors: Option<String>,
+    pub descriptors: Option<NamedPath>,
     /// The rule: time, vpr, comb1, comb2 or comb:TAU_TIME,F_TIME,F_VPR.
-    #[arg(long, value_name = "R")]
-    pub rule: String,
+    #[arg(long, value_name = "R", value_parser = one_rule)]
+    pub rule: Rule,
     /// The threshold (seconds for the time rule, a descriptor distance otherwise).
     #[arg(long, value_name = "TAU")]
     pub threshold: f64,
@@ -375,9 +422,6 @@ pub struct JoinArgs {
     /// Write the seconds of every step and the peak memory as JSON to this file.
     #[arg(long, value_name = "PATH")]
     pub timings: Option<PathBuf>,
-    /// No progress bars.
-    #[arg(long, short)]
-    pub quiet: bool,
 }
 
 /// The ground-truth flags `evaluate` and `join` share.
@@ -458,9 +502,6 @@ pub struct TrainArgs {
     /// The vocabulary file to write (text, as ORB-SLAM's ORBvoc.txt).
     #[arg(long, value_name = "VOC.txt")]
     pub out: PathBuf,
-    /// No progress bars.
-    #[arg(long, short)]
-    pub quiet: bool,
 }
 
 /// `submerge describe`.
@@ -520,9 +561,6 @@ pub struct HdcArgs {
     /// .npy (the matrix alone).
     #[arg(long, value_name = "DESC.npz")]
     pub out: PathBuf,
-    /// No progress bars.
-    #[arg(long, short)]
-    pub quiet: bool,
 }
 
 /// `submerge describe onnx`.
@@ -550,9 +588,6 @@ pub struct OnnxArgs {
     /// name is a number) or .npy.
     #[arg(long, value_name = "DESC.npz")]
     pub out: PathBuf,
-    /// No progress bars.
-    #[arg(long, short)]
-    pub quiet: bool,
 }
 
 /// `submerge describe orb-bow`.
@@ -574,7 +609,4 @@ pub struct OrbBowArgs {
     /// Write a dense `descriptors` matrix (images x words, float32) instead.
     #[arg(long)]
     pub dense: bool,
-    /// No progress bars.
-    #[arg(long, short)]
-    pub quiet: bool,
 }

@@ -172,7 +172,7 @@ fn bench_size(
         a.dim,
         dir.display()
     );
-    let files = write_bench_inputs(dir, &size, &Bar::new(a.quiet))?;
+    let files = write_bench_inputs(dir, &size, &Bar::new())?;
     let name = match measured {
         Measured::Evaluate => "evaluate",
         Measured::VprEval => "vpr-eval",

@@ -58,7 +58,7 @@ fn train_vocabulary(a: &TrainArgs) -> Result<()> {
     }
     let files = image_files(&a.images)?;
     let params = orb_params(&a.orb)?;
-    let bar = Bar::new(a.quiet);
+    let bar = Bar::new();
     let descriptors = orb_descriptors(&files, &params, &bar)?;
     let total: usize = descriptors.iter().map(Vec::len).sum();
     if total == 0 {
@@ -96,7 +96,7 @@ pub fn describe(a: &DescribeArgs) -> Result<()> {
 fn orb_bow(o: &OrbBowArgs) -> Result<()> {
     let files = image_files(&o.images)?;
     let params = orb_params(&o.orb)?;
-    let bar = Bar::new(o.quiet);
+    let bar = Bar::new();
     let vocabulary = timed(&bar, "read vocabulary", || Vocabulary::read(&o.vocabulary))?;
     let vectors = describe_images(&files, &vocabulary, &params, &bar)?;
     let timestamps = timestamps_of(&files);
@@ -124,7 +124,7 @@ fn orb_bow(o: &OrbBowArgs) -> Result<()> {
 }
 
 fn hdc(a: &HdcArgs) -> Result<()> {
-    let bar = Bar::new(a.quiet);
+    let bar = Bar::new();
     let params = HdcParams {
         dims: a.dims,
         grid_x: a.grid_x,
@@ -231,7 +231,7 @@ fn onnx(a: &OnnxArgs) -> Result<()> {
     if a.batch == 0 {
         bail!("--batch: expected at least one image per batch");
     }
-    let bar = Bar::new(a.quiet);
+    let bar = Bar::new();
     let model = timed(&bar, "load model", || OnnxModel::load(&a.model, &params))?;
     let rows = model.describe(&files, &bar)?;
     let timestamps = timestamps_of(&files);

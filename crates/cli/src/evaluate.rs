@@ -1,35 +1,14 @@
 //! `submerge evaluate`: read the inputs, run the pipeline, write JSON, CSV and the table.
 
-use std::path::PathBuf;
-
-use anyhow::{Result, bail};
+use anyhow::Result;
 use submerge_core::evaluate::{EvaluateOptions, evaluate_files};
 use submerge_core::ground_truth::{AdjacencyParams, AssociationParams};
 use submerge_core::report::write_atomic;
-use submerge_core::rules::Rule;
 use submerge_core::run::RunFiles;
 
-use super::args::{EvaluateArgs, GroundTruthArgs};
+use super::args::{EvaluateArgs, GroundTruthArgs, pairs};
 use super::progress::Bar;
 use submerge_core::progress::Progress;
-
-/// Splits `NAME=PATH` (a bare path is named by its file stem).
-pub fn parse_named(spec: &str) -> Result<(String, PathBuf)> {
-    match spec.split_once('=') {
-        Some((name, path)) if !name.is_empty() && !path.is_empty() => {
-            Ok((name.to_string(), PathBuf::from(path)))
-        }
-        Some(_) => bail!("--descriptors {spec:?}: expected NAME=PATH"),
-        None => {
-            let path = PathBuf::from(spec);
-            let name = path
-                .file_stem()
-                .map(|s| s.to_string_lossy().into_owned())
-                .unwrap_or_else(|| spec.to_string());
-            Ok((name, path))
-        }
-    }
-}
 
 /// The ground-truth flags as the library's parameters (checked by the library).
 pub fn ground_truth_params(g: &GroundTruthArgs) -> (AdjacencyParams, AssociationParams) {
@@ -56,7 +35,7 @@ pub fn print_warnings(warnings: &[String]) {
 pub fn run(a: &EvaluateArgs) -> Result<()> {
     let mut options = EvaluateOptions::default();
     if let Some(r) = &a.rules {
-        options.rules = Rule::parse_list(r).map_err(anyhow::Error::msg)?;
+        options.rules = r.0.clone();
     }
     (options.adjacency, options.association) = ground_truth_params(&a.ground_truth);
     options.metric = a.metric;
@@ -66,17 +45,13 @@ pub fn run(a: &EvaluateArgs) -> Result<()> {
     files.gt_format = a.ground_truth.gt_format;
     files.gt_times = a.ground_truth.gt_times.clone();
     files.frame_times = a.frame_times.clone();
-    files.descriptors = a
-        .descriptors
-        .iter()
-        .map(|s| parse_named(s))
-        .collect::<Result<_>>()?;
+    files.descriptors = pairs(&a.descriptors);
     if files.descriptors.is_empty() && a.rules.is_none() {
         // The default rules without descriptors: the time rule alone.
         options.rules.retain(|r| !r.uses_descriptors());
     }
     let started = std::time::Instant::now();
-    let bar = Bar::new(a.quiet);
+    let bar = Bar::new();
     let result = evaluate_files(&files, &options, &bar)?;
     let writing = std::time::Instant::now();
     print_warnings(&result.run.warnings);

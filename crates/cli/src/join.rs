@@ -3,17 +3,17 @@
 use anyhow::Result;
 use submerge_core::join::{JoinAt, JoinOptions, join_files};
 use submerge_core::report::write_atomic;
-use submerge_core::rules::Rule;
 use submerge_core::run::RunFiles;
 
 use super::args::JoinArgs;
-use super::evaluate::{ground_truth_params, parse_named, print_warnings};
+use super::args::NamedPath;
+use super::evaluate::{ground_truth_params, print_warnings};
 use super::progress::Bar;
 use submerge_core::progress::Progress;
 
 /// Runs `join`.
 pub fn run(a: &JoinArgs) -> Result<()> {
-    let mut options = JoinOptions::new(Rule::parse_one(&a.rule)?);
+    let mut options = JoinOptions::new(a.rule);
     let (adjacency, association) = ground_truth_params(&a.ground_truth);
     options.metric = a.metric;
     options.relative_pose = a.relative_pose;
@@ -22,13 +22,9 @@ pub fn run(a: &JoinArgs) -> Result<()> {
     files.slam_time_unit = a.slam_time_unit;
     files.gt_format = a.ground_truth.gt_format;
     files.gt_times = a.ground_truth.gt_times.clone();
-    files.descriptors = a
-        .descriptors
-        .iter()
-        .map(|s| parse_named(s))
-        .collect::<Result<_>>()?;
+    files.descriptors = a.descriptors.iter().map(NamedPath::pair).collect();
     let started = std::time::Instant::now();
-    let bar = Bar::new(a.quiet);
+    let bar = Bar::new();
     let at = JoinAt::new(a.threshold, a.tradeoff_points);
     let report = join_files(&files, &options, &association, &at, &bar)?;
     print_warnings(report.warnings());

@@ -16,7 +16,22 @@ use args::{Cli, Command};
 
 /// Runs the command line and turns errors into one line on stderr and exit status 1.
 pub fn main() -> std::process::ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        // A flag's value that does not parse is bad input like any other: one line, status 1.
+        Err(e) if e.kind() == clap::error::ErrorKind::ValueValidation => {
+            let text = e.to_string();
+            let line = text
+                .lines()
+                .next()
+                .unwrap_or_default()
+                .trim_start_matches("error: ");
+            eprintln!("error: {line}");
+            return std::process::ExitCode::FAILURE;
+        }
+        Err(e) => e.exit(),
+    };
+    progress::set_quiet(cli.quiet);
     if let Some(n) = cli.threads {
         // Only fails when a pool already exists, which cannot happen this early.
         let _ = rayon::ThreadPoolBuilder::new()

@@ -2,10 +2,19 @@
 
 use std::io::IsTerminal;
 use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use indicatif::{ProgressBar, ProgressStyle};
 use submerge_core::bench::StageTime;
 use submerge_core::progress::Progress;
+
+/// `--quiet`, for every command.
+static QUIET: AtomicBool = AtomicBool::new(false);
+
+/// Turns the bars off for the whole run (`--quiet`).
+pub fn set_quiet(quiet: bool) {
+    QUIET.store(quiet, Ordering::Relaxed);
+}
 
 /// An indicatif bar per stage; silent when stderr is not a terminal or when quiet.
 pub struct Bar {
@@ -15,10 +24,10 @@ pub struct Bar {
 }
 
 impl Bar {
-    /// A bar that draws when stderr is a terminal and `quiet` is false.
-    pub fn new(quiet: bool) -> Self {
+    /// A bar that draws when stderr is a terminal and `--quiet` was not given.
+    pub fn new() -> Self {
         Bar {
-            enabled: !quiet && std::io::stderr().is_terminal(),
+            enabled: !QUIET.load(Ordering::Relaxed) && std::io::stderr().is_terminal(),
             bar: Mutex::new(None),
             times: Mutex::new(Vec::new()),
         }

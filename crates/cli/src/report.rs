@@ -14,9 +14,9 @@ use super::args::{DemoArgs, ReportArgs};
 use super::evaluate::print_warnings;
 use super::progress::Bar;
 
-fn report(config: &Path, out: &Path, title: &str, note: Option<&str>, quiet: bool) -> Result<()> {
+fn report(config: &Path, out: &Path, title: &str, note: Option<&str>) -> Result<()> {
     let experiments = read_experiments(config)?;
-    let bar = Bar::new(quiet);
+    let bar = Bar::new();
     let output = build_report(&experiments, out, title, note, &bar)?;
     print_warnings(&output.warnings);
     print!("{}", output.summary.markdown());
@@ -31,7 +31,7 @@ fn report(config: &Path, out: &Path, title: &str, note: Option<&str>, quiet: boo
 
 /// Runs `report`.
 pub fn run(a: &ReportArgs) -> Result<()> {
-    report(&a.config, &a.out, &a.title, None, a.quiet)
+    report(&a.config, &a.out, &a.title, None)
 }
 
 /// Runs `demo`: simulate the built-in campus sessions, then report on them.
@@ -68,17 +68,16 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
              made-up VPR methods (sim-strong, sim-medium, sim-weak) drawn from a place-appearance \
              model. The numbers show what submerge computes, not how real methods perform.",
         ),
-        a.quiet,
     )?;
-    demo_join(&data, &a.out.join("join"), a.quiet)?;
+    demo_join(&data, &a.out.join("join"))?;
     eprintln!("done in {:.1} s", start.elapsed().as_secs_f64());
     Ok(())
 }
 
 /// Joins the first session with comb1 and `sim-strong` at the largest threshold whose
 /// precision is still 1, into `out`.
-fn demo_join(data: &Path, out: &Path, quiet: bool) -> Result<()> {
-    let bar = Bar::new(quiet);
+fn demo_join(data: &Path, out: &Path) -> Result<()> {
+    let bar = Bar::new();
     let Some(report) = submerge_core::report::demo::demo_join(data, &bar)? else {
         return Ok(());
     };

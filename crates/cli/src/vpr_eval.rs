@@ -6,7 +6,8 @@ use submerge_core::report::vpr_eval::check_plot_path;
 use submerge_core::vpr_eval::{VprEvalFiles, VprEvalOptions, vpr_eval_files};
 
 use super::args::VprEvalArgs;
-use super::evaluate::{parse_named, print_warnings};
+use super::args::pairs;
+use super::evaluate::print_warnings;
 use super::progress::Bar;
 
 /// Runs `vpr-eval`.
@@ -24,29 +25,23 @@ pub fn run(a: &VprEvalArgs) -> Result<()> {
     if let Some(p) = &a.plot {
         check_plot_path(p)?;
     }
-    let named = |specs: &[String]| {
-        specs
-            .iter()
-            .map(|s| parse_named(s))
-            .collect::<Result<Vec<_>>>()
-    };
     let mut files = VprEvalFiles::default();
     files.gt = a.gt.clone();
     files.gt_soft = a.gt_soft.clone();
-    files.similarity = named(&a.similarity)?;
+    files.similarity = pairs(&a.similarity);
     files.layout = a.layout;
     files.distance = a.distance;
-    files.database = named(&a.database)?;
+    files.database = pairs(&a.database);
     files.queries = a.queries.clone();
     files.slam = a.slam.clone();
     files.slam_time_unit = a.slam_time_unit;
-    files.descriptors = named(&a.descriptors)?;
+    files.descriptors = pairs(&a.descriptors);
     files.gt_format = a.gt_format;
     files.gt_times = a.gt_times.clone();
     files.query_slam = a.query_slam.clone();
     files.query_gt = a.query_gt.clone();
     files.query_descriptors = a.query_descriptors.clone();
-    let report = vpr_eval_files(&files, &options, &Bar::new(false))?;
+    let report = vpr_eval_files(&files, &options, &Bar::new())?;
     print_warnings(&report.warnings);
     print!("{}", report.table());
     if let Some(path) = &a.json {
