@@ -399,3 +399,58 @@ fn outputs_are_byte_identical_for_any_thread_count_on_many_tiles() {
     assert_eq!(runs[0], runs[1]);
     assert_eq!(runs[1], runs[2]);
 }
+
+/// The library names parameters by their field (`` `gt_format` ``); the command line shows
+/// them as flags, and checks ranges through the library's `validate`.
+#[test]
+fn library_parameters_are_shown_as_flags() {
+    use submerge_core::error::Error;
+    use submerge_core::evaluate::{EvaluateOptions, evaluate_files};
+    use submerge_core::progress::NoProgress;
+    use submerge_core::run::RunFiles;
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (slam, _, desc) = small_run(d);
+    let odd = write(d, "odd.txt", "1 2 3 4 5\n");
+    let spec = format!("d={}", s(&desc));
+    // In the library: the field in backticks, no flag.
+    let files = RunFiles::new(&slam, Some(odd.clone()));
+    let e = evaluate_files(&files, &EvaluateOptions::default(), &NoProgress).unwrap_err();
+    assert!(e.to_string().contains("give `gt_format` tum|euroc"), "{e}");
+    assert!(!e.to_string().contains("--"), "{e}");
+    // On the command line: the flag.
+    expect_error(
+        d,
+        evaluate_args(&slam, &odd, &spec),
+        "give --gt-format tum|euroc",
+    );
+    // A range check is the library's, with the field it names.
+    let mut options = EvaluateOptions::default();
+    options.adjacency.eps_rot_deg = 0.0;
+    let e = options.validate().unwrap_err();
+    assert!(
+        matches!(
+            e,
+            Error::Parameter {
+                field: "eps_rot",
+                ..
+            }
+        ),
+        "{e}"
+    );
+    assert_eq!(
+        e.to_string(),
+        "`eps_rot`: expected a positive number, found 0"
+    );
+    let (_, gt, _) = small_run(d);
+    let mut args = evaluate_args(&slam, &gt, &spec);
+    args.extend(["--eps-rot", "0"]);
+    expect_error(d, args, "--eps-rot: expected a positive number, found 0");
+    let mut args = evaluate_args(&slam, &gt, &spec);
+    args.extend(["--t-max-diff", "-1"]);
+    expect_error(
+        d,
+        args,
+        "--t-max-diff: expected a non-negative number of seconds",
+    );
+}

@@ -106,6 +106,33 @@ pub fn rule_edges(rule: &Rule, s_time: &Array2<Nanos>, s_vpr: Option<&Array2<f64
 
 /// Runs the pipeline on the frames of `run` with its descriptors (every method's, in
 /// order); the run needs ground truth.
+///
+/// # Examples
+///
+/// Four frames in two submaps at the same place, with descriptors that tell it:
+///
+/// ```
+/// use std::sync::Arc;
+/// use submerge_core::descriptors::DescriptorMatrix;
+/// use submerge_core::evaluate::{EvaluateOptions, evaluate_run};
+/// use submerge_core::geometry::Pose;
+/// use submerge_core::progress::NoProgress;
+/// use submerge_core::run::LoadedRun;
+/// use submerge_core::timestamp::Nanos;
+///
+/// let gt = vec![Pose::identity(); 4];
+/// let times = (0..4).map(|s| Nanos::from_seconds(10 * s)).collect();
+/// let rows = vec![vec![1.0, 0.0], vec![0.0, 1.0], vec![1.0, 0.1], vec![0.1, 1.0]];
+/// let matrix = Arc::new(DescriptorMatrix::from_rows_f64(&rows)?);
+/// let run = LoadedRun::new(times, vec![0, 0, 1, 1], gt.clone())
+///     .with_gt(gt)
+///     .with_descriptors("toy", matrix, vec![0, 1, 2, 3]);
+/// let evaluation = evaluate_run(&run, &EvaluateOptions::default(), &NoProgress)?;
+/// // time, vpr, comb1, comb2: every rule joins the two submaps correctly.
+/// assert_eq!(evaluation.results.len(), 4);
+/// assert!(evaluation.results.iter().all(|r| r.auc == 1.0));
+/// # Ok::<(), submerge_core::Error>(())
+/// ```
 pub fn evaluate_run(
     run: &LoadedRun,
     options: &EvaluateOptions,

@@ -67,6 +67,20 @@ impl Sim3 {
 /// The transform that maps `source[i]` closest to `target[i]` in the least-squares sense:
 /// with scale when `with_scale`, a rigid motion otherwise. Fails with fewer than three
 /// pairs, different lengths, or points that do not span a plane.
+///
+/// # Examples
+///
+/// ```
+/// use nalgebra::Vector3;
+/// use submerge_core::join::umeyama;
+///
+/// let source = [Vector3::new(0.0, 0.0, 0.0), Vector3::new(1.0, 0.0, 0.0), Vector3::new(0.0, 1.0, 0.0)];
+/// // Scaled by 2 and moved by (5, 0, 0).
+/// let target: Vec<_> = source.iter().map(|p| 2.0 * p + Vector3::new(5.0, 0.0, 0.0)).collect();
+/// let t = umeyama(&source, &target, true).unwrap();
+/// assert!((t.scale - 2.0).abs() < 1e-12);
+/// assert!((t.translation - Vector3::new(5.0, 0.0, 0.0)).norm() < 1e-12);
+/// ```
 pub fn umeyama(source: &[Vector3<f64>], target: &[Vector3<f64>], with_scale: bool) -> Result<Sim3> {
     let n = source.len();
     if n != target.len() {

@@ -200,6 +200,18 @@ impl Rule {
 
     /// Parses a comma-separated list such as `time,vpr,comb1,comb2,comb:2,10,2`
     /// (the three numbers after `comb:` belong to that rule).
+    ///
+    /// # Examples
+    ///
+    /// ```
+    /// use submerge_core::rules::Rule;
+    ///
+    /// let rules = Rule::parse_list("time,vpr,comb:2,10,2").unwrap();
+    /// assert_eq!(rules.len(), 3);
+    /// assert_eq!(rules[0], Rule::Time);
+    /// assert!(rules[2].uses_descriptors());
+    /// assert!(Rule::parse_list("time,sometimes").unwrap_err().contains("sometimes"));
+    /// ```
     pub fn parse_list(s: &str) -> Result<Vec<Rule>, String> {
         let tokens: Vec<&str> = s.split(',').map(str::trim).collect();
         let mut out = Vec::new();

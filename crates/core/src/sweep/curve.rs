@@ -48,6 +48,30 @@ pub struct Edge {
 /// given every edge with its activation threshold. Activations must not be NaN. Edges whose
 /// activations are equal (time gaps equal to the nanosecond, distances equal to the bit)
 /// join at one threshold.
+///
+/// # Examples
+///
+/// Three submaps of 1, 1 and 2 frames; the ground truth joins 0 with 2. The edge 0-2
+/// activates at 0.2 and the wrong edge 0-1 at 0.5:
+///
+/// ```
+/// use submerge_core::rules::Activation;
+/// use submerge_core::sweep::curve::Edge;
+/// use submerge_core::sweep::sweep;
+///
+/// let edges = [
+///     Edge { activation: Activation::Distance(0.2), a: 0, b: 2 },
+///     Edge { activation: Activation::Distance(0.5), a: 0, b: 1 },
+///     Edge { activation: Activation::Distance(0.9), a: 1, b: 2 },
+/// ];
+/// let curve = sweep(&[1, 1, 2], &[0, 1, 0], &edges);
+/// let at = |t: f64| curve.points.iter().find(|p| p.threshold == t).unwrap();
+/// // Above 0.2, submaps 0 and 2 (3 of 4 frames) are joined, correctly.
+/// assert_eq!(at(0.2).precision, 1.0);
+/// // Above 0.5, everything is joined, and submap 1 wrongly.
+/// assert_eq!(at(0.5).coverage, 1.0);
+/// assert!(at(0.5).precision < 1.0);
+/// ```
 pub fn sweep(w: &[u64], gt_class: &[usize], edges: &[Edge]) -> Curve {
     let m = w.len();
     let mut order: Vec<Edge> = edges.to_vec();

@@ -154,6 +154,22 @@ pub struct VprResult {
 }
 
 /// Evaluates `s[db, query]` against `gt` (and `soft`), all of the same shape.
+///
+/// # Examples
+///
+/// Two queries; the first one's true match is the most similar, the second one's not:
+///
+/// ```
+/// use ndarray::array;
+/// use submerge_core::vpr_eval::{Mode, Thresholds, evaluate_matrix};
+///
+/// let s = array![[0.9, 0.2], [0.1, 0.3], [0.0, 0.6]];
+/// let gt = array![[true, false], [false, true], [false, false]];
+/// let r = evaluate_matrix(&s, &gt, None, Mode::Single, Thresholds::Exact, &[1, 2], None)?;
+/// assert_eq!(r.recall_at_k, vec![(1, Some(0.5)), (2, Some(1.0))]);
+/// assert_eq!(r.r_at_100p, 0.5);
+/// # Ok::<(), submerge_core::Error>(())
+/// ```
 pub fn evaluate_matrix(
     s: &Array2<f64>,
     gt: &Array2<bool>,
