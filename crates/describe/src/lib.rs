@@ -9,9 +9,11 @@
 //! - [`onnx`] (feature `onnx`): exported neural networks run by tract, with the image
 //!   preprocessing;
 //! - [`images`] (image folders and lists, decoding), [`local_features`] (local features in
-//!   `.npz` files) and [`holistic_file`] (one vector per image as `.npy` / `.npz`).
+//!   `.npz` files) and [`holistic_file`] (one vector per image as `.npy` / `.npz`);
+//! - [`files`]: each `vocabulary` and `describe` command as one call, images to file.
 
 pub mod bow;
+pub mod files;
 pub mod hdc;
 pub mod holistic_file;
 pub mod images;

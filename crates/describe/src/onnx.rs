@@ -46,6 +46,27 @@ impl Default for OnnxParams {
     }
 }
 
+impl OnnxParams {
+    /// Fails unless the means are finite, the deviations positive, and a batch holds an
+    /// image.
+    pub fn validate(&self) -> Result<()> {
+        if self.std.iter().any(|s| !(s.is_finite() && *s > 0.0))
+            || self.mean.iter().any(|m| !m.is_finite())
+        {
+            return Err(Error::Invalid(
+                "`mean` and `std`: expected finite means and positive standard deviations".into(),
+            ));
+        }
+        if self.batch == 0 {
+            return Err(Error::parameter(
+                "batch",
+                "expected at least one image per batch",
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// A model ready to run on batches of images.
 pub struct OnnxModel {
     plan: Arc<TypedRunnableModel>,

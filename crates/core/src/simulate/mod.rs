@@ -49,6 +49,38 @@ impl Default for SimulationConfig {
     }
 }
 
+impl SimulationConfig {
+    /// Fails unless the frame rate is positive, `0 < min <= max` minutes, and at least one
+    /// session is asked for.
+    pub fn validate(&self) -> crate::error::Result<()> {
+        check_fps(self.fps)?;
+        let (min, max) = self.minutes;
+        if !(min > 0.0 && max >= min) {
+            return Err(crate::error::Error::Invalid(
+                "`min_minutes` and `max_minutes`: expected 0 < min <= max".into(),
+            ));
+        }
+        if self.sessions == 0 {
+            return Err(crate::error::Error::parameter(
+                "sessions",
+                "expected at least 1",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Fails unless `fps` is a positive number of frames per second.
+fn check_fps(fps: f64) -> crate::error::Result<()> {
+    match fps.is_finite() && fps > 0.0 {
+        true => Ok(()),
+        false => Err(crate::error::Error::parameter(
+            "fps",
+            format!("expected a positive number of frames per second, found {fps}"),
+        )),
+    }
+}
+
 /// One simulated session: every image with its ground truth, which images were tracked in
 /// which submap (and with what SLAM pose), and the descriptors of the tracked frames.
 #[derive(Debug, Clone)]
@@ -161,4 +193,105 @@ pub fn simulate_campus(config: &SimulationConfig) -> Vec<Session> {
             )
         })
         .collect()
+}
+
+/// Where a session simulated over a real ground truth comes from.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub struct FromGroundTruth {
+    /// The ground-truth file.
+    pub path: std::path::PathBuf,
+    /// Its format (detected when `None`).
+    pub gt_format: Option<crate::input::ground_truth::GtFormat>,
+    /// The KITTI times file.
+    pub gt_times: Option<std::path::PathBuf>,
+    /// Frames at most at this rate.
+    pub fps: f64,
+    /// Seed of the appearance and tracking models.
+    pub seed: u64,
+    /// The session's name (default: the file's folder and stem).
+    pub name: Option<String>,
+}
+
+impl FromGroundTruth {
+    /// A session over the ground truth at `path`, with the command line's defaults.
+    pub fn new(path: impl Into<std::path::PathBuf>) -> Self {
+        FromGroundTruth {
+            path: path.into(),
+            gt_format: None,
+            gt_times: None,
+            fps: SimulationConfig::default().fps,
+            seed: 1,
+            name: None,
+        }
+    }
+
+    /// The session's name: given, or `<folder>-<stem>` of the file.
+    fn name(&self) -> String {
+        if let Some(n) = &self.name {
+            return n.clone();
+        }
+        let stem = self
+            .path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned());
+        let parent = self
+            .path
+            .parent()
+            .and_then(|p| p.file_name())
+            .map(|s| s.to_string_lossy().into_owned());
+        match (parent, stem) {
+            (Some(p), Some(s)) => format!("{p}-{s}"),
+            (None, Some(s)) => s,
+            _ => "from-gt".into(),
+        }
+    }
+}
+
+/// Simulated tracking losses and VPR methods over a real ground-truth trajectory, its
+/// poses taken at most at `fps` (to within a nanosecond).
+pub fn simulate_over_ground_truth(from: &FromGroundTruth) -> crate::error::Result<Session> {
+    use crate::timestamp::Nanos;
+    check_fps(from.fps)?;
+    let (gt, _) = crate::input::ground_truth::read_ground_truth(
+        &from.path,
+        from.gt_format,
+        from.gt_times.as_deref(),
+    )?;
+    let min_step =
+        Nanos::duration_from_seconds_f64(1.0 / from.fps - 1e-9).unwrap_or(Nanos(i64::MAX));
+    let mut keep: Vec<usize> = Vec::new();
+    for (i, &t) in gt.timestamps.iter().enumerate() {
+        if keep
+            .last()
+            .is_none_or(|&k| t - gt.timestamps[k] >= min_step)
+        {
+            keep.push(i);
+        }
+    }
+    let times: Vec<f64> = keep.iter().map(|&i| gt.timestamps[i].seconds()).collect();
+    let poses: Vec<Pose> = keep.iter().map(|&i| gt.poses[i]).collect();
+    if poses.len() < 20 {
+        return Err(crate::error::Error::file(
+            &from.path,
+            "expected at least 20 ground-truth poses to simulate over",
+        ));
+    }
+    let path2 = Path2::from_poses(&times, &poses);
+    let mut place = PlaceModel::new(from.seed ^ 0xA11A5, 4.0, 1.5);
+    // Two stretches of the route that look like two others.
+    let n = path2.xy.len();
+    for k in 0..2 {
+        let (i, j) = ((n * (2 * k + 1)) / 7, (n * (2 * k + 4)) / 7);
+        place.aliases.push((path2.xy[i], path2.xy[j], 25.0));
+    }
+    Ok(simulate_over_path(
+        &from.name(),
+        &path2,
+        &poses,
+        &place,
+        &default_methods(),
+        &TrackingModel::default(),
+        from.seed,
+    ))
 }
