@@ -3,25 +3,22 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::util::{evaluate_args, run_err, run_ok, s, stderr, write, write_npy_f64};
+use crate::util::{RunOnDisk, evaluate_args, run_err, run_ok, s, stderr, write, write_npy_f64};
 
 /// A small valid run: 3 submaps, 9 frames, TUM ground truth, 2-D descriptors.
 fn small_run(dir: &Path) -> (PathBuf, PathBuf, PathBuf) {
-    let mut slam = String::new();
-    let mut gt = String::new();
-    let mut desc = Vec::new();
-    for k in 0..9 {
-        let t = k as f64 * 0.5 + if k >= 3 { 2.0 } else { 0.0 } + if k >= 6 { 2.0 } else { 0.0 };
-        slam.push_str(&format!("{t} 0 0 0 0 0 0 1 {}\n", k / 3));
-        let x = [0.0, 1.0, 2.0, 30.0, 31.0, 32.0, 2.5, 3.0, 60.0][k];
-        gt.push_str(&format!("{t} {x} 0 0 0 0 0 1\n"));
-        desc.push(vec![1.0, k as f64 * 0.1 + 0.05]);
-    }
-    (
-        write(dir, "slam.txt", &slam),
-        write(dir, "gt.txt", &gt),
-        write_npy_f64(dir, "d.npy", &desc),
-    )
+    let run = small_run_on_disk(dir);
+    (run.slam, run.gt, run.descriptors[0].1.clone())
+}
+
+/// [`small_run`] as a [`RunOnDisk`], its descriptors named `d`.
+fn small_run_on_disk(dir: &Path) -> RunOnDisk {
+    let gap = |k: usize| if k >= 3 { 2.0 } else { 0.0 } + if k >= 6 { 2.0 } else { 0.0 };
+    let times: Vec<f64> = (0..9).map(|k| k as f64 * 0.5 + gap(k)).collect();
+    let submaps: Vec<i64> = (0..9).map(|k| k / 3).collect();
+    let x = [0.0, 1.0, 2.0, 30.0, 31.0, 32.0, 2.5, 3.0, 60.0];
+    let rows: Vec<Vec<f64>> = (0..9).map(|k| vec![1.0, k as f64 * 0.1 + 0.05]).collect();
+    RunOnDisk::new(dir, &times, &submaps, &x).with_descriptors("d", &rows)
 }
 
 /// Runs a failing evaluate and checks the one-line message and that --json was not written.
@@ -410,20 +407,19 @@ fn library_parameters_are_shown_as_flags() {
     use submerge_core::run::RunFiles;
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let (slam, _, desc) = small_run(d);
+    let run = small_run_on_disk(d);
+    let json = d.join("should-not-exist.json");
     let odd = write(d, "odd.txt", "1 2 3 4 5\n");
-    let spec = format!("d={}", s(&desc));
     // In the library: the field in backticks, no flag.
-    let files = RunFiles::new(&slam, Some(odd.clone()));
+    let files = RunFiles::new(&run.slam, Some(odd.clone()));
     let e = evaluate_files(&files, &EvaluateOptions::default(), &NoProgress).unwrap_err();
     assert!(e.to_string().contains("give `gt_format` tum|euroc"), "{e}");
     assert!(!e.to_string().contains("--"), "{e}");
     // On the command line: the flag.
-    expect_error(
-        d,
-        evaluate_args(&slam, &odd, &spec),
-        "give --gt-format tum|euroc",
-    );
+    let mut odd_run = run.clone();
+    odd_run.gt = odd;
+    let evaluate = |r: &RunOnDisk| r.command("evaluate").path("--json", &json);
+    evaluate(&odd_run).fails_with("give --gt-format tum|euroc", &json);
     // A range check is the library's, with the field it names.
     let mut options = EvaluateOptions::default();
     options.adjacency.eps_rot_deg = 0.0;
@@ -442,15 +438,17 @@ fn library_parameters_are_shown_as_flags() {
         e.to_string(),
         "`eps_rot`: expected a positive number, found 0"
     );
-    let (_, gt, _) = small_run(d);
-    let mut args = evaluate_args(&slam, &gt, &spec);
-    args.extend(["--eps-rot", "0"]);
-    expect_error(d, args, "--eps-rot: expected a positive number, found 0");
-    let mut args = evaluate_args(&slam, &gt, &spec);
-    args.extend(["--t-max-diff", "-1"]);
-    expect_error(
-        d,
-        args,
+    evaluate(&run)
+        .flag("--eps-rot", 0)
+        .fails_with("--eps-rot: expected a positive number, found 0", &json);
+    evaluate(&run).flag("--t-max-diff", -1).fails_with(
         "--t-max-diff: expected a non-negative number of seconds",
+        &json,
     );
+    // A flag value that does not parse is one line and status 1 too.
+    evaluate(&run)
+        .flag("--rules", "time,sometimes")
+        .fails_with("unknown rule \"sometimes\"", &json);
+    let out = evaluate(&run).ok();
+    assert!(out.contains("AUC"), "{out}");
 }

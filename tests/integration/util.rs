@@ -213,3 +213,114 @@ pub fn expect_one_line_error(args: &[&str], expected: &str, out: &Path) {
     assert!(!e.contains("panicked"), "{args:?}: {e}");
     assert!(!out.exists(), "{args:?} left {}", out.display());
 }
+
+/// A `submerge` command line built flag by flag (ripgrep's `TestCommand`):
+/// `Cli::new("evaluate").path("--slam", &slam).arg("--rules").arg("vpr").ok()`.
+#[derive(Debug, Clone, Default)]
+pub struct Cli {
+    args: Vec<String>,
+}
+
+impl Cli {
+    /// `submerge COMMAND...`; `command` may hold a subcommand too (`"describe hdc"`).
+    pub fn new(command: &str) -> Self {
+        Cli {
+            args: command.split_whitespace().map(str::to_string).collect(),
+        }
+    }
+
+    /// One more argument.
+    pub fn arg(mut self, a: impl std::fmt::Display) -> Self {
+        self.args.push(a.to_string());
+        self
+    }
+
+    /// A flag and its value.
+    pub fn flag(self, name: &str, value: impl std::fmt::Display) -> Self {
+        self.arg(name).arg(value)
+    }
+
+    /// A flag and a path.
+    pub fn path(self, name: &str, p: &Path) -> Self {
+        self.flag(name, p.display())
+    }
+
+    /// The arguments, for the helpers that take a slice.
+    pub fn args(&self) -> Vec<&str> {
+        self.args.iter().map(String::as_str).collect()
+    }
+
+    /// Runs it, asserting success; returns stdout.
+    pub fn ok(&self) -> String {
+        run_ok(&self.args())
+    }
+
+    /// Runs it, asserting success; returns stdout and stderr.
+    pub fn ok_with_stderr(&self) -> (String, String) {
+        run_ok_with_stderr(&self.args())
+    }
+
+    /// Runs it, asserting failure; returns stderr.
+    pub fn err(&self) -> String {
+        stderr(&run_err(&self.args()))
+    }
+
+    /// Runs it, asserting the one-line error that contains `expected` and that `out` was
+    /// not written ([`expect_one_line_error`]).
+    pub fn fails_with(&self, expected: &str, out: &Path) {
+        expect_one_line_error(&self.args(), expected, out);
+    }
+}
+
+/// A run written to a folder, as a user's files would be: a multimap trajectory in TUM
+/// with a submap column, its ground truth in TUM, and descriptors as `.npy`.
+#[derive(Debug, Clone)]
+pub struct RunOnDisk {
+    /// The folder.
+    pub dir: PathBuf,
+    /// `slam.txt`.
+    pub slam: PathBuf,
+    /// `gt.txt`.
+    pub gt: PathBuf,
+    /// Each method's name and `.npy` file.
+    pub descriptors: Vec<(String, PathBuf)>,
+}
+
+impl RunOnDisk {
+    /// Frames at `times` (seconds) in `submaps`, at ground-truth positions `x` along a
+    /// line, with an identity SLAM pose each.
+    pub fn new(dir: &Path, times: &[f64], submaps: &[i64], x: &[f64]) -> Self {
+        let (mut slam, mut gt) = (String::new(), String::new());
+        for ((t, j), x) in times.iter().zip(submaps).zip(x) {
+            slam.push_str(&format!("{t} 0 0 0 0 0 0 1 {j}\n"));
+            gt.push_str(&format!("{t} {x} 0 0 0 0 0 1\n"));
+        }
+        RunOnDisk {
+            dir: dir.to_path_buf(),
+            slam: write(dir, "slam.txt", &slam),
+            gt: write(dir, "gt.txt", &gt),
+            descriptors: Vec::new(),
+        }
+    }
+
+    /// The run with one more method's descriptors, one row per frame.
+    pub fn with_descriptors(mut self, name: &str, rows: &[Vec<f64>]) -> Self {
+        let p = write_npy_f64(&self.dir, &format!("{name}.npy"), rows);
+        self.descriptors.push((name.to_string(), p));
+        self
+    }
+
+    /// `submerge COMMAND --slam ... --gt ... --descriptors NAME=PATH...`.
+    pub fn command(&self, command: &str) -> Cli {
+        let mut cli = Cli::new(command)
+            .path("--slam", &self.slam)
+            .path("--gt", &self.gt);
+        if !self.descriptors.is_empty() {
+            cli = cli.arg("--descriptors");
+            for (name, p) in &self.descriptors {
+                cli = cli.arg(format!("{name}={}", p.display()));
+            }
+        }
+        cli
+    }
+}

@@ -107,6 +107,55 @@ fn one_rule(s: &str) -> Result<Rule, String> {
     Rule::parse_one(s).map_err(|e| e.to_string())
 }
 
+/// The command a bench measures.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BenchCommand {
+    /// `evaluate` with every rule (the full table, with the GEMM ceiling and NumPy).
+    Evaluate,
+    /// `vpr-eval --slam` (the sequence against itself).
+    VprEval,
+    /// `join` with the vpr rule.
+    Join,
+}
+
+impl BenchCommand {
+    /// The command's name.
+    pub fn name(self) -> &'static str {
+        match self {
+            BenchCommand::Evaluate => "evaluate",
+            BenchCommand::VprEval => "vpr-eval",
+            BenchCommand::Join => "join",
+        }
+    }
+}
+
+impl std::str::FromStr for BenchCommand {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "evaluate" => Ok(BenchCommand::Evaluate),
+            "vpr-eval" => Ok(BenchCommand::VprEval),
+            "join" => Ok(BenchCommand::Join),
+            _ => Err(format!("{s:?}: expected evaluate, vpr-eval or join")),
+        }
+    }
+}
+
+/// A frame count of `bench --frames`: at least 2, `_` allowed between digits.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FrameCount(pub usize);
+
+impl std::str::FromStr for FrameCount {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        let n = s.trim().replace('_', "").parse::<usize>().ok();
+        match n.filter(|&n| n >= 2) {
+            Some(n) => Ok(FrameCount(n)),
+            None => Err(format!("{s:?}: expected frame counts of at least 2")),
+        }
+    }
+}
+
 /// The commands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
@@ -135,8 +184,13 @@ pub enum Command {
 #[derive(Debug, Args)]
 pub struct BenchArgs {
     /// Frame counts to run, comma-separated (a scaling table).
-    #[arg(long, default_value = "25000", value_name = "N,N,...")]
-    pub frames: String,
+    #[arg(
+        long,
+        default_value = "25000",
+        value_name = "N,N,...",
+        value_delimiter = ','
+    )]
+    pub frames: Vec<FrameCount>,
     /// Descriptor dimensions.
     #[arg(long, default_value_t = 4096, value_name = "D")]
     pub dim: usize,
@@ -173,7 +227,7 @@ pub struct BenchArgs {
         default_value = "evaluate",
         value_name = "evaluate|vpr-eval|join"
     )]
-    pub command: String,
+    pub command: BenchCommand,
     /// The threshold of --command join.
     #[arg(long, default_value_t = 0.32, value_name = "TAU")]
     pub join_threshold: f64,

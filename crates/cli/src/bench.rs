@@ -12,7 +12,7 @@ use serde::Deserialize;
 use submerge_core::bench::{BenchFiles, BenchSize, Timings, write_bench_inputs};
 use submerge_core::distances::kernel::gemm_throughput;
 
-use super::args::BenchArgs;
+use super::args::{BenchArgs, BenchCommand as Measured};
 use super::progress::Bar;
 
 /// What the baseline script prints as JSON.
@@ -22,28 +22,6 @@ struct Baseline {
     peak_memory_bytes: u64,
     gemm_gflops: f64,
     auc: std::collections::BTreeMap<String, f64>,
-}
-
-/// The command a bench measures.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Measured {
-    /// `evaluate` with every rule (the full table, with the GEMM ceiling and NumPy).
-    Evaluate,
-    /// `vpr-eval --slam` (the sequence against itself).
-    VprEval,
-    /// `join` with the vpr rule.
-    Join,
-}
-
-impl Measured {
-    fn parse(s: &str) -> Result<Self> {
-        Ok(match s {
-            "evaluate" => Measured::Evaluate,
-            "vpr-eval" => Measured::VprEval,
-            "join" => Measured::Join,
-            _ => bail!("--command {s:?}: expected evaluate, vpr-eval or join"),
-        })
-    }
 }
 
 /// One run of a child process: its wall-clock seconds, peak resident memory and CPU
@@ -81,32 +59,17 @@ fn mb_or_na(bytes: Option<u64>) -> String {
     bytes.map_or("n/a".to_string(), mb)
 }
 
-/// The frame counts of `--frames`.
-fn frame_counts(frames: &str) -> Result<Vec<usize>> {
-    frames
-        .split(',')
-        .map(|s| {
-            s.trim()
-                .replace('_', "")
-                .parse::<usize>()
-                .ok()
-                .filter(|&n| n >= 2)
-                .with_context(|| format!("--frames {s:?}: expected frame counts of at least 2"))
-        })
-        .collect()
-}
-
 /// Runs `bench`.
 pub fn run(a: &BenchArgs) -> Result<()> {
-    let sizes = frame_counts(&a.frames)?;
-    let measured = Measured::parse(&a.command)?;
+    let sizes = a.frames.iter().map(|f| f.0).collect::<Vec<_>>();
+    let measured = a.command;
     if a.dim == 0 || a.submaps < 2 {
         bail!("--dim must be positive and --submaps at least 2");
     }
     if a.numpy && measured != Measured::Evaluate {
         bail!(
             "--numpy compares evaluate only (not --command {})",
-            a.command
+            a.command.name()
         );
     }
     if a.numpy && !a.numpy_script.is_file() {
