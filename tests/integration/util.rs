@@ -255,16 +255,6 @@ impl Cli {
         run_ok(&self.args())
     }
 
-    /// Runs it, asserting success; returns stdout and stderr.
-    pub fn ok_with_stderr(&self) -> (String, String) {
-        run_ok_with_stderr(&self.args())
-    }
-
-    /// Runs it, asserting failure; returns stderr.
-    pub fn err(&self) -> String {
-        stderr(&run_err(&self.args()))
-    }
-
     /// Runs it, asserting the one-line error that contains `expected` and that `out` was
     /// not written ([`expect_one_line_error`]).
     pub fn fails_with(&self, expected: &str, out: &Path) {
