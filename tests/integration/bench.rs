@@ -71,10 +71,13 @@ fn half_precision_files_are_mapped_and_give_the_results_of_their_values_in_singl
     let b = write_bench_inputs(dir.path(), &size(1500, 40, 20, true), &NoProgress).unwrap();
     let file = read_descriptor_file(&b.descriptors).unwrap();
     assert!(file.matrix.is_mapped());
-    assert!(matches!(file.matrix.storage(), Storage::F16(_)));
+    assert!(matches!(
+        file.matrix.as_dense().unwrap().storage(),
+        Storage::F16(_)
+    ));
     // The same values as float32, in a second file.
     let values: Vec<u8> = (0..file.matrix.rows())
-        .flat_map(|r| file.matrix.row_f64(r))
+        .flat_map(|r| file.matrix.as_dense().unwrap().row_f64(r))
         .flat_map(|x| (x as f32).to_le_bytes())
         .collect();
     let f32_path = dir.path().join("single.npy");
@@ -101,13 +104,13 @@ fn files_that_cannot_be_used_in_place_are_read_into_memory() {
     std::fs::write(&p, npy_bytes("<f4", true, "(2, 3)", &data)).unwrap();
     let m = read_descriptor_file(&p).unwrap().matrix;
     assert!(!m.is_mapped());
-    assert_eq!(m.row_f64(1), vec![4.0, 5.0, 6.0]);
+    assert_eq!(m.as_dense().unwrap().row_f64(1), vec![4.0, 5.0, 6.0]);
     let data: Vec<u8> = [1.0f64, 2.0].iter().flat_map(|v| v.to_be_bytes()).collect();
     let p = dir.path().join("b.npy");
     std::fs::write(&p, npy_bytes(">f8", false, "(1, 2)", &data)).unwrap();
     let m = read_descriptor_file(&p).unwrap().matrix;
     assert!(!m.is_mapped());
-    assert_eq!(m.row_f64(0), vec![1.0, 2.0]);
+    assert_eq!(m.as_dense().unwrap().row_f64(0), vec![1.0, 2.0]);
     // A mapped file with bytes missing or left over is an error, as when it is read.
     let short = npy_bytes("<f4", false, "(2, 3)", &data[..12]);
     let p = dir.path().join("short.npy");

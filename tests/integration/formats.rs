@@ -305,7 +305,11 @@ fn descriptors_npy_orders_and_types() {
     for name in ["c.npy", "f.npy", "h.npy"] {
         let d = read_descriptor_file(&dir.path().join(name)).unwrap();
         assert_eq!((d.matrix.rows(), d.matrix.dim()), (3, 2), "{name}");
-        assert_eq!(d.matrix.row_f64(2), vec![20.0, 21.0], "{name}");
+        assert_eq!(
+            d.matrix.as_dense().unwrap().row_f64(2),
+            vec![20.0, 21.0],
+            "{name}"
+        );
         assert!(d.timestamps.is_none());
         let e = rows_for_frames(&d, &[Nanos(0), Nanos::from_seconds(1)])
             .unwrap_err()
@@ -372,7 +376,10 @@ fn descriptors_npz_matched_by_timestamp() {
     let compressed = read_descriptor_file(&c).unwrap();
     assert!(!compressed.matrix.is_mapped());
     for r in 0..4 {
-        assert_eq!(compressed.matrix.row_f64(r), d.matrix.row_f64(r));
+        assert_eq!(
+            compressed.matrix.as_dense().unwrap().row_f64(r),
+            d.matrix.as_dense().unwrap().row_f64(r)
+        );
     }
     let at = |s: i64| Nanos::from_seconds(1_400_000_000 + s);
     let frames = [at(1), at(2), at(3)];
@@ -409,7 +416,10 @@ fn descriptors_npz_matched_by_timestamp() {
     npz.finish().unwrap();
     let u = read_descriptor_file(&q).unwrap();
     assert!(u.timestamps.is_none());
-    assert_eq!(u.matrix.row_f64(2), d.matrix.row_f64(2));
+    assert_eq!(
+        u.matrix.as_dense().unwrap().row_f64(2),
+        d.matrix.as_dense().unwrap().row_f64(2)
+    );
     let four = [at(1), at(2), at(3), at(4)];
     assert_eq!(rows_for_frames(&u, &four).unwrap(), vec![0, 1, 2, 3]);
     // an archive without descriptors

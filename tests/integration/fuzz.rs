@@ -254,10 +254,12 @@ fn descriptor_readers_never_panic() {
     fuzz(dir.path(), "d.npy", &seeds, 30, |p| {
         if let Ok(f) = read_descriptor_file(p) {
             // reading every row must work too
-            for r in 0..f.matrix.rows().min(100) {
-                let _ = f.matrix.row_f64(r);
+            if let Some(m) = f.matrix.as_dense() {
+                for r in 0..m.rows().min(100) {
+                    let _ = m.row_f64(r);
+                }
+                let _ = m.row_norms();
             }
-            let _ = f.matrix.row_norms();
         }
     });
     fuzz(dir.path(), "gt.npy", &npy_seeds(), 31, |p| {

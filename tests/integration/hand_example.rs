@@ -171,7 +171,10 @@ fn matrices_points_and_auc_by_hand() {
         assert_eq!(eval.a_gt[[i, j]], gt, "A_gt {a}{b}");
     }
     // the frames behind S_vpr(A, C): A's t=2 and C's t=7
-    assert_eq!(eval.s_vpr[0].1.pairs[[ix('A'), ix('C')]], (2, 5));
+    assert_eq!(
+        eval.s_vpr[0].1.pairs[[ix('A'), ix('C')]],
+        Some((2, 5).into())
+    );
     assert_eq!(
         eval.gt_class[ix('A')],
         eval.gt_class[ix('D')],
@@ -348,7 +351,7 @@ fn a_blank_frame_is_at_cosine_distance_one_from_every_frame() {
         .unwrap();
         for &(i, j, v, pair) in &want {
             assert_eq!(d.distances[[i, j]], v, "{screening:?} {i} {j}");
-            assert_eq!(d.pairs[[i, j]], pair, "{screening:?} {i} {j}");
+            assert_eq!(d.pairs[[i, j]], Some(pair.into()), "{screening:?} {i} {j}");
         }
     }
     // With a closer pair the blank frame is not the minimum: f1 moved next to f4.
@@ -365,7 +368,7 @@ fn a_blank_frame_is_at_cosine_distance_one_from_every_frame() {
     )
     .unwrap();
     assert!(d.distances[[1, 3]] < 0.01, "{}", d.distances[[1, 3]]);
-    assert_eq!(d.pairs[[1, 3]], (1, 4));
+    assert_eq!(d.pairs[[1, 3]], Some((1, 4).into()));
     // The Euclidean distance needs nothing special: the two blank frames coincide.
     let d = vpr_distances_with(
         &DescriptorMatrix::from_rows_f64(&rows).unwrap(),
@@ -377,5 +380,5 @@ fn a_blank_frame_is_at_cosine_distance_one_from_every_frame() {
     )
     .unwrap();
     assert_eq!(d.distances[[0, 1]], 0.0);
-    assert_eq!(d.pairs[[0, 1]], (0, 2));
+    assert_eq!(d.pairs[[0, 1]], Some((0, 2).into()));
 }

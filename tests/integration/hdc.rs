@@ -81,7 +81,9 @@ fn feature_folder(dir: &Path, seed: u64) -> (PathBuf, Vec<ImageFeatures>) {
 
 fn read_rows(path: &Path) -> Vec<Vec<f64>> {
     let d = read_descriptor_file(path).unwrap();
-    (0..d.matrix.rows()).map(|r| d.matrix.row_f64(r)).collect()
+    (0..d.matrix.rows())
+        .map(|r| d.matrix.as_dense().unwrap().row_f64(r))
+        .collect()
 }
 
 #[test]
@@ -128,7 +130,7 @@ fn local_feature_files_give_the_library_s_aggregation() {
     });
     for (r, f) in images.iter().enumerate() {
         let expected = aggregate(&b, &stored(f));
-        let got = file.matrix.row_f64(r);
+        let got = file.matrix.as_dense().unwrap().row_f64(r);
         for (g, e) in got.iter().zip(&expected) {
             assert_eq!(*g, f64::from(*e as f32));
         }

@@ -73,7 +73,9 @@ mod with_tract {
 
     fn rows(path: &Path) -> Vec<Vec<f64>> {
         let d = read_descriptor_file(path).unwrap();
-        (0..d.matrix.rows()).map(|r| d.matrix.row_f64(r)).collect()
+        (0..d.matrix.rows())
+            .map(|r| d.matrix.as_dense().unwrap().row_f64(r))
+            .collect()
     }
 
     fn describe(dir: &Path, out: &Path, extra: &[&str]) -> String {

@@ -351,7 +351,11 @@ fn vocabulary_train_and_describe_orb_bow_write_what_they_promise() {
 /// Reads the bag-of-words rows of an ORB-BOW `.npz`.
 fn read_bow(path: &Path) -> Vec<Vec<(u32, f64)>> {
     let file = submerge_core::input::descriptors::read_descriptor_file(path).unwrap();
-    file.matrix.bow().expect("an ORB-BOW file").to_vec()
+    file.matrix
+        .as_bow()
+        .expect("an ORB-BOW file")
+        .vectors()
+        .to_vec()
 }
 
 #[test]

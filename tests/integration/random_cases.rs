@@ -151,7 +151,7 @@ fn blocked_distances_and_kd_tree_equal_dense_across_tiles() {
                     if i != j {
                         let d = fast.distances[[i, j]];
                         assert!((d - s_vpr[li][lj]).abs() < 1e-12, "{metric} {i} {j}");
-                        let (a, b) = fast.pairs[[i, j]];
+                        let (a, b): (usize, usize) = fast.pairs[[i, j]].expect("a pair").into();
                         assert_eq!(submaps.of_frame[a], i);
                         assert_eq!(submaps.of_frame[b], j);
                         let direct = metric.distance(&case.descriptors[a], &case.descriptors[b]);
@@ -220,7 +220,11 @@ fn single_and_double_precision_screening_give_the_same_bits() {
                     }
                 }
                 assert_eq!(a.distances[[i, j]], best.0, "{metric} {i} {j}");
-                assert_eq!(a.pairs[[i, j]], (best.1, best.2), "{metric} {i} {j}");
+                assert_eq!(
+                    a.pairs[[i, j]],
+                    Some((best.1, best.2).into()),
+                    "{metric} {i} {j}"
+                );
             }
         }
     }
@@ -288,7 +292,11 @@ fn many_bands_of_tiles_and_mapped_files_equal_brute_force() {
         let slow = brute_force_minima(&rows, &row_of, &submaps, metric);
         for (i, j, d, fa, fb) in slow {
             assert_eq!(fast.distances[[i, j]], d, "{metric} {i} {j}");
-            assert_eq!(fast.pairs[[i, j]], (fa, fb), "{metric} {i} {j}");
+            assert_eq!(
+                fast.pairs[[i, j]],
+                Some((fa, fb).into()),
+                "{metric} {i} {j}"
+            );
         }
     }
 }
@@ -335,7 +343,11 @@ fn all_zero_rows_equal_literal_under_both_screenings() {
             let fast = single.distances[[i, j]];
             assert!((fast - s_vpr[li][lj]).abs() < 1e-12, "seed {seed} {i} {j}");
             assert_eq!(fast, d, "seed {seed} {i} {j}");
-            assert_eq!(single.pairs[[i, j]], (fa, fb), "seed {seed} {i} {j}");
+            assert_eq!(
+                single.pairs[[i, j]],
+                Some((fa, fb).into()),
+                "seed {seed} {i} {j}"
+            );
             if submaps.ids[i] == blank || submaps.ids[j] == blank {
                 assert_eq!(fast, 1.0, "seed {seed} {i} {j}");
             }

@@ -594,7 +594,8 @@ mod sequence {
     use submerge_core::geometry::Pose;
     use submerge_core::ground_truth::AdjacencyParams;
     use submerge_core::progress::NoProgress;
-    use submerge_core::vpr_eval::sequence::{SequenceParams, evaluate_sequence};
+    use submerge_core::vpr_eval::VprEvalOptions;
+    use submerge_core::vpr_eval::sequence::evaluate_sequence;
     use submerge_core::vpr_eval::{Mode, Thresholds};
 
     struct Seq {
@@ -655,26 +656,17 @@ mod sequence {
         matrix: &DescriptorMatrix,
         ks: &[usize],
         at: Option<f64>,
-    ) -> (submerge_core::vpr_eval::VprResult, SequenceParams) {
-        let params = SequenceParams {
-            exclude_window: 20.0,
-            adjacency: AdjacencyParams::default(),
-            metric: Metric::Cosine,
-        };
+    ) -> (submerge_core::vpr_eval::VprResult, VprEvalOptions) {
+        let mut params = VprEvalOptions::default();
+        params.mode = Mode::Multi;
+        params.thresholds = Thresholds::Exact;
+        params.k = ks.to_vec();
+        params.at = at;
+        params.exclude_window = 20.0;
+        params.adjacency = AdjacencyParams::default();
+        params.metric = Metric::Cosine;
         let rows: Vec<usize> = (0..s.times.len()).collect();
-        let r = evaluate_sequence(
-            &s.times,
-            &s.poses,
-            matrix,
-            &rows,
-            &params,
-            Mode::Multi,
-            Thresholds::Exact,
-            ks,
-            at,
-            &NoProgress,
-        )
-        .unwrap();
+        let r = evaluate_sequence(&s.times, &s.poses, matrix, &rows, &params, &NoProgress).unwrap();
         (r, params)
     }
 
@@ -701,14 +693,14 @@ mod sequence {
         }
     }
 
-    fn brute_multi(s: &Seq, p: &SequenceParams) -> (f64, f64, Vec<(f64, f64, f64)>) {
+    fn brute_multi(s: &Seq, p: &VprEvalOptions) -> (f64, f64, Vec<(f64, f64, f64)>) {
         brute_multi_with(s, p, |i, j| cosine(&s.desc[i], &s.desc[j]))
     }
 
     /// The same with any similarity of frames `i` and `j`.
     fn brute_multi_with(
         s: &Seq,
-        p: &SequenceParams,
+        p: &VprEvalOptions,
         similarity: impl Fn(usize, usize) -> f64,
     ) -> (f64, f64, Vec<(f64, f64, f64)>) {
         let n = s.times.len();
@@ -908,16 +900,16 @@ mod sequence {
             for (h, (k, v)) in hits.iter().zip(&r.recall_at_k) {
                 assert_eq!(*v, Some(*h as f64 / queries as f64), "seed {seed} R@{k}");
             }
+            let mut single_options = params.clone();
+            single_options.mode = Mode::Single;
+            single_options.k = vec![1];
+            single_options.at = None;
             let rs = evaluate_sequence(
                 &s.times,
                 &s.poses,
                 &matrix,
                 &rows,
-                &params,
-                Mode::Single,
-                Thresholds::Exact,
-                &[1],
-                None,
+                &single_options,
                 &NoProgress,
             )
             .unwrap();
@@ -925,16 +917,16 @@ mod sequence {
             let want = submerge_core::vpr_eval::pr::auc(&dec.exact_curve());
             assert!((rs.auc - want).abs() < 1e-12, "seed {seed} single");
             // N thresholds: the same as the full curve's counts at those thresholds
+            let mut linear_options = params.clone();
+            linear_options.thresholds = Thresholds::Linear(9);
+            linear_options.k = vec![1];
+            linear_options.at = None;
             let rl = evaluate_sequence(
                 &s.times,
                 &s.poses,
                 &matrix,
                 &rows,
-                &params,
-                Mode::Multi,
-                Thresholds::Linear(9),
-                &[1],
-                None,
+                &linear_options,
                 &NoProgress,
             )
             .unwrap();
@@ -1047,8 +1039,8 @@ fn two_sequences_database_and_queries() {
         for q in (0..s_mat.ncols()).step_by(5) {
             let want = adj.same_place(&dbg[d], &qg[q]);
             assert_eq!(gt[[d, q]], want);
-            let a = dbf.matrix.row_f64(dbf.rows[d]);
-            let b = qf.matrix.row_f64(qf.rows[q]);
+            let a = dbf.matrix.as_dense().unwrap().row_f64(dbf.rows[d]);
+            let b = qf.matrix.as_dense().unwrap().row_f64(qf.rows[q]);
             let cos = 1.0 - submerge_core::descriptors::Metric::Cosine.distance(&a, &b);
             assert!((s_mat[[d, q]] - cos).abs() < 1e-9);
         }

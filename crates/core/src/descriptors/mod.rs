@@ -1,9 +1,12 @@
-//! Holistic descriptors: one vector per frame for each VPR method, stored in the precision
-//! they were given in (in memory, or memory-mapped from the `.npy` file), and read out row
-//! by row for the distance kernels.
+//! Descriptors: one row per frame for each VPR method, a [`DescriptorMatrix`] that is either
+//! dense ([`DenseMatrix`]: holistic vectors stored in the precision they were given in, in
+//! memory or memory-mapped from the `.npy` file, read out row by row for the distance
+//! kernels) or bags of words ([`BowMatrix`], ORB-BOW, compared by DBoW2's L1 score).
+//! [`tiles`] loads dense rows into tiles and gives the tiles of similarities of both kinds.
 
 pub mod bow;
 pub mod metric;
+pub mod tiles;
 
 pub use metric::Metric;
 
@@ -158,17 +161,146 @@ pub enum Storage {
     F64(Elements<f64>),
 }
 
-/// An `rows x dim` matrix of descriptors, one row per image.
+/// The descriptors of one method, one row per image: dense vectors, or bags of words.
+///
+/// Dense rows are compared by a [`Metric`] through matrix products; bags of words by DBoW2's
+/// L1 score (distance `1 - score`, whatever metric is asked for) through inverted indices.
+/// Code that compares rows matches on the variant once and then works on the
+/// [`DenseMatrix`] or [`BowMatrix`] (see [`tiles`] for the tiles both give).
 #[derive(Debug, Clone)]
-pub struct DescriptorMatrix {
-    rows: usize,
-    dim: usize,
-    storage: Storage,
-    /// Bag-of-words rows instead of dense ones (ORB-BOW; `dim` is then 0).
-    bow: Option<std::sync::Arc<Vec<bow::BowVector>>>,
+pub enum DescriptorMatrix {
+    /// Dense rows (holistic descriptors).
+    Dense(DenseMatrix),
+    /// Bag-of-words rows (ORB-BOW).
+    Bow(BowMatrix),
+}
+
+impl From<DenseMatrix> for DescriptorMatrix {
+    fn from(m: DenseMatrix) -> Self {
+        DescriptorMatrix::Dense(m)
+    }
+}
+
+impl From<BowMatrix> for DescriptorMatrix {
+    fn from(m: BowMatrix) -> Self {
+        DescriptorMatrix::Bow(m)
+    }
 }
 
 impl DescriptorMatrix {
+    /// A dense matrix from row-major storage; fails when the length is not `rows * dim`.
+    pub fn new(rows: usize, dim: usize, storage: Storage) -> Result<Self> {
+        DenseMatrix::new(rows, dim, storage).map(DescriptorMatrix::Dense)
+    }
+
+    /// A matrix of bag-of-words rows (unit L1 norm each, or empty), compared by DBoW2's L1
+    /// score: distance `1 - score`, whatever metric is asked for.
+    pub fn from_bow(vectors: Vec<bow::BowVector>) -> Self {
+        DescriptorMatrix::Bow(BowMatrix::new(vectors))
+    }
+
+    /// A dense matrix from `f64` rows (all of the same length).
+    pub fn from_rows_f64(rows: &[Vec<f64>]) -> Result<Self> {
+        DenseMatrix::from_rows_f64(rows).map(DescriptorMatrix::Dense)
+    }
+
+    /// The dense rows, unless these are bags of words.
+    pub fn as_dense(&self) -> Option<&DenseMatrix> {
+        match self {
+            DescriptorMatrix::Dense(m) => Some(m),
+            DescriptorMatrix::Bow(_) => None,
+        }
+    }
+
+    /// The bags of words, for an ORB-BOW matrix.
+    pub fn as_bow(&self) -> Option<&BowMatrix> {
+        match self {
+            DescriptorMatrix::Dense(_) => None,
+            DescriptorMatrix::Bow(m) => Some(m),
+        }
+    }
+
+    /// Number of rows (images).
+    pub fn rows(&self) -> usize {
+        match self {
+            DescriptorMatrix::Dense(m) => m.rows(),
+            DescriptorMatrix::Bow(m) => m.rows(),
+        }
+    }
+
+    /// Number of dimensions of each dense descriptor (0 for bags of words).
+    pub fn dim(&self) -> usize {
+        match self {
+            DescriptorMatrix::Dense(m) => m.dim(),
+            DescriptorMatrix::Bow(_) => 0,
+        }
+    }
+
+    /// Whether the elements are memory-mapped from their file (never for bags of words).
+    pub fn is_mapped(&self) -> bool {
+        self.as_dense().is_some_and(DenseMatrix::is_mapped)
+    }
+
+    /// The first non-finite dense value, as (row, column), if any.
+    pub fn first_non_finite(&self) -> Option<(usize, usize)> {
+        self.as_dense()?.first_non_finite()
+    }
+
+    /// The first dense row whose squared norm overflows a double, if any
+    /// ([`DenseMatrix::first_overflowing_row`]).
+    pub fn first_overflowing_row(&self) -> Option<usize> {
+        self.as_dense()?.first_overflowing_row()
+    }
+
+    /// How many rows are all zeros (a blank image's descriptor; for bags of words, an
+    /// image without features); see [`DenseMatrix::zero_rows`].
+    pub fn zero_rows(&self) -> usize {
+        match self {
+            DescriptorMatrix::Dense(m) => m.zero_rows(),
+            DescriptorMatrix::Bow(m) => m.zero_rows(),
+        }
+    }
+}
+
+/// Bag-of-words rows (ORB-BOW), shared cheaply between copies of the matrix.
+#[derive(Debug, Clone)]
+pub struct BowMatrix {
+    vectors: Arc<Vec<bow::BowVector>>,
+}
+
+impl BowMatrix {
+    /// The matrix of these rows (unit L1 norm each, or empty).
+    pub fn new(vectors: Vec<bow::BowVector>) -> Self {
+        BowMatrix {
+            vectors: Arc::new(vectors),
+        }
+    }
+
+    /// The rows.
+    pub fn vectors(&self) -> &[bow::BowVector] {
+        &self.vectors
+    }
+
+    /// Number of rows (images).
+    pub fn rows(&self) -> usize {
+        self.vectors.len()
+    }
+
+    /// How many rows are empty (images without features).
+    pub fn zero_rows(&self) -> usize {
+        self.vectors.iter().filter(|v| v.is_empty()).count()
+    }
+}
+
+/// An `rows x dim` matrix of dense descriptors, one row per image.
+#[derive(Debug, Clone)]
+pub struct DenseMatrix {
+    rows: usize,
+    dim: usize,
+    storage: Storage,
+}
+
+impl DenseMatrix {
     /// A matrix from row-major storage; fails when the length is not `rows * dim`.
     pub fn new(rows: usize, dim: usize, storage: Storage) -> Result<Self> {
         let len = match &storage {
@@ -181,28 +313,7 @@ impl DescriptorMatrix {
                 "descriptor storage holds {len} values, expected {rows} x {dim}"
             )));
         }
-        Ok(DescriptorMatrix {
-            rows,
-            dim,
-            storage,
-            bow: None,
-        })
-    }
-
-    /// A matrix of bag-of-words rows (unit L1 norm each, or empty), compared by DBoW2's L1
-    /// score: distance `1 - score`, whatever metric is asked for.
-    pub fn from_bow(vectors: Vec<bow::BowVector>) -> Self {
-        DescriptorMatrix {
-            rows: vectors.len(),
-            dim: 0,
-            storage: Storage::F64(Vec::new().into()),
-            bow: Some(std::sync::Arc::new(vectors)),
-        }
-    }
-
-    /// The bag-of-words rows, for an ORB-BOW matrix.
-    pub fn bow(&self) -> Option<&[bow::BowVector]> {
-        self.bow.as_deref().map(Vec::as_slice)
+        Ok(DenseMatrix { rows, dim, storage })
     }
 
     /// A matrix from `f64` rows (all of the same length).
@@ -214,7 +325,7 @@ impl DescriptorMatrix {
             ));
         }
         let data: Vec<f64> = rows.iter().flatten().copied().collect();
-        DescriptorMatrix::new(rows.len(), dim, Storage::F64(data.into()))
+        DenseMatrix::new(rows.len(), dim, Storage::F64(data.into()))
     }
 
     /// Number of rows (images).
@@ -341,7 +452,7 @@ impl DescriptorMatrix {
             .collect()
     }
 
-    /// The squared Euclidean norm of row `r`, as [`DescriptorMatrix::row_squared_norms`]
+    /// The squared Euclidean norm of row `r`, as [`DenseMatrix::row_squared_norms`]
     /// gives it.
     pub fn row_squared_norm(&self, r: usize) -> f64 {
         metric::squared_norm(&self.row_f64(r))
@@ -353,9 +464,6 @@ impl DescriptorMatrix {
     /// Their cosine similarity to every frame is 0, their cosine distance 1
     /// ([`Metric::Cosine`]).
     pub fn zero_rows(&self) -> usize {
-        if let Some(vectors) = self.bow() {
-            return vectors.iter().filter(|v| v.is_empty()).count();
-        }
         let squared = self.row_squared_norms();
         squared.iter().filter(|&&x| x == 0.0).count()
     }

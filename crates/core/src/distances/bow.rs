@@ -7,6 +7,7 @@ use ndarray::Array2;
 use rayon::prelude::*;
 
 use super::VprDistances;
+use super::vpr::{FramePair, symmetric_pairs};
 use crate::descriptors::bow::BowVector;
 use crate::progress::Progress;
 use crate::scratch::PerWorker;
@@ -108,7 +109,6 @@ pub fn bow_distances(
     progress: &dyn Progress,
 ) -> VprDistances {
     let n = rows.len();
-    let m = submaps.len();
     let frames: Vec<&BowVector> = rows.iter().map(|&r| &vectors[r]).collect();
     let index = InvertedIndex::new(&frames);
     progress.start("S_vpr (inverted index)", n as u64);
@@ -155,25 +155,38 @@ pub fn bow_distances(
     for (key, value) in pieces.into_iter().flatten() {
         keep_first(&mut all, key, value);
     }
+    from_firsts(all, submaps)
+}
+
+/// `S_vpr` and its pairs from the first minimum of every submap pair that shares a word;
+/// the others are at distance 1, through their first frames.
+fn from_firsts(all: Firsts, submaps: &Submaps) -> VprDistances {
+    let m = submaps.len();
     let mut distances = Array2::from_elem((m, m), 1.0);
-    let mut pairs = Array2::from_elem((m, m), (usize::MAX, usize::MAX));
+    // Submap pairs without a common word: their first frames, at distance 1.
+    let mut best: Vec<((usize, usize), FramePair)> = (0..m)
+        .flat_map(|i| (i + 1..m).map(move |j| (i, j)))
+        .map(|(i, j)| {
+            (
+                (i, j),
+                (submaps.frames_of(i)[0], submaps.frames_of(j)[0]).into(),
+            )
+        })
+        .collect();
     for i in 0..m {
         distances[[i, i]] = 0.0;
-        for j in 0..m {
-            if i != j {
-                pairs[[i, j]] = (submaps.frames_of(i)[0], submaps.frames_of(j)[0]);
-            }
-        }
     }
     for ((a, b), (d, f, g)) in all {
         let (i, j) = (submaps.of_frame[f], submaps.of_frame[g]);
         debug_assert_eq!((a, b), (i.min(j), i.max(j)));
         distances[[i, j]] = d;
         distances[[j, i]] = d;
-        pairs[[i, j]] = (f, g);
-        pairs[[j, i]] = (g, f);
+        best.push(((i, j), (f, g).into()));
     }
-    VprDistances { distances, pairs }
+    VprDistances {
+        distances,
+        pairs: symmetric_pairs(m, best),
+    }
 }
 
 /// The similarity `s[db, query]` (DBoW2's L1 score of the query against the database
@@ -273,7 +286,7 @@ mod tests {
                         (d - slow).abs() < 1e-12,
                         "case {case} {i} {j}: {d} vs {slow}"
                     );
-                    let (a, b) = fast.pairs[[i, j]];
+                    let (a, b) = fast.pairs[[i, j]].expect("a pair off the diagonal").into();
                     assert_eq!((submaps.of_frame[a], submaps.of_frame[b]), (i, j));
                     let at = 1.0 - l1_score(&vectors[rows[a]], &vectors[rows[b]]);
                     assert!((at - d).abs() < 1e-12);

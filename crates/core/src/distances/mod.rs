@@ -8,4 +8,4 @@ pub mod vpr;
 pub(crate) mod window;
 
 pub use time::time_distances;
-pub use vpr::{Screening, VprDistances, vpr_distances, vpr_distances_with};
+pub use vpr::{FramePair, Screening, VprDistances, vpr_distances, vpr_distances_with};

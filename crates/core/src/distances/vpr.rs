@@ -20,6 +20,8 @@
 //! Each worker thread allocates its tile buffers once per call and reuses them from task
 //! to task ([`crate::scratch`]), so the memory does not grow with the number of tasks.
 
+use std::ops::Range;
+
 use ndarray::Array2;
 use rayon::prelude::*;
 
@@ -28,7 +30,8 @@ use super::window::{
     Candidate, Finished, Found, TaskWindows, Window, ZERO_DISTANCE, finish_single,
     merge_in_task_order, order,
 };
-use crate::descriptors::{DescriptorMatrix, Metric};
+use crate::descriptors::tiles::{TileLoader, unit_scale};
+use crate::descriptors::{DenseMatrix, DescriptorMatrix, Metric};
 use crate::error::{Error, Result};
 use crate::progress::Progress;
 use crate::scratch::PerWorker;
@@ -42,9 +45,56 @@ pub const TILE: usize = 256;
 pub struct VprDistances {
     /// `S_vpr` (M x M, symmetric, zero diagonal).
     pub distances: Array2<f64>,
-    /// `pairs[[i, j]] = (a, b)`: frame `a` of submap `i` and frame `b` of submap `j` at
-    /// distance `S_vpr[i, j]`; `(usize::MAX, usize::MAX)` on the diagonal.
-    pub pairs: Array2<(usize, usize)>,
+    /// `pairs[[i, j]]`: the frame of submap `i` and the frame of submap `j` at distance
+    /// `S_vpr[i, j]`; `None` on the diagonal, where no pair is meant.
+    pub pairs: Array2<Option<FramePair>>,
+}
+
+/// Two frames (indices into the trajectory), one of each of two submaps: the closest pair
+/// behind an `S_vpr` entry.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FramePair {
+    /// The frame of the first submap (the row of the entry).
+    pub first: usize,
+    /// The frame of the second submap (the column of the entry).
+    pub second: usize,
+}
+
+impl FramePair {
+    /// The pair seen from the other submap.
+    pub fn swapped(self) -> Self {
+        FramePair {
+            first: self.second,
+            second: self.first,
+        }
+    }
+}
+
+impl From<(usize, usize)> for FramePair {
+    fn from((first, second): (usize, usize)) -> Self {
+        FramePair { first, second }
+    }
+}
+
+impl From<FramePair> for (usize, usize) {
+    fn from(p: FramePair) -> Self {
+        (p.first, p.second)
+    }
+}
+
+/// The `M x M` pairs of `entries` (`(i, j)`, `i != j`, with the pair of `i` and `j`; a later
+/// entry replaces an earlier one of the same two submaps) and their mirror images, `None`
+/// on the diagonal and wherever `entries` has none.
+pub(crate) fn symmetric_pairs(
+    m: usize,
+    entries: impl IntoIterator<Item = ((usize, usize), FramePair)>,
+) -> Array2<Option<FramePair>> {
+    let mut pairs = Array2::from_elem((m, m), None);
+    for ((i, j), p) in entries {
+        pairs[[i, j]] = Some(p);
+        pairs[[j, i]] = Some(p.swapped());
+    }
+    pairs
 }
 
 /// The precision of the matrix products that screen the frame pairs. The result is the
@@ -127,9 +177,17 @@ pub fn vpr_distances_with(
         submaps.frame_count(),
         "one descriptor row per frame"
     );
-    if let Some(vectors) = descriptors.bow() {
-        return Ok(super::bow::bow_distances(vectors, rows, submaps, progress));
-    }
+    let descriptors = match descriptors {
+        DescriptorMatrix::Bow(b) => {
+            return Ok(super::bow::bow_distances(
+                b.vectors(),
+                rows,
+                submaps,
+                progress,
+            ));
+        }
+        DescriptorMatrix::Dense(d) => d,
+    };
     if descriptors.dim() == 0 {
         return Err(Error::Invalid("descriptors have 0 dimensions".to_string()));
     }
@@ -167,7 +225,8 @@ pub fn vpr_distances_with(
 /// The frames in the grouped order (by submap) and their descriptors, as the kernels load
 /// them.
 struct Frames<'a> {
-    descriptors: &'a DescriptorMatrix,
+    descriptors: &'a DenseMatrix,
+    loader: TileLoader<'a>,
     /// The descriptor row of each frame.
     rows: &'a [usize],
     /// The frame at each position of the grouped order.
@@ -187,7 +246,7 @@ struct Frames<'a> {
 
 impl<'a> Frames<'a> {
     fn new(
-        descriptors: &'a DescriptorMatrix,
+        descriptors: &'a DenseMatrix,
         rows: &'a [usize],
         submaps: &'a Submaps,
         metric: Metric,
@@ -206,6 +265,7 @@ impl<'a> Frames<'a> {
         }
         Frames {
             descriptors,
+            loader: TileLoader::new(descriptors),
             rows,
             frame_at,
             sub_at,
@@ -216,6 +276,14 @@ impl<'a> Frames<'a> {
             metric,
             dim: descriptors.dim(),
         }
+    }
+
+    /// Whether tile pair `(a, b)` holds a pair of frames that counts (`sub(row) < sub(col)`;
+    /// tile pairs that hold none are skipped).
+    fn useful(&self, a: usize, b: usize) -> bool {
+        let n = self.sub_at.len();
+        let (ra, rb) = (tile_range(a, n), tile_range(b, n));
+        self.sub_at[ra.start] < self.sub_at[rb.end - 1]
     }
 
     /// Dimensions summed per product in the screening's precision.
@@ -229,11 +297,12 @@ impl<'a> Frames<'a> {
     /// The factor the descriptor at position `p` is loaded with: to unit length for the
     /// cosine metric (an all-zero descriptor stays zero).
     fn scale(&self, p: usize) -> f64 {
-        match self.metric {
-            Metric::Cosine if self.norms[p] > 0.0 => 1.0 / self.norms[p],
-            Metric::Cosine => 0.0,
-            Metric::Euclidean => 1.0,
-        }
+        unit_scale(self.metric, self.norms[p])
+    }
+
+    /// The descriptor rows at positions `range`, with their [`Frames::scale`].
+    fn scaled(&self, range: std::ops::Range<usize>) -> impl Iterator<Item = (usize, f64)> + '_ {
+        range.map(|p| (self.rows[self.frame_at[p]], self.scale(p)))
     }
 
     /// Whether the pair at positions `p`, `q` involves an all-zero descriptor under the
@@ -244,25 +313,14 @@ impl<'a> Frames<'a> {
 
     /// Writes the rows at positions `range`, scaled, into `out` in single precision.
     fn load_f32(&self, range: std::ops::Range<usize>, out: &mut Vec<f32>) {
-        out.clear();
-        out.resize(range.len() * self.dim, 0.0);
-        for (k, p) in range.enumerate() {
-            let row = &mut out[k * self.dim..(k + 1) * self.dim];
-            let r = self.rows[self.frame_at[p]];
-            self.descriptors.row_into_f32(r, self.scale(p), row);
-        }
+        self.loader
+            .load_f32(self.scaled(range.clone()), range.len(), out);
     }
 
     /// Writes the rows at positions `range`, scaled, into `out` in double precision.
     fn load_f64(&self, range: std::ops::Range<usize>, out: &mut Vec<f64>) {
-        out.clear();
-        out.resize(range.len() * self.dim, 0.0);
-        for (k, p) in range.enumerate() {
-            let row = &mut out[k * self.dim..(k + 1) * self.dim];
-            self.descriptors.row_into(self.rows[self.frame_at[p]], row);
-            let s = self.scale(p);
-            row.iter_mut().for_each(|x| *x *= s);
-        }
+        self.loader
+            .load_f64(self.scaled(range.clone()), range.len(), out);
     }
 
     /// [`Metric::distance`] of frames `fa` and `fb` (`a`, `b`: buffers of `dim` values).
@@ -280,28 +338,8 @@ impl<'a> Frames<'a> {
 fn screen(ctx: &Reduction, screening: Screening, progress: &dyn Progress) -> Vec<Window> {
     let frames = ctx.frames;
     let (n, dim, m) = (frames.sub_at.len(), frames.dim, frames.span.len());
-    let tiles = n.div_ceil(TILE);
-    // Only pairs with sub(row) < sub(col) count; tile pairs that hold none are skipped.
-    let useful = |a: usize, b: usize| {
-        let (ra, rb) = (tile_range(a, n), tile_range(b, n));
-        frames.sub_at[ra.start] < frames.sub_at[rb.end - 1]
-    };
-    let tile_pairs = (0..tiles)
-        .map(|a| (a..tiles).filter(|&b| useful(a, b)).count() as u64)
-        .sum();
-    // A task is a band of row tiles against a run of column tiles: each row tile is loaded
-    // once per task, each column tile once per band. Many tasks of similar size keep the
-    // threads busy to the end.
-    let band = (BAND_BYTES / (TILE * dim * 4)).clamp(1, 8);
-    let tasks: Vec<(std::ops::Range<usize>, std::ops::Range<usize>)> = (0..tiles)
-        .step_by(band)
-        .flat_map(|t| {
-            let rows = t..(t + band).min(tiles);
-            (t..tiles)
-                .step_by(COLUMN_TILES)
-                .map(move |c| (rows.clone(), c..(c + COLUMN_TILES).min(tiles)))
-        })
-        .collect();
+    let useful = |a: usize, b: usize| frames.useful(a, b);
+    let (tasks, tile_pairs) = plan_tasks(frames);
     progress.start("S_vpr", tile_pairs);
     let workers: PerWorker<Worker> = PerWorker::new();
     tasks
@@ -334,6 +372,30 @@ fn screen(ctx: &Reduction, screening: Screening, progress: &dyn Progress) -> Vec
     progress.finish();
     let found: Vec<Found> = workers.into_values().into_iter().map(|w| w.found).collect();
     merge_in_task_order(&found, m, ctx.window, ctx.limit)
+}
+
+/// A task of the screening: a band of row tiles and a run of column tiles.
+type Task = (Range<usize>, Range<usize>);
+
+/// The tasks of the screening, each a band of row tiles against a run of column tiles (each
+/// row tile is loaded once per task, each column tile once per band; many tasks of similar
+/// size keep the threads busy to the end), and the number of useful tile pairs.
+fn plan_tasks(frames: &Frames) -> (Vec<Task>, u64) {
+    let tiles = frames.sub_at.len().div_ceil(TILE);
+    let tile_pairs = (0..tiles)
+        .map(|a| (a..tiles).filter(|&b| frames.useful(a, b)).count() as u64)
+        .sum();
+    let band = (BAND_BYTES / (TILE * frames.dim * 4)).clamp(1, 8);
+    let tasks = (0..tiles)
+        .step_by(band)
+        .flat_map(|t| {
+            let rows = t..(t + band).min(tiles);
+            (t..tiles)
+                .step_by(COLUMN_TILES)
+                .map(move |c| (rows.clone(), c..(c + COLUMN_TILES).min(tiles)))
+        })
+        .collect();
+    (tasks, tile_pairs)
 }
 
 /// What a worker of the screening keeps from task to task: its tiles, the windows of the
@@ -409,13 +471,15 @@ fn refine(ctx: &Reduction, windows: Vec<Window>, m: usize) -> (VprDistances, usi
     let measured: usize = exact.iter().map(|e| e.1).sum();
     let again = exact.iter().filter(|e| e.2).count();
     let mut distances = Array2::zeros((m, m));
-    let mut pairs = Array2::from_elem((m, m), (usize::MAX, usize::MAX));
-    for (&(i, j), &((d, fa, fb), _, _)) in upper.iter().zip(&exact) {
+    for (&(i, j), &((d, _, _), _, _)) in upper.iter().zip(&exact) {
         distances[[i, j]] = d;
         distances[[j, i]] = d;
-        pairs[[i, j]] = (fa, fb);
-        pairs[[j, i]] = (fb, fa);
     }
+    let best = upper.iter().zip(&exact);
+    let pairs = symmetric_pairs(
+        m,
+        best.map(|(&ij, &((_, fa, fb), _, _))| (ij, (fa, fb).into())),
+    );
     (VprDistances { distances, pairs }, measured, again)
 }
 
@@ -658,6 +722,6 @@ mod tests {
             }
         }
         assert_eq!(fast.distances[[0, 1]], best.0);
-        assert_eq!(fast.pairs[[0, 1]], (best.1, best.2));
+        assert_eq!(fast.pairs[[0, 1]], Some((best.1, best.2).into()));
     }
 }

@@ -48,9 +48,9 @@ pub fn read_descriptor_file(path: &Path) -> Result<DescriptorFile> {
         read_npz(path, reader)?
     } else {
         drop(reader);
-        (open_matrix(path)?, None)
+        (open_matrix(path)?.into(), None)
     };
-    if matrix.bow().is_none() && matrix.dim() == 0 {
+    if matrix.as_dense().is_some_and(|m| m.dim() == 0) {
         return Err(Error::file(
             path,
             format!(
@@ -200,7 +200,7 @@ fn read_npz(
     };
     let Some(time_name) = find("timestamps") else {
         // No timestamps: one row per frame, in order, as a `.npy` file.
-        return Ok((matrix, None));
+        return Ok((matrix.into(), None));
     };
     let raw_times = {
         let mut entry = archive
@@ -209,7 +209,7 @@ fn read_npz(
         read_timestamps(&mut entry, &member_label(&time_name))?
     };
     let times = checked_timestamps(path, raw_times, matrix.rows())?;
-    Ok((matrix, Some(times)))
+    Ok((matrix.into(), Some(times)))
 }
 
 /// The timestamps, checked to be one per row.
@@ -384,7 +384,7 @@ mod bow_tests {
         let stamps = [1, 2, 3].map(Nanos::from_seconds);
         std::fs::write(&p, bow_npz(&p, &vectors, 6, Some(&stamps), false).unwrap()).unwrap();
         let f = read_descriptor_file(&p).unwrap();
-        assert_eq!(f.matrix.bow().unwrap(), vectors.as_slice());
+        assert_eq!(f.matrix.as_bow().unwrap().vectors(), vectors.as_slice());
         assert_eq!(
             f.timestamps,
             Some(vec![
@@ -402,7 +402,7 @@ mod bow_tests {
         let p = dir.path().join("dense.npz");
         std::fs::write(&p, bow_npz(&p, &vectors, 6, None, true).unwrap()).unwrap();
         let dense = read_descriptor_file(&p).unwrap();
-        assert_eq!(dense.matrix.bow().unwrap(), vectors.as_slice());
+        assert_eq!(dense.matrix.as_bow().unwrap().vectors(), vectors.as_slice());
 
         // indptr, indices, data, shape, the expected message.
         type Case<'a> = (&'a [i64], &'a [i64], &'a [f64], &'a [i64], &'a str);

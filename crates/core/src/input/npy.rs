@@ -10,7 +10,7 @@ use std::sync::Arc;
 use half::f16;
 use ndarray_npy::npy::header::Header;
 
-use crate::descriptors::{DescriptorMatrix, Elements, Storage};
+use crate::descriptors::{DenseMatrix, Elements, Storage};
 use crate::error::{Error, Result};
 use crate::timestamp::{NANOSECOND_THRESHOLD_POW10, Nanos, TimeUnit};
 
@@ -170,7 +170,7 @@ fn matrix_layout(header: &ArrayHeader, name: &str) -> Result<(usize, usize, Dtyp
 
 /// Reads a 2-D floating-point array (float16, float32 or float64) as a descriptor matrix.
 /// A 1-D array is one descriptor per element (dimension 1).
-pub fn read_matrix<R: Read>(reader: &mut R, name: &str) -> Result<DescriptorMatrix> {
+pub fn read_matrix<R: Read>(reader: &mut R, name: &str) -> Result<DenseMatrix> {
     let header = read_header(reader, name)?;
     let (rows, cols, dtype) = matrix_layout(&header, name)?;
     let count = rows * cols;
@@ -198,12 +198,12 @@ pub fn read_matrix<R: Read>(reader: &mut R, name: &str) -> Result<DescriptorMatr
             Storage::F64(order(v, fortran, rows, cols).into())
         }
     };
-    DescriptorMatrix::new(rows, cols, storage)
+    DenseMatrix::new(rows, cols, storage)
 }
 
 /// Opens an `.npy` descriptor matrix, memory-mapped when its data can be used in place
 /// (little-endian, row-major) and read into memory otherwise.
-pub fn open_matrix(path: &Path) -> Result<DescriptorMatrix> {
+pub fn open_matrix(path: &Path) -> Result<DenseMatrix> {
     let len = std::fs::metadata(path)
         .map_err(|e| Error::io(path, "read", e))?
         .len();
@@ -213,7 +213,7 @@ pub fn open_matrix(path: &Path) -> Result<DescriptorMatrix> {
 /// Opens the `.npy` array stored in the `len` bytes at `start` of the file at `path` (a
 /// whole `.npy` file, or an uncompressed member of an `.npz` archive) as [`open_matrix`]
 /// does; `name` names it in error messages.
-pub fn open_matrix_at(path: &Path, start: u64, len: u64, name: &str) -> Result<DescriptorMatrix> {
+pub fn open_matrix_at(path: &Path, start: u64, len: u64, name: &str) -> Result<DenseMatrix> {
     let file = File::open(path).map_err(|e| Error::io(path, "read", e))?;
     let mut reader = BufReader::new(file);
     reader
@@ -250,7 +250,7 @@ pub fn open_matrix_at(path: &Path, start: u64, len: u64, name: &str) -> Result<D
             _ => Elements::mapped(map, offset, count).map(Storage::F64),
         };
         if let Some(storage) = storage {
-            return DescriptorMatrix::new(rows, cols, storage);
+            return DenseMatrix::new(rows, cols, storage);
         }
     }
     reader

@@ -189,8 +189,8 @@ fn vpr_edge(ctx: &JoinContext, e: &ForestEdge, threshold: f64) -> JoinedEdge {
     let mut pairs: Vec<(usize, usize)> = best.iter().map(|&(f, g, _)| (f, g)).collect();
     if pairs.is_empty() {
         // Cannot happen for an edge present at the threshold; the closest pair stands in.
-        let (f, g) = ctx.s_vpr.as_ref().expect("vpr edge").pairs[[p, q]];
-        pairs.push((f, g));
+        let closest = ctx.s_vpr.as_ref().expect("vpr edge").pairs[[p, q]];
+        pairs.push(closest.expect("an edge joins two submaps").into());
     }
     pairs.truncate(MAX_PAIRS);
     let gt = gt_alignments(ctx, p, q);

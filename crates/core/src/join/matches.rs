@@ -10,8 +10,8 @@
 
 use std::cell::Cell;
 
-use crate::descriptors::bow::l1_score;
-use crate::descriptors::{DescriptorMatrix, Metric};
+use crate::descriptors::tiles::{TileLoader, TileScores, unit_scale};
+use crate::descriptors::{BowMatrix, DenseMatrix, DescriptorMatrix, Metric};
 use crate::distances::kernel::{BLOCK, tile_products_blocked};
 use crate::distances::vpr::{TILE, screening_key, screening_window};
 use crate::submaps::Submaps;
@@ -80,7 +80,8 @@ fn by_distance(x: &Match, y: &Match) -> std::cmp::Ordering {
 }
 
 /// Calls `visit` with every pair of submaps `i` and `j` below the threshold, in no
-/// particular order: screened by tile products with the rigorous window, then measured.
+/// particular order: bags of words scored tile by tile (exact), dense rows screened by
+/// tile products with the rigorous window, then measured.
 fn scan(
     descriptors: &DescriptorMatrix,
     rows: &[usize],
@@ -88,51 +89,97 @@ fn scan(
     (i, j): (usize, usize),
     metric: Metric,
     threshold: f64,
-    mut visit: impl FnMut(Match),
+    visit: impl FnMut(Match),
 ) {
-    let dim = descriptors.dim();
     let (fi, fj) = (submaps.frames_of(i), submaps.frames_of(j));
-    if let Some(vectors) = descriptors.bow() {
-        // Bags of words: every pair's L1 score (sparse merges, no products to screen).
-        for &a in fi {
-            for &b in fj {
-                let d = 1.0 - l1_score(&vectors[rows[a]], &vectors[rows[b]]);
-                if d < threshold {
-                    visit((a, b, d));
+    let (si, sj) = (Side::new(fi, rows), Side::new(fj, rows));
+    match descriptors {
+        DescriptorMatrix::Bow(b) => scan_bow(b, (&si, &sj), threshold, visit),
+        DescriptorMatrix::Dense(d) => {
+            let (si, sj) = (si.with_norms(d), sj.with_norms(d));
+            scan_dense(d, (&si, &sj), metric, threshold, visit);
+        }
+    }
+}
+
+/// The frames of one submap in a scan, their descriptor rows and (dense rows) squared
+/// norms.
+struct Side<'a> {
+    frames: &'a [usize],
+    rows: Vec<usize>,
+    squared: Vec<f64>,
+}
+
+impl<'a> Side<'a> {
+    fn new(frames: &'a [usize], rows: &[usize]) -> Self {
+        let rows = frames.iter().map(|&f| rows[f]).collect();
+        Side {
+            frames,
+            rows,
+            squared: Vec::new(),
+        }
+    }
+
+    fn with_norms(mut self, d: &DenseMatrix) -> Self {
+        self.squared = self.rows.iter().map(|&r| d.row_squared_norm(r)).collect();
+        self
+    }
+
+    /// The positions of each tile of this side.
+    fn tiles(&self) -> impl Iterator<Item = std::ops::Range<usize>> + use<> {
+        let n = self.frames.len();
+        (0..n).step_by(TILE).map(move |t| t..(t + TILE).min(n))
+    }
+}
+
+/// [`scan`] of bags of words: every pair's L1 score, a tile at a time (a score equals
+/// [`l1_score`](crate::descriptors::bow::l1_score) to the bit).
+fn scan_bow(b: &BowMatrix, (si, sj): (&Side, &Side), threshold: f64, mut visit: impl FnMut(Match)) {
+    let mut scores = Vec::new();
+    for ri in si.tiles() {
+        for rj in sj.tiles() {
+            let tile = b.similarities(&si.rows[ri.clone()], &sj.rows[rj.clone()], &mut scores);
+            for (r, row) in tile.chunks_exact(rj.len()).enumerate() {
+                for (c, &s) in row.iter().enumerate() {
+                    let d = 1.0 - s;
+                    if d < threshold {
+                        visit((si.frames[ri.start + r], sj.frames[rj.start + c], d));
+                    }
                 }
             }
         }
+    }
+}
+
+/// [`scan`] of dense rows: single-precision tile products screen every pair against the
+/// key of the threshold (see [`screening_key`]); the pairs within the window are measured.
+fn scan_dense(
+    d: &DenseMatrix,
+    (si, sj): (&Side, &Side),
+    metric: Metric,
+    threshold: f64,
+    mut visit: impl FnMut(Match),
+) {
+    let dim = d.dim();
+    if dim == 0 || si.frames.is_empty() || sj.frames.is_empty() || threshold.is_nan() {
         return;
     }
-    if dim == 0 || fi.is_empty() || fj.is_empty() || threshold.is_nan() {
-        return;
-    }
-    let sq_i: Vec<f64> = fi
-        .iter()
-        .map(|&f| descriptors.row_squared_norm(rows[f]))
-        .collect();
-    let sq_j: Vec<f64> = fj
-        .iter()
-        .map(|&f| descriptors.row_squared_norm(rows[f]))
-        .collect();
-    // Pairs are screened against the key of the threshold (see `screening_key`).
     let limit = match metric {
         Metric::Cosine => threshold,
         Metric::Euclidean => threshold.max(0.0).powi(2),
     };
-    let max_squared = sq_i.iter().chain(&sq_j).fold(0.0f64, |a, &b| a.max(b));
+    let max_squared = si
+        .squared
+        .iter()
+        .chain(&sj.squared)
+        .fold(0.0f64, |a, &b| a.max(b));
     let window = screening_window(dim.min(BLOCK), f64::from(f32::EPSILON), metric, max_squared);
-    let scale_of = |sq: f64| match metric {
-        Metric::Cosine if sq > 0.0 => 1.0 / sq.sqrt(),
-        _ => 1.0,
-    };
-    let load = |frames: &[usize], sq: &[f64], out: &mut Vec<f32>| {
-        out.clear();
-        out.resize(frames.len() * dim, 0.0);
-        for (k, &f) in frames.iter().enumerate() {
-            let row = &mut out[k * dim..(k + 1) * dim];
-            descriptors.row_into_f32(rows[f], scale_of(sq[k]), row);
-        }
+    let loader = TileLoader::new(d);
+    let load = |side: &Side, r: std::ops::Range<usize>, out: &mut Vec<f32>| {
+        let scaled = r
+            .clone()
+            .map(|p| (side.rows[p], unit_scale(metric, side.squared[p].sqrt())));
+        loader.load_f32(scaled, r.len(), out);
     };
     let mut buffers = BUFFERS.take().unwrap_or_default();
     let ScanBuffers {
@@ -145,27 +192,25 @@ fn scan(
     } = &mut buffers;
     a.resize(dim, 0.0);
     b.resize(dim, 0.0);
-    for ti in (0..fi.len()).step_by(TILE) {
-        let ri = ti..(ti + TILE).min(fi.len());
-        load(&fi[ri.clone()], &sq_i[ri.clone()], left);
-        for tj in (0..fj.len()).step_by(TILE) {
-            let rj = tj..(tj + TILE).min(fj.len());
-            load(&fj[rj.clone()], &sq_j[rj.clone()], right);
+    for ri in si.tiles() {
+        load(si, ri.clone(), left);
+        for rj in sj.tiles() {
+            load(sj, rj.clone(), right);
             let (ma, mb) = (ri.len(), rj.len());
             tile_products_blocked(left, right, ma, mb, dim, scratch, dots);
             for r in 0..ma {
                 for c in 0..mb {
                     let (pi, pj) = (ri.start + r, rj.start + c);
-                    let dot = dots[r * mb + c];
-                    let key = screening_key(metric, dot, sq_i[pi], sq_j[pj]);
+                    let (a2, b2) = (si.squared[pi], sj.squared[pj]);
+                    let key = screening_key(metric, dots[r * mb + c], a2, b2);
                     if key > limit + window {
                         continue;
                     }
-                    descriptors.row_into(rows[fi[pi]], a);
-                    descriptors.row_into(rows[fj[pj]], b);
-                    let d = metric.distance_with_norms(a, b, sq_i[pi], sq_j[pj]);
-                    if d < threshold {
-                        visit((fi[pi], fj[pj], d));
+                    d.row_into(si.rows[pi], a);
+                    d.row_into(sj.rows[pj], b);
+                    let dist = metric.distance_with_norms(a, b, a2, b2);
+                    if dist < threshold {
+                        visit((si.frames[pi], sj.frames[pj], dist));
                     }
                 }
             }

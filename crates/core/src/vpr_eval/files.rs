@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use ndarray::Array2;
 
 use super::ground_truth::read_vpr_ground_truth;
-use super::sequence::{SequenceParams, evaluate_sequence, similarity_matrix, two_sequences};
+use super::sequence::{evaluate_sequence, similarity_matrix, two_sequences};
 use super::{Layout, Mode, Thresholds, VprResult, evaluate_matrix};
 use crate::descriptors::{Metric, zero_rows_warning};
 use crate::error::{Error, Result, ResultExt, check_positive};
@@ -97,17 +97,16 @@ impl VprEvalOptions {
         if self.k.contains(&0) {
             return Err(Error::parameter("k", "expected positive integers"));
         }
+        if let Thresholds::Linear(n) = self.thresholds
+            && n < 2
+        {
+            return Err(Error::parameter(
+                "thresholds",
+                format!("expected at least 2 linearly spaced thresholds, found {n}"),
+            ));
+        }
         check_positive("eps_dist", self.adjacency.eps_dist)?;
         check_positive("eps_rot", self.adjacency.eps_rot_deg)
-    }
-
-    /// The parameters of the sequence forms.
-    fn sequence(&self) -> SequenceParams {
-        SequenceParams {
-            exclude_window: self.exclude_window,
-            adjacency: self.adjacency,
-            metric: self.metric,
-        }
     }
 
     /// The metrics of one similarity matrix.
@@ -311,18 +310,13 @@ fn self_matches(
     progress: &dyn Progress,
     report: &mut VprEvalReport,
 ) -> Result<()> {
-    let params = options.sequence();
     for d in &run.descriptors {
         let r = evaluate_sequence(
             &run.timestamps,
             run.require_gt("vpr-eval")?,
             &d.matrix,
             &d.rows,
-            &params,
-            options.mode,
-            options.thresholds,
-            &options.k,
-            options.at,
+            options,
             progress,
         )
         .context(|| d.name.clone())?;

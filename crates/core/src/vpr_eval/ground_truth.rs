@@ -101,7 +101,7 @@ fn read_npy_gt(path: &Path, layout: Layout, n_db: usize, n_query: usize) -> Resu
 }
 
 /// A boolean or integer `.npy` matrix as 0/1 floats (through `ndarray-npy`).
-fn read_bool_npy(path: &Path) -> Result<crate::descriptors::DescriptorMatrix> {
+fn read_bool_npy(path: &Path) -> Result<crate::descriptors::DenseMatrix> {
     use ndarray_npy::ReadNpyExt;
     let file = std::fs::File::open(path).map_err(|e| Error::io(path, "read", e))?;
     let rows: Vec<Vec<f64>> = if let Ok(a) = Array2::<bool>::read_npy(&file) {
@@ -129,5 +129,5 @@ fn read_bool_npy(path: &Path) -> Result<crate::descriptors::DescriptorMatrix> {
             .map(|r| r.iter().map(|&x| x as f64).collect())
             .collect()
     };
-    crate::descriptors::DescriptorMatrix::from_rows_f64(&rows)
+    crate::descriptors::DenseMatrix::from_rows_f64(&rows)
 }

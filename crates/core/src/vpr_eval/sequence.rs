@@ -20,16 +20,25 @@
 //! second pass bins the false pairs at the thresholds instead.
 //!
 //! Similarities: the cosine similarity for the cosine metric, the negated distance for the
-//! Euclidean one, rounded by [`snap`] so that pairs equal in exact arithmetic stay equal.
-//! Each pair's value comes from the same tile product in every pass.
+//! Euclidean one (DBoW2's L1 score for bags of words, whatever the metric), from the tiles
+//! of [`TileScores`], rounded by [`snap`] so that pairs equal in exact arithmetic stay
+//! equal. Each pair's value comes from the same tile in every pass.
+//!
+//! Ties: a query's best match is the higher similarity, then the earlier frame (numpy's
+//! argmax); its K best rank the later frame first among equals (a stable ascending sort read
+//! from its end).
 
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use rayon::prelude::*;
 
 use super::pr::{Decisions, PrPoint, auc, linspace, r_at_100p};
-use super::{Mode, Thresholds, VprResult, snap};
-use crate::descriptors::{DescriptorMatrix, Metric};
-use crate::distances::kernel::tile_dots_into;
+use super::{Mode, Thresholds, VprEvalOptions, VprResult, snap};
+use std::ops::Range;
+
+use crate::descriptors::bow::BowVector;
+use crate::descriptors::tiles::{DenseScores, TileLoader, TileScores};
+use crate::descriptors::{BowMatrix, DenseMatrix, DescriptorMatrix, Metric};
+use crate::distances::bow::bow_tile;
 use crate::distances::vpr::{TILE, tile_range};
 use crate::error::{Error, Result};
 use crate::geometry::Pose;
@@ -38,25 +47,16 @@ use crate::progress::Progress;
 use crate::scratch::PerWorker;
 use crate::timestamp::Nanos;
 
-/// What makes two frames of one sequence a decision, and a true one.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SequenceParams {
-    /// Pairs closer in time than this (seconds) are left out (default 30 s).
-    pub exclude_window: f64,
-    /// `eps_dist` and `eps_rot` of a true match.
-    pub adjacency: AdjacencyParams,
-    /// The descriptor metric.
-    pub metric: Metric,
-}
-
-impl Default for SequenceParams {
-    fn default() -> Self {
-        SequenceParams {
-            exclude_window: 30.0,
-            adjacency: AdjacencyParams::default(),
-            metric: Metric::Cosine,
-        }
-    }
+/// The exclusion window of `options` in nanoseconds: a non-negative number of seconds.
+fn exclusion_window(options: &VprEvalOptions) -> Result<Nanos> {
+    Nanos::duration_from_seconds_f64(options.exclude_window)
+        .filter(|w| *w >= Nanos::ZERO)
+        .ok_or_else(|| {
+            Error::Invalid(format!(
+                "exclude window: expected a non-negative number of seconds, found {}",
+                options.exclude_window
+            ))
+        })
 }
 
 /// Candidates of one query, best first: (similarity, database frame).
@@ -144,16 +144,6 @@ impl ValueIndex {
     }
 }
 
-/// The buffers of one worker's tile pair: the rows of both tiles, their products, and which
-/// entries are true pairs; kept from tile to tile (see [`crate::scratch`]).
-#[derive(Default)]
-struct TileBuffers {
-    a: Vec<f64>,
-    b: Vec<f64>,
-    dots: Vec<f64>,
-    mask: Vec<bool>,
-}
-
 /// Per-worker sums of the pass over the tiles.
 #[derive(Debug, Clone)]
 struct Acc {
@@ -196,6 +186,43 @@ impl Acc {
         }
     }
 
+    /// Adds decision `(i, j, v, truth)` (frames `i < j`, similarity `v`): to both frames'
+    /// best and K best, and a false one to the bins of `groups` and the count at `at`.
+    fn add(
+        &mut self,
+        (i, j, v, truth): (usize, usize, f64, bool),
+        groups: &TrueValues,
+        has_true: &[bool],
+        kmax: usize,
+        at: Option<f64>,
+    ) {
+        self.max = self.max.max(v);
+        self.min = self.min.min(v);
+        for (q, d) in [(j, i), (i, j)] {
+            let c = (v, d);
+            if self.best[q].is_none_or(|x| best_order(&c, &x).is_lt()) {
+                self.best[q] = Some(c);
+            }
+            if has_true[q] {
+                push_top(&mut self.top[q], c, kmax);
+            }
+        }
+        if truth {
+            return;
+        }
+        self.negatives += 1;
+        if at.is_some_and(|t| v >= t) {
+            self.neg_at += 1;
+        }
+        let (ge, gt) = groups.index.ranks(&groups.u, v);
+        self.ge[ge] += 1;
+        self.gt[gt] += 1;
+        if ge == gt {
+            self.min_above[ge] = self.min_above[ge].min(v);
+        }
+    }
+
+    /// The sums of `self` and `o` (`k` best kept of each query).
     fn merge(mut self, o: Acc, k: usize) -> Acc {
         for i in 0..self.ge.len() {
             self.ge[i] += o.ge[i];
@@ -224,355 +251,75 @@ impl Acc {
 }
 
 /// Evaluates a sequence against itself. Frame `f` has time `times[f]` (ascending), pose
-/// `poses[f]` and descriptor row `rows[f]`.
-#[allow(clippy::too_many_arguments)]
+/// `poses[f]` and descriptor row `rows[f]`; `options` says which decisions count and
+/// what is reported ([`VprEvalOptions::validate`] is checked first).
 pub fn evaluate_sequence(
     times: &[Nanos],
     poses: &[Pose],
     descriptors: &DescriptorMatrix,
     rows: &[usize],
-    params: &SequenceParams,
-    mode: Mode,
-    thresholds: Thresholds,
-    ks: &[usize],
-    at: Option<f64>,
+    options: &VprEvalOptions,
     progress: &dyn Progress,
 ) -> Result<VprResult> {
-    let n = times.len();
-    // Bags of words (ORB-BOW) are compared by DBoW2's L1 score, tile by tile through an
-    // inverted index of the tile's columns.
-    let bow = descriptors.bow();
-    let dim = descriptors.dim();
-    let metric = params.metric;
-    let norms_all = descriptors.row_norms();
-    let norms: Vec<f64> = rows.iter().map(|&r| norms_all[r]).collect();
-    let window = Nanos::duration_from_seconds_f64(params.exclude_window)
-        .filter(|w| *w >= Nanos::ZERO)
-        .ok_or_else(|| {
-            Error::Invalid(format!(
-                "exclude window: expected a non-negative number of seconds, found {}",
-                params.exclude_window
-            ))
-        })?;
-    let far = |i: usize, j: usize| times[j].abs_diff(times[i]) >= window;
-    // 1. the true pairs
-    let points: Vec<[f64; 3]> = poses
-        .iter()
-        .map(|p| [p.translation.x, p.translation.y, p.translation.z])
-        .collect();
-    let mut true_of: Vec<Vec<usize>> = vec![Vec::new(); n];
-    if n > 0 {
-        let tree: ImmutableKdTree<f64, 3> =
-            ImmutableKdTree::new_from_slice(&points).expect("k-d tree over finite positions");
-        let r2 = params.adjacency.eps_dist * params.adjacency.eps_dist;
-        true_of = (0..n)
-            .into_par_iter()
-            .map(|a| {
-                let mut v: Vec<usize> = tree
-                    .query(&points[a])
-                    .within::<SquaredEuclidean<f64>>(r2)
-                    .exclusive_boundaries()
-                    .unsorted()
-                    .execute()
-                    .into_iter()
-                    .map(|x| x.item as usize)
-                    .filter(|&b| {
-                        b != a && far(a, b) && params.adjacency.same_place(&poses[a], &poses[b])
-                    })
-                    .collect();
-                v.sort_unstable();
-                v
-            })
-            .collect();
-    }
-    let is_true = |i: usize, j: usize| true_of[i].binary_search(&j).is_ok();
-    let true_pairs: usize = true_of.iter().map(|v| v.len()).sum::<usize>() / 2;
-    let has_true: Vec<bool> = true_of.iter().map(|v| !v.is_empty()).collect();
-    let positives = match mode {
-        Mode::Multi => true_pairs,
-        Mode::Single => has_true.iter().filter(|&&x| x).count(),
+    options.validate()?;
+    let sequence = Sequence {
+        times,
+        poses,
+        rows,
+        window: exclusion_window(options)?,
     };
+    match descriptors {
+        DescriptorMatrix::Dense(d) => {
+            let scores = DenseScores::new(d, options.metric);
+            evaluate_scored(&scores, &sequence, options, progress)
+        }
+        // Bags of words (ORB-BOW) are compared by DBoW2's L1 score, tile by tile through an
+        // inverted index of the tile's columns.
+        DescriptorMatrix::Bow(b) => evaluate_scored(b, &sequence, options, progress),
+    }
+}
+
+/// The frames of the sequence: times, poses, descriptor rows, and the exclusion window.
+struct Sequence<'a> {
+    times: &'a [Nanos],
+    poses: &'a [Pose],
+    rows: &'a [usize],
+    window: Nanos,
+}
+
+impl Sequence<'_> {
+    /// Whether frames `i` and `j` are at least the window apart in time.
+    fn far(&self, i: usize, j: usize) -> bool {
+        self.times[j].abs_diff(self.times[i]) >= self.window
+    }
+}
+
+/// [`evaluate_sequence`] with the similarities of the tiles given by `scores`.
+fn evaluate_scored<S: TileScores>(
+    scores: &S,
+    sequence: &Sequence,
+    options: &VprEvalOptions,
+    progress: &dyn Progress,
+) -> Result<VprResult> {
+    // 1. the true pairs
+    let truth = TruePairs::find(sequence, &options.adjacency);
+    let positives = truth.positives(options.mode);
     if positives == 0 {
         return Err(Error::Invalid(format!(
-            "no two frames at least {window} s apart show the same place: recall is undefined"
+            "no two frames at least {} s apart show the same place: recall is undefined",
+            sequence.window
         )));
     }
-    // tiles of the upper triangle that hold a pair far enough apart in time
-    let tiles = n.div_ceil(TILE);
-    let mut tile_pairs = Vec::new();
-    for a in 0..tiles {
-        for b in a..tiles {
-            let (ra, rb) = (tile_range(a, n), tile_range(b, n));
-            if times[rb.end - 1] - times[ra.start] >= window {
-                tile_pairs.push((a, b));
-            }
-        }
-    }
-    // The rows of frames `range` into `buf`, to unit length for the cosine metric: an
-    // all-zero descriptor stays zero, so its similarity to every frame is 0.
-    let load = |range: std::ops::Range<usize>, buf: &mut Vec<f64>| {
-        buf.clear();
-        buf.resize(range.len() * dim, 0.0);
-        for (k, f) in range.enumerate() {
-            let out = &mut buf[k * dim..(k + 1) * dim];
-            descriptors.row_into(rows[f], out);
-            if metric == Metric::Cosine {
-                let inv = if norms[f] > 0.0 { 1.0 / norms[f] } else { 0.0 };
-                out.iter_mut().for_each(|x| *x *= inv);
-            }
-        }
-    };
-    let similarity = |dot: f64, i: usize, j: usize| {
-        snap(match metric {
-            _ if bow.is_some() => dot,
-            Metric::Cosine => dot,
-            Metric::Euclidean => -(norms[i] * norms[i] + norms[j] * norms[j] - 2.0 * dot)
-                .max(0.0)
-                .sqrt(),
-        })
-    };
-    // The products of tile pair (a, b) into `buf.dots`; each worker keeps its buffers.
-    let workers: PerWorker<TileBuffers> = PerWorker::new();
-    let tile = |a: usize, b: usize, buf: &mut TileBuffers| {
-        let (ra, rb) = (tile_range(a, n), tile_range(b, n));
-        if let Some(vectors) = bow {
-            let pick = |r: std::ops::Range<usize>| -> Vec<&crate::descriptors::bow::BowVector> {
-                r.map(|f| &vectors[rows[f]]).collect()
-            };
-            buf.dots = crate::distances::bow::bow_tile(&pick(ra.clone()), &pick(rb.clone()));
-            return (ra, rb);
-        }
-        load(ra.clone(), &mut buf.a);
-        if a != b {
-            load(rb.clone(), &mut buf.b);
-        }
-        let right = if a == b { &buf.a } else { &buf.b };
-        tile_dots_into(&buf.a, right, ra.len(), rb.len(), dim, &mut buf.dots);
-        (ra, rb)
-    };
-    // which entries of a tile pair are true pairs
-    let truth_mask =
-        |ra: &std::ops::Range<usize>, rb: &std::ops::Range<usize>, mask: &mut Vec<bool>| {
-            let mb = rb.len();
-            mask.clear();
-            mask.resize(ra.len() * mb, false);
-            for i in ra.clone() {
-                let t = &true_of[i];
-                let from = t.partition_point(|&j| j < rb.start);
-                for &j in t[from..].iter().take_while(|&&j| j < rb.end) {
-                    mask[(i - ra.start) * mb + (j - rb.start)] = true;
-                }
-            }
-        };
-    // every decision of tile pair (a, b): frames i < j far enough apart, their similarity,
-    // and whether they are a true pair
-    let decisions_of = |a: usize, b: usize, visit: &mut dyn FnMut(usize, usize, f64, bool)| {
-        workers.with(TileBuffers::default, |buf| {
-            let (ra, rb) = tile(a, b, buf);
-            let mb = rb.len();
-            truth_mask(&ra, &rb, &mut buf.mask);
-            for i in ra.clone() {
-                for j in rb.clone() {
-                    if j <= i || !far(i, j) {
-                        continue;
-                    }
-                    let e = (i - ra.start) * mb + (j - rb.start);
-                    visit(i, j, similarity(buf.dots[e], i, j), buf.mask[e]);
-                }
-            }
-        })
-    };
+    let pass = Pass::new(scores, sequence, &truth);
     // 2. the similarities of the true pairs, from the tiles that hold them
-    let mut with_true: Vec<(usize, usize)> = true_of
-        .iter()
-        .enumerate()
-        .flat_map(|(i, v)| {
-            v.iter()
-                .filter(move |&&j| j > i)
-                .map(move |&j| (i / TILE, j / TILE))
-        })
-        .collect();
-    with_true.sort_unstable();
-    with_true.dedup();
-    // (in a few chunks, each with room for its values from the start)
-    let true_in = |&(a, b): &(usize, usize)| -> usize {
-        let (ra, rb) = (tile_range(a, n), tile_range(b, n));
-        let later = |i: usize, j: &usize| *j > i && rb.contains(j);
-        ra.map(|i| true_of[i].iter().filter(|j| later(i, j)).count())
-            .sum()
-    };
-    let true_chunk = with_true.len().div_ceil(rayon::current_num_threads() * 2);
-    let parts: Vec<Vec<f64>> = with_true
-        .par_chunks(true_chunk.max(1))
-        .map(|pairs| {
-            let mut out = Vec::with_capacity(pairs.iter().map(true_in).sum());
-            for &(a, b) in pairs {
-                workers.with(TileBuffers::default, |buf| {
-                    let (ra, rb) = tile(a, b, buf);
-                    let mb = rb.len();
-                    for i in ra.clone() {
-                        for &j in &true_of[i] {
-                            if j > i && rb.contains(&j) {
-                                let d = buf.dots[(i - ra.start) * mb + (j - rb.start)];
-                                out.push(similarity(d, i, j));
-                            }
-                        }
-                    }
-                });
-            }
-            out
-        })
-        .collect();
-    let mut true_values: Vec<f64> = parts.concat();
-    true_values.sort_by(|a, b| b.total_cmp(a));
-    let mut groups: Vec<(f64, u64)> = Vec::new();
-    for v in &true_values {
-        match groups.last_mut() {
-            Some(g) if g.0 == *v => g.1 += 1,
-            _ => groups.push((*v, 1)),
-        }
-    }
-    let u: Vec<f64> = groups.iter().map(|g| g.0).collect();
-    let index = ValueIndex::new(&u);
+    let groups = TrueValues::new(pass.true_values());
     // 3. every pair: bins of the false ones, each query's best and K best
-    let kmax = ks.iter().copied().max().unwrap_or(1);
-    let chunks = (rayon::current_num_threads() * 2).max(1);
-    let chunk = tile_pairs.len().div_ceil(chunks).max(1);
-    progress.start("pairs", tile_pairs.len() as u64);
-    let accs: Vec<Acc> = tile_pairs
-        .par_chunks(chunk)
-        .map(|pairs| {
-            let mut acc = Acc::new(u.len(), &has_true, kmax);
-            for &(a, b) in pairs {
-                decisions_of(a, b, &mut |i, j, v, truth| {
-                    acc.max = acc.max.max(v);
-                    acc.min = acc.min.min(v);
-                    for (q, d) in [(j, i), (i, j)] {
-                        let c = (v, d);
-                        if acc.best[q].is_none_or(|x| best_order(&c, &x).is_lt()) {
-                            acc.best[q] = Some(c);
-                        }
-                        if has_true[q] {
-                            push_top(&mut acc.top[q], c, kmax);
-                        }
-                    }
-                    if truth {
-                        return;
-                    }
-                    acc.negatives += 1;
-                    if at.is_some_and(|t| v >= t) {
-                        acc.neg_at += 1;
-                    }
-                    let (ge, gt) = index.ranks(&u, v);
-                    acc.ge[ge] += 1;
-                    acc.gt[gt] += 1;
-                    if ge == gt {
-                        acc.min_above[ge] = acc.min_above[ge].min(v);
-                    }
-                });
-                progress.advance(1);
-            }
-            acc
-        })
-        .collect();
-    progress.finish();
-    let acc = accs
-        .into_iter()
-        .reduce(|x, y| x.merge(y, kmax))
-        .unwrap_or_else(|| Acc::new(u.len(), &has_true, kmax));
-    let recall_at_k = ks
-        .iter()
-        .map(|&k| {
-            let queries = has_true.iter().filter(|&&x| x).count();
-            let hits = (0..n)
-                .filter(|&q| has_true[q] && acc.top[q].iter().take(k).any(|&(_, d)| is_true(q, d)))
-                .count();
-            (k, (queries > 0).then(|| hits as f64 / queries as f64))
-        })
-        .collect();
-    let (curve, at_threshold) = match mode {
-        Mode::Single => {
-            let items: Vec<(f64, bool)> = acc
-                .best
-                .iter()
-                .enumerate()
-                .filter_map(|(q, b)| b.map(|(v, d)| (v, is_true(q, d))))
-                .collect();
-            let dec = Decisions::from_items(items, positives);
-            let curve = match thresholds {
-                Thresholds::Exact => dec.exact_curve(),
-                Thresholds::Linear(k) => dec.linear_curve(k),
-            };
-            (curve, at.map(|t| dec.at(t)))
-        }
-        Mode::Multi => {
-            let point = |threshold: f64, tp: u64, fp: u64| PrPoint {
-                threshold,
-                precision: if tp + fp == 0 {
-                    1.0
-                } else {
-                    tp as f64 / (tp + fp) as f64
-                },
-                recall: tp as f64 / positives as f64,
-            };
-            let true_at_least = |t: f64| -> u64 {
-                let k = u.partition_point(|&x| x >= t);
-                groups[..k].iter().map(|g| g.1).sum()
-            };
-            let curve = match thresholds {
-                Thresholds::Exact => {
-                    let mut curve = Vec::new();
-                    let (mut tp, mut ge, mut gt) = (0u64, 0u64, 0u64);
-                    for (k, g) in groups.iter().enumerate() {
-                        ge += acc.ge[k];
-                        gt += acc.gt[k];
-                        if acc.min_above[k].is_finite() {
-                            curve.push(point(acc.min_above[k], tp, gt));
-                        }
-                        tp += g.1;
-                        curve.push(point(g.0, tp, ge));
-                    }
-                    let last = *u.last().expect("positives exist");
-                    if acc.min < last {
-                        curve.push(point(acc.min, tp, acc.negatives));
-                    }
-                    curve
-                }
-                Thresholds::Linear(count) => {
-                    let ts = linspace(acc.max, acc.min, count);
-                    let bins: Vec<u64> = tile_pairs
-                        .par_chunks(chunk)
-                        .map(|pairs| {
-                            let mut h = vec![0u64; ts.len() + 1];
-                            for &(a, b) in pairs {
-                                decisions_of(a, b, &mut |_, _, v, truth| {
-                                    if !truth {
-                                        h[ts.partition_point(|&t| t > v)] += 1;
-                                    }
-                                });
-                            }
-                            h
-                        })
-                        .reduce(
-                            || vec![0u64; ts.len() + 1],
-                            |mut x, y| {
-                                x.iter_mut().zip(y).for_each(|(a, b)| *a += b);
-                                x
-                            },
-                        );
-                    let mut fp = 0;
-                    ts.iter()
-                        .enumerate()
-                        .map(|(k, &t)| {
-                            fp += bins[k];
-                            point(t, true_at_least(t), fp)
-                        })
-                        .collect()
-                }
-            };
-            let at_threshold = at.map(|t| point(t, true_at_least(t), acc.neg_at));
-            (curve, at_threshold)
-        }
+    let kmax = options.k.iter().copied().max().unwrap_or(1);
+    let acc = pass.accumulate(&groups, kmax, options.at, progress);
+    let recall_at_k = recall_at_k(&acc, &truth, &options.k);
+    let (curve, at_threshold) = match options.mode {
+        Mode::Single => single_curve(&acc, &truth, positives, options),
+        Mode::Multi => multi_curve(&pass, &groups, &acc, positives, options),
     };
     Ok(VprResult {
         auc: auc(&curve),
@@ -583,6 +330,402 @@ pub fn evaluate_sequence(
     })
 }
 
+/// The true pairs of the sequence: for each frame, the later and earlier frames at least the
+/// window apart in time that show the same place, ascending.
+struct TruePairs {
+    of: Vec<Vec<usize>>,
+    /// Whether each frame has a true match.
+    has: Vec<bool>,
+}
+
+impl TruePairs {
+    /// The true pairs, from a k-d tree radius search over the positions.
+    fn find(sequence: &Sequence, adjacency: &AdjacencyParams) -> Self {
+        let poses = sequence.poses;
+        let n = poses.len();
+        let points: Vec<[f64; 3]> = poses
+            .iter()
+            .map(|p| [p.translation.x, p.translation.y, p.translation.z])
+            .collect();
+        let mut of: Vec<Vec<usize>> = vec![Vec::new(); n];
+        if n > 0 {
+            let tree: ImmutableKdTree<f64, 3> =
+                ImmutableKdTree::new_from_slice(&points).expect("k-d tree over finite positions");
+            let r2 = adjacency.eps_dist * adjacency.eps_dist;
+            let same = |a: usize, b: usize| {
+                b != a && sequence.far(a, b) && adjacency.same_place(&poses[a], &poses[b])
+            };
+            of = (0..n)
+                .into_par_iter()
+                .map(|a| {
+                    let mut v: Vec<usize> = tree
+                        .query(&points[a])
+                        .within::<SquaredEuclidean<f64>>(r2)
+                        .exclusive_boundaries()
+                        .unsorted()
+                        .execute()
+                        .into_iter()
+                        .map(|x| x.item as usize)
+                        .filter(|&b| same(a, b))
+                        .collect();
+                    v.sort_unstable();
+                    v
+                })
+                .collect();
+        }
+        let has = of.iter().map(|v| !v.is_empty()).collect();
+        TruePairs { of, has }
+    }
+
+    /// Whether frames `i` and `j` are a true pair.
+    fn is_true(&self, i: usize, j: usize) -> bool {
+        self.of[i].binary_search(&j).is_ok()
+    }
+
+    /// The positives of `mode`: true pairs, or queries with a true match.
+    fn positives(&self, mode: Mode) -> usize {
+        match mode {
+            Mode::Multi => self.of.iter().map(|v| v.len()).sum::<usize>() / 2,
+            Mode::Single => self.queries(),
+        }
+    }
+
+    /// The number of frames with a true match.
+    fn queries(&self) -> usize {
+        self.has.iter().filter(|&&x| x).count()
+    }
+
+    /// Which entries of the tile of frames `ra` x `rb` are true pairs, row-major.
+    fn mask(&self, ra: &Range<usize>, rb: &Range<usize>, mask: &mut Vec<bool>) {
+        let mb = rb.len();
+        mask.clear();
+        mask.resize(ra.len() * mb, false);
+        for i in ra.clone() {
+            let t = &self.of[i];
+            let from = t.partition_point(|&j| j < rb.start);
+            for &j in t[from..].iter().take_while(|&&j| j < rb.end) {
+                mask[(i - ra.start) * mb + (j - rb.start)] = true;
+            }
+        }
+    }
+
+    /// The tile pairs `(a, b)`, `a <= b`, that hold a true pair, ascending.
+    fn tiles(&self) -> Vec<(usize, usize)> {
+        let mut with_true: Vec<(usize, usize)> = self
+            .of
+            .iter()
+            .enumerate()
+            .flat_map(|(i, v)| {
+                v.iter()
+                    .filter(move |&&j| j > i)
+                    .map(move |&j| (i / TILE, j / TILE))
+            })
+            .collect();
+        with_true.sort_unstable();
+        with_true.dedup();
+        with_true
+    }
+
+    /// The true pairs `i < j` with `i` in `ra` and `j` in `rb`.
+    fn in_tile(&self, ra: Range<usize>, rb: &Range<usize>) -> usize {
+        let later = |i: usize, j: &usize| *j > i && rb.contains(j);
+        ra.map(|i| self.of[i].iter().filter(|j| later(i, j)).count())
+            .sum()
+    }
+}
+
+/// The buffers of one worker's tile pair: its similarities and which entries are true
+/// pairs; kept from tile to tile (see [`crate::scratch`]).
+#[derive(Default)]
+struct TileBuffers<B> {
+    scores: B,
+    mask: Vec<bool>,
+}
+
+/// The passes over the tiles of the upper triangle (see the module documentation).
+struct Pass<'a, S: TileScores> {
+    scores: &'a S,
+    sequence: &'a Sequence<'a>,
+    truth: &'a TruePairs,
+    /// The tile pairs that hold a pair of frames far enough apart in time.
+    tile_pairs: Vec<(usize, usize)>,
+    /// Tile pairs per piece of parallel work.
+    chunk: usize,
+    workers: PerWorker<TileBuffers<S::Buffers>>,
+}
+
+impl<'a, S: TileScores> Pass<'a, S> {
+    fn new(scores: &'a S, sequence: &'a Sequence<'a>, truth: &'a TruePairs) -> Self {
+        let n = sequence.times.len();
+        let tiles = n.div_ceil(TILE);
+        let mut tile_pairs = Vec::new();
+        for a in 0..tiles {
+            for b in a..tiles {
+                let (ra, rb) = (tile_range(a, n), tile_range(b, n));
+                if sequence.times[rb.end - 1] - sequence.times[ra.start] >= sequence.window {
+                    tile_pairs.push((a, b));
+                }
+            }
+        }
+        let chunks = (rayon::current_num_threads() * 2).max(1);
+        Pass {
+            scores,
+            sequence,
+            truth,
+            chunk: tile_pairs.len().div_ceil(chunks).max(1),
+            tile_pairs,
+            workers: PerWorker::new(),
+        }
+    }
+
+    /// Runs `f` with the frames of tile pair `(a, b)` and their similarities (row-major), in
+    /// the calling worker's buffers.
+    fn with_tile<R>(
+        &self,
+        (a, b): (usize, usize),
+        f: impl FnOnce(Range<usize>, Range<usize>, &[f64], &mut Vec<bool>) -> R,
+    ) -> R {
+        let n = self.sequence.times.len();
+        let (ra, rb) = (tile_range(a, n), tile_range(b, n));
+        let rows = self.sequence.rows;
+        self.workers.with(TileBuffers::default, |buf| {
+            let (left, right) = (&rows[ra.clone()], &rows[rb.clone()]);
+            let s = self.scores.similarities(left, right, &mut buf.scores);
+            f(ra, rb, s, &mut buf.mask)
+        })
+    }
+
+    /// Every decision of tile pair `(a, b)`: frames `i < j` far enough apart, their
+    /// similarity (rounded by [`snap`]), and whether they are a true pair.
+    fn decisions_of(&self, ab: (usize, usize), visit: &mut dyn FnMut(usize, usize, f64, bool)) {
+        self.with_tile(ab, |ra, rb, s, mask| {
+            let mb = rb.len();
+            self.truth.mask(&ra, &rb, mask);
+            for i in ra.clone() {
+                for j in rb.clone() {
+                    if j <= i || !self.sequence.far(i, j) {
+                        continue;
+                    }
+                    let e = (i - ra.start) * mb + (j - rb.start);
+                    visit(i, j, snap(s[e]), mask[e]);
+                }
+            }
+        })
+    }
+
+    /// The similarities of the true pairs, from the tiles that hold them (in a few chunks,
+    /// each with room for its values from the start).
+    fn true_values(&self) -> Vec<f64> {
+        let n = self.sequence.times.len();
+        let with_true = self.truth.tiles();
+        let true_in =
+            |&(a, b): &(usize, usize)| self.truth.in_tile(tile_range(a, n), &tile_range(b, n));
+        let true_chunk = with_true.len().div_ceil(rayon::current_num_threads() * 2);
+        let parts: Vec<Vec<f64>> = with_true
+            .par_chunks(true_chunk.max(1))
+            .map(|pairs| {
+                let mut out = Vec::with_capacity(pairs.iter().map(true_in).sum());
+                for &ab in pairs {
+                    self.with_tile(ab, |ra, rb, s, _| {
+                        let mb = rb.len();
+                        for i in ra.clone() {
+                            for &j in &self.truth.of[i] {
+                                if j > i && rb.contains(&j) {
+                                    out.push(snap(s[(i - ra.start) * mb + (j - rb.start)]));
+                                }
+                            }
+                        }
+                    });
+                }
+                out
+            })
+            .collect();
+        parts.concat()
+    }
+
+    /// The pass over every tile pair: bins of the false pairs against the true values, each
+    /// query's best and `kmax` best, the false pairs at or above `at`.
+    fn accumulate(
+        &self,
+        groups: &TrueValues,
+        kmax: usize,
+        at: Option<f64>,
+        progress: &dyn Progress,
+    ) -> Acc {
+        let has_true = &self.truth.has;
+        progress.start("pairs", self.tile_pairs.len() as u64);
+        let accs: Vec<Acc> = self
+            .tile_pairs
+            .par_chunks(self.chunk)
+            .map(|pairs| {
+                let mut acc = Acc::new(groups.u.len(), has_true, kmax);
+                for &ab in pairs {
+                    self.decisions_of(ab, &mut |i, j, v, truth| {
+                        acc.add((i, j, v, truth), groups, has_true, kmax, at);
+                    });
+                    progress.advance(1);
+                }
+                acc
+            })
+            .collect();
+        progress.finish();
+        accs.into_iter()
+            .reduce(|x, y| x.merge(y, kmax))
+            .unwrap_or_else(|| Acc::new(groups.u.len(), has_true, kmax))
+    }
+
+    /// The false pairs binned at descending thresholds `ts`: entry `k` counts those below
+    /// `ts[k - 1]` and at or above `ts[k]` (the last, those below every threshold).
+    fn false_bins(&self, ts: &[f64]) -> Vec<u64> {
+        self.tile_pairs
+            .par_chunks(self.chunk)
+            .map(|pairs| {
+                let mut h = vec![0u64; ts.len() + 1];
+                for &ab in pairs {
+                    self.decisions_of(ab, &mut |_, _, v, truth| {
+                        if !truth {
+                            h[ts.partition_point(|&t| t > v)] += 1;
+                        }
+                    });
+                }
+                h
+            })
+            .reduce(
+                || vec![0u64; ts.len() + 1],
+                |mut x, y| {
+                    x.iter_mut().zip(y).for_each(|(a, b)| *a += b);
+                    x
+                },
+            )
+    }
+}
+
+/// The distinct similarities of the true pairs, descending, with their counts and an index
+/// for ranking other values against them.
+struct TrueValues {
+    groups: Vec<(f64, u64)>,
+    u: Vec<f64>,
+    index: ValueIndex,
+}
+
+impl TrueValues {
+    fn new(mut true_values: Vec<f64>) -> Self {
+        true_values.sort_by(|a, b| b.total_cmp(a));
+        let mut groups: Vec<(f64, u64)> = Vec::new();
+        for v in &true_values {
+            match groups.last_mut() {
+                Some(g) if g.0 == *v => g.1 += 1,
+                _ => groups.push((*v, 1)),
+            }
+        }
+        let u: Vec<f64> = groups.iter().map(|g| g.0).collect();
+        let index = ValueIndex::new(&u);
+        TrueValues { groups, u, index }
+    }
+
+    /// How many true pairs have a similarity at or above `t`.
+    fn at_least(&self, t: f64) -> u64 {
+        let k = self.u.partition_point(|&x| x >= t);
+        self.groups[..k].iter().map(|g| g.1).sum()
+    }
+}
+
+/// Recall@K for each K of `ks` over the queries with a true match.
+fn recall_at_k(acc: &Acc, truth: &TruePairs, ks: &[usize]) -> Vec<(usize, Option<f64>)> {
+    let queries = truth.queries();
+    ks.iter()
+        .map(|&k| {
+            let hit = |q: usize| acc.top[q].iter().take(k).any(|&(_, d)| truth.is_true(q, d));
+            let hits = (0..truth.has.len())
+                .filter(|&q| truth.has[q] && hit(q))
+                .count();
+            (k, (queries > 0).then(|| hits as f64 / queries as f64))
+        })
+        .collect()
+}
+
+/// The single-mode curve (each query's best match) and its point at `options.at`.
+fn single_curve(
+    acc: &Acc,
+    truth: &TruePairs,
+    positives: usize,
+    options: &VprEvalOptions,
+) -> (Vec<PrPoint>, Option<PrPoint>) {
+    let items: Vec<(f64, bool)> = acc
+        .best
+        .iter()
+        .enumerate()
+        .filter_map(|(q, b)| b.map(|(v, d)| (v, truth.is_true(q, d))))
+        .collect();
+    let dec = Decisions::from_items(items, positives);
+    let curve = match options.thresholds {
+        Thresholds::Exact => dec.exact_curve(),
+        Thresholds::Linear(k) => dec.linear_curve(k),
+    };
+    (curve, options.at.map(|t| dec.at(t)))
+}
+
+/// The point of threshold `threshold` with `tp` true and `fp` false pairs at or above it.
+fn pr_point(threshold: f64, tp: u64, fp: u64, positives: usize) -> PrPoint {
+    PrPoint {
+        threshold,
+        precision: if tp + fp == 0 {
+            1.0
+        } else {
+            tp as f64 / (tp + fp) as f64
+        },
+        recall: tp as f64 / positives as f64,
+    }
+}
+
+/// The multi-mode curve (every pair) and its point at `options.at`.
+fn multi_curve<S: TileScores>(
+    pass: &Pass<S>,
+    groups: &TrueValues,
+    acc: &Acc,
+    positives: usize,
+    options: &VprEvalOptions,
+) -> (Vec<PrPoint>, Option<PrPoint>) {
+    let curve = match options.thresholds {
+        Thresholds::Exact => exact_multi_curve(groups, acc, positives),
+        Thresholds::Linear(count) => {
+            let ts = linspace(acc.max, acc.min, count);
+            let bins = pass.false_bins(&ts);
+            let mut fp = 0;
+            ts.iter()
+                .enumerate()
+                .map(|(k, &t)| {
+                    fp += bins[k];
+                    pr_point(t, groups.at_least(t), fp, positives)
+                })
+                .collect()
+        }
+    };
+    let at = |t: f64| pr_point(t, groups.at_least(t), acc.neg_at, positives);
+    (curve, options.at.map(at))
+}
+
+/// The exact multi-mode curve from the bins: each point where recall changes and the point
+/// just before it, and the last point at the smallest similarity.
+fn exact_multi_curve(groups: &TrueValues, acc: &Acc, positives: usize) -> Vec<PrPoint> {
+    let mut curve = Vec::new();
+    let (mut tp, mut ge, mut gt) = (0u64, 0u64, 0u64);
+    for (k, g) in groups.groups.iter().enumerate() {
+        ge += acc.ge[k];
+        gt += acc.gt[k];
+        if acc.min_above[k].is_finite() {
+            curve.push(pr_point(acc.min_above[k], tp, gt, positives));
+        }
+        tp += g.1;
+        curve.push(pr_point(g.0, tp, ge, positives));
+    }
+    let last = *groups.u.last().expect("positives exist");
+    if acc.min < last {
+        curve.push(pr_point(acc.min, tp, acc.negatives, positives));
+    }
+    curve
+}
+
 /// The dense similarity matrix `s[db, query]` of two sets of descriptor rows: the cosine
 /// similarity, or minus the Euclidean distance, rounded by [`snap`].
 pub fn similarity_matrix(
@@ -591,24 +734,41 @@ pub fn similarity_matrix(
     metric: Metric,
 ) -> Result<ndarray::Array2<f64>> {
     let ((dm, dr), (qm, qr)) = (db, queries);
-    match (dm.bow(), qm.bow()) {
-        (Some(d), Some(q)) => {
-            // DBoW2's L1 score through an inverted index, whatever the metric.
-            let pick = |v: &[crate::descriptors::bow::BowVector], rows: &[usize]| -> Vec<_> {
-                rows.iter().map(|&r| v[r].clone()).collect()
-            };
-            return Ok(crate::distances::bow::bow_similarity(
-                &pick(d, dr),
-                &pick(q, qr),
-            ));
+    match (dm, qm) {
+        (DescriptorMatrix::Bow(d), DescriptorMatrix::Bow(q)) => {
+            // DBoW2's L1 score of each query against each database image, whatever the
+            // metric.
+            let by_query = bow_tile(&pick(q, qr), &pick(d, dr));
+            Ok(db_by_query(&by_query, qr.len(), dr.len()))
         }
-        (None, None) => {}
-        _ => {
-            return Err(Error::Invalid(
-                "one side has ORB-BOW descriptors and the other dense ones: they cannot be compared".into(),
-            ));
+        (DescriptorMatrix::Dense(d), DescriptorMatrix::Dense(q)) => {
+            dense_similarity_matrix((d, dr), (q, qr), metric)
         }
+        _ => Err(Error::Invalid(
+            "one side has ORB-BOW descriptors and the other dense ones: they cannot be compared"
+                .into(),
+        )),
     }
+}
+
+/// The bags of words of `rows`.
+fn pick<'a>(m: &'a BowMatrix, rows: &[usize]) -> Vec<&'a BowVector> {
+    rows.iter().map(|&r| &m.vectors()[r]).collect()
+}
+
+/// The `db x query` matrix of `by_query` (row-major, `queries x db`).
+fn db_by_query(by_query: &[f64], queries: usize, db: usize) -> ndarray::Array2<f64> {
+    let m = ndarray::ArrayView2::from_shape((queries, db), by_query).expect("queries x db scores");
+    m.reversed_axes().as_standard_layout().into_owned()
+}
+
+/// [`similarity_matrix`] of dense rows: the rows divided by their norms for the cosine metric
+/// ([`TileLoader::load_divided_f64`]), one product of the whole matrices.
+fn dense_similarity_matrix(
+    (dm, dr): (&DenseMatrix, &[usize]),
+    (qm, qr): (&DenseMatrix, &[usize]),
+    metric: Metric,
+) -> Result<ndarray::Array2<f64>> {
     if dm.dim() != qm.dim() {
         return Err(Error::Invalid(format!(
             "the database descriptors have {} dimensions, the queries {}",
@@ -616,21 +776,10 @@ pub fn similarity_matrix(
             qm.dim()
         )));
     }
-    // Rows to unit length for the cosine metric; an all-zero row stays zero (similarity 0
-    // to every frame).
-    let gather = |m: &DescriptorMatrix, rows: &[usize]| -> ndarray::Array2<f64> {
-        let mut a = ndarray::Array2::zeros((rows.len(), m.dim()));
-        for (k, &r) in rows.iter().enumerate() {
-            let mut row = m.row_f64(r);
-            if metric == Metric::Cosine {
-                let n = row.iter().map(|x| x * x).sum::<f64>().sqrt();
-                if n > 0.0 {
-                    row.iter_mut().for_each(|x| *x /= n);
-                }
-            }
-            a.row_mut(k).assign(&ndarray::ArrayView1::from(&row));
-        }
-        a
+    let gather = |m: &DenseMatrix, rows: &[usize]| -> ndarray::Array2<f64> {
+        let mut out = Vec::new();
+        TileLoader::new(m).load_divided_f64(rows, metric == Metric::Cosine, &mut out);
+        ndarray::Array2::from_shape_vec((rows.len(), m.dim()), out).expect("rows x dim")
     };
     let a = gather(dm, dr);
     let b = gather(qm, qr);
