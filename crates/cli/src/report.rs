@@ -5,8 +5,7 @@ use std::time::Instant;
 
 use anyhow::Result;
 use submerge_core::error::plural;
-use submerge_core::report::build::build_report;
-use submerge_core::report::experiments::read_experiments;
+use submerge_core::report::build::report_files;
 use submerge_core::simulate::write::write_dataset;
 use submerge_core::simulate::{SimulationConfig, simulate_campus};
 
@@ -15,9 +14,7 @@ use super::evaluate::print_warnings;
 use super::progress::Bar;
 
 fn report(config: &Path, out: &Path, title: &str, note: Option<&str>) -> Result<()> {
-    let experiments = read_experiments(config)?;
-    let bar = Bar::new();
-    let output = build_report(&experiments, out, title, note, &bar)?;
+    let output = report_files(config, out, title, note, &Bar::new())?;
     print_warnings(&output.warnings);
     print!("{}", output.summary.markdown());
     println!(

@@ -25,7 +25,7 @@
 //! - [`error`]: the one error type: parameters named by their field, a context chain.
 //!
 //! Every command of the `submerge` tool is one call here: [`evaluate::evaluate_files`],
-//! [`join::join_files`], [`vpr_eval::vpr_eval_files`], `report::build::build_report`.
+//! [`join::join_files`], [`vpr_eval::vpr_eval_files`], `report::build::report_files`.
 //!
 //! # Example
 //!

@@ -23,6 +23,19 @@ pub struct ReportOutput {
     pub warnings: Vec<String>,
 }
 
+/// Reads `experiments.toml` at `config` and builds its report ([`build_report`]): what
+/// `submerge report` does.
+pub fn report_files(
+    config: &Path,
+    out: &Path,
+    title: &str,
+    note: Option<&str>,
+    progress: &dyn Progress,
+) -> Result<ReportOutput> {
+    let experiments = super::experiments::read_experiments(config)?;
+    build_report(&experiments, out, title, note, progress)
+}
+
 /// Evaluates every dataset and writes into `out`: `summary.json`, `summary.md`,
 /// `summary.csv`, `results/<dataset>.json` (as `evaluate --json`), `figures/*.svg|png`
 /// and `report.html`. `note` is shown at the top of the page.
