@@ -87,6 +87,31 @@ pub struct Evaluation {
     pub results: Vec<RuleResult>,
 }
 
+impl Evaluation {
+    /// The first result of `rule`.
+    pub fn result_of(&self, rule: &Rule) -> Option<&RuleResult> {
+        self.results.iter().find(|r| r.rule == *rule)
+    }
+
+    /// `S_vpr` of the descriptor named `name`.
+    pub fn vpr_distances(&self, name: &str) -> Option<&Array2<f64>> {
+        self.s_vpr
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, v)| &v.distances)
+    }
+
+    /// `A` of a result at threshold `tau`, as its curve point there shows it (see
+    /// [`Rule::adjacency_just_above`]).
+    pub fn adjacency_at(&self, result: &RuleResult, tau: f64) -> Array2<bool> {
+        let s_vpr = result.descriptor.as_ref().map(|d| {
+            self.vpr_distances(d)
+                .expect("the result's descriptor is evaluated")
+        });
+        result.rule.adjacency_just_above(&self.s_time, s_vpr, tau)
+    }
+}
+
 /// The edges of `rule` between all submap pairs `i < j`, with their activation thresholds.
 pub fn rule_edges(rule: &Rule, s_time: &Array2<Nanos>, s_vpr: Option<&Array2<f64>>) -> Vec<Edge> {
     let m = s_time.nrows();

@@ -84,6 +84,13 @@ impl Submaps {
     pub fn frame_count(&self) -> usize {
         self.of_frame.len()
     }
+
+    /// The submaps in the order of their first timestamps (ties: the smaller index).
+    pub fn in_time_order(&self) -> Vec<usize> {
+        let mut order: Vec<usize> = (0..self.len()).collect();
+        order.sort_by_key(|&a| self.first[a]);
+        order
+    }
 }
 
 #[cfg(test)]

@@ -13,6 +13,8 @@ use std::cmp::Ordering;
 use std::fmt;
 use std::str::FromStr;
 
+use ndarray::Array2;
+
 use crate::timestamp::{Decimal, Factor, Nanos, TimeUnit};
 
 /// A joining rule.
@@ -196,6 +198,21 @@ impl Rule {
                     || (c.within_relaxed(s_time) && s_vpr < c.f_vpr * tau)
             }
         }
+    }
+
+    /// `A` as a curve point at threshold `tau` shows it (the state just above `tau`):
+    /// the edges whose activation is at most `tau`, and the diagonal.
+    pub fn adjacency_just_above(
+        &self,
+        s_time: &Array2<Nanos>,
+        s_vpr: Option<&Array2<f64>>,
+        tau: f64,
+    ) -> Array2<bool> {
+        let at = self.threshold(tau);
+        Array2::from_shape_fn(s_time.dim(), |(i, j)| {
+            let v = s_vpr.map_or(f64::NAN, |s| s[[i, j]]);
+            i == j || self.activation(s_time[[i, j]], v) <= at
+        })
     }
 
     /// Parses a comma-separated list such as `time,vpr,comb1,comb2,comb:2,10,2`

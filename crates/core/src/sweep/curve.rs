@@ -31,6 +31,22 @@ impl Curve {
     pub fn auc(&self) -> f64 {
         super::auc(&self.points)
     }
+
+    /// The operating point: the point with the largest coverage x precision among those
+    /// with precision at least `min_precision` (among all when there is none; ties: the
+    /// lower threshold). `None` for an empty curve.
+    pub fn operating_point(&self, min_precision: f64) -> Option<CurvePoint> {
+        let precise = self.points.iter().any(|p| p.precision >= min_precision);
+        self.points
+            .iter()
+            .filter(|p| !precise || p.precision >= min_precision)
+            .max_by(|a, b| {
+                (a.coverage * a.precision)
+                    .total_cmp(&(b.coverage * b.precision))
+                    .then(b.threshold.total_cmp(&a.threshold))
+            })
+            .copied()
+    }
 }
 
 /// An edge between submaps `a` and `b` that a rule adds for every `tau > activation`.
