@@ -162,7 +162,7 @@ fn errors(est: &Sim3, truth: &Sim3, size: f64) -> (f64, f64, f64) {
 }
 
 fn largest_ate(j: &Joining) -> f64 {
-    j.components[0].ate.unwrap().0
+    j.components[0].ate.unwrap().rmse
 }
 
 #[test]
@@ -197,7 +197,7 @@ fn ground_truth_relative_poses_recover_the_true_transforms() {
                 let (ds, dr, dt) = errors(t, &truth, 1.0 + truth.translation.norm());
                 assert!(ds < 1e-9 && dr < 1e-9 && dt < 1e-9, "{rule} submap {s_j}");
             }
-            if let Some((ate, _)) = c.ate {
+            if let Some(ate) = c.ate.map(|a| a.rmse) {
                 assert!(ate < 1e-6, "{rule}: ATE {ate}");
             }
         }
@@ -254,8 +254,8 @@ fn relabelling_submaps_changes_nothing() {
         assert_eq!(a.edges.len(), b.edges.len(), "{rule}");
         for (x, y) in a.components.iter().zip(&b.components) {
             assert_eq!(x.frames, y.frames, "{rule}");
-            match (x.ate, y.ate) {
-                (Some((p, _)), Some((q, _))) => {
+            match (x.ate.map(|a| a.rmse), y.ate.map(|a| a.rmse)) {
+                (Some(p), Some(q)) => {
                     assert!((p - q).abs() < 1e-9 * (1.0 + p), "{rule}: {p} {q}")
                 }
                 (p, q) => assert_eq!(p.is_none(), q.is_none()),

@@ -9,6 +9,7 @@
 //! - [`input`]: the multimap trajectory, ground truth, descriptors, image timestamps;
 //! - [`timestamp`]: timestamps as integer nanoseconds, read from their decimal text;
 //! - [`descriptors`]: descriptor matrices and the metric between them;
+//! - [`geometry`]: poses, Sim(3) and Umeyama, plane projections, the "same place" search;
 //! - [`submaps`]: frames grouped by submap, with weights and time intervals;
 //! - [`distances`]: the submap distance matrices `S_time` and `S_vpr`;
 //! - [`ground_truth`]: timestamp association and the ground-truth adjacency `A_gt`;

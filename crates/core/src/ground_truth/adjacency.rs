@@ -1,14 +1,13 @@
 //! Ground-truth adjacency `A_gt`: submaps `i` and `j` are adjacent when some frame of `i` and
 //! some frame of `j` are closer than `eps_dist` (ground-truth positions, strict `<`) and
 //! their ground-truth orientations differ by less than `eps_rot` (the angle of
-//! `R_a^T R_b`, strict `<`). The close pairs come from a k-d tree radius search, so the
-//! cost grows with the number of close pairs, not with `N^2`.
+//! `R_a^T R_b`, strict `<`). The close pairs come from the k-d tree search of
+//! [`PlaceIndex`], so the cost grows with the number of close pairs, not with `N^2`.
 
-use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use ndarray::Array2;
 use rayon::prelude::*;
 
-use crate::geometry::Pose;
+use crate::geometry::{PlaceIndex, Pose, SamePlace};
 use crate::submaps::Submaps;
 
 /// The place thresholds of the ground truth.
@@ -36,10 +35,17 @@ impl AdjacencyParams {
         crate::error::check_positive("eps_rot", self.eps_rot_deg)
     }
 
+    /// The thresholds as the geometry's same-place test (`eps_rot` in radians).
+    pub fn place(&self) -> SamePlace {
+        SamePlace {
+            eps_dist: self.eps_dist,
+            eps_rot: self.eps_rot_deg.to_radians(),
+        }
+    }
+
     /// True when two ground-truth poses show the same place.
     pub fn same_place(&self, a: &Pose, b: &Pose) -> bool {
-        (a.translation - b.translation).norm_squared() < self.eps_dist * self.eps_dist
-            && a.rotation_angle_to(b) < self.eps_rot_deg.to_radians()
+        self.place().holds(a, b)
     }
 }
 
@@ -53,13 +59,7 @@ pub fn gt_adjacency(poses: &[Pose], submaps: &Submaps, params: &AdjacencyParams)
     if poses.is_empty() || m < 2 {
         return adjacency;
     }
-    let points: Vec<[f64; 3]> = poses
-        .iter()
-        .map(|p| [p.translation.x, p.translation.y, p.translation.z])
-        .collect();
-    let tree: ImmutableKdTree<f64, 3> =
-        ImmutableKdTree::new_from_slice(&points).expect("k-d tree over finite positions");
-    let radius2 = params.eps_dist * params.eps_dist;
+    let index = PlaceIndex::new(poses, params.place());
     let of = &submaps.of_frame;
     let chunk = 1024;
     let found: Vec<Vec<(usize, usize)>> = (0..poses.len())
@@ -68,20 +68,9 @@ pub fn gt_adjacency(poses: &[Pose], submaps: &Submaps, params: &AdjacencyParams)
         .map(|frames| {
             let mut local = std::collections::BTreeSet::new();
             for &a in frames {
-                let neighbours = tree
-                    .query(&points[a])
-                    .within::<SquaredEuclidean<f64>>(radius2)
-                    .exclusive_boundaries()
-                    .unsorted()
-                    .execute();
-                for n in neighbours {
-                    let b = n.item as usize;
-                    if b <= a || of[a] == of[b] {
-                        continue;
-                    }
-                    let key = (of[a].min(of[b]), of[a].max(of[b]));
-                    if !local.contains(&key) && params.same_place(&poses[a], &poses[b]) {
-                        local.insert(key);
+                for b in index.neighbours_of(a) {
+                    if b > a && of[a] != of[b] {
+                        local.insert((of[a].min(of[b]), of[a].max(of[b])));
                     }
                 }
             }

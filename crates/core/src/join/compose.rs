@@ -4,11 +4,10 @@
 
 use std::collections::VecDeque;
 
-use super::alignment::Sim3;
 use super::context::{JoinContext, align};
 use super::edges::{JoinedEdge, edge_transforms};
 use super::forest::spanning_forest;
-use crate::geometry::Pose;
+use crate::geometry::{Ate, Pose, Sim3};
 
 /// One component of the joined map.
 #[derive(Debug, Clone)]
@@ -24,7 +23,7 @@ pub struct JoinedComponent {
     pub poses: Vec<Pose>,
     /// ATE RMSE after a Sim(3) alignment to the ground truth, with that alignment (`None`
     /// without ground truth or for fewer than three or collinear frames).
-    pub ate: Option<(f64, Sim3)>,
+    pub ate: Option<Ate>,
 }
 
 /// The joined map at one threshold.
@@ -85,15 +84,13 @@ pub fn join_at(ctx: &JoinContext, tau: f64) -> Joining {
     let n = ctx.submaps.frame_count().max(1) as f64;
     let largest_component_fraction = components.first().map_or(0.0, |c| c.frames.len() as f64) / n;
     let joined_ate_rmse = pooled(components.iter().filter_map(|c| {
-        let (rmse, _) = c.ate?;
+        let rmse = c.ate?.rmse;
         Some((rmse * rmse * c.frames.len() as f64, c.frames.len()))
     }));
-    let unjoined_ate_rmse = pooled(
-        ctx.alignments
-            .iter()
-            .enumerate()
-            .filter_map(|(j, a)| Some((a.as_ref()?.1, ctx.submaps.frames_of(j).len()))),
-    );
+    let unjoined_ate_rmse =
+        pooled(ctx.alignments.iter().enumerate().filter_map(|(j, a)| {
+            Some((a.as_ref()?.squared_errors, ctx.submaps.frames_of(j).len()))
+        }));
     Joining {
         threshold: tau,
         edges,
@@ -157,11 +154,14 @@ fn component(ctx: &JoinContext, submaps: Vec<usize>, transforms: &[Sim3]) -> Joi
         .map(|&f| transforms[ctx.submaps.of_frame[f]].apply_pose(&ctx.input.slam_poses[f]))
         .collect();
     let ate = ctx.input.gt_poses.as_ref().and_then(|gt| {
-        let (t, sse) = align(
+        let a = align(
             poses.iter().map(|p| p.translation),
             frames.iter().map(|&f| gt[f].translation),
         )?;
-        Some(((sse / frames.len() as f64).sqrt(), t))
+        Some(Ate {
+            rmse: (a.squared_errors / frames.len() as f64).sqrt(),
+            alignment: a.transform,
+        })
     });
     JoinedComponent {
         transforms: submaps.iter().map(|&j| transforms[j]).collect(),

@@ -5,11 +5,10 @@
 use nalgebra::Vector3;
 use ndarray::Array2;
 
-use super::alignment::{Sim3, ate_rmse};
 use crate::descriptors::{DescriptorMatrix, Metric};
 use crate::distances::{Screening, VprDistances, time_distances, vpr_distances_with};
 use crate::error::{Error, Result};
-use crate::geometry::Pose;
+use crate::geometry::{Ate, Pose, Sim3, ate_rmse};
 use crate::ground_truth::{AdjacencyParams, gt_adjacency};
 use crate::progress::{Progress, timed};
 use crate::rules::Rule;
@@ -105,7 +104,7 @@ pub struct JoinContext {
     pub rank: Vec<usize>,
     /// Each submap's Sim(3) alignment to the ground truth, with its squared error sum
     /// (`None` without ground truth, or for a submap too small or straight to align).
-    pub alignments: Vec<Option<(Sim3, f64)>>,
+    pub alignments: Vec<Option<GtAlignment>>,
 }
 
 impl JoinContext {
@@ -200,14 +199,26 @@ impl JoinContext {
     }
 }
 
+/// A Sim(3) alignment of estimated positions to the ground truth.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GtAlignment {
+    /// Maps the estimate onto the ground truth.
+    pub transform: Sim3,
+    /// The sum of the squared position errors after it.
+    pub squared_errors: f64,
+}
+
 /// The Sim(3) alignment of estimated positions onto reference positions (Umeyama) and the
 /// sum of squared errors after it; `None` for fewer than three or degenerate points.
 pub fn align(
     estimate: impl Iterator<Item = Vector3<f64>>,
     reference: impl Iterator<Item = Vector3<f64>>,
-) -> Option<(Sim3, f64)> {
+) -> Option<GtAlignment> {
     let est: Vec<Vector3<f64>> = estimate.collect();
     let reference: Vec<Vector3<f64>> = reference.collect();
-    let (rmse, t) = ate_rmse(&est, &reference).ok()?;
-    Some((t, rmse * rmse * est.len() as f64))
+    let Ate { rmse, alignment: t } = ate_rmse(&est, &reference).ok()?;
+    Some(GtAlignment {
+        transform: t,
+        squared_errors: rmse * rmse * est.len() as f64,
+    })
 }

@@ -5,12 +5,11 @@
 
 use rayon::prelude::*;
 
-use super::alignment::Sim3;
 use super::context::{JoinContext, RelativePose};
 use super::forest::{EdgeKind, ForestEdge};
 use super::matches::best_partners;
 use super::relative::{Method, Needs, best_pair, constant_velocity, estimate, speed_around};
-use crate::geometry::Pose;
+use crate::geometry::{Pose, Sim3};
 use crate::rules::Rule;
 use crate::timestamp::Nanos;
 
@@ -111,7 +110,7 @@ fn gt_alignments(ctx: &JoinContext, a: usize, b: usize) -> Option<(Sim3, Sim3)> 
     if ctx.options.relative_pose != RelativePose::GroundTruth {
         return None;
     }
-    Some((ctx.alignments[a]?.0, ctx.alignments[b]?.0))
+    Some((ctx.alignments[a]?.transform, ctx.alignments[b]?.transform))
 }
 
 /// The scale from `b`'s frame to `a`'s for a single correspondence `(f, g)`: from the
@@ -143,34 +142,43 @@ fn in_time_order(ctx: &JoinContext, e: &ForestEdge) -> (usize, usize, bool) {
     }
 }
 
-/// The edge as [`JoinedEdge`] from an estimate made from `q` into `p` (with the frames
-/// `fp` of `p` and `fq` of `q` it rests on).
-#[allow(clippy::too_many_arguments)]
-fn oriented(
-    ctx: &JoinContext,
-    e: &ForestEdge,
-    forward: bool,
+/// The transform of an edge estimated from its later submap `q` into its earlier `p`
+/// (see [`in_time_order`]), before it is oriented as the edge's `(a, b)`.
+struct Estimated {
+    /// Maps `q`'s frame into `p`'s.
     transform: Sim3,
-    (fp, fq): (usize, usize),
+    /// The frames of `p` and of `q` the edge rests on.
+    frames: (usize, usize),
+    /// How the transform was made.
     method: EdgeMethod,
+    /// What the targets were.
     relative_pose: RelativePose,
-    (pairs, inliers): (usize, usize),
-) -> JoinedEdge {
-    let (transform, frame_a, frame_b) = if forward {
-        (transform, fp, fq)
-    } else {
-        (transform.inverse(), fq, fp)
-    };
-    JoinedEdge {
-        edge: *e,
-        transform,
-        frame_a,
-        frame_b,
-        method,
-        relative_pose,
-        pairs,
-        inliers,
-        gt_adjacent: ctx.a_gt.as_ref().map(|a| a[[e.a, e.b]]),
+    /// Matched frame pairs used.
+    pairs: usize,
+    /// Of those, the ones the transform agrees with.
+    inliers: usize,
+}
+
+impl Estimated {
+    /// The edge `e` as [`JoinedEdge`]: `forward` when `p` is the edge's `a`.
+    fn oriented(self, ctx: &JoinContext, e: &ForestEdge, forward: bool) -> JoinedEdge {
+        let (fp, fq) = self.frames;
+        let (transform, frame_a, frame_b) = if forward {
+            (self.transform, fp, fq)
+        } else {
+            (self.transform.inverse(), fq, fp)
+        };
+        JoinedEdge {
+            edge: *e,
+            transform,
+            frame_a,
+            frame_b,
+            method: self.method,
+            relative_pose: self.relative_pose,
+            pairs: self.pairs,
+            inliers: self.inliers,
+            gt_adjacent: ctx.a_gt.as_ref().map(|a| a[[e.a, e.b]]),
+        }
     }
 }
 
@@ -212,20 +220,19 @@ fn vpr_edge(ctx: &JoinContext, e: &ForestEdge, threshold: f64) -> JoinedEdge {
         seed: (ctx.submaps.frames_of(p)[0] as u64) << 32 | ctx.submaps.frames_of(q)[0] as u64,
     };
     let est = estimate(&source, &targets, &needs);
-    oriented(
-        ctx,
-        e,
-        forward,
-        est.transform,
-        (f, g),
-        EdgeMethod::Pairs(est.method),
-        if gt.is_some() {
+    Estimated {
+        transform: est.transform,
+        frames: (f, g),
+        method: EdgeMethod::Pairs(est.method),
+        relative_pose: if gt.is_some() {
             RelativePose::GroundTruth
         } else {
             RelativePose::SamePlace
         },
-        (pairs.len(), est.inliers),
-    )
+        pairs: pairs.len(),
+        inliers: est.inliers,
+    }
+    .oriented(ctx, e, forward)
 }
 
 /// The median distance between consecutive poses (0 for fewer than two).
@@ -282,14 +289,13 @@ fn time_edge(ctx: &JoinContext, e: &ForestEdge) -> JoinedEdge {
             )
         }
     };
-    oriented(
-        ctx,
-        e,
-        forward,
-        best_pair(&source, &target, scale),
-        (f, g),
+    Estimated {
+        transform: best_pair(&source, &target, scale),
+        frames: (f, g),
         method,
         relative_pose,
-        (1, 1),
-    )
+        pairs: 1,
+        inliers: 1,
+    }
+    .oriented(ctx, e, forward)
 }

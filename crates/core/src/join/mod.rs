@@ -6,10 +6,9 @@
 //! (the edges taken, most confident first), [`matches`] (the frame pairs behind a VPR
 //! edge), [`relative`] (estimators of a transform from correspondences), [`edges`] (the
 //! transform of each edge), [`compose`] (transforms into each component's frame, joined
-//! trajectories, ATE), [`tradeoff`] (the same over thresholds), with [`alignment`] (Umeyama
-//! and the ATE as evo computes it) under all of them.
+//! trajectories, ATE), [`tradeoff`] (the same over thresholds), with [`crate::geometry`]
+//! (Sim(3), Umeyama and the ATE as evo computes it) under all of them.
 
-pub mod alignment;
 pub mod compose;
 pub mod context;
 pub mod edges;
@@ -19,9 +18,9 @@ pub mod matches;
 pub mod relative;
 pub mod tradeoff;
 
-pub use alignment::{Sim3, ate_rmse, umeyama};
+pub use crate::geometry::{Ate, Sim3, ate_rmse, umeyama};
 pub use compose::{JoinedComponent, Joining, join_at};
-pub use context::{JoinContext, JoinOptions, RelativePose};
+pub use context::{GtAlignment, JoinContext, JoinOptions, RelativePose};
 pub use edges::{EdgeMethod, JoinedEdge};
 pub use files::{JoinAt, JoinReport, join_files, join_run};
 pub use forest::{EdgeKind, ForestEdge, spanning_forest};

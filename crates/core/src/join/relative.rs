@@ -21,8 +21,8 @@ use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::alignment::{Sim3, umeyama};
-use crate::geometry::Pose;
+use crate::geometry::projection::principal_spreads;
+use crate::geometry::{Pose, Sim3, umeyama};
 
 /// How the transform of an edge was estimated.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -92,7 +92,7 @@ pub fn estimate(source: &[Pose], targets: &[Pose], needs: &Needs) -> Estimate {
     assert!(!source.is_empty() && source.len() == targets.len());
     let src: Vec<Vector3<f64>> = source.iter().map(|p| p.translation).collect();
     let tgt: Vec<Vector3<f64>> = targets.iter().map(|p| p.translation).collect();
-    let long_enough = |points: &[Vector3<f64>]| spreads(points)[0] >= needs.min_spread;
+    let long_enough = |points: &[Vector3<f64>]| principal_spreads(points)[0] >= needs.min_spread;
     let robust = if src.len() >= MIN_UMEYAMA_PAIRS {
         robust_umeyama(&src, &tgt, needs.seed)
     } else {
@@ -140,29 +140,12 @@ pub fn best_pair(source: &Pose, target: &Pose, scale: f64) -> Sim3 {
     }
 }
 
-/// The principal spreads (standard deviations, descending) of points.
-fn spreads(points: &[Vector3<f64>]) -> [f64; 3] {
-    let n = points.len().max(1) as f64;
-    let mean = points.iter().fold(Vector3::zeros(), |a, p| a + p) / n;
-    let cov = points.iter().fold(Matrix3::zeros(), |a, p| {
-        let d = p - mean;
-        a + d * d.transpose()
-    }) / n;
-    let mut e: Vec<f64> = cov
-        .symmetric_eigenvalues()
-        .iter()
-        .map(|v| v.max(0.0).sqrt())
-        .collect();
-    e.sort_by(|a, b| b.total_cmp(a));
-    [e[0], e[1], e[2]]
-}
-
 /// Whether at least three points spread over a plane (see [`PLANAR_SPREAD`]).
 fn spans_plane(points: &[Vector3<f64>]) -> bool {
     if points.len() < 3 {
         return false;
     }
-    let s = spreads(points);
+    let s = principal_spreads(points);
     s[0] > 0.0 && s[1] >= PLANAR_SPREAD * s[0]
 }
 
@@ -179,28 +162,12 @@ pub fn robust_umeyama(
     if n < 3 {
         return None;
     }
-    let triples = triples(n, seed);
-    let mut best: Option<(f64, Sim3)> = None;
-    let mut residuals = vec![0.0; n];
-    for [i, j, k] in triples {
-        let Ok(t) = umeyama(
-            &[source[i], source[j], source[k]],
-            &[target[i], target[j], target[k]],
-            true,
-        ) else {
-            continue;
-        };
-        for (r, (s, y)) in residuals.iter_mut().zip(source.iter().zip(target)) {
-            *r = (t.apply(s) - y).norm_squared();
-        }
-        let median = lower_median(&mut residuals.clone());
-        if best.as_ref().is_none_or(|(m, _)| median < *m) {
-            best = Some((median, t));
-        }
-    }
-    let (median, t) = best?;
+    let LeastMedian {
+        median,
+        transform: t,
+    } = least_median(source, target, seed)?;
     let sigma = 1.4826 * (1.0 + 5.0 / (n.saturating_sub(3).max(1)) as f64) * median.sqrt();
-    let spread = spreads(target)[0];
+    let spread = principal_spreads(target)[0];
     // An exact fit (median 0) keeps the points it fits to rounding.
     let bound = (2.5 * sigma).powi(2).max((1e-9 * spread).powi(2));
     let inliers: Vec<bool> = source
@@ -217,6 +184,46 @@ pub fn robust_umeyama(
         .unzip();
     let refined = umeyama(&s_in, &t_in, true).unwrap_or(t);
     Some((refined, inliers))
+}
+
+/// A fit to a triple of correspondences and the median of its squared residuals over all.
+#[derive(Debug, Clone, Copy)]
+struct LeastMedian {
+    /// The lower median of the squared residuals.
+    median: f64,
+    /// The triple's Umeyama fit.
+    transform: Sim3,
+}
+
+/// Of the triples tried (see [`triples`]; at least three correspondences), the fit with the
+/// least median of squared residuals (ties: the first); `None` when no triple spans a plane.
+fn least_median(
+    source: &[Vector3<f64>],
+    target: &[Vector3<f64>],
+    seed: u64,
+) -> Option<LeastMedian> {
+    let mut best: Option<LeastMedian> = None;
+    let mut residuals = vec![0.0; source.len()];
+    for [i, j, k] in triples(source.len(), seed) {
+        let Ok(t) = umeyama(
+            &[source[i], source[j], source[k]],
+            &[target[i], target[j], target[k]],
+            true,
+        ) else {
+            continue;
+        };
+        for (r, (s, y)) in residuals.iter_mut().zip(source.iter().zip(target)) {
+            *r = (t.apply(s) - y).norm_squared();
+        }
+        let median = lower_median(&mut residuals.clone());
+        if best.as_ref().is_none_or(|b| median < b.median) {
+            best = Some(LeastMedian {
+                median,
+                transform: t,
+            });
+        }
+    }
+    best
 }
 
 /// The triples of `0..n` to try: all of them when there are at most [`LMEDS_TRIPLES`],

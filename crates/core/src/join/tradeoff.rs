@@ -33,7 +33,7 @@ impl TradeoffPoint {
             components: j.components.len(),
             largest_component_fraction: j.largest_component_fraction,
             joined_ate_rmse: j.joined_ate_rmse,
-            largest_ate_rmse: j.components.first().and_then(|c| c.ate.map(|a| a.0)),
+            largest_ate_rmse: j.components.first().and_then(|c| c.ate.map(|a| a.rmse)),
             false_edges: j.false_edges(),
         }
     }

@@ -4,8 +4,9 @@
 use std::path::{Path, PathBuf};
 
 use super::experiments::Experiments;
-use super::figures::{Figure, curves_figure, matrices_figure, runs_figure, trajectory_figure};
+use super::figures::{curves_figure, matrices_figure, runs_figure, trajectory_figure};
 use super::html::page;
+use super::plot::Figure;
 use super::summary::{Summary, summarize};
 use super::write_atomic;
 use crate::error::{Error, Result};

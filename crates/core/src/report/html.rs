@@ -3,7 +3,7 @@
 
 use std::fmt::Write as _;
 
-use super::figures::Figure;
+use super::plot::Figure;
 use super::summary::Summary;
 use crate::evaluate::EvaluateOptions;
 

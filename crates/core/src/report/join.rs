@@ -157,7 +157,7 @@ fn component_json(ids: &[i64], k: usize, c: &JoinedComponent) -> ComponentJson {
     ComponentJson {
         submaps: c.submaps.iter().map(|&j| ids[j]).collect(),
         frames: c.frames.len(),
-        ate_rmse: c.ate.map(|a| a.0),
+        ate_rmse: c.ate.map(|a| a.rmse),
         trajectory: trajectory_file_name(k),
         transforms: c
             .submaps
@@ -244,8 +244,8 @@ impl crate::join::JoinReport {
     }
 
     /// The figures: the joined map, and the trade-off when it was swept.
-    pub fn figures(&self) -> crate::error::Result<Vec<super::figures::Figure>> {
-        use super::join_figures::{joined_map_figure, tradeoff_figure};
+    pub fn figures(&self) -> crate::error::Result<Vec<super::plot::Figure>> {
+        use super::plot::join::{joined_map_figure, tradeoff_figure};
         let (ctx, descriptor) = (&self.context, self.descriptor.as_deref());
         let mut figures = vec![joined_map_figure(ctx, descriptor, &self.joining)?];
         if !self.tradeoff.is_empty() {
@@ -307,7 +307,7 @@ impl crate::join::JoinReport {
             "largest component: {:.1} % of {}, ATE {}\n",
             100.0 * j.largest_component_fraction,
             plural(ctx.submaps.frame_count(), "frame"),
-            ate(j.components.first().and_then(|c| c.ate.map(|a| a.0)))
+            ate(j.components.first().and_then(|c| c.ate.map(|a| a.rmse)))
         ));
         s.push_str(&format!(
             "ATE of all components {}, of the unjoined submaps {}\n",

@@ -1,5 +1,6 @@
-//! Outputs: the `--json` document, one CSV per curve, the table on stdout, all written
-//! atomically (a temporary file in the same folder, then a rename).
+//! Outputs: the `--json` document, one CSV per curve, the table on stdout, the figures
+//! ([`plot`] draws them, [`figures`] picks what a report shows), all written atomically (a
+//! temporary file in the same folder, then a rename).
 
 pub mod build;
 pub mod csv;
@@ -8,8 +9,8 @@ pub mod experiments;
 pub mod figures;
 pub mod html;
 pub mod join;
-pub mod join_figures;
 pub mod json;
+pub mod plot;
 pub mod summary;
 pub mod table;
 pub mod vpr_eval;

@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use super::figures::{PrLine, pr_figure};
+use super::plot::curves::{PrLine, pr_figure};
 use super::write_atomic;
 use crate::error::{Error, Result};
 use crate::vpr_eval::{VprEvalReport, thin};

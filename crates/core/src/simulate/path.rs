@@ -3,6 +3,7 @@
 use nalgebra::Vector3;
 
 use crate::geometry::Pose;
+use crate::geometry::projection::principal_plane;
 
 /// Positions in the ground plane and headings (direction of motion) at each image.
 #[derive(Debug, Clone, Default)]
@@ -26,32 +27,12 @@ impl Path2 {
         wrap_angle(self.heading[b] - self.heading[a]).abs() / dt
     }
 
-    /// The ground-plane path of real ground-truth poses: the plane is spanned by the two
-    /// directions of largest spread of the positions (so KITTI's x-z ground plane is found
-    /// as well as a y-up or z-up one); headings follow the direction of motion.
+    /// The ground-plane path of real ground-truth poses: the positions projected onto
+    /// their principal plane ([`principal_plane`]); headings follow the direction of motion.
     pub fn from_poses(times: &[f64], poses: &[Pose]) -> Path2 {
         let n = poses.len();
-        let mean = poses
-            .iter()
-            .fold(Vector3::zeros(), |a, p| a + p.translation)
-            / n.max(1) as f64;
-        let mut cov = nalgebra::Matrix3::zeros();
-        for p in poses {
-            let d = p.translation - mean;
-            cov += d * d.transpose();
-        }
-        let eig = cov.symmetric_eigen();
-        let mut order = [0usize, 1, 2];
-        order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
-        let e1 = eig.eigenvectors.column(order[0]).into_owned();
-        let e2 = eig.eigenvectors.column(order[1]).into_owned();
-        let xy: Vec<[f64; 2]> = poses
-            .iter()
-            .map(|p| {
-                let d = p.translation - mean;
-                [d.dot(&e1), d.dot(&e2)]
-            })
-            .collect();
+        let positions: Vec<Vector3<f64>> = poses.iter().map(|p| p.translation).collect();
+        let xy = principal_plane(&positions);
         let mut heading = vec![0.0; n];
         for i in 0..n {
             // direction over a window of about +-1 m of travel

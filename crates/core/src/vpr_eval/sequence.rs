@@ -28,7 +28,6 @@
 //! argmax); its K best rank the later frame first among equals (a stable ascending sort read
 //! from its end).
 
-use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use rayon::prelude::*;
 
 use super::pr::{Decisions, PrPoint, auc, linspace, r_at_100p};
@@ -41,7 +40,7 @@ use crate::descriptors::{BowMatrix, DenseMatrix, DescriptorMatrix, Metric};
 use crate::distances::bow::bow_tile;
 use crate::distances::vpr::{TILE, tile_range};
 use crate::error::{Error, Result};
-use crate::geometry::Pose;
+use crate::geometry::{PlaceIndex, Pose};
 use crate::ground_truth::AdjacencyParams;
 use crate::progress::Progress;
 use crate::scratch::PerWorker;
@@ -339,40 +338,18 @@ struct TruePairs {
 }
 
 impl TruePairs {
-    /// The true pairs, from a k-d tree radius search over the positions.
+    /// The true pairs, from the k-d tree search of [`PlaceIndex`].
     fn find(sequence: &Sequence, adjacency: &AdjacencyParams) -> Self {
-        let poses = sequence.poses;
-        let n = poses.len();
-        let points: Vec<[f64; 3]> = poses
-            .iter()
-            .map(|p| [p.translation.x, p.translation.y, p.translation.z])
+        let index = PlaceIndex::new(sequence.poses, adjacency.place());
+        let of: Vec<Vec<usize>> = (0..sequence.poses.len())
+            .into_par_iter()
+            .map(|a| {
+                let mut v = index.neighbours_of(a);
+                v.retain(|&b| sequence.far(a, b));
+                v.sort_unstable();
+                v
+            })
             .collect();
-        let mut of: Vec<Vec<usize>> = vec![Vec::new(); n];
-        if n > 0 {
-            let tree: ImmutableKdTree<f64, 3> =
-                ImmutableKdTree::new_from_slice(&points).expect("k-d tree over finite positions");
-            let r2 = adjacency.eps_dist * adjacency.eps_dist;
-            let same = |a: usize, b: usize| {
-                b != a && sequence.far(a, b) && adjacency.same_place(&poses[a], &poses[b])
-            };
-            of = (0..n)
-                .into_par_iter()
-                .map(|a| {
-                    let mut v: Vec<usize> = tree
-                        .query(&points[a])
-                        .within::<SquaredEuclidean<f64>>(r2)
-                        .exclusive_boundaries()
-                        .unsorted()
-                        .execute()
-                        .into_iter()
-                        .map(|x| x.item as usize)
-                        .filter(|&b| same(a, b))
-                        .collect();
-                    v.sort_unstable();
-                    v
-                })
-                .collect();
-        }
         let has = of.iter().map(|v| !v.is_empty()).collect();
         TruePairs { of, has }
     }
@@ -811,28 +788,10 @@ pub fn two_sequences(
     let (qp, qm, qr) = queries;
     let s = similarity_matrix((dm, dr), (qm, qr), metric)?;
     let mut gt = ndarray::Array2::from_elem((dp.len(), qp.len()), false);
-    if !dp.is_empty() {
-        let points: Vec<[f64; 3]> = dp
-            .iter()
-            .map(|p| [p.translation.x, p.translation.y, p.translation.z])
-            .collect();
-        let tree: ImmutableKdTree<f64, 3> =
-            ImmutableKdTree::new_from_slice(&points).expect("k-d tree over finite positions");
-        let r2 = adjacency.eps_dist * adjacency.eps_dist;
-        for (q, p) in qp.iter().enumerate() {
-            let t = p.translation;
-            for n in tree
-                .query(&[t.x, t.y, t.z])
-                .within::<SquaredEuclidean<f64>>(r2)
-                .exclusive_boundaries()
-                .unsorted()
-                .execute()
-            {
-                let d = n.item as usize;
-                if adjacency.same_place(&dp[d], p) {
-                    gt[[d, q]] = true;
-                }
-            }
+    let index = PlaceIndex::new(dp, adjacency.place());
+    for (q, p) in qp.iter().enumerate() {
+        for d in index.same_place_as(p) {
+            gt[[d, q]] = true;
         }
     }
     Ok((s, gt))

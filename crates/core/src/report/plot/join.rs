@@ -5,11 +5,11 @@
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::figures::{
-    Draw, Figure, axis_plane, bounds, color, draw_legend, equal_aspect, err, render,
-};
+use super::style::{color, draw_legend};
+use super::trajectory::{bounds, equal_aspect, project_poses};
+use super::{Draw, Figure, err, render};
 use crate::error::{Result, plural};
-use crate::geometry::Pose;
+use crate::geometry::{Pose, projection};
 use crate::join::{JoinContext, Joining, TradeoffPoint};
 
 /// A segment between the two frames of an edge, and whether it is false.
@@ -131,7 +131,11 @@ pub fn joined_map_figure(
     let gt = ctx.input.gt_poses.as_ref();
     for (k, c) in joining.components.iter().enumerate() {
         let poses = match (gt, c.ate) {
-            (Some(_), Some((_, t))) => c.poses.iter().map(|p| t.apply_pose(p)).collect(),
+            (Some(_), Some(ate)) => c
+                .poses
+                .iter()
+                .map(|p| ate.alignment.apply_pose(p))
+                .collect(),
             (Some(_), None) => continue,
             (None, _) if k == 0 => c.poses.clone(),
             (None, _) => continue,
@@ -144,7 +148,7 @@ pub fn joined_map_figure(
     for (_, p) in &drawn {
         all.extend(p.iter().copied());
     }
-    let projected = axis_plane(&all);
+    let projected = project_poses(&all, projection::axis_plane);
     let (gt_xy, mut rest) = projected.split_at(gt_len);
     // The colour of a submap: its rank by first frame, as in the trajectory figure.
     let mut order: Vec<usize> = (0..ctx.submaps.len()).collect();

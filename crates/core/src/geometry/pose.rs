@@ -1,5 +1,6 @@
 //! Rigid poses: a position and an orientation, with the few operations the pipeline needs
-//! (construction from the layouts of the input formats, interpolation, relative angle).
+//! (construction from the layouts of the input formats, interpolation, the angle between
+//! two orientations).
 
 use nalgebra::{Matrix3, Quaternion, Rotation3, UnitQuaternion, Vector3};
 

@@ -6,63 +6,8 @@
 
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 
+use super::sim3::Sim3;
 use crate::error::{Error, Result};
-use crate::geometry::Pose;
-
-/// A similarity transform `x -> scale * rotation * x + translation`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Sim3 {
-    /// The scale factor (positive).
-    pub scale: f64,
-    /// The rotation.
-    pub rotation: UnitQuaternion<f64>,
-    /// The translation.
-    pub translation: Vector3<f64>,
-}
-
-impl Sim3 {
-    /// The identity.
-    pub fn identity() -> Self {
-        Sim3 {
-            scale: 1.0,
-            rotation: UnitQuaternion::identity(),
-            translation: Vector3::zeros(),
-        }
-    }
-
-    /// The image of point `p`.
-    pub fn apply(&self, p: &Vector3<f64>) -> Vector3<f64> {
-        self.scale * (self.rotation * p) + self.translation
-    }
-
-    /// The image of a pose: its position mapped, its orientation rotated.
-    pub fn apply_pose(&self, p: &Pose) -> Pose {
-        Pose {
-            translation: self.apply(&p.translation),
-            rotation: self.rotation * p.rotation,
-        }
-    }
-
-    /// `self * other`: first `other`, then `self`.
-    pub fn compose(&self, other: &Sim3) -> Sim3 {
-        Sim3 {
-            scale: self.scale * other.scale,
-            rotation: self.rotation * other.rotation,
-            translation: self.apply(&other.translation),
-        }
-    }
-
-    /// The inverse transform.
-    pub fn inverse(&self) -> Sim3 {
-        let rotation = self.rotation.inverse();
-        let scale = 1.0 / self.scale;
-        Sim3 {
-            scale,
-            rotation,
-            translation: -(scale * (rotation * self.translation)),
-        }
-    }
-}
 
 /// The transform that maps `source[i]` closest to `target[i]` in the least-squares sense:
 /// with scale when `with_scale`, a rigid motion otherwise. Fails with fewer than three
@@ -137,22 +82,36 @@ pub fn umeyama(source: &[Vector3<f64>], target: &[Vector3<f64>], with_scale: boo
     })
 }
 
+/// The absolute trajectory error of an estimate: the RMSE of its positions after the
+/// alignment to the reference, and that alignment.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Ate {
+    /// RMSE of the position differences after the alignment.
+    pub rmse: f64,
+    /// The Sim(3) that maps the estimate onto the reference.
+    pub alignment: Sim3,
+}
+
 /// The absolute trajectory error of `estimate` against `reference` (corresponding
 /// positions): the RMSE of the position differences after aligning `estimate` to
 /// `reference` with [`umeyama`] (with scale), and that alignment.
-pub fn ate_rmse(estimate: &[Vector3<f64>], reference: &[Vector3<f64>]) -> Result<(f64, Sim3)> {
+pub fn ate_rmse(estimate: &[Vector3<f64>], reference: &[Vector3<f64>]) -> Result<Ate> {
     let t = umeyama(estimate, reference, true)?;
     let sq: f64 = estimate
         .iter()
         .zip(reference)
         .map(|(e, r)| (t.apply(e) - r).norm_squared())
         .sum();
-    Ok(((sq / estimate.len() as f64).sqrt(), t))
+    Ok(Ate {
+        rmse: (sq / estimate.len() as f64).sqrt(),
+        alignment: t,
+    })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geometry::sim3::tests::random_sim3;
     use rand::{Rng, SeedableRng};
 
     fn random_points(rng: &mut impl Rng, n: usize) -> Vec<Vector3<f64>> {
@@ -165,23 +124,6 @@ mod tests {
                 )
             })
             .collect()
-    }
-
-    fn random_sim3(rng: &mut impl Rng) -> Sim3 {
-        let axis = Vector3::new(
-            rng.gen_range(-1.0..1.0),
-            rng.gen_range(-1.0..1.0),
-            rng.gen_range(-1.0..1.0),
-        );
-        Sim3 {
-            scale: rng.gen_range(0.2..5.0),
-            rotation: UnitQuaternion::from_scaled_axis(axis * 2.5),
-            translation: Vector3::new(
-                rng.gen_range(-50.0..50.0),
-                rng.gen_range(-50.0..50.0),
-                rng.gen_range(-5.0..5.0),
-            ),
-        }
     }
 
     #[test]
@@ -200,7 +142,7 @@ mod tests {
             );
             assert!(found.rotation.angle_to(&t.rotation) < 1e-9);
             assert!((found.translation - t.translation).norm() < 1e-7);
-            let (ate, _) = ate_rmse(&x, &y).unwrap();
+            let ate = ate_rmse(&x, &y).unwrap().rmse;
             assert!(ate < 1e-8, "{ate}");
         }
     }
@@ -239,7 +181,10 @@ mod tests {
             .iter()
             .map(|p| p * 0.5 + Vector3::new(10.0, 0.0, 0.0))
             .collect();
-        let (ate, t) = ate_rmse(&e, &r).unwrap();
+        let Ate {
+            rmse: ate,
+            alignment: t,
+        } = ate_rmse(&e, &r).unwrap();
         assert!(
             ate < 1e-12 && (t.scale - 2.0).abs() < 1e-12,
             "{ate} {}",
@@ -262,21 +207,12 @@ mod tests {
             .iter()
             .map(|p| p + Vector3::new(rng.gen_range(-0.3..0.3), rng.gen_range(-0.3..0.3), 0.0))
             .collect();
-        let (ate, _) = ate_rmse(&e, &r).unwrap();
+        let ate = ate_rmse(&e, &r).unwrap().rmse;
         assert!(ate > 0.05 && ate < 0.3, "{ate}");
         let t = random_sim3(&mut rng);
         let moved: Vec<_> = e.iter().map(|p| t.apply(p)).collect();
-        let (again, _) = ate_rmse(&moved, &r).unwrap();
+        let again = ate_rmse(&moved, &r).unwrap().rmse;
         assert!((again - ate).abs() < 1e-9, "{again} vs {ate}");
-    }
-
-    #[test]
-    fn composition_and_inverse() {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
-        let (a, b) = (random_sim3(&mut rng), random_sim3(&mut rng));
-        let p = Vector3::new(1.0, -2.0, 0.5);
-        assert!((a.compose(&b).apply(&p) - a.apply(&b.apply(&p))).norm() < 1e-9);
-        assert!((a.inverse().apply(&a.apply(&p)) - p).norm() < 1e-9);
     }
 
     #[test]

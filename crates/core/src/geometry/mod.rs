@@ -1,0 +1,19 @@
+//! Geometry of poses and point sets, one concern per module:
+//! - [`pose`]: rigid poses (construction from the input formats, interpolation, the angle
+//!   between two orientations);
+//! - [`sim3`]: similarity transforms, Umeyama's least-squares fit between point sets, and
+//!   the absolute trajectory error after it;
+//! - [`projection`]: principal spreads of a point set and its projections onto a plane;
+//! - [`neighbours`]: the "same place" search (positions within `eps_dist`, orientations
+//!   within `eps_rot`) through a k-d tree.
+
+pub mod neighbours;
+pub mod pose;
+pub mod projection;
+pub mod sim3;
+pub mod umeyama;
+
+pub use neighbours::{PlaceIndex, SamePlace};
+pub use pose::Pose;
+pub use sim3::Sim3;
+pub use umeyama::{Ate, ate_rmse, umeyama};
