@@ -388,12 +388,7 @@ fn local_feature_and_basis_readers_never_panic() {
     use submerge_describe::hdc::{Basis, HdcParams, aggregate};
     use submerge_describe::local_features::LocalFeatureSource;
     let dir = tempfile::tempdir().unwrap();
-    let params = HdcParams {
-        dims: 16,
-        grid_x: 2,
-        grid_y: 3,
-        seed: 1,
-    };
+    let params = HdcParams::new(16, 2, 3, 1);
     fuzz(
         dir.path(),
         "features.npz",

@@ -117,13 +117,11 @@ fn local_feature_files_give_the_library_s_aggregation() {
     );
     let b = Basis::read(&basis).unwrap();
     assert_eq!(b, {
-        let mut seeded = Basis::new(
-            16,
-            submerge_describe::hdc::HdcParams {
-                dims: 512,
-                ..Default::default()
-            },
-        )
+        let mut seeded = Basis::new(16, {
+            let mut p = submerge_describe::hdc::HdcParams::default();
+            p.dims = 512;
+            p
+        })
         .unwrap();
         seeded.params.seed = 0;
         seeded

@@ -14,13 +14,12 @@ use submerge_core::simulate::{SimulationConfig, simulate_campus};
 use crate::util::{run_err, run_ok, s, shared_data, stderr, write};
 
 fn small_config(seed: u64) -> SimulationConfig {
-    SimulationConfig {
-        sessions: 2,
-        seed,
-        fps: 2.0,
-        minutes: (15.0, 20.0),
-        ..SimulationConfig::default()
-    }
+    let mut config = SimulationConfig::default();
+    config.sessions = 2;
+    config.seed = seed;
+    config.fps = 2.0;
+    config.minutes = (15.0, 20.0);
+    config
 }
 
 #[test]

@@ -103,13 +103,12 @@ pub fn s(p: &Path) -> &str {
 pub fn simulated(dir: &Path, sessions: usize, seed: u64, fps: f64, minutes: (f64, f64)) {
     use submerge_core::simulate::write::write_dataset;
     use submerge_core::simulate::{SimulationConfig, simulate_campus};
-    let sessions = simulate_campus(&SimulationConfig {
-        sessions,
-        seed,
-        fps,
-        minutes,
-        ..SimulationConfig::default()
-    });
+    let mut config = SimulationConfig::default();
+    config.sessions = sessions;
+    config.seed = seed;
+    config.fps = fps;
+    config.minutes = minutes;
+    let sessions = simulate_campus(&config);
     write_dataset(dir, &sessions).unwrap();
 }
 

@@ -19,10 +19,9 @@ fn images(a: &ImagesArgs) -> submerge_core::Result<Images> {
 
 /// The ORB parameters of the flags (checked by the library).
 fn orb_params(a: &OrbArgs) -> OrbParams {
-    OrbParams {
-        features: a.features,
-        ..OrbParams::default()
-    }
+    let mut params = OrbParams::default();
+    params.features = a.features;
+    params
 }
 
 /// Runs `vocabulary ...`.
@@ -66,12 +65,7 @@ fn orb_bow(o: &OrbBowArgs) -> Result<()> {
 }
 
 fn hdc(a: &HdcArgs) -> Result<()> {
-    let params = HdcParams {
-        dims: a.dims,
-        grid_x: a.grid_x,
-        grid_y: a.grid_y,
-        seed: a.seed,
-    };
+    let params = HdcParams::new(a.dims, a.grid_x, a.grid_y, a.seed);
     let source = HdcSource::from_options(
         a.local_features.as_deref(),
         (a.images.images.as_deref(), a.images.image_list.as_deref()),
@@ -90,12 +84,11 @@ fn onnx(a: &OnnxArgs) -> Result<()> {
     use submerge_describe::onnx::OnnxParams;
     let defaults = OnnxParams::default();
     let three = |v: &Option<Vec<f32>>, d: [f32; 3]| v.as_ref().map_or(d, |v| [v[0], v[1], v[2]]);
-    let params = OnnxParams {
-        size: a.size.as_ref().map(|s| (s[0], s[1])),
-        mean: three(&a.mean, defaults.mean),
-        std: three(&a.std, defaults.std),
-        batch: a.batch,
-    };
+    let mut params = OnnxParams::default();
+    params.size = a.size.as_ref().map(|s| (s[0], s[1]));
+    params.mean = three(&a.mean, defaults.mean);
+    params.std = three(&a.std, defaults.std);
+    params.batch = a.batch;
     params.validate()?;
     let images = images(&a.images)?;
     let summary = submerge_describe::files::onnx(&images, &a.model, &params, &a.out, &Bar::new())?;

@@ -13,14 +13,8 @@ use submerge_core::progress::Progress;
 /// The ground-truth flags as the library's parameters (checked by the library).
 pub fn ground_truth_params(g: &GroundTruthArgs) -> (AdjacencyParams, AssociationParams) {
     (
-        AdjacencyParams {
-            eps_dist: g.eps_dist,
-            eps_rot_deg: g.eps_rot,
-        },
-        AssociationParams {
-            max_gap: g.gt_max_gap,
-            max_diff: g.t_max_diff,
-        },
+        AdjacencyParams::new(g.eps_dist, g.eps_rot),
+        AssociationParams::new(g.gt_max_gap, g.t_max_diff),
     )
 }
 

@@ -39,11 +39,10 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
         "simulating {} sessions of a robot on a campus (simulated data, not a real recording) ...",
         a.sessions
     );
-    let sessions = simulate_campus(&SimulationConfig {
-        sessions: a.sessions.max(1),
-        seed: a.seed,
-        ..SimulationConfig::default()
-    });
+    let mut config = SimulationConfig::default();
+    config.sessions = a.sessions.max(1);
+    config.seed = a.seed;
+    let sessions = simulate_campus(&config);
     let truths = write_dataset(&data, &sessions)?;
     for t in &truths {
         eprintln!(

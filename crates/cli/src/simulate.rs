@@ -13,13 +13,11 @@ use super::args::SimulateArgs;
 pub fn run(a: &SimulateArgs) -> Result<()> {
     let sessions = match &a.from_gt {
         None => {
-            let config = SimulationConfig {
-                sessions: a.sessions,
-                seed: a.seed,
-                fps: a.fps,
-                minutes: (a.min_minutes, a.max_minutes),
-                ..SimulationConfig::default()
-            };
+            let mut config = SimulationConfig::default();
+            config.sessions = a.sessions;
+            config.seed = a.seed;
+            config.fps = a.fps;
+            config.minutes = (a.min_minutes, a.max_minutes);
             config.validate()?;
             simulate_campus(&config)
         }

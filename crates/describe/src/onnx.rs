@@ -24,6 +24,7 @@ pub const IMAGENET_STD: [f32; 3] = [0.229, 0.224, 0.225];
 
 /// How images become the model's input.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct OnnxParams {
     /// `(height, width)` of the input; `None` takes the model's own, when it is fixed.
     pub size: Option<(usize, usize)>,

@@ -12,6 +12,7 @@ use crate::submaps::Submaps;
 
 /// The place thresholds of the ground truth.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct AdjacencyParams {
     /// Largest distance (exclusive) between frames at the same place, metres (default 10).
     pub eps_dist: f64,
@@ -29,6 +30,14 @@ impl Default for AdjacencyParams {
 }
 
 impl AdjacencyParams {
+    /// Frames closer than `eps_dist` metres and `eps_rot_deg` degrees show the same place.
+    pub fn new(eps_dist: f64, eps_rot_deg: f64) -> Self {
+        AdjacencyParams {
+            eps_dist,
+            eps_rot_deg,
+        }
+    }
+
     /// Fails unless both thresholds are positive (`eps_dist`, `eps_rot`).
     pub fn validate(&self) -> crate::error::Result<()> {
         crate::error::check_positive("eps_dist", self.eps_dist)?;

@@ -12,6 +12,7 @@ use crate::timestamp::{Nanos, nearest};
 /// Tolerances of the association, in seconds (compared, to the nearest nanosecond, with
 /// the integer timestamps).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct AssociationParams {
     /// Interpolate when both bracketing samples lie within this of the frame (default 0.1 s).
     pub max_gap: f64,
@@ -29,6 +30,11 @@ impl Default for AssociationParams {
 }
 
 impl AssociationParams {
+    /// Interpolate within `max_gap` seconds, else take the nearest sample within `max_diff`.
+    pub fn new(max_gap: f64, max_diff: f64) -> Self {
+        AssociationParams { max_gap, max_diff }
+    }
+
     /// Fails unless both tolerances are non-negative (`gt_max_gap`, `t_max_diff`).
     pub fn validate(&self) -> crate::error::Result<()> {
         crate::error::check_seconds("t_max_diff", self.max_diff)?;

@@ -21,6 +21,7 @@ use tracking::{Tracked, TrackingModel, simulate_tracking};
 
 /// The parameters of a simulation.
 #[derive(Debug, Clone)]
+#[non_exhaustive]
 pub struct SimulationConfig {
     /// Number of sessions (datasets), like the dates of NCLT.
     pub sessions: usize,

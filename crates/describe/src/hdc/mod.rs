@@ -29,6 +29,7 @@ pub use basis::Basis;
 
 /// The parameters of the aggregation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
 pub struct HdcParams {
     /// Dimensions of the holistic vector.
     pub dims: usize,
@@ -38,6 +39,18 @@ pub struct HdcParams {
     pub grid_y: usize,
     /// Seed of the projection and the attractors.
     pub seed: u64,
+}
+
+impl HdcParams {
+    /// Vectors of `dims` dimensions, `grid_x` x `grid_y` attractors, drawn from `seed`.
+    pub fn new(dims: usize, grid_x: usize, grid_y: usize, seed: u64) -> Self {
+        HdcParams {
+            dims,
+            grid_x,
+            grid_y,
+            seed,
+        }
+    }
 }
 
 impl Default for HdcParams {

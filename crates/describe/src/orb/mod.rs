@@ -32,6 +32,7 @@ pub const CELL: f32 = 35.0;
 
 /// The parameters of the extractor; `Default` gives ORB-SLAM3's.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct OrbParams {
     /// Features wanted over all levels.
     pub features: usize,

@@ -51,24 +51,28 @@ pub(crate) fn render<D: Draw>(
     caption: String,
 ) -> Result<Figure> {
     register_fonts();
+    let failed = |message: String| Error::Plot {
+        figure: name.clone(),
+        message,
+    };
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
-        d.draw(&root).map_err(Error::Invalid)?;
-        root.present().map_err(|e| Error::Invalid(err(e)))?;
+        d.draw(&root).map_err(failed)?;
+        root.present().map_err(|e| failed(err(e)))?;
     }
     let mut buf = vec![0u8; (size.0 * size.1 * 3) as usize];
     {
         let root = BitMapBackend::with_buffer(&mut buf, size).into_drawing_area();
-        d.draw(&root).map_err(Error::Invalid)?;
-        root.present().map_err(|e| Error::Invalid(err(e)))?;
+        d.draw(&root).map_err(failed)?;
+        root.present().map_err(|e| failed(err(e)))?;
     }
     let mut png = Vec::new();
     {
         use image::ImageEncoder;
         image::codecs::png::PngEncoder::new(&mut png)
             .write_image(&buf, size.0, size.1, image::ExtendedColorType::Rgb8)
-            .map_err(|e| Error::Invalid(format!("cannot encode {name}.png: {e}")))?;
+            .map_err(|e| failed(format!("cannot encode the PNG: {e}")))?;
     }
     Ok(Figure {
         name,
