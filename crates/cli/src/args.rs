@@ -26,24 +26,43 @@ pub struct Cli {
     pub command: Command,
 }
 
-/// The long flags of every command, as `eps-dist` (no dashes in front).
+/// The subcommand path being run (`["describe", "hdc"]`), set once by `main`.
+static RUNNING: std::sync::OnceLock<Vec<String>> = std::sync::OnceLock::new();
+
+/// Records which subcommand runs, so that messages name its flags.
+pub fn set_running(path: Vec<String>) {
+    let _ = RUNNING.set(path);
+}
+
+/// The long flags (as `eps-dist`) of the running subcommand and the global ones; none for
+/// `report` and `demo`, whose parameters are `experiments.toml` keys, named as the library
+/// names them.
 fn long_flags() -> std::collections::BTreeSet<String> {
-    fn walk(c: &clap::Command, out: &mut std::collections::BTreeSet<String>) {
+    let root = Cli::command();
+    let mut out: std::collections::BTreeSet<String> = root
+        .get_arguments()
+        .filter_map(|a| a.get_long().map(str::to_string))
+        .collect();
+    let path = RUNNING.get().map(Vec::as_slice).unwrap_or_default();
+    if matches!(path.first().map(String::as_str), Some("report" | "demo")) {
+        return std::collections::BTreeSet::new();
+    }
+    let mut command = &root;
+    for name in path {
+        let Some(sub) = command.find_subcommand(name) else {
+            break;
+        };
+        command = sub;
         out.extend(
-            c.get_arguments()
+            sub.get_arguments()
                 .filter_map(|a| a.get_long().map(str::to_string)),
         );
-        for sub in c.get_subcommands() {
-            walk(sub, out);
-        }
     }
-    let mut out = std::collections::BTreeSet::new();
-    walk(&Cli::command(), &mut out);
     out
 }
 
-/// A library message with the parameters it names (`` `eps_dist` ``) shown as their flags
-/// (`--eps-dist`).
+/// A library message with the parameters it names (`` `eps_dist` ``) shown as the running
+/// command's flags (`--eps-dist`); other backticked words stay as they are.
 pub fn with_flags(message: &str) -> String {
     let flags = long_flags();
     submerge_core::error::map_parameters(message, |field| {
@@ -102,9 +121,12 @@ impl std::str::FromStr for RuleList {
     }
 }
 
-/// Exactly one rule, for `join`.
+/// Exactly one rule, for `join` (clap names the flag).
 fn one_rule(s: &str) -> Result<Rule, String> {
-    Rule::parse_one(s).map_err(|e| e.to_string())
+    match Rule::parse_list(s)?[..] {
+        [rule] => Ok(rule),
+        ref rules => Err(format!("expected one rule, found {}", rules.len())),
+    }
 }
 
 /// The command a bench measures.

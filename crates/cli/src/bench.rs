@@ -136,11 +136,7 @@ fn bench_size(
         dir.display()
     );
     let files = write_bench_inputs(dir, &size, &Bar::new())?;
-    let name = match measured {
-        Measured::Evaluate => "evaluate",
-        Measured::VprEval => "vpr-eval",
-        Measured::Join => "join",
-    };
+    let name = measured.name();
     // The peak runs write their outputs apart (`peak-` names), leaving the main run's.
     let command = |t: usize, prefix: &str| child_command(measured, a, &files, dir, t, prefix);
     eprintln!("submerge {name} on {frames} frames, {threads} threads ...");
@@ -206,7 +202,6 @@ fn child_command(
                 .arg(out("timings.json"));
         }
         Measured::VprEval => {
-            // (no --quiet: vpr-eval draws no bars when its error output is not a terminal)
             cmd.arg("vpr-eval");
             inputs(&mut cmd);
             cmd.arg("--json").arg(out("vpr-eval.json"));

@@ -33,7 +33,6 @@ pub fn vocabulary(a: &VocabularyArgs) -> Result<()> {
 
 fn train_vocabulary(a: &TrainArgs) -> Result<()> {
     let params = TrainParams::new(a.k, a.levels, a.seed);
-    params.validate()?;
     let (images, orb) = (images(&a.images)?, orb_params(&a.orb));
     let summary =
         submerge_describe::files::train_vocabulary(&images, &orb, &params, &a.out, &Bar::new())?;
@@ -89,7 +88,6 @@ fn onnx(a: &OnnxArgs) -> Result<()> {
     params.mean = three(&a.mean, defaults.mean);
     params.std = three(&a.std, defaults.std);
     params.batch = a.batch;
-    params.validate()?;
     let images = images(&a.images)?;
     let summary = submerge_describe::files::onnx(&images, &a.model, &params, &a.out, &Bar::new())?;
     println!("{summary}");

@@ -18,13 +18,6 @@ pub fn ground_truth_params(g: &GroundTruthArgs) -> (AdjacencyParams, Association
     )
 }
 
-/// Prints each warning of the library on stderr, with parameters shown as flags.
-pub fn print_warnings(warnings: &[String]) {
-    for w in warnings {
-        eprintln!("warning: {}", super::args::with_flags(w));
-    }
-}
-
 /// Runs `evaluate`.
 pub fn run(a: &EvaluateArgs) -> Result<()> {
     let mut options = EvaluateOptions::default();
@@ -48,12 +41,12 @@ pub fn run(a: &EvaluateArgs) -> Result<()> {
     let bar = Bar::new();
     let result = evaluate_files(&files, &options, &bar)?;
     let writing = std::time::Instant::now();
-    print_warnings(&result.run.warnings);
+    let json = result.json();
     if let Some(dir) = &a.out {
-        result.write_dir(dir)?;
+        result.write_dir_with(dir, &json)?;
     }
     if let Some(path) = &a.json {
-        write_atomic(path, result.json().as_bytes())?;
+        write_atomic(path, json.as_bytes())?;
     }
     print!("{}", result.table());
     if let Some(path) = &a.timings {

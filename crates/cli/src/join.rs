@@ -7,7 +7,7 @@ use submerge_core::run::RunFiles;
 
 use super::args::JoinArgs;
 use super::args::NamedPath;
-use super::evaluate::{ground_truth_params, print_warnings};
+use super::evaluate::ground_truth_params;
 use super::progress::Bar;
 use submerge_core::progress::Progress;
 
@@ -27,7 +27,6 @@ pub fn run(a: &JoinArgs) -> Result<()> {
     let bar = Bar::new();
     let at = JoinAt::new(a.threshold, a.tradeoff_points);
     let report = join_files(&files, &options, &association, &at, &bar)?;
-    print_warnings(report.warnings());
     let writing = std::time::Instant::now();
     report.write_dir(&a.out)?;
     if let Some(path) = &a.json {

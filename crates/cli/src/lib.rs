@@ -10,14 +10,30 @@ mod report;
 mod simulate;
 mod vpr_eval;
 
-use clap::Parser;
+use clap::{CommandFactory, FromArgMatches};
 
 use args::{Cli, Command};
 
+/// The names of the subcommands matched, outermost first.
+fn subcommand_path(mut m: &clap::ArgMatches) -> Vec<String> {
+    let mut path = Vec::new();
+    while let Some((name, sub)) = m.subcommand() {
+        path.push(name.to_string());
+        m = sub;
+    }
+    path
+}
+
 /// Runs the command line and turns errors into one line on stderr and exit status 1.
 pub fn main() -> std::process::ExitCode {
-    let cli = match Cli::try_parse() {
-        Ok(cli) => cli,
+    let parsed = Cli::command()
+        .try_get_matches()
+        .and_then(|m| Cli::from_arg_matches(&m).map(|cli| (cli, subcommand_path(&m))));
+    let cli = match parsed {
+        Ok((cli, path)) => {
+            args::set_running(path);
+            cli
+        }
         // A flag's value that does not parse is bad input like any other: one line, status 1.
         Err(e) if e.kind() == clap::error::ErrorKind::ValueValidation => {
             let text = e.to_string();
@@ -26,7 +42,7 @@ pub fn main() -> std::process::ExitCode {
                 .next()
                 .unwrap_or_default()
                 .trim_start_matches("error: ");
-            eprintln!("error: {line}");
+            eprintln!("error: {}", args::with_flags(line));
             return std::process::ExitCode::FAILURE;
         }
         Err(e) => e.exit(),

@@ -90,4 +90,12 @@ impl Progress for Bar {
             b.finish_and_clear();
         }
     }
+
+    fn warn(&self, message: &str) {
+        let line = format!("warning: {}", super::args::with_flags(message));
+        match self.bar.lock().expect("progress lock").as_ref() {
+            Some(b) => b.suspend(|| eprintln!("{line}")),
+            None => eprintln!("{line}"),
+        }
+    }
 }

@@ -10,12 +10,10 @@ use submerge_core::simulate::write::write_dataset;
 use submerge_core::simulate::{SimulationConfig, simulate_campus};
 
 use super::args::{DemoArgs, ReportArgs};
-use super::evaluate::print_warnings;
 use super::progress::Bar;
 
 fn report(config: &Path, out: &Path, title: &str, note: Option<&str>) -> Result<()> {
     let output = report_files(config, out, title, note, &Bar::new())?;
-    print_warnings(&output.warnings);
     print!("{}", output.summary.markdown());
     println!(
         "\nwrote {} files into {}; open {}",
@@ -81,7 +79,6 @@ fn demo_join(data: &Path, out: &Path) -> Result<()> {
         "joined session-1 with comb1 and sim-strong at threshold {:.4} (the largest with precision 1)",
         report.joining.threshold
     );
-    print_warnings(report.warnings());
     report.write_dir(out)?;
     print!("{}", report.summary());
     Ok(())

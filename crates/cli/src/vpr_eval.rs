@@ -7,7 +7,6 @@ use submerge_core::vpr_eval::{VprEvalFiles, VprEvalOptions, vpr_eval_files};
 
 use super::args::VprEvalArgs;
 use super::args::pairs;
-use super::evaluate::print_warnings;
 use super::progress::Bar;
 
 /// Runs `vpr-eval`.
@@ -21,7 +20,6 @@ pub fn run(a: &VprEvalArgs) -> Result<()> {
     options.adjacency.eps_dist = a.eps_dist;
     options.adjacency.eps_rot_deg = a.eps_rot;
     options.metric = a.metric;
-    options.validate()?;
     if let Some(p) = &a.plot {
         check_plot_path(p)?;
     }
@@ -42,7 +40,6 @@ pub fn run(a: &VprEvalArgs) -> Result<()> {
     files.query_gt = a.query_gt.clone();
     files.query_descriptors = a.query_descriptors.clone();
     let report = vpr_eval_files(&files, &options, &Bar::new())?;
-    print_warnings(&report.warnings);
     print!("{}", report.table());
     if let Some(path) = &a.json {
         report.write_json(path)?;

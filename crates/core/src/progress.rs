@@ -11,6 +11,34 @@ pub trait Progress: Sync {
     fn finish(&self) {}
     /// A step of the pipeline named `name` took `seconds` (for `--timings`).
     fn timed(&self, _name: &str, _seconds: f64) {}
+    /// A warning for the user, told as soon as it arises (results keep them too).
+    fn warn(&self, _message: &str) {}
+}
+
+/// Progress that forwards to another, each warning prefixed (`dataset: `).
+pub struct Prefixed<'a> {
+    /// Where everything goes.
+    pub inner: &'a dyn Progress,
+    /// Put before each warning.
+    pub prefix: String,
+}
+
+impl Progress for Prefixed<'_> {
+    fn start(&self, label: &str, total: u64) {
+        self.inner.start(label, total);
+    }
+    fn advance(&self, n: u64) {
+        self.inner.advance(n);
+    }
+    fn finish(&self) {
+        self.inner.finish();
+    }
+    fn timed(&self, name: &str, seconds: f64) {
+        self.inner.timed(name, seconds);
+    }
+    fn warn(&self, message: &str) {
+        self.inner.warn(&format!("{}{message}", self.prefix));
+    }
 }
 
 /// Runs `f` and reports its wall-clock time as step `name` to `progress`.

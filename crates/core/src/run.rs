@@ -183,7 +183,8 @@ impl LoadedRun {
         let trajectory = timed(progress, "read trajectory", || {
             read_multimap(&files.slam, files.slam_time_unit)
         })?;
-        let mut warnings: Vec<String> = trajectory.repeated.iter().map(|r| r.warning()).collect();
+        let mut warnings = Warnings::new(progress);
+        warnings.extend(trajectory.repeated.iter().map(|r| r.warning()));
         let gt = match &files.gt {
             Some(path) => {
                 let (gt, _) = timed(progress, "read ground truth", || {
@@ -211,7 +212,8 @@ impl LoadedRun {
             })?,
             None => without_ground_truth(&trajectory, &descriptor_files)?,
         };
-        warnings.extend(run.frames_without_gt_warning(association));
+        let left_out = run.frames_without_gt_warning(association);
+        warnings.extend(left_out.map(|w| format!("{}: {w}", files.slam.display())));
         if let Some(p) = &files.frame_times {
             let (fraction, warning) = checked_tracked_fraction(p, &trajectory.timestamps())?;
             warnings.extend(warning);
@@ -226,7 +228,7 @@ impl LoadedRun {
         {
             loaded = loaded.with_descriptors(name.clone(), Arc::new(file.matrix), rows);
         }
-        loaded.warnings = warnings;
+        loaded.warnings = warnings.list;
         Ok(loaded)
     }
 
@@ -267,6 +269,28 @@ impl LoadedRun {
             ));
         }
         Err(Error::file(slam, message))
+    }
+}
+
+/// Warnings kept for the result and told to the progress as they arise.
+struct Warnings<'a> {
+    progress: &'a dyn Progress,
+    list: Vec<String>,
+}
+
+impl<'a> Warnings<'a> {
+    fn new(progress: &'a dyn Progress) -> Self {
+        Warnings {
+            progress,
+            list: Vec::new(),
+        }
+    }
+
+    fn extend(&mut self, warnings: impl IntoIterator<Item = String>) {
+        for w in warnings {
+            self.progress.warn(&w);
+            self.list.push(w);
+        }
     }
 }
 

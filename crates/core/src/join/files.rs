@@ -93,9 +93,9 @@ pub fn join_files(
         }
         (false, false) => {
             files.descriptors.clear();
-            ignored = Some(
-                "the time rule does not use descriptors; `descriptors` is ignored".to_string(),
-            );
+            let w = "the time rule does not use descriptors; `descriptors` is ignored";
+            progress.warn(w);
+            ignored = Some(w.to_string());
         }
         _ => {}
     }

@@ -11,7 +11,7 @@ use super::summary::{Summary, summarize};
 use super::write_atomic;
 use crate::error::{Error, Result};
 use crate::evaluate::{FileEvaluation, evaluate_files};
-use crate::progress::Progress;
+use crate::progress::{Prefixed, Progress};
 
 /// What a report wrote.
 #[derive(Debug, Clone)]
@@ -50,7 +50,11 @@ pub fn build_report(
     let mut evaluated: Vec<(String, FileEvaluation)> = Vec::new();
     let mut warnings = Vec::new();
     for d in &experiments.datasets {
-        let fe = evaluate_files(&d.files, &experiments.options, progress)
+        let named = Prefixed {
+            inner: progress,
+            prefix: format!("{}: ", d.name),
+        };
+        let fe = evaluate_files(&d.files, &experiments.options, &named)
             .map_err(|e| e.context(format!("dataset {:?}", d.name)))?;
         warnings.extend(fe.run.warnings.iter().map(|w| format!("{}: {w}", d.name)));
         evaluated.push((d.name.clone(), fe));

@@ -132,9 +132,17 @@ pub fn read_experiments(path: &Path) -> Result<Experiments> {
         ),
     ] {
         if let Some(v) = value {
-            if !(v.is_finite() && v >= 0.0) {
+            // The place radii must be positive (as `AdjacencyParams::validate` checks),
+            // the time tolerances non-negative.
+            let positive = name.starts_with("eps_");
+            if !(v.is_finite() && (v > 0.0 || (!positive && v == 0.0))) {
+                let expected = if positive {
+                    "a positive"
+                } else {
+                    "a non-negative"
+                };
                 return Err(bad(format!(
-                    "{name}: expected a non-negative number, found {v}"
+                    "{name}: expected {expected} number, found {v}"
                 )));
             }
             *slot = v;

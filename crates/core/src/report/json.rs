@@ -154,11 +154,16 @@ impl crate::evaluate::FileEvaluation {
 
     /// Writes `dir`: `results.json` and one CSV per curve, each file complete or not at all.
     pub fn write_dir(&self, dir: &std::path::Path) -> crate::error::Result<()> {
+        self.write_dir_with(dir, &self.json())
+    }
+
+    /// [`FileEvaluation::write_dir`] with the document already made by [`FileEvaluation::json`].
+    pub fn write_dir_with(&self, dir: &std::path::Path, json: &str) -> crate::error::Result<()> {
         use super::csv::{curve_csv, curve_file_name};
         use super::write_atomic;
         std::fs::create_dir_all(dir)
             .map_err(|e| crate::error::Error::io(dir, "create the folder", e))?;
-        write_atomic(&dir.join("results.json"), self.json().as_bytes())?;
+        write_atomic(&dir.join("results.json"), json.as_bytes())?;
         for r in &self.evaluation.results {
             let name = curve_file_name(&r.rule.to_string(), r.descriptor.as_deref());
             write_atomic(&dir.join(name), curve_csv(&r.curve).as_bytes())?;

@@ -12,7 +12,7 @@ use super::ground_truth::read_vpr_ground_truth;
 use super::sequence::{evaluate_sequence, similarity_matrix, two_sequences};
 use super::{Layout, Mode, Thresholds, VprResult, evaluate_matrix};
 use crate::descriptors::{Metric, zero_rows_warning};
-use crate::error::{Error, Result, ResultExt, check_positive};
+use crate::error::{Error, Result, ResultExt};
 use crate::ground_truth::{AdjacencyParams, AssociationParams};
 use crate::input::TimeUnit;
 use crate::input::descriptors::read_descriptor_file;
@@ -105,8 +105,7 @@ impl VprEvalOptions {
                 format!("expected at least 2 linearly spaced thresholds, found {n}"),
             ));
         }
-        check_positive("eps_dist", self.adjacency.eps_dist)?;
-        check_positive("eps_rot", self.adjacency.eps_rot_deg)
+        Ok(())
     }
 
     /// The metrics of one similarity matrix.
@@ -160,7 +159,7 @@ pub fn vpr_eval_files(
         )));
     }
     for ((name, db), queries) in files.database.iter().zip(&files.queries) {
-        let s = descriptor_similarity(db, queries, &mut report.warnings)?;
+        let s = descriptor_similarity(db, queries, &mut report.warnings, progress)?;
         // Descriptor similarities are computed database x query already.
         matrices.push((name.clone(), s, Layout::DbByQuery));
     }
@@ -213,11 +212,20 @@ fn descriptor_similarity(
     db: &Path,
     queries: &Path,
     warnings: &mut Vec<String>,
+    progress: &dyn Progress,
 ) -> Result<Array2<f64>> {
     let d = read_descriptor_file(db)?;
     let q = read_descriptor_file(queries)?;
-    warnings.extend(zero_rows_warning(db, &d.matrix));
-    warnings.extend(zero_rows_warning(queries, &q.matrix));
+    for w in [
+        zero_rows_warning(db, &d.matrix),
+        zero_rows_warning(queries, &q.matrix),
+    ]
+    .into_iter()
+    .flatten()
+    {
+        progress.warn(&w);
+        warnings.push(w);
+    }
     let dr: Vec<usize> = (0..d.matrix.rows()).collect();
     let qr: Vec<usize> = (0..q.matrix.rows()).collect();
     similarity_matrix((&d.matrix, &dr), (&q.matrix, &qr), Metric::Cosine)
@@ -253,6 +261,8 @@ fn sequences(
             "`slam` needs `descriptors` NAME=PATH".into(),
         ));
     }
+    // The place thresholds judge sequence frames only.
+    options.adjacency.validate()?;
     let gt = (
         files.gt.as_path(),
         files.gt_format,

@@ -74,7 +74,7 @@ impl<'a> MethodOut<'a> {
 #[derive(Serialize)]
 struct Doc<'a> {
     #[serde(flatten)]
-    first: MethodOut<'a>,
+    first: Option<MethodOut<'a>>,
     mode: String,
     #[serde(skip_serializing_if = "Vec::is_empty")]
     methods: Vec<MethodOut<'a>>,
@@ -83,10 +83,9 @@ struct Doc<'a> {
 impl VprEvalReport {
     /// The document, serialised as it streams.
     fn doc(&self) -> Doc<'_> {
-        let (name, first) = &self.methods[0];
         let all = || self.methods.iter().map(|(n, r)| MethodOut::new(n, r));
         Doc {
-            first: MethodOut::new(name, first),
+            first: all().next(),
             mode: self.options.mode.to_string(),
             methods: match self.methods.len() {
                 1 => Vec::new(),

@@ -132,7 +132,7 @@ impl FromStr for Thresholds {
         match s.parse::<usize>() {
             Ok(n) if n >= 2 => Ok(Thresholds::Linear(n)),
             _ => Err(format!(
-                "`thresholds` {s:?}: expected exact or a number of thresholds >= 2"
+                "expected exact or a number of thresholds >= 2, found {s:?}"
             )),
         }
     }

@@ -130,7 +130,7 @@ impl Basis {
         }
         if params.grid_x == 0 || params.grid_y == 0 {
             return Err(Error::Invalid(
-                "`grid`: expected at least one attractor along each axis".into(),
+                "`grid_x` and `grid_y`: expected at least one attractor along each axis".into(),
             ));
         }
         Ok(Basis::from_parts(
