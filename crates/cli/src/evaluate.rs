@@ -40,6 +40,7 @@ pub fn run(a: &EvaluateArgs) -> Result<()> {
     let started = std::time::Instant::now();
     let bar = Bar::new();
     let result = evaluate_files(&files, &options, &bar)?;
+    bar.print_warnings();
     let writing = std::time::Instant::now();
     let json = result.json();
     if let Some(dir) = &a.out {

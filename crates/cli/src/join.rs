@@ -27,6 +27,7 @@ pub fn run(a: &JoinArgs) -> Result<()> {
     let bar = Bar::new();
     let at = JoinAt::new(a.threshold, a.tradeoff_points);
     let report = join_files(&files, &options, &association, &at, &bar)?;
+    bar.print_warnings();
     let writing = std::time::Instant::now();
     report.write_dir(&a.out)?;
     if let Some(path) = &a.json {

@@ -21,6 +21,7 @@ pub struct Bar {
     enabled: bool,
     bar: Mutex<Option<ProgressBar>>,
     times: Mutex<Vec<StageTime>>,
+    warnings: Mutex<Vec<String>>,
 }
 
 impl Bar {
@@ -30,6 +31,15 @@ impl Bar {
             enabled: !QUIET.load(Ordering::Relaxed) && std::io::stderr().is_terminal(),
             bar: Mutex::new(None),
             times: Mutex::new(Vec::new()),
+            warnings: Mutex::new(Vec::new()),
+        }
+    }
+
+    /// Prints the library's warnings so far on stderr, parameters shown as flags. Called
+    /// once the command's work succeeded: a failed command prints its error alone.
+    pub fn print_warnings(&self) {
+        for line in self.warnings.lock().expect("progress lock").drain(..) {
+            eprintln!("{line}");
         }
     }
 
@@ -93,9 +103,6 @@ impl Progress for Bar {
 
     fn warn(&self, message: &str) {
         let line = format!("warning: {}", super::args::with_flags(message));
-        match self.bar.lock().expect("progress lock").as_ref() {
-            Some(b) => b.suspend(|| eprintln!("{line}")),
-            None => eprintln!("{line}"),
-        }
+        self.warnings.lock().expect("progress lock").push(line);
     }
 }

@@ -13,7 +13,9 @@ use super::args::{DemoArgs, ReportArgs};
 use super::progress::Bar;
 
 fn report(config: &Path, out: &Path, title: &str, note: Option<&str>) -> Result<()> {
-    let output = report_files(config, out, title, note, &Bar::new())?;
+    let bar = Bar::new();
+    let output = report_files(config, out, title, note, &bar)?;
+    bar.print_warnings();
     print!("{}", output.summary.markdown());
     println!(
         "\nwrote {} files into {}; open {}",
@@ -79,6 +81,7 @@ fn demo_join(data: &Path, out: &Path) -> Result<()> {
         "joined session-1 with comb1 and sim-strong at threshold {:.4} (the largest with precision 1)",
         report.joining.threshold
     );
+    bar.print_warnings();
     report.write_dir(out)?;
     print!("{}", report.summary());
     Ok(())

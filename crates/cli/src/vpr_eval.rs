@@ -39,7 +39,9 @@ pub fn run(a: &VprEvalArgs) -> Result<()> {
     files.query_slam = a.query_slam.clone();
     files.query_gt = a.query_gt.clone();
     files.query_descriptors = a.query_descriptors.clone();
-    let report = vpr_eval_files(&files, &options, &Bar::new())?;
+    let bar = Bar::new();
+    let report = vpr_eval_files(&files, &options, &bar)?;
+    bar.print_warnings();
     print!("{}", report.table());
     if let Some(path) = &a.json {
         report.write_json(path)?;

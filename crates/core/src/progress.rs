@@ -11,7 +11,7 @@ pub trait Progress: Sync {
     fn finish(&self) {}
     /// A step of the pipeline named `name` took `seconds` (for `--timings`).
     fn timed(&self, _name: &str, _seconds: f64) {}
-    /// A warning for the user, told as soon as it arises (results keep them too).
+    /// A warning for the user, told as it arises (results keep them too).
     fn warn(&self, _message: &str) {}
 }
 

@@ -212,8 +212,7 @@ impl LoadedRun {
             })?,
             None => without_ground_truth(&trajectory, &descriptor_files)?,
         };
-        let left_out = run.frames_without_gt_warning(association);
-        warnings.extend(left_out.map(|w| format!("{}: {w}", files.slam.display())));
+        warnings.extend(run.frames_without_gt_warning(association));
         if let Some(p) = &files.frame_times {
             let (fraction, warning) = checked_tracked_fraction(p, &trajectory.timestamps())?;
             warnings.extend(warning);
