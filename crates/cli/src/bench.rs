@@ -59,13 +59,24 @@ fn mb_or_na(bytes: Option<u64>) -> String {
     bytes.map_or("n/a".to_string(), mb)
 }
 
+/// The generated run of `frames` frames that the flags ask for.
+fn size_of(a: &BenchArgs, frames: usize) -> BenchSize {
+    BenchSize {
+        frames,
+        dim: a.dim,
+        submaps: a.submaps.min(frames),
+        half: a.half,
+        seed: a.seed,
+    }
+}
+
 /// Runs `bench`.
 pub fn run(a: &BenchArgs) -> Result<()> {
     let sizes = a.frames.iter().map(|f| f.0).collect::<Vec<_>>();
-    let measured = a.command;
-    if a.dim == 0 || a.submaps < 2 {
-        bail!("--dim must be positive and --submaps at least 2");
+    for &frames in &sizes {
+        size_of(a, frames).validate()?;
     }
+    let measured = a.command;
     if a.numpy && measured != Measured::Evaluate {
         bail!(
             "--numpy compares evaluate only (not --command {})",
@@ -123,13 +134,7 @@ fn bench_size(
     dir: &Path,
     threads: usize,
 ) -> Result<Row> {
-    let size = BenchSize {
-        frames,
-        dim: a.dim,
-        submaps: a.submaps.min(frames),
-        half: a.half,
-        seed: a.seed,
-    };
+    let size = size_of(a, frames);
     eprintln!(
         "generating {frames} frames x {} dimensions in {} ...",
         a.dim,

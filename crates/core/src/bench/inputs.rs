@@ -32,6 +32,30 @@ pub struct BenchSize {
     pub seed: u64,
 }
 
+impl BenchSize {
+    /// Fails unless the run has at least two frames in at least two submaps, and its
+    /// descriptors a dimension.
+    pub fn validate(&self) -> Result<()> {
+        use crate::error::Error;
+        if self.dim == 0 {
+            return Err(Error::parameter(
+                "dim",
+                "expected a positive number of dimensions",
+            ));
+        }
+        if self.submaps < 2 || self.frames < 2 {
+            return Err(Error::parameter(
+                "submaps",
+                format!(
+                    "expected at least 2 submaps of at least 2 frames, found {} and {}",
+                    self.submaps, self.frames
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// The files of a generated run.
 #[derive(Debug, Clone)]
 pub struct BenchFiles {
@@ -155,6 +179,7 @@ pub fn write_bench_inputs(
     size: &BenchSize,
     progress: &dyn Progress,
 ) -> Result<BenchFiles> {
+    size.validate()?;
     std::fs::create_dir_all(dir).map_err(|e| crate::error::Error::io(dir, "create", e))?;
     let frames = samples(size);
     let mut submap_frames = vec![0usize; frames.last().map_or(0, |s| s.submap + 1)];
