@@ -1,5 +1,8 @@
 //! The command line: parse the flags, run the command, print one clear line on error.
 
+// Flag docs are the `--help` text, where `joined_<k>.tum` is plain text, not HTML.
+#![allow(rustdoc::invalid_html_tags)]
+
 pub mod args;
 mod bench;
 mod describe;

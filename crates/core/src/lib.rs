@@ -21,7 +21,7 @@
 //! - [`vpr_eval`]: frame-level precision-recall of VPR descriptors (the VPR tutorial's metrics);
 //! - [`report`] (feature `report`): JSON, CSV, tables, figures and the HTML report;
 //! - [`simulate`] (feature `simulate`): simulated multimap runs;
-//! - [`bench`] (feature `simulate`): generated inputs of any size, for `submerge bench`;
+//! - [`bench`](mod@bench) (feature `simulate`): generated inputs of any size, for `submerge bench`;
 //! - [`scratch`]: the buffers each worker thread keeps for the length of a parallel call;
 //! - [`error`]: the one error type: parameters named by their field, a context chain.
 //!

@@ -217,7 +217,7 @@ impl FromStr for TimeUnit {
 const MAX_DIGITS: u32 = 38;
 
 /// A finite decimal number exactly as written: `digits * 10^exponent`, with its sign, and
-/// whether digits beyond the [`MAX_DIGITS`] kept were non-zero (which only matters for
+/// whether digits beyond the `MAX_DIGITS` kept were non-zero (which only matters for
 /// rounding a tie).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Decimal {

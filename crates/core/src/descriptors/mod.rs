@@ -2,11 +2,11 @@
 //! dense ([`DenseMatrix`]: holistic vectors stored in the precision they were given in, in
 //! memory or memory-mapped from the `.npy` file, read out row by row for the distance
 //! kernels) or bags of words ([`BowMatrix`], ORB-BOW, compared by DBoW2's L1 score).
-//! [`tiles`] loads dense rows into tiles and gives the tiles of similarities of both kinds.
+//! `tiles` (internal) loads dense rows into tiles and gives the tiles of similarities of both kinds.
 
 pub mod bow;
 pub mod metric;
-pub mod tiles;
+pub(crate) mod tiles;
 
 pub use metric::Metric;
 
@@ -166,7 +166,7 @@ pub enum Storage {
 /// Dense rows are compared by a [`Metric`] through matrix products; bags of words by DBoW2's
 /// L1 score (distance `1 - score`, whatever metric is asked for) through inverted indices.
 /// Code that compares rows matches on the variant once and then works on the
-/// [`DenseMatrix`] or [`BowMatrix`] (see [`tiles`] for the tiles both give).
+/// [`DenseMatrix`] or [`BowMatrix`] (the kernels score tiles of both).
 #[derive(Debug, Clone)]
 pub enum DescriptorMatrix {
     /// Dense rows (holistic descriptors).

@@ -3,10 +3,10 @@
 //! and with ground truth the ATE of the joined map against that of the unjoined submaps.
 //!
 //! In pipeline order: [`context`] (distances and ground-truth alignments, once), [`forest`]
-//! (the edges taken, most confident first), [`matches`] (the frame pairs behind a VPR
+//! (the edges taken, most confident first), [`matches`](mod@matches) (the frame pairs behind a VPR
 //! edge), [`relative`] (estimators of a transform from correspondences), [`edges`] (the
 //! transform of each edge), [`compose`] (transforms into each component's frame, joined
-//! trajectories, ATE), [`tradeoff`] (the same over thresholds), with [`crate::geometry`]
+//! trajectories, ATE), [`tradeoff`](mod@tradeoff) (the same over thresholds), with [`crate::geometry`]
 //! (Sim(3), Umeyama and the ATE as evo computes it) under all of them.
 
 pub mod compose;

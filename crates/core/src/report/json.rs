@@ -157,7 +157,7 @@ impl crate::evaluate::FileEvaluation {
         self.write_dir_with(dir, &self.json())
     }
 
-    /// [`FileEvaluation::write_dir`] with the document already made by [`FileEvaluation::json`].
+    /// `write_dir` with the document already made by `json`.
     pub fn write_dir_with(&self, dir: &std::path::Path, json: &str) -> crate::error::Result<()> {
         use super::csv::{curve_csv, curve_file_name};
         use super::write_atomic;

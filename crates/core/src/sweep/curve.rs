@@ -27,7 +27,7 @@ pub struct Curve {
 }
 
 impl Curve {
-    /// The area under the curve (see [`super::auc`]).
+    /// The area under the curve (see [`super::auc`](fn@super::auc)).
     pub fn auc(&self) -> f64 {
         super::auc(&self.points)
     }

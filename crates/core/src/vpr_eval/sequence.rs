@@ -21,7 +21,7 @@
 //!
 //! Similarities: the cosine similarity for the cosine metric, the negated distance for the
 //! Euclidean one (DBoW2's L1 score for bags of words, whatever the metric), from the tiles
-//! of [`TileScores`], rounded by [`snap`] so that pairs equal in exact arithmetic stay
+//! of `TileScores`, rounded by [`snap`] so that pairs equal in exact arithmetic stay
 //! equal. Each pair's value comes from the same tile in every pass.
 //!
 //! Ties: a query's best match is the higher similarity, then the earlier frame (numpy's

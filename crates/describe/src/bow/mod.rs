@@ -1,5 +1,5 @@
 //! Bags of binary words (DBoW2, as ORB-SLAM uses them): the [`vocabulary`] tree and its
-//! text format (`ORBvoc.txt`), [`train`]ing one by hierarchical k-means, and the TF-IDF
+//! text format (`ORBvoc.txt`), [`train`](mod@train)ing one by hierarchical k-means, and the TF-IDF
 //! [`vector`] of an image with DBoW2's L1 score; [`describe`] runs them over images.
 
 pub mod describe;
