@@ -3,7 +3,7 @@
 //!
 //! Messages name a parameter by its field name in backticks (`` `eps_dist` ``), which is
 //! also the keyword of the Python package; a front end shows it in its own terms (the
-//! command line as its flag, `--eps-dist`) by [`Error::map_parameters`].
+//! command line as its flag, `--eps-dist`) by [`map_parameters`].
 
 use std::path::{Path, PathBuf};
 
@@ -127,12 +127,6 @@ impl Error {
             e => e,
         }
     }
-
-    /// The message with every backticked parameter name that `name` knows replaced by
-    /// what it returns (the command line gives each field its flag).
-    pub fn map_parameters(&self, name: impl Fn(&str) -> Option<String>) -> String {
-        map_parameters(&self.to_string(), name)
-    }
 }
 
 /// `text` with every backticked name that `name` knows replaced by what it returns; other
@@ -217,7 +211,7 @@ mod tests {
         );
         let flag = |f: &str| (f == "eps_dist").then(|| "--eps-dist".to_string());
         assert_eq!(
-            e.map_parameters(flag),
+            super::map_parameters(&e.to_string(), flag),
             "dataset \"a\": --eps-dist: expected a positive number"
         );
         assert!(matches!(
@@ -229,7 +223,10 @@ mod tests {
         ));
         // Unknown names and lone backticks stay as they are.
         let e = Error::Invalid("`other` and ` alone".into());
-        assert_eq!(e.map_parameters(flag), "`other` and ` alone");
+        assert_eq!(
+            super::map_parameters(&e.to_string(), flag),
+            "`other` and ` alone"
+        );
     }
 
     #[test]

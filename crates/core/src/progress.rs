@@ -54,3 +54,32 @@ pub fn timed<T>(progress: &dyn Progress, name: &str, f: impl FnOnce() -> T) -> T
 pub struct NoProgress;
 
 impl Progress for NoProgress {}
+
+/// Warnings kept for a result and told to the progress as they arise.
+pub(crate) struct Warnings<'a> {
+    progress: &'a dyn Progress,
+    list: Vec<String>,
+}
+
+impl<'a> Warnings<'a> {
+    /// No warnings yet; each one will be told to `progress`.
+    pub(crate) fn new(progress: &'a dyn Progress) -> Self {
+        Warnings {
+            progress,
+            list: Vec::new(),
+        }
+    }
+
+    /// Tells and keeps each warning.
+    pub(crate) fn extend(&mut self, warnings: impl IntoIterator<Item = String>) {
+        for w in warnings {
+            self.progress.warn(&w);
+            self.list.push(w);
+        }
+    }
+
+    /// The warnings kept, in the order they arose.
+    pub(crate) fn into_list(self) -> Vec<String> {
+        self.list
+    }
+}

@@ -19,7 +19,7 @@ use crate::input::descriptors::{DescriptorFile, read_descriptor_file, rows_for_f
 use crate::input::frame_times::checked_tracked_fraction;
 use crate::input::ground_truth::{GroundTruth, GtFormat, read_ground_truth};
 use crate::input::trajectory::{MultimapTrajectory, read_multimap};
-use crate::progress::{Progress, timed};
+use crate::progress::{Progress, Warnings, timed};
 use crate::timestamp::{Nanos, span};
 
 /// Where the inputs of one run are, as the command line and `experiments.toml` name them.
@@ -205,7 +205,7 @@ impl LoadedRun {
         for ((_, path), file) in files.descriptors.iter().zip(&descriptor_files) {
             warnings.extend(zero_rows_warning(path, &file.matrix));
         }
-        let mut run = match gt {
+        let (mut run, rows) = match gt {
             Some((path, gt)) => timed(progress, "associate ground truth", || {
                 let label = path.display().to_string();
                 with_ground_truth(&trajectory, gt, &label, &descriptor_files, association)
@@ -218,17 +218,15 @@ impl LoadedRun {
             warnings.extend(warning);
             run.tracked_fraction = Some(fraction);
         }
-        let rows = std::mem::take(&mut run.rows);
-        let mut loaded = run.loaded;
         for ((name, _), (file, rows)) in files
             .descriptors
             .iter()
             .zip(descriptor_files.into_iter().zip(rows))
         {
-            loaded = loaded.with_descriptors(name.clone(), Arc::new(file.matrix), rows);
+            run = run.with_descriptors(name.clone(), Arc::new(file.matrix), rows);
         }
-        loaded.warnings = warnings.list;
-        Ok(loaded)
+        run.warnings = warnings.into_list();
+        Ok(run)
     }
 
     /// The warning about frames left out for lack of ground truth (`None` when every frame
@@ -271,47 +269,6 @@ impl LoadedRun {
     }
 }
 
-/// Warnings kept for the result and told to the progress as they arise.
-struct Warnings<'a> {
-    progress: &'a dyn Progress,
-    list: Vec<String>,
-}
-
-impl<'a> Warnings<'a> {
-    fn new(progress: &'a dyn Progress) -> Self {
-        Warnings {
-            progress,
-            list: Vec::new(),
-        }
-    }
-
-    fn extend(&mut self, warnings: impl IntoIterator<Item = String>) {
-        for w in warnings {
-            self.progress.warn(&w);
-            self.list.push(w);
-        }
-    }
-}
-
-/// A run being read, with the descriptor rows not yet attached.
-struct Reading {
-    loaded: LoadedRun,
-    rows: Vec<Vec<usize>>,
-}
-
-impl std::ops::Deref for Reading {
-    type Target = LoadedRun;
-    fn deref(&self) -> &LoadedRun {
-        &self.loaded
-    }
-}
-
-impl std::ops::DerefMut for Reading {
-    fn deref_mut(&mut self) -> &mut LoadedRun {
-        &mut self.loaded
-    }
-}
-
 /// Fails when a method name is given twice.
 fn check_names(descriptors: &[(String, PathBuf)]) -> Result<()> {
     for (k, (name, _)) in descriptors.iter().enumerate() {
@@ -347,7 +304,7 @@ fn clocks(gt: &GroundTruth, times: &[Nanos]) -> String {
 fn without_ground_truth(
     trajectory: &MultimapTrajectory,
     files: &[DescriptorFile],
-) -> Result<Reading> {
+) -> Result<(LoadedRun, Vec<Vec<usize>>)> {
     let times = trajectory.timestamps();
     let rows = files
         .iter()
@@ -358,7 +315,7 @@ fn without_ground_truth(
         trajectory.frames.iter().map(|f| f.submap).collect(),
         trajectory.frames.iter().map(|f| f.pose).collect(),
     );
-    Ok(Reading { loaded, rows })
+    Ok((loaded, rows))
 }
 
 /// Associates ground truth with the trajectory's frames, keeps the frames that have it, and
@@ -369,7 +326,7 @@ fn with_ground_truth(
     gt_label: &str,
     files: &[DescriptorFile],
     association: &AssociationParams,
-) -> Result<Reading> {
+) -> Result<(LoadedRun, Vec<Vec<usize>>)> {
     let times = trajectory.timestamps();
     let poses = associate(&gt, &times, association);
     let kept: Vec<usize> = (0..times.len()).filter(|&i| poses[i].is_some()).collect();
@@ -395,5 +352,5 @@ fn with_ground_truth(
     loaded.frames_without_gt = times.len() - kept.len();
     loaded.clocks = Some(clocks(&gt, &times));
     loaded.ground_truth = Some(Arc::new(gt));
-    Ok(Reading { loaded, rows })
+    Ok((loaded, rows))
 }

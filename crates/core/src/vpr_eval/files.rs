@@ -18,7 +18,7 @@ use crate::input::TimeUnit;
 use crate::input::descriptors::read_descriptor_file;
 use crate::input::ground_truth::GtFormat;
 use crate::input::npy::read_matrix;
-use crate::progress::Progress;
+use crate::progress::{Progress, Warnings};
 use crate::run::{LoadedRun, RunFiles};
 
 /// Where the inputs of `vpr-eval` are: any of the three forms, all judged against `gt`.
@@ -159,7 +159,9 @@ pub fn vpr_eval_files(
         )));
     }
     for ((name, db), queries) in files.database.iter().zip(&files.queries) {
-        let s = descriptor_similarity(db, queries, &mut report.warnings, progress)?;
+        let mut warnings = Warnings::new(progress);
+        let s = descriptor_similarity(db, queries, &mut warnings)?;
+        report.warnings.extend(warnings.into_list());
         // Descriptor similarities are computed database x query already.
         matrices.push((name.clone(), s, Layout::DbByQuery));
     }
@@ -211,21 +213,12 @@ fn read_similarity(path: &Path, layout: Layout, distance: bool) -> Result<Array2
 fn descriptor_similarity(
     db: &Path,
     queries: &Path,
-    warnings: &mut Vec<String>,
-    progress: &dyn Progress,
+    warnings: &mut Warnings<'_>,
 ) -> Result<Array2<f64>> {
     let d = read_descriptor_file(db)?;
     let q = read_descriptor_file(queries)?;
-    for w in [
-        zero_rows_warning(db, &d.matrix),
-        zero_rows_warning(queries, &q.matrix),
-    ]
-    .into_iter()
-    .flatten()
-    {
-        progress.warn(&w);
-        warnings.push(w);
-    }
+    warnings.extend(zero_rows_warning(db, &d.matrix));
+    warnings.extend(zero_rows_warning(queries, &q.matrix));
     let dr: Vec<usize> = (0..d.matrix.rows()).collect();
     let qr: Vec<usize> = (0..q.matrix.rows()).collect();
     similarity_matrix((&d.matrix, &dr), (&q.matrix, &qr), Metric::Cosine)
