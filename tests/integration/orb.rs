@@ -248,7 +248,7 @@ fn vocabulary_train_and_describe_orb_bow_write_what_they_promise() {
     // The same vectors as the library computes.
     let files = submerge_describe::images::list_images(&images).unwrap();
     let lib = submerge_describe::bow::describe::describe_images(
-        &files,
+        &submerge_describe::images::ImageSource::Files(files),
         &vocabulary,
         &submerge_describe::orb::OrbParams::default(),
         &submerge_core::progress::NoProgress,

@@ -1,7 +1,7 @@
 //! `submerge evaluate`: read the inputs, run the pipeline, write JSON, CSV and the table.
 
 use anyhow::Result;
-use submerge_core::evaluate::{EvaluateOptions, evaluate_files};
+use submerge_core::evaluate::{EvaluateOptions, default_rules, evaluate_files};
 use submerge_core::ground_truth::{AdjacencyParams, AssociationParams};
 use submerge_core::report::write_atomic;
 use submerge_core::run::RunFiles;
@@ -21,9 +21,10 @@ pub fn ground_truth_params(g: &GroundTruthArgs) -> (AdjacencyParams, Association
 /// Runs `evaluate`.
 pub fn run(a: &EvaluateArgs) -> Result<()> {
     let mut options = EvaluateOptions::default();
-    if let Some(r) = &a.rules {
-        options.rules = r.0.clone();
-    }
+    options.rules = match &a.rules {
+        Some(r) => r.0.clone(),
+        None => default_rules(!a.descriptors.is_empty()),
+    };
     (options.adjacency, options.association) = ground_truth_params(&a.ground_truth);
     options.metric = a.metric;
     options.screening = a.screening;
@@ -33,10 +34,6 @@ pub fn run(a: &EvaluateArgs) -> Result<()> {
     files.gt_times = a.ground_truth.gt_times.clone();
     files.frame_times = a.frame_times.clone();
     files.descriptors = pairs(&a.descriptors);
-    if files.descriptors.is_empty() && a.rules.is_none() {
-        // The default rules without descriptors: the time rule alone.
-        options.rules.retain(|r| !r.uses_descriptors());
-    }
     let started = std::time::Instant::now();
     let bar = Bar::new();
     let result = evaluate_files(&files, &options, &bar)?;

@@ -49,6 +49,9 @@ pub enum Error {
         /// What was expected and what was found.
         message: String,
     },
+    /// The caller cancelled the computation ([`crate::progress::Progress::cancelled`]).
+    #[error("cancelled")]
+    Cancelled,
     /// Inputs that are each valid but do not fit together.
     #[error("{0}")]
     Invalid(String),

@@ -9,7 +9,7 @@ use crate::error::{Error, Result};
 use crate::ground_truth::{AdjacencyParams, AssociationParams, gt_adjacency};
 use crate::progress::{Progress, timed};
 use crate::rules::{DEFAULT_RULES, Rule};
-use crate::run::{LoadedRun, RunFiles, too_few_submaps};
+use crate::run::{LoadedRun, RunFiles, RunInputs, too_few_submaps};
 use crate::submaps::Submaps;
 use crate::sweep::curve::Edge;
 use crate::sweep::{Curve, components, sweep};
@@ -246,19 +246,44 @@ pub fn evaluate_files(
 ) -> Result<FileEvaluation> {
     options.validate()?;
     if files.gt.is_none() {
-        return Err(Error::parameter(
-            "gt",
-            "evaluating joining needs the ground truth",
-        ));
+        return Err(needs_gt());
     }
-    let run = LoadedRun::read(files, &options.association, progress)?;
-    run.check_submaps(&files.slam)?;
+    evaluate_inputs(RunInputs::read(files, progress)?, options, progress)
+}
+
+/// Evaluates a run whose inputs were read or given in memory (it needs ground truth).
+pub fn evaluate_inputs(
+    inputs: RunInputs,
+    options: &EvaluateOptions,
+    progress: &dyn Progress,
+) -> Result<FileEvaluation> {
+    options.validate()?;
+    if inputs.gt.is_none() {
+        return Err(needs_gt());
+    }
+    let slam = inputs.slam.0.clone();
+    let run = LoadedRun::from_inputs(inputs, &options.association, progress)?;
+    run.check_submaps(&slam)?;
     let evaluation = evaluate_run(&run, options, progress)?;
     Ok(FileEvaluation {
         evaluation,
         run,
         options: options.clone(),
     })
+}
+
+fn needs_gt() -> Error {
+    Error::parameter("gt", "evaluating joining needs the ground truth")
+}
+
+/// The rules evaluated when none are named: the paper's four, or with no descriptors the
+/// time rule alone.
+pub fn default_rules(with_descriptors: bool) -> Vec<Rule> {
+    let mut rules = DEFAULT_RULES.to_vec();
+    if !with_descriptors {
+        rules.retain(|r| !r.uses_descriptors());
+    }
+    rules
 }
 
 impl FileEvaluation {

@@ -13,6 +13,12 @@ pub trait Progress: Sync {
     fn timed(&self, _name: &str, _seconds: f64) {}
     /// A warning for the user, told as it arises (results keep them too).
     fn warn(&self, _message: &str) {}
+    /// Whether the caller wants the computation stopped (Ctrl-C in Python). Long loops ask
+    /// between tiles and skip the rest of their work; the result of a cancelled call is
+    /// incomplete, and the front end that cancelled it discards it.
+    fn cancelled(&self) -> bool {
+        false
+    }
 }
 
 /// Progress that forwards to another, each warning prefixed (`dataset: `).
@@ -38,6 +44,18 @@ impl Progress for Prefixed<'_> {
     }
     fn warn(&self, message: &str) {
         self.inner.warn(&format!("{}{message}", self.prefix));
+    }
+    fn cancelled(&self) -> bool {
+        self.inner.cancelled()
+    }
+}
+
+/// Fails with [`crate::Error::Cancelled`] when `progress` asks to stop: a loop that skipped
+/// its work for that reason ends its stage with this, before anything uses its result.
+pub fn check_cancelled(progress: &dyn Progress) -> crate::error::Result<()> {
+    match progress.cancelled() {
+        true => Err(crate::error::Error::Cancelled),
+        false => Ok(()),
     }
 }
 

@@ -16,7 +16,7 @@ use crate::geometry::Pose;
 use crate::ground_truth::{AssociationParams, associate};
 use crate::input::TimeUnit;
 use crate::input::descriptors::{DescriptorFile, read_descriptor_file, rows_for_frames};
-use crate::input::frame_times::checked_tracked_fraction;
+use crate::input::frame_times::{check_tracked_fraction, read_with_unit};
 use crate::input::ground_truth::{GroundTruth, GtFormat, read_ground_truth};
 use crate::input::trajectory::{MultimapTrajectory, read_multimap};
 use crate::progress::{Progress, Warnings, timed};
@@ -50,6 +50,60 @@ impl RunFiles {
             gt,
             ..RunFiles::default()
         }
+    }
+}
+
+/// The inputs of a run once read from files, or given as arrays in memory (Python): what
+/// [`LoadedRun::from_inputs`] combines. Each carries the path that messages name it by (for
+/// an array, a label such as `slam`).
+#[derive(Debug, Clone)]
+#[non_exhaustive]
+pub struct RunInputs {
+    /// The multimap trajectory, and its path or label.
+    pub slam: (PathBuf, MultimapTrajectory),
+    /// The ground truth, and its path or label.
+    pub gt: Option<(PathBuf, GroundTruth)>,
+    /// The descriptors of each method (each file's `path` is its path or label).
+    pub descriptors: Vec<(String, DescriptorFile)>,
+    /// Timestamps of every image (path or label, ascending times, the unit they were read in).
+    pub frame_times: Option<(PathBuf, Vec<Nanos>, TimeUnit)>,
+}
+
+impl RunInputs {
+    /// A trajectory alone.
+    pub fn new(slam: impl Into<PathBuf>, trajectory: MultimapTrajectory) -> Self {
+        RunInputs {
+            slam: (slam.into(), trajectory),
+            gt: None,
+            descriptors: Vec::new(),
+            frame_times: None,
+        }
+    }
+
+    /// Reads every file of `files`.
+    pub fn read(files: &RunFiles, progress: &dyn Progress) -> Result<RunInputs> {
+        let trajectory = timed(progress, "read trajectory", || {
+            read_multimap(&files.slam, files.slam_time_unit)
+        })?;
+        let mut inputs = RunInputs::new(&files.slam, trajectory);
+        if let Some(path) = &files.gt {
+            let (gt, _) = timed(progress, "read ground truth", || {
+                read_ground_truth(path, files.gt_format, files.gt_times.as_deref())
+            })?;
+            inputs.gt = Some((path.clone(), gt));
+        }
+        inputs.descriptors = timed(progress, "read descriptors", || {
+            files
+                .descriptors
+                .iter()
+                .map(|(name, p)| Ok((name.clone(), read_descriptor_file(p)?)))
+                .collect::<Result<Vec<_>>>()
+        })?;
+        if let Some(p) = &files.frame_times {
+            let (times, unit) = read_with_unit(p)?;
+            inputs.frame_times = Some((p.clone(), times, unit));
+        }
+        Ok(inputs)
     }
 }
 
@@ -179,51 +233,43 @@ impl LoadedRun {
         association: &AssociationParams,
         progress: &dyn Progress,
     ) -> Result<LoadedRun> {
-        check_names(&files.descriptors)?;
-        let trajectory = timed(progress, "read trajectory", || {
-            read_multimap(&files.slam, files.slam_time_unit)
-        })?;
+        LoadedRun::from_inputs(RunInputs::read(files, progress)?, association, progress)
+    }
+
+    /// The run of inputs read from files or given in memory: the descriptors matched to the
+    /// trajectory's frames, and with ground truth only the frames that have it.
+    pub fn from_inputs(
+        inputs: RunInputs,
+        association: &AssociationParams,
+        progress: &dyn Progress,
+    ) -> Result<LoadedRun> {
+        let names: Vec<&str> = inputs.descriptors.iter().map(|(n, _)| n.as_str()).collect();
+        check_names(&names)?;
+        let trajectory = &inputs.slam.1;
         let mut warnings = Warnings::new(progress);
         warnings.extend(trajectory.repeated.iter().map(|r| r.warning()));
-        let gt = match &files.gt {
-            Some(path) => {
-                let (gt, _) = timed(progress, "read ground truth", || {
-                    read_ground_truth(path, files.gt_format, files.gt_times.as_deref())
-                })?;
-                warnings.extend(gt.warnings(path));
-                Some((path, gt))
-            }
-            None => None,
-        };
-        let descriptor_files = timed(progress, "read descriptors", || {
-            files
-                .descriptors
-                .iter()
-                .map(|(_, p)| read_descriptor_file(p))
-                .collect::<Result<Vec<_>>>()
-        })?;
-        for ((_, path), file) in files.descriptors.iter().zip(&descriptor_files) {
-            warnings.extend(zero_rows_warning(path, &file.matrix));
+        if let Some((path, gt)) = &inputs.gt {
+            warnings.extend(gt.warnings(path));
         }
-        let (mut run, rows) = match gt {
+        for (_, file) in &inputs.descriptors {
+            warnings.extend(zero_rows_warning(&file.path, &file.matrix));
+        }
+        let (mut run, rows) = match inputs.gt {
             Some((path, gt)) => timed(progress, "associate ground truth", || {
                 let label = path.display().to_string();
-                with_ground_truth(&trajectory, gt, &label, &descriptor_files, association)
+                with_ground_truth(trajectory, gt, &label, &inputs.descriptors, association)
             })?,
-            None => without_ground_truth(&trajectory, &descriptor_files)?,
+            None => without_ground_truth(trajectory, &inputs.descriptors)?,
         };
         warnings.extend(run.frames_without_gt_warning(association));
-        if let Some(p) = &files.frame_times {
-            let (fraction, warning) = checked_tracked_fraction(p, &trajectory.timestamps())?;
+        if let Some((path, images, unit)) = &inputs.frame_times {
+            let tracked = trajectory.timestamps();
+            let (fraction, warning) = check_tracked_fraction(path, images, *unit, &tracked)?;
             warnings.extend(warning);
             run.tracked_fraction = Some(fraction);
         }
-        for ((name, _), (file, rows)) in files
-            .descriptors
-            .iter()
-            .zip(descriptor_files.into_iter().zip(rows))
-        {
-            run = run.with_descriptors(name.clone(), Arc::new(file.matrix), rows);
+        for ((name, file), rows) in inputs.descriptors.into_iter().zip(rows) {
+            run = run.with_descriptors(name, Arc::new(file.matrix), rows);
         }
         run.warnings = warnings.into_list();
         Ok(run)
@@ -270,9 +316,9 @@ impl LoadedRun {
 }
 
 /// Fails when a method name is given twice.
-fn check_names(descriptors: &[(String, PathBuf)]) -> Result<()> {
-    for (k, (name, _)) in descriptors.iter().enumerate() {
-        if descriptors[..k].iter().any(|(n, _)| n == name) {
+fn check_names(names: &[&str]) -> Result<()> {
+    for (k, name) in names.iter().enumerate() {
+        if names[..k].contains(name) {
             return Err(Error::Invalid(format!(
                 "descriptors: the name {name:?} is given twice"
             )));
@@ -303,12 +349,12 @@ fn clocks(gt: &GroundTruth, times: &[Nanos]) -> String {
 /// Every frame of the trajectory, with each file's rows.
 fn without_ground_truth(
     trajectory: &MultimapTrajectory,
-    files: &[DescriptorFile],
+    files: &[(String, DescriptorFile)],
 ) -> Result<(LoadedRun, Vec<Vec<usize>>)> {
     let times = trajectory.timestamps();
     let rows = files
         .iter()
-        .map(|f| rows_for_frames(f, &times))
+        .map(|(_, f)| rows_for_frames(f, &times))
         .collect::<Result<Vec<_>>>()?;
     let loaded = LoadedRun::new(
         times,
@@ -324,7 +370,7 @@ fn with_ground_truth(
     trajectory: &MultimapTrajectory,
     gt: GroundTruth,
     gt_label: &str,
-    files: &[DescriptorFile],
+    files: &[(String, DescriptorFile)],
     association: &AssociationParams,
 ) -> Result<(LoadedRun, Vec<Vec<usize>>)> {
     let times = trajectory.timestamps();
@@ -338,7 +384,7 @@ fn with_ground_truth(
         )));
     }
     let mut rows = Vec::with_capacity(files.len());
-    for file in files {
+    for (_, file) in files {
         let all = rows_for_frames(file, &times)?;
         rows.push(kept.iter().map(|&i| all[i]).collect());
     }

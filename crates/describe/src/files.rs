@@ -15,7 +15,7 @@ use crate::bow::{Vocabulary, train};
 use crate::hdc::describe::{describe_local_features, describe_orb_images};
 use crate::hdc::{Basis, HdcParams};
 use crate::holistic_file::write_holistic_file;
-use crate::images::{list_images, read_image_list, timestamps_of};
+use crate::images::{ImageSource, list_images, read_image_list};
 use crate::local_features::LocalFeatureSource;
 use crate::orb::OrbParams;
 
@@ -26,6 +26,8 @@ pub enum Images {
     Folder(PathBuf),
     /// A text file of image paths, one per line.
     List(PathBuf),
+    /// Images already read (files or decoded arrays, from Python).
+    Given(ImageSource),
 }
 
 impl Images {
@@ -40,12 +42,20 @@ impl Images {
         }
     }
 
-    /// The image files, in order.
-    pub fn files(&self) -> Result<Vec<PathBuf>> {
-        match self {
-            Images::Folder(dir) => list_images(dir),
-            Images::List(list) => read_image_list(list),
+    /// The images, in order.
+    pub fn source(&self) -> Result<ImageSource> {
+        let source = match self {
+            Images::Folder(dir) => ImageSource::Files(list_images(dir)?),
+            Images::List(list) => ImageSource::Files(read_image_list(list)?),
+            Images::Given(source) => source.clone(),
+        };
+        if source.is_empty() {
+            return Err(Error::parameter(
+                "images",
+                "expected at least one image, found none",
+            ));
         }
+        Ok(source)
     }
 }
 
@@ -133,7 +143,7 @@ pub fn train_vocabulary(
 ) -> Result<TrainSummary> {
     params.validate()?;
     orb.validate()?;
-    let files = images.files()?;
+    let files = images.source()?;
     let descriptors = orb_descriptors(&files, orb, progress)?;
     let features: usize = descriptors.iter().map(Vec::len).sum();
     if features == 0 {
@@ -198,24 +208,44 @@ pub fn orb_bow(
     out: &Path,
     progress: &dyn Progress,
 ) -> Result<OrbBowSummary> {
+    let d = orb_bow_descriptors(images, vocabulary, orb, progress)?;
+    let timestamps = d.timestamps.as_deref();
+    write_bow_npz(out, &d.vectors, d.words, timestamps, dense)?;
+    Ok(OrbBowSummary {
+        descriptors: d.vectors.len(),
+        words: d.words,
+        empty: d.vectors.iter().filter(|v| v.is_empty()).count(),
+        timestamps: d.timestamps.is_some(),
+        out: out.to_path_buf(),
+    })
+}
+
+/// The ORB-BOW descriptors of images, with the timestamps in their file names.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BowDescriptors {
+    /// The bag of words of each image.
+    pub vectors: Vec<crate::bow::BowVector>,
+    /// Words in the vocabulary.
+    pub words: usize,
+    /// Each image's timestamp, when every file name is one.
+    pub timestamps: Option<Vec<submerge_core::timestamp::Nanos>>,
+}
+
+/// The ORB-BOW descriptor of every image with the vocabulary at `vocabulary`.
+pub fn orb_bow_descriptors(
+    images: &Images,
+    vocabulary: &Path,
+    orb: &OrbParams,
+    progress: &dyn Progress,
+) -> Result<BowDescriptors> {
     orb.validate()?;
-    let files = images.files()?;
+    let files = images.source()?;
     let vocabulary = timed(progress, "read vocabulary", || Vocabulary::read(vocabulary))?;
     let vectors = describe_images(&files, &vocabulary, orb, progress)?;
-    let timestamps = timestamps_of(&files);
-    write_bow_npz(
-        out,
-        &vectors,
-        vocabulary.len(),
-        timestamps.as_deref(),
-        dense,
-    )?;
-    Ok(OrbBowSummary {
-        descriptors: vectors.len(),
+    Ok(BowDescriptors {
+        vectors,
         words: vocabulary.len(),
-        empty: vectors.iter().filter(|v| v.is_empty()).count(),
-        timestamps: timestamps.is_some(),
-        out: out.to_path_buf(),
+        timestamps: files.timestamps(),
     })
 }
 
@@ -323,6 +353,17 @@ fn basis_for(
     Ok(basis)
 }
 
+/// Holistic descriptors of images: float32 rows, with the timestamps in the file names.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HolisticDescriptors {
+    /// `images x dims` values, row-major.
+    pub rows: Vec<f32>,
+    /// Dimensions of each row.
+    pub dims: usize,
+    /// Each image's timestamp, when every file name is one.
+    pub timestamps: Option<Vec<submerge_core::timestamp::Nanos>>,
+}
+
 /// The HDC descriptor of every image of `source`, written to `out`.
 pub fn hdc(
     source: &HdcSource,
@@ -331,6 +372,32 @@ pub fn hdc(
     out: &Path,
     progress: &dyn Progress,
 ) -> Result<HdcSummary> {
+    let (d, what) = hdc_descriptors(source, params, basis, progress)?;
+    let dims = d.dims;
+    write_holistic_file(out, &d.rows, dims, d.timestamps.as_deref())?;
+    let empty = d
+        .rows
+        .chunks(dims.max(1))
+        .filter(|r| r.iter().all(|&x| x == 0.0))
+        .count();
+    Ok(HdcSummary {
+        descriptors: d.rows.len() / dims.max(1),
+        dims,
+        what,
+        timestamps: d.timestamps.is_some(),
+        empty,
+        out: out.to_path_buf(),
+    })
+}
+
+/// The HDC descriptor of every image of `source` (the projection saved where `basis` says),
+/// and what was aggregated, in words.
+pub fn hdc_descriptors(
+    source: &HdcSource,
+    params: HdcParams,
+    basis: &HdcBasisFiles,
+    progress: &dyn Progress,
+) -> Result<(HolisticDescriptors, String)> {
     let (rows, basis_used, timestamps, what) = match source {
         HdcSource::LocalFeatures(path) => {
             let source = LocalFeatureSource::open(path)?;
@@ -349,11 +416,11 @@ pub fn hdc(
         }
         HdcSource::Orb(images, orb) => {
             orb.validate()?;
-            let files = images.files()?;
+            let files = images.source()?;
             let b = basis_for(256, basis.read.as_deref(), params, progress)?;
             let rows = describe_orb_images(&files, orb, &b, progress)?;
             let what = "ORB features (bits as +1/-1)".to_string();
-            (rows, b, timestamps_of(&files), what)
+            (rows, b, files.timestamps(), what)
         }
     };
     if let Some(p) = &basis.save {
@@ -363,19 +430,12 @@ pub fn hdc(
         write_atomic(p, &bytes)?;
     }
     let dims = basis_used.params.dims;
-    write_holistic_file(out, &rows, dims, timestamps.as_deref())?;
-    let empty = rows
-        .chunks(dims.max(1))
-        .filter(|r| r.iter().all(|&x| x == 0.0))
-        .count();
-    Ok(HdcSummary {
-        descriptors: rows.len() / dims.max(1),
+    let d = HolisticDescriptors {
+        rows,
         dims,
-        what,
-        timestamps: timestamps.is_some(),
-        empty,
-        out: out.to_path_buf(),
-    })
+        timestamps,
+    };
+    Ok((d, what))
 }
 
 /// What [`onnx`] wrote.
@@ -422,20 +482,37 @@ pub fn onnx(
     out: &Path,
     progress: &dyn Progress,
 ) -> Result<OnnxSummary> {
+    let (d, size, batch) = onnx_descriptors(images, model, params, progress)?;
+    write_holistic_file(out, &d.rows, d.dims, d.timestamps.as_deref())?;
+    Ok(OnnxSummary {
+        descriptors: d.rows.len() / d.dims.max(1),
+        dims: d.dims,
+        model: model.to_path_buf(),
+        size,
+        batch,
+        out: out.to_path_buf(),
+    })
+}
+
+/// The descriptor of every image by the ONNX model at `model` (L2-normalised), with the
+/// model's `(height, width)` input and batch size.
+#[cfg(feature = "onnx")]
+pub fn onnx_descriptors(
+    images: &Images,
+    model: &Path,
+    params: &crate::onnx::OnnxParams,
+    progress: &dyn Progress,
+) -> Result<(HolisticDescriptors, (usize, usize), usize)> {
     params.validate()?;
-    let files = images.files()?;
+    let files = images.source()?;
     let loaded = timed(progress, "load model", || {
         crate::onnx::OnnxModel::load(model, params)
     })?;
     let rows = loaded.describe(&files, progress)?;
-    let timestamps = timestamps_of(&files);
-    write_holistic_file(out, &rows, loaded.dims, timestamps.as_deref())?;
-    Ok(OnnxSummary {
-        descriptors: files.len(),
+    let d = HolisticDescriptors {
+        rows,
         dims: loaded.dims,
-        model: model.to_path_buf(),
-        size: loaded.size,
-        batch: loaded.batch,
-        out: out.to_path_buf(),
-    })
+        timestamps: files.timestamps(),
+    };
+    Ok((d, loaded.size, loaded.batch))
 }

@@ -11,6 +11,63 @@ use submerge_core::error::{Error, Result};
 use submerge_core::input::text::read_text;
 use submerge_core::timestamp::{Decimal, Nanos, TimeUnit};
 
+/// Images to describe, in order: files, or images already decoded (arrays from Python),
+/// each with the label that messages name it by.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ImageSource {
+    /// Image files, decoded as they are needed.
+    Files(Vec<PathBuf>),
+    /// Decoded images and their labels.
+    Decoded(Vec<(String, DynamicImage)>),
+}
+
+impl ImageSource {
+    /// Number of images.
+    pub fn len(&self) -> usize {
+        match self {
+            ImageSource::Files(f) => f.len(),
+            ImageSource::Decoded(d) => d.len(),
+        }
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The path, or label, of image `i`.
+    pub fn name(&self, i: usize) -> PathBuf {
+        match self {
+            ImageSource::Files(f) => f[i].clone(),
+            ImageSource::Decoded(d) => PathBuf::from(&d[i].0),
+        }
+    }
+
+    /// Image `i` in 8-bit grey, as [`read_grey`] decodes files.
+    pub fn grey(&self, i: usize) -> Result<GreyImage> {
+        match self {
+            ImageSource::Files(f) => read_grey(&f[i]),
+            ImageSource::Decoded(d) => Ok(to_grey(&d[i].1)),
+        }
+    }
+
+    /// Image `i` in 8-bit RGB, as [`read_rgb`] decodes files.
+    pub fn rgb(&self, i: usize) -> Result<image::RgbImage> {
+        match self {
+            ImageSource::Files(f) => read_rgb(&f[i]),
+            ImageSource::Decoded(d) => Ok(d[i].1.to_rgb8()),
+        }
+    }
+
+    /// The timestamps in the file names ([`timestamps_of`]); none for decoded images.
+    pub fn timestamps(&self) -> Option<Vec<Nanos>> {
+        match self {
+            ImageSource::Files(f) => timestamps_of(f),
+            ImageSource::Decoded(_) => None,
+        }
+    }
+}
+
 /// An 8-bit grey image, row-major.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct GreyImage {

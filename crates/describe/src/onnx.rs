@@ -12,7 +12,7 @@ use tract_onnx::prelude::*;
 use tract_onnx::tract_hir::infer::Factoid;
 use tract_onnx::tract_hir::internal::DimLike;
 
-use crate::images::read_rgb;
+use crate::images::ImageSource;
 use submerge_core::error::{Error, Result};
 use submerge_core::progress::Progress;
 use submerge_core::scratch::try_for_each_in_order;
@@ -208,8 +208,7 @@ impl OnnxModel {
     }
 
     /// The normalised `3 x H x W` input of one image (channel-major, as the model takes it).
-    pub fn input_of(&self, image: &Path) -> Result<Vec<f32>> {
-        let rgb = read_rgb(image)?;
+    pub fn input_of(&self, rgb: image::RgbImage) -> Result<Vec<f32>> {
         let (h, w) = self.size;
         let rgb = if (rgb.width() as usize, rgb.height() as usize) == (w, h) {
             rgb
@@ -234,12 +233,17 @@ impl OnnxModel {
     /// The model's output for up to `batch` images into `out` (`images.len() x dims`), one
     /// L2-normalised float32 row each (a batch that is not full is padded with zeros, whose
     /// outputs are dropped).
-    pub fn run_batch(&self, images: &[PathBuf], out: &mut [f32]) -> Result<()> {
+    pub fn run_batch(
+        &self,
+        images: &ImageSource,
+        batch: std::ops::Range<usize>,
+        out: &mut [f32],
+    ) -> Result<()> {
         let (h, w) = self.size;
         let per = 3 * h * w;
         let mut data = vec![0f32; self.batch * per];
-        for (k, p) in images.iter().enumerate() {
-            data[k * per..(k + 1) * per].copy_from_slice(&self.input_of(p)?);
+        for (k, i) in batch.clone().enumerate() {
+            data[k * per..(k + 1) * per].copy_from_slice(&self.input_of(images.rgb(i)?)?);
         }
         let input = tract_ndarray::Array4::from_shape_vec((self.batch, 3, h, w), data)
             .map_err(|e| model_error(&self.path, "cannot build the input", e))?;
@@ -252,10 +256,10 @@ impl OnnxModel {
             .map_err(|e| model_error(&self.path, "expected a float32 output", e))?;
         let flat: Vec<f32> = view.iter().copied().collect();
         let rows = flat.chunks(self.dims).zip(out.chunks_mut(self.dims));
-        for (k, (r, o)) in rows.take(images.len()).enumerate() {
+        for (k, (r, o)) in rows.take(batch.len()).enumerate() {
             if let Some(c) = r.iter().position(|v| !v.is_finite()) {
                 return Err(Error::file(
-                    &images[k],
+                    &images.name(batch.start + k),
                     format!("the model's output has a non-finite value at dimension {c}"),
                 ));
             }
@@ -275,18 +279,22 @@ impl OnnxModel {
     /// The descriptors of all images, in order, float32 row-major (`images x dims`): batches
     /// run in parallel, each writing its rows in place (on failure, the error of the first
     /// failing batch).
-    pub fn describe(&self, images: &[PathBuf], progress: &dyn Progress) -> Result<Vec<f32>> {
+    pub fn describe(&self, images: &ImageSource, progress: &dyn Progress) -> Result<Vec<f32>> {
         progress.start("ONNX descriptors", images.len() as u64);
         let mut out = vec![0f32; images.len() * self.dims];
-        let batches = images
-            .par_chunks(self.batch)
-            .zip(out.par_chunks_mut(self.batch * self.dims));
+        let n = images.len();
+        let batches = out.par_chunks_mut(self.batch * self.dims).enumerate();
         let done = try_for_each_in_order(
             batches,
             || (),
-            |(chunk, rows), ()| {
-                self.run_batch(chunk, rows)?;
-                progress.advance(chunk.len() as u64);
+            |(k, rows), ()| {
+                if progress.cancelled() {
+                    return Err(Error::Cancelled);
+                }
+                let batch = k * self.batch..((k + 1) * self.batch).min(n);
+                let count = batch.len();
+                self.run_batch(images, batch, rows)?;
+                progress.advance(count as u64);
                 Ok(())
             },
         );

@@ -61,17 +61,31 @@ impl Element for f64 {
     }
 }
 
-/// The elements of a matrix: owned, or a read-only memory map of the file that holds them
-/// (pages are read from disk as the kernels touch them, and can be dropped again by the
-/// operating system, so a descriptor file larger than memory still works).
+/// Bytes that a matrix reads in place, kept alive as long as the matrix: a memory-mapped
+/// file, or an array that a host language owns (a NumPy array passed from Python).
+pub trait ByteSource: Send + Sync + std::fmt::Debug {
+    /// The bytes. They must not change while any matrix holds the source.
+    fn bytes(&self) -> &[u8];
+}
+
+impl ByteSource for memmap2::Mmap {
+    fn bytes(&self) -> &[u8] {
+        self
+    }
+}
+
+/// The elements of a matrix: owned, or read in place from bytes held elsewhere, such as a
+/// read-only memory map of the file that holds them (pages are read from disk as the
+/// kernels touch them, and can be dropped again by the operating system, so a descriptor
+/// file larger than memory still works) or a NumPy array.
 #[derive(Debug, Clone)]
 pub enum Elements<T> {
     /// In memory.
     Owned(Vec<T>),
-    /// `len` elements at byte `offset` of a mapped file.
+    /// `len` elements at byte `offset` of bytes held elsewhere (a mapped file, an array).
     Mapped {
-        /// The mapped file.
-        map: Arc<memmap2::Mmap>,
+        /// The bytes (a mapped file, an array).
+        map: Arc<dyn ByteSource>,
         /// Byte offset of the first element (a multiple of the element size).
         offset: usize,
         /// Number of elements.
@@ -84,10 +98,10 @@ pub enum Elements<T> {
 impl<T: Element> Elements<T> {
     /// `len` little-endian elements at byte `offset` of `map`; `None` when they run past
     /// the end of the map or the machine is big-endian.
-    pub fn mapped(map: Arc<memmap2::Mmap>, offset: usize, len: usize) -> Option<Self> {
+    pub fn mapped(map: Arc<dyn ByteSource>, offset: usize, len: usize) -> Option<Self> {
         let size = std::mem::size_of::<T>();
         let end = len.checked_mul(size)?.checked_add(offset)?;
-        (cfg!(target_endian = "little") && end <= map.len()).then_some(Elements::Mapped {
+        (cfg!(target_endian = "little") && end <= map.bytes().len()).then_some(Elements::Mapped {
             map,
             offset,
             len,
@@ -125,7 +139,7 @@ impl<T: Element> Elements<T> {
                 // map; f16/f32/f64 accept every bit pattern, the machine is little-endian
                 // as the file is, and the map is read-only and lives as long as `self`.
                 unsafe {
-                    let start = map.as_ptr().add(offset + range.start * size);
+                    let start = map.bytes().as_ptr().add(offset + range.start * size);
                     if (start as usize).is_multiple_of(std::mem::align_of::<T>()) {
                         Cow::Borrowed(std::slice::from_raw_parts(start.cast::<T>(), range.len()))
                     } else {
@@ -236,7 +250,8 @@ impl DescriptorMatrix {
         }
     }
 
-    /// Whether the elements are memory-mapped from their file (never for bags of words).
+    /// Whether the elements are read in place (memory-mapped from their file, or a host's
+    /// array), not copied (never for bags of words).
     pub fn is_mapped(&self) -> bool {
         self.as_dense().is_some_and(DenseMatrix::is_mapped)
     }
@@ -397,7 +412,8 @@ impl DenseMatrix {
         &self.storage
     }
 
-    /// Whether the elements are memory-mapped from their file rather than held in memory.
+    /// Whether the elements are read in place (memory-mapped from their file, or a host's
+    /// array) rather than held in memory of their own.
     pub fn is_mapped(&self) -> bool {
         matches!(
             self.storage,

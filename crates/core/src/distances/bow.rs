@@ -121,6 +121,9 @@ pub fn bow_distances(
         .map(|(c, piece)| {
             let mut firsts = Firsts::new();
             for (k, &query) in piece.iter().enumerate() {
+                if progress.cancelled() {
+                    break;
+                }
                 let f = c * FRAME_CHUNK + k;
                 workers.with(
                     || (vec![0.0; n], Vec::new()),

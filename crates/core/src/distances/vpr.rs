@@ -33,7 +33,7 @@ use super::window::{
 use crate::descriptors::tiles::{TileLoader, unit_scale};
 use crate::descriptors::{DenseMatrix, DescriptorMatrix, Metric};
 use crate::error::{Error, Result};
-use crate::progress::Progress;
+use crate::progress::{Progress, check_cancelled};
 use crate::scratch::PerWorker;
 use crate::submaps::Submaps;
 
@@ -179,12 +179,8 @@ pub fn vpr_distances_with(
     );
     let descriptors = match descriptors {
         DescriptorMatrix::Bow(b) => {
-            return Ok(super::bow::bow_distances(
-                b.vectors(),
-                rows,
-                submaps,
-                progress,
-            ));
+            let d = super::bow::bow_distances(b.vectors(), rows, submaps, progress);
+            return check_cancelled(progress).map(|()| d);
         }
         DescriptorMatrix::Dense(d) => d,
     };
@@ -211,6 +207,7 @@ pub fn vpr_distances_with(
         },
     };
     let windows = screen(&ctx, screening, progress);
+    check_cancelled(progress)?;
     let refine_start = std::time::Instant::now();
     let (exact, measured, again) = refine(&ctx, windows, submaps.len());
     progress.timed(
@@ -353,6 +350,9 @@ fn screen(ctx: &Reduction, screening: Screening, progress: &dyn Progress) -> Vec
                 w.tiles
                     .load_left(first..tile_range(band.end - 1, n).end, frames);
                 for b in columns.clone() {
+                    if progress.cancelled() {
+                        break;
+                    }
                     // The useful row tiles of the band are a prefix of it (submaps ascend):
                     // one strip of rows, one product per block of dimensions.
                     let count = band.clone().take_while(|&a| a <= b && useful(a, b)).count();

@@ -24,6 +24,48 @@ pub struct DescriptorFile {
     pub timestamps: Option<Vec<Nanos>>,
 }
 
+impl DescriptorFile {
+    /// The descriptors of `path` (a file, or the label of an array given in memory), checked:
+    /// at least one dimension, every value finite, every squared norm representable.
+    pub fn checked(
+        path: &Path,
+        matrix: DescriptorMatrix,
+        timestamps: Option<Vec<Nanos>>,
+    ) -> Result<DescriptorFile> {
+        if matrix.as_dense().is_some_and(|m| m.dim() == 0) {
+            return Err(Error::file(
+                path,
+                format!(
+                    "expected descriptors of at least one dimension, found {} x 0",
+                    matrix.rows()
+                ),
+            ));
+        }
+        if let Some((r, c)) = matrix.first_non_finite() {
+            return Err(Error::file(
+                path,
+                format!(
+                    "row {r}, column {c}: expected finite descriptor values, found NaN or infinity"
+                ),
+            ));
+        }
+        if let Some(r) = matrix.first_overflowing_row() {
+            return Err(Error::file(
+                path,
+                format!(
+                    "row {r}: expected descriptor values whose squared norm fits a double (below about 1e154), \
+                     found larger ones: scale the descriptors"
+                ),
+            ));
+        }
+        Ok(DescriptorFile {
+            path: path.to_path_buf(),
+            matrix,
+            timestamps,
+        })
+    }
+}
+
 /// Reads a `.npy` or `.npz` descriptor file and checks that every value is finite.
 pub fn read_descriptor_file(path: &Path) -> Result<DescriptorFile> {
     let file = File::open(path).map_err(|e| Error::io(path, "read", e))?;
@@ -50,37 +92,7 @@ pub fn read_descriptor_file(path: &Path) -> Result<DescriptorFile> {
         drop(reader);
         (open_matrix(path)?.into(), None)
     };
-    if matrix.as_dense().is_some_and(|m| m.dim() == 0) {
-        return Err(Error::file(
-            path,
-            format!(
-                "expected descriptors of at least one dimension, found {} x 0",
-                matrix.rows()
-            ),
-        ));
-    }
-    if let Some((r, c)) = matrix.first_non_finite() {
-        return Err(Error::file(
-            path,
-            format!(
-                "row {r}, column {c}: expected finite descriptor values, found NaN or infinity"
-            ),
-        ));
-    }
-    if let Some(r) = matrix.first_overflowing_row() {
-        return Err(Error::file(
-            path,
-            format!(
-                "row {r}: expected descriptor values whose squared norm fits a double (below about 1e154), \
-                 found larger ones: scale the descriptors"
-            ),
-        ));
-    }
-    Ok(DescriptorFile {
-        path: path.to_path_buf(),
-        matrix,
-        timestamps,
-    })
+    DescriptorFile::checked(path, matrix, timestamps)
 }
 
 fn read_npz(

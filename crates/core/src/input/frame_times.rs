@@ -14,8 +14,8 @@ pub fn read_frame_times(path: &Path) -> Result<Vec<Nanos>> {
     Ok(read_with_unit(path)?.0)
 }
 
-/// The timestamps, ascending, and the unit they were read in.
-fn read_with_unit(path: &Path) -> Result<(Vec<Nanos>, TimeUnit)> {
+/// The timestamps of a file, ascending, and the unit they were read in.
+pub fn read_with_unit(path: &Path) -> Result<(Vec<Nanos>, TimeUnit)> {
     let text = read_text(path)?;
     let recs = records(&text);
     let raw = recs
@@ -58,13 +58,27 @@ pub fn tracked_fraction(images: &[Nanos], tracked: &[Nanos]) -> f64 {
 /// a warning. Both name the file and both ranges.
 pub fn checked_tracked_fraction(path: &Path, tracked: &[Nanos]) -> Result<(f64, Option<String>)> {
     let (images, unit) = read_with_unit(path)?;
+    check_tracked_fraction(path, &images, unit, tracked)
+}
+
+/// [`checked_tracked_fraction`] of image timestamps already read (`images` ascending, not
+/// empty, read in `unit`) from the file or array named `path`.
+pub fn check_tracked_fraction(
+    path: &Path,
+    images: &[Nanos],
+    unit: TimeUnit,
+    tracked: &[Nanos],
+) -> Result<(f64, Option<String>)> {
+    if images.is_empty() {
+        return Err(Error::file(path, "expected image timestamps, found none"));
+    }
     let read_as = match unit {
         TimeUnit::Seconds => "read as seconds: no timestamp exceeds 1e10",
         _ => "read as nanoseconds",
     };
     let ranges = format!(
         "images {}, trajectory {}; {read_as}",
-        span(&images),
+        span(images),
         span(tracked)
     );
     let (first, last) = (images[0], images[images.len() - 1]);
@@ -75,7 +89,7 @@ pub fn checked_tracked_fraction(path: &Path, tracked: &[Nanos]) -> Result<(f64, 
         .collect();
     let matched = inside
         .iter()
-        .filter(|&&t| has_within(&images, t, SAME_IMAGE_TOLERANCE))
+        .filter(|&&t| has_within(images, t, SAME_IMAGE_TOLERANCE))
         .count();
     let found = if inside.is_empty() {
         "none within the trajectory's time span".to_string()
@@ -102,7 +116,7 @@ pub fn checked_tracked_fraction(path: &Path, tracked: &[Nanos]) -> Result<(f64, 
             tracked.len()
         )
     });
-    Ok((tracked_fraction(&images, tracked), warning))
+    Ok((tracked_fraction(images, tracked), warning))
 }
 
 #[cfg(test)]

@@ -1,6 +1,8 @@
 //! Input formats: the multimap trajectory of the SLAM system, the ground truth of the run,
-//! holistic descriptors (`.npy` / `.npz`) and lists of image timestamps.
+//! holistic descriptors (`.npy` / `.npz`) and lists of image timestamps, from files or
+//! (`arrays`) from arrays in memory.
 
+pub mod arrays;
 pub mod bow_file;
 pub mod descriptors;
 pub mod frame_times;

@@ -10,7 +10,7 @@ use std::sync::Arc;
 use half::f16;
 use ndarray_npy::npy::header::Header;
 
-use crate::descriptors::{DenseMatrix, Elements, Storage};
+use crate::descriptors::{ByteSource, DenseMatrix, Elements, Storage};
 use crate::error::{Error, Result};
 use crate::timestamp::{NANOSECOND_THRESHOLD_POW10, Nanos, TimeUnit};
 
@@ -241,7 +241,7 @@ pub fn open_matrix_at(path: &Path, start: u64, len: u64, name: &str) -> Result<D
         // SAFETY: the map is read-only; like every program that maps its input, we rely on
         // the file not being truncated while the run reads it.
         let map = unsafe { memmap2::Mmap::map(reader.get_ref()) }
-            .map(Arc::new)
+            .map(|m| Arc::new(m) as Arc<dyn ByteSource>)
             .map_err(|e| Error::io(path, "map", e))?;
         let (offset, count) = (offset as usize, rows * cols);
         let storage = match dtype.size {

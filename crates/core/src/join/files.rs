@@ -8,7 +8,7 @@ use super::tradeoff::{TradeoffPoint, tradeoff, tradeoff_thresholds};
 use crate::error::{Error, Result};
 use crate::ground_truth::AssociationParams;
 use crate::progress::{Progress, timed};
-use crate::run::{LoadedRun, RunFiles};
+use crate::run::{LoadedRun, RunFiles, RunInputs};
 
 /// Where to join and how many other thresholds to sweep.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -70,36 +70,72 @@ pub fn join_files(
     at: &JoinAt,
     progress: &dyn Progress,
 ) -> Result<JoinReport> {
+    let mut files = files.clone();
+    let ignored = check_join(files.descriptors.len(), options, association, at)?;
+    if ignored.is_some() {
+        files.descriptors.clear();
+    }
+    let inputs = RunInputs::read(&files, progress)?;
+    join_checked(inputs, options, association, at, ignored, progress)
+}
+
+/// Joins a run whose inputs were read or given in memory (ground truth optional, at most
+/// one method's descriptors).
+pub fn join_inputs(
+    mut inputs: RunInputs,
+    options: &JoinOptions,
+    association: &AssociationParams,
+    at: &JoinAt,
+    progress: &dyn Progress,
+) -> Result<JoinReport> {
+    let ignored = check_join(inputs.descriptors.len(), options, association, at)?;
+    if ignored.is_some() {
+        inputs.descriptors.clear();
+    }
+    join_checked(inputs, options, association, at, ignored, progress)
+}
+
+/// Checks the parameters and the number of descriptor methods; the warning when the time
+/// rule is given descriptors (they are then ignored).
+fn check_join(
+    methods: usize,
+    options: &JoinOptions,
+    association: &AssociationParams,
+    at: &JoinAt,
+) -> Result<Option<String>> {
     options.validate()?;
     association.validate()?;
     at.validate()?;
-    if files.descriptors.len() > 1 {
+    if methods > 1 {
         return Err(Error::parameter(
             "descriptors",
-            format!("expected one method, found {}", files.descriptors.len()),
+            format!("expected one method, found {methods}"),
         ));
     }
-    let mut files = files.clone();
-    let mut ignored = None;
-    match (
-        files.descriptors.is_empty(),
-        options.rule.uses_descriptors(),
-    ) {
-        (true, true) => {
-            return Err(Error::Invalid(format!(
-                "the rule {} needs descriptors: give `descriptors` NAME=PATH",
-                options.rule
-            )));
-        }
-        (false, false) => {
-            files.descriptors.clear();
-            let w = "the time rule does not use descriptors; `descriptors` is ignored";
-            progress.warn(w);
-            ignored = Some(w.to_string());
-        }
-        _ => {}
+    match (methods == 0, options.rule.uses_descriptors()) {
+        (true, true) => Err(Error::Invalid(format!(
+            "the rule {} needs descriptors: give `descriptors` NAME=PATH",
+            options.rule
+        ))),
+        (false, false) => Ok(Some(
+            "the time rule does not use descriptors; `descriptors` is ignored".into(),
+        )),
+        _ => Ok(None),
     }
-    let mut run = LoadedRun::read(&files, association, progress)?;
+}
+
+fn join_checked(
+    inputs: RunInputs,
+    options: &JoinOptions,
+    association: &AssociationParams,
+    at: &JoinAt,
+    ignored: Option<String>,
+    progress: &dyn Progress,
+) -> Result<JoinReport> {
+    if let Some(w) = &ignored {
+        progress.warn(w);
+    }
+    let mut run = LoadedRun::from_inputs(inputs, association, progress)?;
     run.warnings.splice(0..0, ignored);
     join_run(run, options, at, progress)
 }
@@ -125,6 +161,7 @@ pub fn join_run(
             let mut points = timed(progress, "trade-off", || {
                 tradeoff(&context, &thresholds, progress)
             });
+            crate::progress::check_cancelled(progress)?;
             points.push(TradeoffPoint::of(&joining));
             points.sort_by(|x, y| x.threshold.total_cmp(&y.threshold));
             points

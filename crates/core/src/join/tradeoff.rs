@@ -81,6 +81,7 @@ pub fn tradeoff(
     progress.start("joining over the thresholds", thresholds.len() as u64);
     let out = thresholds
         .iter()
+        .take_while(|_| !progress.cancelled())
         .map(|&t| {
             let p = TradeoffPoint::of(&join_at(ctx, t));
             progress.advance(1);

@@ -11,15 +11,15 @@ use ndarray::Array2;
 use super::ground_truth::read_vpr_ground_truth;
 use super::sequence::{evaluate_sequence, similarity_matrix, two_sequences};
 use super::{Layout, Mode, Thresholds, VprResult, evaluate_matrix};
-use crate::descriptors::{Metric, zero_rows_warning};
+use crate::descriptors::{DenseMatrix, Metric, zero_rows_warning};
 use crate::error::{Error, Result, ResultExt};
 use crate::ground_truth::{AdjacencyParams, AssociationParams};
 use crate::input::TimeUnit;
-use crate::input::descriptors::read_descriptor_file;
+use crate::input::descriptors::{DescriptorFile, read_descriptor_file};
 use crate::input::ground_truth::GtFormat;
 use crate::input::npy::read_matrix;
 use crate::progress::{Progress, Warnings};
-use crate::run::{LoadedRun, RunFiles};
+use crate::run::{LoadedRun, RunFiles, RunInputs};
 
 /// Where the inputs of `vpr-eval` are: any of the three forms, all judged against `gt`.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -131,9 +131,111 @@ pub struct VprEvalReport {
     pub warnings: Vec<String>,
 }
 
+/// The inputs of `vpr-eval` once read from files, or given as arrays in memory (Python).
+#[derive(Debug, Clone, Default)]
+#[non_exhaustive]
+pub struct VprEvalInputs {
+    /// A sequence with ground truth and descriptors, matched against itself, or against the
+    /// query sequence (whose descriptors are the same methods, in the same order).
+    pub sequence: Option<(RunInputs, Option<RunInputs>)>,
+    /// Similarity matrices `s[db, query]` (distances already negated), by method name.
+    pub similarity: Vec<(String, Array2<f64>)>,
+    /// Database and query descriptors, by method name (cosine similarities).
+    pub descriptor_pairs: Vec<(String, DescriptorFile, DescriptorFile)>,
+    /// The ground truth of the matrices.
+    pub gt: Option<MatrixGroundTruth>,
+    /// The soft ground truth of the matrices.
+    pub gt_soft: Option<MatrixGroundTruth>,
+}
+
+/// The ground truth of similarity matrices: a file (VPR-Bench CSV or boolean `.npy`) in a
+/// layout, or a boolean matrix.
+#[derive(Debug, Clone)]
+pub enum MatrixGroundTruth {
+    /// A file, laid out as the similarity files are.
+    File(PathBuf, Layout),
+    /// A matrix in `layout`, named by the label for messages.
+    Matrix(String, Array2<bool>, Layout),
+}
+
+impl MatrixGroundTruth {
+    /// The ground truth as `gt[db, query]` for a matrix of `n_db` x `n_query`.
+    pub fn for_matrix(&self, n_db: usize, n_query: usize) -> Result<Array2<bool>> {
+        match self {
+            MatrixGroundTruth::File(path, layout) => {
+                read_vpr_ground_truth(path, *layout, n_db, n_query)
+            }
+            MatrixGroundTruth::Matrix(label, m, layout) => {
+                let m = match layout {
+                    Layout::QueryByDb => m.t().to_owned(),
+                    Layout::DbByQuery => m.clone(),
+                };
+                if m.dim() != (n_db, n_query) {
+                    return Err(Error::Invalid(format!(
+                        "`{label}`: expected a ground truth of {n_db} database images x {n_query} queries, found {} x {}",
+                        m.nrows(),
+                        m.ncols()
+                    )));
+                }
+                Ok(m)
+            }
+        }
+    }
+}
+
+impl VprEvalInputs {
+    /// Reads every file of `files`.
+    pub fn read(files: &VprEvalFiles, progress: &dyn Progress) -> Result<VprEvalInputs> {
+        let mut inputs = VprEvalInputs::default();
+        if let Some(slam) = &files.slam {
+            inputs.sequence = Some(read_sequences(files, slam, progress)?);
+        }
+        for (name, path) in &files.similarity {
+            let s = read_similarity(path, files.layout, files.distance)?;
+            inputs.similarity.push((name.clone(), s));
+        }
+        if !files.database.is_empty() && files.database.len() != files.queries.len() {
+            return Err(Error::Invalid(format!(
+                "`database` and `queries`: expected one query file per database file, found {} and {}",
+                files.database.len(),
+                files.queries.len()
+            )));
+        }
+        for ((name, db), queries) in files.database.iter().zip(&files.queries) {
+            let d = read_descriptor_file(db)?;
+            let q = read_descriptor_file(queries)?;
+            inputs.descriptor_pairs.push((name.clone(), d, q));
+        }
+        let has_matrices = !inputs.similarity.is_empty() || !inputs.descriptor_pairs.is_empty();
+        if has_matrices {
+            inputs.gt = Some(MatrixGroundTruth::File(files.gt.clone(), files.layout));
+        }
+        inputs.gt_soft = files
+            .gt_soft
+            .clone()
+            .map(|p| MatrixGroundTruth::File(p, files.layout));
+        Ok(inputs)
+    }
+}
+
 /// Evaluates every method of `files`.
 pub fn vpr_eval_files(
     files: &VprEvalFiles,
+    options: &VprEvalOptions,
+    progress: &dyn Progress,
+) -> Result<VprEvalReport> {
+    options.validate()?;
+    if files.slam.is_some() {
+        // The place thresholds judge sequence frames only.
+        options.adjacency.validate()?;
+    }
+    vpr_eval_inputs(VprEvalInputs::read(files, progress)?, options, progress)
+}
+
+/// Evaluates every method of inputs read or given in memory: sequences, similarity
+/// matrices, descriptor pairs, in that order.
+pub fn vpr_eval_inputs(
+    inputs: VprEvalInputs,
     options: &VprEvalOptions,
     progress: &dyn Progress,
 ) -> Result<VprEvalReport> {
@@ -143,38 +245,30 @@ pub fn vpr_eval_files(
         options: options.clone(),
         warnings: Vec::new(),
     };
-    if let Some(slam) = &files.slam {
-        sequences(files, slam, options, progress, &mut report)?;
+    if let Some((run, queries)) = inputs.sequence {
+        sequences(run, queries, options, progress, &mut report)?;
     }
-    let mut matrices: Vec<(String, Array2<f64>, Layout)> = Vec::new();
-    for (name, path) in &files.similarity {
-        let s = read_similarity(path, files.layout, files.distance)?;
-        matrices.push((name.clone(), s, files.layout));
-    }
-    if !files.database.is_empty() && files.database.len() != files.queries.len() {
-        return Err(Error::Invalid(format!(
-            "`database` and `queries`: expected one query file per database file, found {} and {}",
-            files.database.len(),
-            files.queries.len()
-        )));
-    }
-    for ((name, db), queries) in files.database.iter().zip(&files.queries) {
+    let mut matrices = inputs.similarity;
+    for (name, db, queries) in &inputs.descriptor_pairs {
         let mut warnings = Warnings::new(progress);
         let s = descriptor_similarity(db, queries, &mut warnings)?;
         report.warnings.extend(warnings.into_list());
-        // Descriptor similarities are computed database x query already.
-        matrices.push((name.clone(), s, Layout::DbByQuery));
+        matrices.push((name.clone(), s));
     }
     if matrices.is_empty() && report.methods.is_empty() {
         return Err(Error::Invalid(
             "give `similarity` NAME=PATH, `database` NAME=PATH `queries` PATH, or `slam` PATH `descriptors` NAME=PATH".into(),
         ));
     }
-    for (name, s, layout) in &matrices {
+    for (name, s) in &matrices {
         let (n_db, n_q) = s.dim();
-        let gt = read_vpr_ground_truth(&files.gt, *layout, n_db, n_q)?;
-        let soft = match &files.gt_soft {
-            Some(p) => Some(read_vpr_ground_truth(p, *layout, n_db, n_q)?),
+        let gt = inputs
+            .gt
+            .as_ref()
+            .ok_or_else(|| Error::parameter("gt", "the similarity matrices need a ground truth"))?
+            .for_matrix(n_db, n_q)?;
+        let soft = match &inputs.gt_soft {
+            Some(g) => Some(g.for_matrix(n_db, n_q)?),
             None => None,
         };
         let r = options
@@ -185,11 +279,8 @@ pub fn vpr_eval_files(
     Ok(report)
 }
 
-/// A similarity matrix `s[db, query]`, from a file in `layout` (negated for distances).
-fn read_similarity(path: &Path, layout: Layout, distance: bool) -> Result<Array2<f64>> {
-    let file = std::fs::File::open(path).map_err(|e| Error::io(path, "read", e))?;
-    let label = path.display().to_string();
-    let m = read_matrix(&mut std::io::BufReader::new(file), &label)?;
+/// A similarity matrix `s[db, query]` of a matrix in `layout` (negated for distances).
+pub fn similarity_of(m: &DenseMatrix, layout: Layout, distance: bool) -> Array2<f64> {
     let (rows, cols) = (m.rows(), m.dim());
     let sign = if distance { -1.0 } else { 1.0 };
     let mut s = match layout {
@@ -206,71 +297,72 @@ fn read_similarity(path: &Path, layout: Layout, distance: bool) -> Result<Array2
             }
         }
     }
-    Ok(s)
+    s
+}
+
+/// A similarity matrix `s[db, query]`, from a file in `layout` (negated for distances).
+pub fn read_similarity(path: &Path, layout: Layout, distance: bool) -> Result<Array2<f64>> {
+    let file = std::fs::File::open(path).map_err(|e| Error::io(path, "read", e))?;
+    let label = path.display().to_string();
+    let m = read_matrix(&mut std::io::BufReader::new(file), &label)?;
+    Ok(similarity_of(&m, layout, distance))
 }
 
 /// Cosine similarities `s[db, query]` of two descriptor files.
 fn descriptor_similarity(
-    db: &Path,
-    queries: &Path,
+    d: &DescriptorFile,
+    q: &DescriptorFile,
     warnings: &mut Warnings<'_>,
 ) -> Result<Array2<f64>> {
-    let d = read_descriptor_file(db)?;
-    let q = read_descriptor_file(queries)?;
-    warnings.extend(zero_rows_warning(db, &d.matrix));
-    warnings.extend(zero_rows_warning(queries, &q.matrix));
+    warnings.extend(zero_rows_warning(&d.path, &d.matrix));
+    warnings.extend(zero_rows_warning(&q.path, &q.matrix));
     let dr: Vec<usize> = (0..d.matrix.rows()).collect();
     let qr: Vec<usize> = (0..q.matrix.rows()).collect();
     similarity_matrix((&d.matrix, &dr), (&q.matrix, &qr), Metric::Cosine)
-        .context(|| format!("{} against {}", db.display(), queries.display()))
+        .context(|| format!("{} against {}", d.path.display(), q.path.display()))
 }
 
-/// A trajectory's frames with ground truth and its descriptor files matched to them.
-fn load_sequence(
+/// A trajectory with its ground truth and descriptor files, read.
+fn read_sequence(
     slam: &Path,
     unit: Option<TimeUnit>,
     (gt, format, times): (&Path, Option<GtFormat>, Option<&Path>),
     descriptors: Vec<(String, PathBuf)>,
     progress: &dyn Progress,
-) -> Result<LoadedRun> {
+) -> Result<RunInputs> {
     let mut files = RunFiles::new(slam, Some(gt.to_path_buf()));
     files.slam_time_unit = unit;
     files.gt_format = format;
     files.gt_times = times.map(Path::to_path_buf);
     files.descriptors = descriptors;
-    LoadedRun::read(&files, &AssociationParams::default(), progress)
+    RunInputs::read(&files, progress)
 }
 
-/// The sequence form: `slam` against itself, or against the query sequence.
-fn sequences(
+/// The files of the sequence form: `slam`, and the query sequence when given.
+fn read_sequences(
     files: &VprEvalFiles,
     slam: &Path,
-    options: &VprEvalOptions,
     progress: &dyn Progress,
-    report: &mut VprEvalReport,
-) -> Result<()> {
+) -> Result<(RunInputs, Option<RunInputs>)> {
     if files.descriptors.is_empty() {
         return Err(Error::Invalid(
             "`slam` needs `descriptors` NAME=PATH".into(),
         ));
     }
-    // The place thresholds judge sequence frames only.
-    options.adjacency.validate()?;
     let gt = (
         files.gt.as_path(),
         files.gt_format,
         files.gt_times.as_deref(),
     );
-    let run = load_sequence(
+    let run = read_sequence(
         slam,
         files.slam_time_unit,
         gt,
         files.descriptors.clone(),
         progress,
     )?;
-    report.warnings.extend(run.warnings.iter().cloned());
     let Some(query_slam) = &files.query_slam else {
-        return self_matches(&run, options, progress, report);
+        return Ok((run, None));
     };
     let query_gt = files
         .query_gt
@@ -285,13 +377,54 @@ fn sequences(
     }
     let named = files.descriptors.iter().map(|(n, _)| n.clone());
     let query_files = named.zip(files.query_descriptors.iter().cloned()).collect();
-    let queries = load_sequence(
+    let queries = read_sequence(
         query_slam,
         files.slam_time_unit,
         (query_gt, None, None),
         query_files,
         progress,
     )?;
+    Ok((run, Some(queries)))
+}
+
+/// The sequence form: the sequence against itself, or against the query sequence.
+fn sequences(
+    run: RunInputs,
+    queries: Option<RunInputs>,
+    options: &VprEvalOptions,
+    progress: &dyn Progress,
+    report: &mut VprEvalReport,
+) -> Result<()> {
+    if run.descriptors.is_empty() {
+        return Err(Error::Invalid(
+            "`slam` needs `descriptors` NAME=PATH".into(),
+        ));
+    }
+    if run.gt.is_none() {
+        return Err(Error::parameter(
+            "gt",
+            "the sequence form needs the ground truth of `slam`",
+        ));
+    }
+    // The place thresholds judge sequence frames only.
+    options.adjacency.validate()?;
+    let association = AssociationParams::default();
+    let run = LoadedRun::from_inputs(run, &association, progress)?;
+    report.warnings.extend(run.warnings.iter().cloned());
+    let Some(queries) = queries else {
+        return self_matches(&run, options, progress, report);
+    };
+    if queries.gt.is_none() {
+        return Err(Error::Invalid("`query_slam` needs `query_gt`".into()));
+    }
+    if queries.descriptors.len() != run.descriptors.len() {
+        return Err(Error::Invalid(format!(
+            "`query_descriptors`: expected one per `descriptors` method ({}), found {}",
+            run.descriptors.len(),
+            queries.descriptors.len()
+        )));
+    }
+    let queries = LoadedRun::from_inputs(queries, &association, progress)?;
     report.warnings.extend(queries.warnings.iter().cloned());
     for (d, q) in run.descriptors.iter().zip(&queries.descriptors) {
         let (s, gt) = two_sequences(

@@ -29,7 +29,10 @@ use std::str::FromStr;
 use ndarray::Array2;
 
 use crate::error::{Error, Result};
-pub use files::{VprEvalFiles, VprEvalOptions, VprEvalReport, vpr_eval_files};
+pub use files::{
+    MatrixGroundTruth, VprEvalFiles, VprEvalInputs, VprEvalOptions, VprEvalReport, read_similarity,
+    similarity_of, vpr_eval_files, vpr_eval_inputs,
+};
 pub use pr::{Decisions, PrPoint, thin};
 
 #[cfg(test)]

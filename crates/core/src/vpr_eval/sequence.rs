@@ -42,7 +42,7 @@ use crate::distances::vpr::{TILE, tile_range};
 use crate::error::{Error, Result};
 use crate::geometry::{PlaceIndex, Pose};
 use crate::ground_truth::AdjacencyParams;
-use crate::progress::Progress;
+use crate::progress::{Progress, check_cancelled};
 use crate::scratch::PerWorker;
 use crate::timestamp::Nanos;
 
@@ -315,6 +315,7 @@ fn evaluate_scored<S: TileScores>(
     // 3. every pair: bins of the false ones, each query's best and K best
     let kmax = options.k.iter().copied().max().unwrap_or(1);
     let acc = pass.accumulate(&groups, kmax, options.at, progress);
+    check_cancelled(progress)?;
     let recall_at_k = recall_at_k(&acc, &truth, &options.k);
     let (curve, at_threshold) = match options.mode {
         Mode::Single => single_curve(&acc, &truth, positives, options),
@@ -537,6 +538,9 @@ impl<'a, S: TileScores> Pass<'a, S> {
             .map(|pairs| {
                 let mut acc = Acc::new(groups.u.len(), has_true, kmax);
                 for &ab in pairs {
+                    if progress.cancelled() {
+                        break;
+                    }
                     self.decisions_of(ab, &mut |i, j, v, truth| {
                         acc.add((i, j, v, truth), groups, has_true, kmax, at);
                     });

@@ -3,13 +3,11 @@
 //! vocabulary or turned into its bag of words. The `.npz` writer is
 //! `submerge_core::input::bow_file`.
 
-use std::path::PathBuf;
-
 use rayon::prelude::*;
 
 use super::vector::{BowVector, bow_vector};
 use super::vocabulary::Vocabulary;
-use crate::images::read_grey;
+use crate::images::ImageSource;
 use crate::orb::brief::Descriptor;
 use crate::orb::{OrbParams, extract};
 use submerge_core::error::Result;
@@ -18,17 +16,20 @@ use submerge_core::progress::Progress;
 /// `per_image` of the ORB descriptors of every image, in order, in parallel (a progress
 /// unit per image, under `label`).
 fn map_images<T: Send>(
-    images: &[PathBuf],
+    images: &ImageSource,
     params: &OrbParams,
     label: &str,
     progress: &dyn Progress,
     per_image: impl Fn(Vec<Descriptor>) -> T + Sync,
 ) -> Result<Vec<T>> {
     progress.start(label, images.len() as u64);
-    let out = images
-        .par_iter()
-        .map(|p| {
-            let f = extract(&read_grey(p)?, params);
+    let out = (0..images.len())
+        .into_par_iter()
+        .map(|i| {
+            if progress.cancelled() {
+                return Err(submerge_core::Error::Cancelled);
+            }
+            let f = extract(&images.grey(i)?, params);
             progress.advance(1);
             Ok(per_image(f.descriptors))
         })
@@ -39,7 +40,7 @@ fn map_images<T: Send>(
 
 /// The ORB descriptors of every image, in order.
 pub fn orb_descriptors(
-    images: &[PathBuf],
+    images: &ImageSource,
     params: &OrbParams,
     progress: &dyn Progress,
 ) -> Result<Vec<Vec<Descriptor>>> {
@@ -48,7 +49,7 @@ pub fn orb_descriptors(
 
 /// The bag of words of every image (no image's features are kept).
 pub fn describe_images(
-    images: &[PathBuf],
+    images: &ImageSource,
     vocabulary: &Vocabulary,
     params: &OrbParams,
     progress: &dyn Progress,

@@ -1,13 +1,13 @@
 //! From local features (read from files, or ORB features of images) to a file of HDC
 //! descriptors, in parallel over images.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use rayon::prelude::*;
 
 use super::aggregate::{Workspace, aggregate_in};
 use super::{Basis, ImageFeatures};
-use crate::images::read_grey;
+use crate::images::{GreyImage, ImageSource, read_grey};
 use crate::local_features::LocalFeatureSource;
 use crate::orb::{OrbParams, extract};
 use submerge_core::error::{Error, Result};
@@ -18,8 +18,12 @@ use submerge_core::scratch::try_for_each_in_order;
 /// and each of the 256 descriptor bits as +1 (set) or -1 (clear), bit `j` being bit
 /// `j % 8` of byte `j / 8` as OpenCV stores it.
 pub fn orb_local_features(path: &Path, params: &OrbParams) -> Result<ImageFeatures> {
-    let grey = read_grey(path)?;
-    let f = extract(&grey, params);
+    Ok(orb_features_of(&read_grey(path)?, params))
+}
+
+/// [`orb_local_features`] of a decoded image.
+pub fn orb_features_of(grey: &GreyImage, params: &OrbParams) -> ImageFeatures {
+    let f = extract(grey, params);
     let descriptors = f
         .descriptors
         .iter()
@@ -33,7 +37,7 @@ pub fn orb_local_features(path: &Path, params: &OrbParams) -> Result<ImageFeatur
             })
         })
         .collect();
-    Ok(ImageFeatures {
+    ImageFeatures {
         keypoints: f
             .keypoints
             .iter()
@@ -42,7 +46,7 @@ pub fn orb_local_features(path: &Path, params: &OrbParams) -> Result<ImageFeatur
         descriptors,
         dim: 256,
         size: (grey.width as f64, grey.height as f64),
-    })
+    }
 }
 
 /// The descriptor of every image `0..count` as float32, row-major (`count x dims`), in
@@ -61,6 +65,9 @@ fn describe_all(
     let mut out = vec![0f32; count * dims];
     let rows = out.par_chunks_mut(dims.max(1)).enumerate();
     let done = try_for_each_in_order(rows, Workspace::default, |(i, row), w| {
+        if progress.cancelled() {
+            return Err(Error::Cancelled);
+        }
         if let Some(v) = describe(i, w)? {
             // As it is written (float32).
             row.iter_mut().zip(v).for_each(|(o, &x)| *o = x as f32);
@@ -100,7 +107,7 @@ pub fn describe_local_features(
 /// The HDC descriptor of the ORB features (bits as +1/-1) of every image, in parallel:
 /// float32, row-major (one row of `dims` values per image).
 pub fn describe_orb_images(
-    images: &[PathBuf],
+    images: &ImageSource,
     params: &OrbParams,
     basis: &Basis,
     progress: &dyn Progress,
@@ -112,7 +119,7 @@ pub fn describe_orb_images(
         "ORB-HDC descriptors",
         progress,
         |i, w| {
-            let f = orb_local_features(&images[i], params)?;
+            let f = orb_features_of(&images.grey(i)?, params);
             Ok(Some(aggregate_in(basis, &f, w)))
         },
     )

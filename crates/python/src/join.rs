@@ -1,0 +1,124 @@
+//! `submerge.join`: one [`join_inputs`] call on paths or arrays; its `--json` document, the
+//! joined trajectories as arrays, and `out` written as `join --out` writes it.
+
+use numpy::IntoPyArray;
+use numpy::ndarray::Array2;
+use pyo3::prelude::*;
+use pyo3::types::PyList;
+use submerge_core::join::{JoinAt, JoinOptions, JoinReport, join_inputs};
+use submerge_core::rules::Rule;
+
+use crate::call;
+use crate::error::{parse, to_py};
+use crate::evaluate::{GtKeywords, run_inputs};
+
+/// The result of `join`, as the Python layer reads it.
+#[pyclass(module = "submerge._native", frozen)]
+pub struct NativeJoin {
+    report: JoinReport,
+    json: String,
+}
+
+#[pymethods]
+impl NativeJoin {
+    /// The `--json` document, as text.
+    fn json(&self) -> &str {
+        &self.json
+    }
+
+    /// The lines `join` prints.
+    fn summary(&self) -> String {
+        self.report.summary()
+    }
+
+    /// The warnings of reading the run.
+    fn warnings(&self) -> Vec<String> {
+        self.report.warnings().to_vec()
+    }
+
+    /// Each component's joined trajectory: `(timestamps s, positions N x 3, quaternions
+    /// N x 4 as qx qy qz qw)`, in the order of the document's components.
+    fn trajectories<'py>(&self, py: Python<'py>) -> Vec<Bound<'py, PyAny>> {
+        let times = &self.report.context.input.timestamps;
+        let components = &self.report.joining.components;
+        components
+            .iter()
+            .map(|c| {
+                let n = c.frames.len();
+                let t: Vec<f64> = c.frames.iter().map(|&f| times[f].seconds()).collect();
+                let mut p = Array2::<f64>::zeros((n, 3));
+                let mut q = Array2::<f64>::zeros((n, 4));
+                for (k, pose) in c.poses.iter().enumerate() {
+                    let (v, r) = (pose.translation, pose.rotation.coords);
+                    p.row_mut(k).assign(&numpy::ndarray::arr1(&[v.x, v.y, v.z]));
+                    q.row_mut(k)
+                        .assign(&numpy::ndarray::arr1(&[r.x, r.y, r.z, r.w]));
+                }
+                let parts = (t.into_pyarray(py), p.into_pyarray(py), q.into_pyarray(py));
+                parts.into_pyobject(py).expect("a tuple").into_any()
+            })
+            .collect()
+    }
+
+    /// Writes the joined trajectories, `join.json`, `tradeoff.csv` and the figures into
+    /// `dir`, as `join --out`.
+    fn write_dir(&self, dir: std::path::PathBuf) -> PyResult<()> {
+        self.report.write_dir(&dir).map_err(to_py)
+    }
+}
+
+/// `join` on paths or arrays (see `submerge.join`).
+#[pyfunction]
+#[pyo3(signature = (slam, gt, descriptors, rule, threshold, relative_pose, metric, eps_dist,
+    eps_rot, gt_format, gt_times, t_max_diff, gt_max_gap, slam_time_unit, tradeoff_points,
+    screening, threads, progress))]
+#[allow(clippy::too_many_arguments)]
+pub fn join(
+    py: Python<'_>,
+    slam: &Bound<'_, PyAny>,
+    gt: Option<&Bound<'_, PyAny>>,
+    descriptors: &Bound<'_, PyList>,
+    rule: &str,
+    threshold: f64,
+    relative_pose: &str,
+    metric: &str,
+    eps_dist: f64,
+    eps_rot: f64,
+    gt_format: Option<&str>,
+    gt_times: Option<std::path::PathBuf>,
+    t_max_diff: f64,
+    gt_max_gap: f64,
+    slam_time_unit: Option<&str>,
+    tradeoff_points: usize,
+    screening: &str,
+    threads: Option<usize>,
+    progress: bool,
+) -> PyResult<NativeJoin> {
+    let mut options = JoinOptions::new(Rule::parse_one(rule).map_err(to_py)?);
+    options.metric = parse("metric", metric)?;
+    options.relative_pose = parse("relative_pose", relative_pose)?;
+    options.screening = parse("screening", screening)?;
+    let keywords = GtKeywords {
+        eps_dist,
+        eps_rot,
+        t_max_diff,
+        gt_max_gap,
+    };
+    let association;
+    (options.adjacency, association) = keywords.params();
+    let at = JoinAt::new(threshold, tradeoff_points);
+    let inputs = run_inputs(
+        slam,
+        gt,
+        descriptors,
+        gt_format,
+        gt_times,
+        None,
+        slam_time_unit,
+    )?;
+    let report = call::run(py, threads, progress, |p| {
+        join_inputs(inputs, &options, &association, &at, p)
+    })?;
+    let json = report.json();
+    Ok(NativeJoin { report, json })
+}

@@ -1,0 +1,234 @@
+//! `submerge.vpr_eval`: the three forms of `vpr-eval` as one [`vpr_eval_inputs`] call on
+//! paths or arrays; its `--json` document and each method's curve as arrays.
+
+use std::path::PathBuf;
+
+use numpy::IntoPyArray;
+use numpy::ndarray::Array2;
+use pyo3::prelude::*;
+use pyo3::types::PyList;
+use submerge_core::ground_truth::AdjacencyParams;
+use submerge_core::vpr_eval::{
+    Layout, MatrixGroundTruth, VprEvalInputs, VprEvalOptions, VprEvalReport, read_similarity,
+    similarity_of, vpr_eval_inputs,
+};
+
+use crate::call;
+use crate::convert;
+use crate::error::{invalid, parse, to_py};
+use crate::evaluate::run_inputs;
+
+/// The result of `vpr_eval`, as the Python layer reads it.
+#[pyclass(module = "submerge._native", frozen)]
+pub struct NativeVprEval {
+    report: VprEvalReport,
+    json: String,
+}
+
+#[pymethods]
+impl NativeVprEval {
+    /// The `--json` document, as text.
+    fn json(&self) -> &str {
+        &self.json
+    }
+
+    /// The table `vpr-eval` prints.
+    fn table(&self) -> String {
+        self.report.table()
+    }
+
+    /// Warnings for the user.
+    fn warnings(&self) -> Vec<String> {
+        self.report.warnings.clone()
+    }
+
+    /// Each method's `(name, points)`, points K x 3: threshold, precision, recall.
+    fn curves<'py>(&self, py: Python<'py>) -> Vec<(String, Bound<'py, numpy::PyArray2<f64>>)> {
+        let methods = &self.report.methods;
+        methods
+            .iter()
+            .map(|(name, r)| {
+                let mut a = Array2::<f64>::zeros((r.curve.len(), 3));
+                for (k, p) in r.curve.iter().enumerate() {
+                    a[[k, 0]] = p.threshold;
+                    a[[k, 1]] = p.precision;
+                    a[[k, 2]] = p.recall;
+                }
+                (name.clone(), a.into_pyarray(py))
+            })
+            .collect()
+    }
+
+    /// Writes the precision-recall figure (`.svg` or `.png`), as `vpr-eval --plot`.
+    fn write_plot(&self, path: PathBuf) -> PyResult<()> {
+        submerge_core::report::vpr_eval::check_plot_path(&path).map_err(to_py)?;
+        self.report.write_plot(&path).map_err(to_py)
+    }
+}
+
+/// The ground truth of the matrix forms: a path or a boolean array.
+fn matrix_gt(label: &str, value: &Bound<'_, PyAny>, layout: Layout) -> PyResult<MatrixGroundTruth> {
+    if let Ok(path) = value.extract::<PathBuf>() {
+        return Ok(MatrixGroundTruth::File(path, layout));
+    }
+    let m = convert::bool_matrix(label, value)?;
+    Ok(MatrixGroundTruth::Matrix(label.into(), m, layout))
+}
+
+/// The keywords of the sequence form.
+pub struct SequenceKeywords<'a, 'py> {
+    pub slam: Option<&'a Bound<'py, PyAny>>,
+    pub descriptors: &'a Bound<'py, PyList>,
+    pub gt_format: Option<&'a str>,
+    pub gt_times: Option<PathBuf>,
+    pub slam_time_unit: Option<&'a str>,
+    pub query_slam: Option<&'a Bound<'py, PyAny>>,
+    pub query_gt: Option<&'a Bound<'py, PyAny>>,
+    pub query_descriptors: &'a Bound<'py, PyList>,
+}
+
+/// The sequence form's inputs, when `slam` is given.
+fn sequence(
+    s: &SequenceKeywords<'_, '_>,
+    gt: Option<&Bound<'_, PyAny>>,
+) -> PyResult<
+    Option<(
+        submerge_core::run::RunInputs,
+        Option<submerge_core::run::RunInputs>,
+    )>,
+> {
+    let Some(slam) = s.slam else {
+        return Ok(None);
+    };
+    let gt =
+        gt.ok_or_else(|| invalid("`gt`: the sequence form needs the ground truth of `slam`"))?;
+    let run = run_inputs(
+        slam,
+        Some(gt),
+        s.descriptors,
+        s.gt_format,
+        s.gt_times.clone(),
+        None,
+        s.slam_time_unit,
+    )?;
+    let Some(query_slam) = s.query_slam else {
+        return Ok(Some((run, None)));
+    };
+    let query_gt = s
+        .query_gt
+        .ok_or_else(|| invalid("`query_slam` needs `query_gt`"))?;
+    let names = run.descriptors.iter().map(|(n, _)| n.clone());
+    let pairs = PyList::empty(s.descriptors.py());
+    for (name, value) in names.zip(s.query_descriptors.iter()) {
+        pairs.append((name, value))?;
+    }
+    if s.query_descriptors.len() != run.descriptors.len() {
+        return Err(invalid(format!(
+            "`query_descriptors`: expected one per `descriptors` method ({}), found {}",
+            run.descriptors.len(),
+            s.query_descriptors.len()
+        )));
+    }
+    let queries = run_inputs(
+        query_slam,
+        Some(query_gt),
+        &pairs,
+        None,
+        None,
+        None,
+        s.slam_time_unit,
+    )?;
+    Ok(Some((run, Some(queries))))
+}
+
+/// `vpr-eval` on paths or arrays (see `submerge.vpr_eval`).
+#[pyfunction]
+#[pyo3(signature = (similarity, gt, gt_soft, layout, distance, database, queries, slam,
+    descriptors, gt_format, gt_times, slam_time_unit, query_slam, query_gt, query_descriptors,
+    mode, thresholds, k, at, exclude_window, eps_dist, eps_rot, metric, threads, progress))]
+#[allow(clippy::too_many_arguments)]
+pub fn vpr_eval(
+    py: Python<'_>,
+    similarity: &Bound<'_, PyList>,
+    gt: Option<&Bound<'_, PyAny>>,
+    gt_soft: Option<&Bound<'_, PyAny>>,
+    layout: &str,
+    distance: bool,
+    database: &Bound<'_, PyList>,
+    queries: &Bound<'_, PyList>,
+    slam: Option<&Bound<'_, PyAny>>,
+    descriptors: &Bound<'_, PyList>,
+    gt_format: Option<&str>,
+    gt_times: Option<PathBuf>,
+    slam_time_unit: Option<&str>,
+    query_slam: Option<&Bound<'_, PyAny>>,
+    query_gt: Option<&Bound<'_, PyAny>>,
+    query_descriptors: &Bound<'_, PyList>,
+    mode: &str,
+    thresholds: &str,
+    k: Vec<usize>,
+    at: Option<f64>,
+    exclude_window: f64,
+    eps_dist: f64,
+    eps_rot: f64,
+    metric: &str,
+    threads: Option<usize>,
+    progress: bool,
+) -> PyResult<NativeVprEval> {
+    let layout: Layout = parse("layout", layout)?;
+    let mut options = VprEvalOptions::default();
+    options.mode = parse("mode", mode)?;
+    options.thresholds = parse("thresholds", thresholds)?;
+    options.k = k;
+    options.at = at;
+    options.exclude_window = exclude_window;
+    options.adjacency = AdjacencyParams::new(eps_dist, eps_rot);
+    options.metric = parse("metric", metric)?;
+    options.validate().map_err(to_py)?;
+    let keywords = SequenceKeywords {
+        slam,
+        descriptors,
+        gt_format,
+        gt_times,
+        slam_time_unit,
+        query_slam,
+        query_gt,
+        query_descriptors,
+    };
+    let mut inputs = VprEvalInputs::default();
+    inputs.sequence = sequence(&keywords, gt)?;
+    for item in similarity.iter() {
+        let (name, value): (String, Bound<'_, PyAny>) = item.extract()?;
+        let s = match value.extract::<PathBuf>() {
+            Ok(path) => read_similarity(&path, layout, distance).map_err(to_py)?,
+            Err(_) => similarity_of(&convert::float_matrix(&name, &value)?, layout, distance),
+        };
+        inputs.similarity.push((name, s));
+    }
+    if database.len() != queries.len() {
+        return Err(invalid(format!(
+            "`database` and `queries`: expected one query set per database, found {} and {}",
+            database.len(),
+            queries.len()
+        )));
+    }
+    for (item, q) in database.iter().zip(queries.iter()) {
+        let (name, value): (String, Bound<'_, PyAny>) = item.extract()?;
+        let d = convert::descriptors(&name, &value)?;
+        let q = convert::descriptors(&format!("{name} queries"), &q)?;
+        inputs.descriptor_pairs.push((name, d, q));
+    }
+    let matrices = !inputs.similarity.is_empty() || !inputs.descriptor_pairs.is_empty();
+    if matrices {
+        let gt = gt.ok_or_else(|| invalid("`gt`: the similarity matrices need a ground truth"))?;
+        inputs.gt = Some(matrix_gt("gt", gt, layout)?);
+    }
+    if let Some(s) = gt_soft {
+        inputs.gt_soft = Some(matrix_gt("gt_soft", s, layout)?);
+    }
+    let report = call::run(py, threads, progress, |p| {
+        vpr_eval_inputs(inputs, &options, p)
+    })?;
+    let json = report.json();
+    Ok(NativeVprEval { report, json })
+}

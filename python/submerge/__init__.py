@@ -1,0 +1,505 @@
+"""submerge: how much of a multimap SLAM run could visual place recognition join, and how
+correctly (Weißflog et al., "Towards Revisiting Visual Place Recognition for Joining
+Submaps in Multimap SLAM", TAROS 2024).
+
+The same library as the ``submerge`` command, called on paths or NumPy arrays:
+
+>>> ev = submerge.evaluate(slam="run/", gt="gt.csv", descriptors={"netvlad": X})
+>>> ev.results[0].auc, ev.to_dict()          # the document `evaluate --json` writes
+
+Every function takes the command's flags as keywords with the same defaults, releases the
+GIL while it computes, stops on Ctrl-C, and raises :class:`SubmergeError` (a
+``ValueError``) with the command's one-line message on bad input.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import warnings as _warnings
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
+
+import numpy as np
+
+from . import _native
+from ._native import SubmergeError
+
+__version__: str = _native.__version__
+
+__all__ = [
+    "BowDescriptors",
+    "Evaluation",
+    "JoinResult",
+    "RuleResult",
+    "SubmergeError",
+    "SubmergeWarning",
+    "Trajectory",
+    "VprEvaluation",
+    "describe",
+    "evaluate",
+    "join",
+    "vpr_eval",
+]
+
+PathLike = Union[str, "os.PathLike[str]"]
+
+
+class SubmergeWarning(UserWarning):
+    """A warning about the inputs (repeated timestamps, frames without ground truth,
+    blank images); every result also keeps them in ``.warnings``."""
+
+
+class Trajectory:
+    """A trajectory in memory: one row per frame.
+
+    ``timestamps``: N values, ``int64`` nanoseconds, or floats in seconds (nanoseconds when
+    any exceeds 1e10, as in files; each float is read as its shortest decimal text, so
+    values parsed from a file give the file's exact nanoseconds). ``datetime64`` works too.
+    ``positions``: N x 3. ``quaternions``: N x 4 in TUM's order ``qx qy qz qw`` (SciPy's
+    ``Rotation.as_quat()``). ``submaps``: N integer submap ids (needed for ``slam``;
+    ignored for ground truth).
+    """
+
+    def __init__(self, timestamps: Any, positions: Any, quaternions: Any, submaps: Any = None):
+        self.timestamps = _time_array(timestamps, "timestamps")
+        self.positions = np.ascontiguousarray(positions, dtype=np.float64)
+        self.quaternions = np.ascontiguousarray(quaternions, dtype=np.float64)
+        self.submaps = None if submaps is None else np.ascontiguousarray(submaps, dtype=np.int64)
+
+    def __len__(self) -> int:
+        return len(self.timestamps)
+
+    def __repr__(self) -> str:
+        m = "" if self.submaps is None else f", {len(np.unique(self.submaps))} submaps"
+        return f"Trajectory({len(self)} frames{m})"
+
+    def _native(self) -> tuple:
+        return (self.timestamps, self.positions, self.quaternions, self.submaps)
+
+
+class BowDescriptors:
+    """Bags of words (ORB-BOW), one row per image, as CSR arrays: row ``i`` has words
+    ``indices[indptr[i]:indptr[i+1]]`` with weights ``data[...]`` (unit L1 norm).
+    Compared by DBoW2's L1 score. ``timestamps`` (seconds) come from the file names."""
+
+    def __init__(self, indptr: Any, indices: Any, data: Any, words: int, timestamps: Any = None):
+        self.indptr = np.asarray(indptr, dtype=np.int64)
+        self.indices = np.asarray(indices, dtype=np.int64)
+        self.data = np.asarray(data, dtype=np.float64)
+        self.words = int(words)
+        self.timestamps = timestamps
+
+    @property
+    def shape(self) -> Tuple[int, int]:
+        """(images, words)."""
+        return (len(self.indptr) - 1, self.words)
+
+    def __len__(self) -> int:
+        return self.shape[0]
+
+    def __repr__(self) -> str:
+        return f"BowDescriptors({self.shape[0]} images, {self.words} words)"
+
+    def to_scipy(self):
+        """The rows as a ``scipy.sparse.csr_matrix``."""
+        from scipy.sparse import csr_matrix
+
+        return csr_matrix((self.data, self.indices, self.indptr), shape=self.shape)
+
+    def _native(self) -> tuple:
+        return ("bow", self.indptr, self.indices, self.data)
+
+
+def _time_array(values: Any, what: str) -> np.ndarray:
+    a = np.asarray(values)
+    if a.dtype.kind == "M":
+        return np.ascontiguousarray(a.astype("datetime64[ns]").astype(np.int64))
+    if a.dtype.kind in "iu":
+        return np.ascontiguousarray(a, dtype=np.int64)
+    if a.dtype.kind == "f":
+        return np.ascontiguousarray(a, dtype=np.float64)
+    raise SubmergeError(f"`{what}`: expected int64 nanoseconds or float seconds, found {a.dtype}")
+
+
+def _source(value: Any, what: str) -> Any:
+    """A path as ``str``, a Trajectory as its columns."""
+    if isinstance(value, (str, os.PathLike)):
+        return os.fspath(value)
+    if isinstance(value, Trajectory):
+        return value._native()
+    raise SubmergeError(f"`{what}`: expected a path or a submerge.Trajectory, found {type(value).__name__}")
+
+
+def _descriptor(value: Any, name: str) -> Any:
+    """A path as ``str``, bags of words as CSR, anything array-like as a float array."""
+    if isinstance(value, (str, os.PathLike)):
+        return os.fspath(value)
+    if isinstance(value, BowDescriptors):
+        return value._native()
+    a = np.asarray(value)
+    if a.dtype.byteorder == ">":
+        a = a.astype(a.dtype.newbyteorder("="))
+    if a.dtype in (np.float16, np.float32, np.float64):
+        return a
+    if a.dtype.kind in "iub":
+        return a.astype(np.float64)
+    raise SubmergeError(f"`descriptors` {name}: expected float16, float32 or float64 values, found {a.dtype}")
+
+
+def _named(values: Any, what: str, default_name: str) -> List[Tuple[str, Any]]:
+    """``{name: value}``, a list of pairs, or one value (named ``default_name``)."""
+    if values is None:
+        return []
+    if isinstance(values, Mapping):
+        items = list(values.items())
+    elif isinstance(values, (list, tuple)) and values and all(
+        isinstance(v, tuple) and len(v) == 2 and isinstance(v[0], str) for v in values
+    ):
+        items = list(values)
+    elif isinstance(values, (str, os.PathLike)):
+        # named by the file's stem, as the command line names a bare path
+        items = [(os.path.splitext(os.path.basename(os.fspath(values)))[0], values)]
+    else:
+        items = [(default_name, values)]
+    return [(str(n), _descriptor(v, str(n))) for n, v in items]
+
+
+def _optional_path(value: Any) -> Optional[str]:
+    return None if value is None else os.fspath(value)
+
+
+def _frame_times(value: Any) -> Any:
+    if value is None or isinstance(value, (str, os.PathLike)):
+        return _optional_path(value)
+    return _time_array(value, "frame_times")
+
+
+def _warn(messages: Sequence[str]) -> None:
+    for m in messages:
+        _warnings.warn(m, SubmergeWarning, stacklevel=3)
+
+
+class RuleResult:
+    """One rule with one descriptor: its precision-coverage curve and AUC.
+
+    ``threshold``, ``coverage`` and ``precision`` are arrays over the curve's points in
+    ascending threshold; a threshold of ``-inf`` is the always-present state (``null`` in
+    JSON)."""
+
+    def __init__(self, rule: str, descriptor: Optional[str], auc: float, points: np.ndarray):
+        self.rule = rule
+        self.descriptor = descriptor
+        self.auc = auc
+        self.threshold = points[:, 0].copy()
+        self.coverage = points[:, 1].copy()
+        self.precision = points[:, 2].copy()
+
+    @property
+    def label(self) -> str:
+        """``rule`` or ``rule (descriptor)``."""
+        return self.rule if self.descriptor is None else f"{self.rule} ({self.descriptor})"
+
+    def __repr__(self) -> str:
+        return f"RuleResult({self.label}, auc={self.auc:.4f}, {len(self.threshold)} points)"
+
+
+class Evaluation:
+    """What :func:`evaluate` computed.
+
+    ``results``: one :class:`RuleResult` per rule and descriptor, in the JSON's order.
+    ``s_time`` (seconds), ``s_vpr[name]``, ``a_gt``: M x M arrays over the submaps in the
+    order of ``submap_ids``; ``submap_frames``: the frames of each submap (``w_j``).
+    ``to_dict()`` is exactly the document ``evaluate --json`` writes."""
+
+    def __init__(self, native: Any):
+        self._native = native
+        self.results: List[RuleResult] = [RuleResult(*c) for c in native.curves()]
+        self.s_time: np.ndarray = native.s_time()
+        self.s_vpr: Dict[str, np.ndarray] = {n: native.s_vpr(n) for n in native.descriptor_names()}
+        self.a_gt: np.ndarray = native.a_gt()
+        self.submap_ids: np.ndarray = native.submap_ids()
+        self.submap_frames: np.ndarray = native.submap_frames()
+        self.warnings: List[str] = native.warnings()
+
+    def to_dict(self) -> Dict[str, Any]:
+        """The ``evaluate --json`` document, field for field."""
+        return json.loads(self._native.json())
+
+    def to_json(self) -> str:
+        """The ``evaluate --json`` document as the command writes it (byte for byte)."""
+        return self._native.json()
+
+    def table(self) -> str:
+        """The table ``evaluate`` prints."""
+        return self._native.table()
+
+    def s_vpr_frames(self, name: str) -> np.ndarray:
+        """The timestamps (s) of the frame pair behind each ``s_vpr[name]`` entry
+        (M x M x 2; NaN on the diagonal)."""
+        return self._native.s_vpr_frames(name)
+
+    def result(self, rule: str, descriptor: Optional[str] = None) -> RuleResult:
+        """The result of ``rule`` (with ``descriptor``, for rules that use one)."""
+        for r in self.results:
+            if r.rule == rule and (descriptor is None or r.descriptor == descriptor):
+                return r
+        raise KeyError((rule, descriptor))
+
+    def write(self, out: PathLike) -> None:
+        """Writes ``results.json`` and one CSV per curve into ``out``, as ``evaluate --out``."""
+        self._native.write_dir(os.fspath(out))
+
+    def __repr__(self) -> str:
+        aucs = ", ".join(f"{r.label}: {r.auc:.3f}" for r in self.results)
+        return f"Evaluation({len(self.submap_ids)} submaps; AUC {aucs})"
+
+
+def evaluate(
+    slam: Union[PathLike, Trajectory],
+    gt: Union[PathLike, Trajectory],
+    descriptors: Optional[Mapping[str, Any]] = None,
+    *,
+    rules: Optional[Sequence[str]] = None,
+    metric: str = "cosine",
+    eps_dist: float = 10.0,
+    eps_rot: float = 20.0,
+    gt_format: Optional[str] = None,
+    gt_times: Optional[PathLike] = None,
+    t_max_diff: float = 0.02,
+    gt_max_gap: float = 0.1,
+    frame_times: Any = None,
+    slam_time_unit: Optional[str] = None,
+    screening: str = "f32",
+    threads: Optional[int] = None,
+    progress: bool = True,
+) -> Evaluation:
+    """Evaluates joining a multimap SLAM run by the Time, VPR and combined rules
+    (``submerge evaluate``).
+
+    ``slam``: a ``tum-submap`` file, a folder of per-submap trajectories, or a
+    :class:`Trajectory` with submap ids. ``gt``: the ground truth (TUM, EuRoC, KITTI with
+    ``gt_times``, NCLT, Newer College; ``gt_format`` names it when detection fails) or a
+    :class:`Trajectory`. ``descriptors``: ``{name: array or path}``, N x D float16/32/64
+    rows in the frame order of the trajectory sorted by time (a float32 C-contiguous array
+    is read in place), ``.npy``/``.npz`` paths, or :class:`BowDescriptors`.
+
+    ``rules``: ``time``, ``vpr``, ``comb1``, ``comb2``, ``comb:TAU,F_TIME,F_VPR``
+    (default: all four, or ``time`` alone without descriptors). ``metric``: ``cosine`` or
+    ``euclidean``. ``eps_dist`` (m) and ``eps_rot`` (degrees): the ground-truth adjacency.
+    ``t_max_diff`` and ``gt_max_gap`` (s): how frames meet the ground truth.
+    ``frame_times``: every image's timestamp (path or array), for the tracked fraction.
+    ``slam_time_unit``: ``s`` or ``ns`` to override the detection. ``screening``:
+    ``f32`` or ``f64`` (same results). ``threads``: worker threads (default: all cores).
+    ``progress``: draw a progress line on ``sys.stderr``.
+    """
+    native = _native.evaluate(
+        _source(slam, "slam"),
+        _source(gt, "gt"),
+        _named(descriptors, "descriptors", "descriptors"),
+        None if rules is None else [rules] if isinstance(rules, str) else list(rules),
+        metric,
+        float(eps_dist),
+        float(eps_rot),
+        gt_format,
+        _optional_path(gt_times),
+        float(t_max_diff),
+        float(gt_max_gap),
+        _frame_times(frame_times),
+        slam_time_unit,
+        screening,
+        threads,
+        bool(progress),
+    )
+    _warn(native.warnings())
+    return Evaluation(native)
+
+
+class VprEvaluation(dict):
+    """The ``vpr-eval --json`` document (this ``dict`` is exactly it), with each method's
+    precision-recall curve as arrays in ``curves[name]`` (columns threshold, precision,
+    recall), ``warnings`` and ``table()``."""
+
+    def __init__(self, native: Any):
+        super().__init__(json.loads(native.json()))
+        self._native = native
+        self.curves: Dict[str, np.ndarray] = dict(native.curves())
+        self.warnings: List[str] = native.warnings()
+
+    def table(self) -> str:
+        """The table ``vpr-eval`` prints."""
+        return self._native.table()
+
+    def write_plot(self, path: PathLike) -> None:
+        """Writes the precision-recall figure (``.svg`` or ``.png``), as ``--plot``."""
+        self._native.write_plot(os.fspath(path))
+
+
+def _bool_or_path(value: Any) -> Any:
+    if value is None or isinstance(value, (str, os.PathLike)):
+        return _optional_path(value)
+    if isinstance(value, Trajectory):
+        return value._native()
+    a = np.asarray(value)
+    return a if a.dtype == np.bool_ else a != 0
+
+
+def vpr_eval(
+    similarity: Any = None,
+    gt: Any = None,
+    *,
+    gt_soft: Any = None,
+    layout: str = "query-by-db",
+    distance: bool = False,
+    database: Any = None,
+    queries: Any = None,
+    slam: Union[PathLike, Trajectory, None] = None,
+    descriptors: Optional[Mapping[str, Any]] = None,
+    gt_format: Optional[str] = None,
+    gt_times: Optional[PathLike] = None,
+    slam_time_unit: Optional[str] = None,
+    query_slam: Union[PathLike, Trajectory, None] = None,
+    query_gt: Union[PathLike, Trajectory, None] = None,
+    query_descriptors: Any = None,
+    mode: str = "multi",
+    thresholds: Union[str, int] = "exact",
+    k: Sequence[int] = (1, 5, 10),
+    at: Optional[float] = None,
+    exclude_window: float = 30.0,
+    eps_dist: float = 10.0,
+    eps_rot: float = 20.0,
+    metric: str = "cosine",
+    threads: Optional[int] = None,
+    progress: bool = True,
+) -> VprEvaluation:
+    """Frame-level precision-recall of VPR (``submerge vpr-eval``), in one of three forms:
+
+    - ``similarity`` (a matrix, path, or ``{name: matrix}``; rows queries unless
+      ``layout="db-by-query"``; ``distance=True`` for distances) with ``gt`` (VPR-Bench
+      CSV or boolean ``.npy`` path, or a boolean matrix in the same layout) and ``gt_soft``;
+    - ``database`` (``{name: descriptors}``) and ``queries`` (one descriptor set each), with
+      ``gt`` as above (cosine similarities);
+    - ``slam`` with its ``gt`` (ground truth) and ``descriptors``, matched against itself
+      (pairs closer in time than ``exclude_window`` s left out) or against ``query_slam``
+      with ``query_gt`` and ``query_descriptors``; true matches lie within ``eps_dist`` m
+      and ``eps_rot`` degrees.
+
+    ``mode``: ``multi`` (every entry a decision) or ``single`` (each query's best).
+    ``thresholds``: ``"exact"`` or N linearly spaced. ``k``: the K of Recall@K. ``at``:
+    precision and recall at this threshold too. Returns the ``--json`` document.
+    """
+    if queries is None:
+        query_list: List[Any] = []
+    elif isinstance(queries, (list, tuple)):
+        query_list = list(queries)
+    else:
+        query_list = [queries]
+    q = query_descriptors
+    qd = [] if q is None else (list(q.values()) if isinstance(q, Mapping) else list(q) if isinstance(q, (list, tuple)) else [q])
+    native = _native.vpr_eval(
+        _named(similarity, "similarity", "similarity"),
+        _bool_or_path(gt),
+        _bool_or_path(gt_soft),
+        layout,
+        bool(distance),
+        _named(database, "database", "database"),
+        [_descriptor(v, "queries") for v in query_list],
+        None if slam is None else _source(slam, "slam"),
+        _named(descriptors, "descriptors", "descriptors"),
+        gt_format,
+        _optional_path(gt_times),
+        slam_time_unit,
+        None if query_slam is None else _source(query_slam, "query_slam"),
+        None if query_gt is None else _source(query_gt, "query_gt"),
+        [_descriptor(v, "query_descriptors") for v in qd],
+        mode,
+        str(thresholds),
+        [int(x) for x in k],
+        None if at is None else float(at),
+        float(exclude_window),
+        float(eps_dist),
+        float(eps_rot),
+        metric,
+        threads,
+        bool(progress),
+    )
+    _warn(native.warnings())
+    return VprEvaluation(native)
+
+
+class JoinResult(dict):
+    """The ``join --json`` document (this ``dict`` is exactly it), with each component's
+    joined trajectory as arrays in ``trajectories`` (``(timestamps s, positions N x 3,
+    quaternions N x 4 as qx qy qz qw)``, in the order of ``components``), ``warnings``,
+    ``summary()`` and ``write(out)``."""
+
+    def __init__(self, native: Any):
+        super().__init__(json.loads(native.json()))
+        self._native = native
+        self.trajectories: List[Tuple[np.ndarray, np.ndarray, np.ndarray]] = native.trajectories()
+        self.warnings: List[str] = native.warnings()
+
+    def summary(self) -> str:
+        """The lines ``join`` prints."""
+        return self._native.summary()
+
+    def write(self, out: PathLike) -> None:
+        """Writes ``joined_<k>.tum``, ``join.json``, ``tradeoff.csv`` and the figures into
+        ``out``, as ``join --out``."""
+        self._native.write_dir(os.fspath(out))
+
+
+def join(
+    slam: Union[PathLike, Trajectory],
+    gt: Union[PathLike, Trajectory, None] = None,
+    descriptors: Optional[Mapping[str, Any]] = None,
+    *,
+    rule: str,
+    threshold: float,
+    relative_pose: str = "same-place",
+    out: Optional[PathLike] = None,
+    metric: str = "cosine",
+    eps_dist: float = 10.0,
+    eps_rot: float = 20.0,
+    gt_format: Optional[str] = None,
+    gt_times: Optional[PathLike] = None,
+    t_max_diff: float = 0.02,
+    gt_max_gap: float = 0.1,
+    slam_time_unit: Optional[str] = None,
+    tradeoff_points: int = 24,
+    screening: str = "f32",
+    threads: Optional[int] = None,
+    progress: bool = True,
+) -> JoinResult:
+    """Joins the submaps by ``rule`` at ``threshold`` (``submerge join``): one descriptor
+    method at most (``{name: array or path}``), the ground truth optional (it confirms
+    edges and gives the ATE). ``relative_pose``: ``same-place`` or ``gt``. ``out``: a
+    folder to write as ``join --out`` does (or call ``write`` later). Returns the
+    ``--json`` document with the joined trajectories as arrays."""
+    native = _native.join(
+        _source(slam, "slam"),
+        None if gt is None else _source(gt, "gt"),
+        _named(descriptors, "descriptors", "descriptors"),
+        rule,
+        float(threshold),
+        relative_pose,
+        metric,
+        float(eps_dist),
+        float(eps_rot),
+        gt_format,
+        _optional_path(gt_times),
+        float(t_max_diff),
+        float(gt_max_gap),
+        slam_time_unit,
+        int(tradeoff_points),
+        screening,
+        threads,
+        bool(progress),
+    )
+    _warn(native.warnings())
+    result = JoinResult(native)
+    if out is not None:
+        result.write(out)
+    return result
+
+
+from . import describe  # noqa: E402  (uses the names above)

@@ -1,0 +1,166 @@
+"""Bad input raises `SubmergeError` (a `ValueError`) with the CLI's one line; mutated files
+and arrays never reach Python as a `PanicException`; long calls release the GIL and stop
+on Ctrl-C."""
+
+import os
+import signal
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import submerge
+from conftest import random_run
+
+
+def message(fn, *args, **kwargs) -> str:
+    with pytest.raises(submerge.SubmergeError) as e:
+        fn(*args, progress=False, **kwargs)
+    assert isinstance(e.value, ValueError)
+    text = str(e.value)
+    assert "\n" not in text.strip(), text
+    return text
+
+
+def test_messages_are_the_cli_lines(cli, tmp_path):
+    files = random_run(1).write(tmp_path)
+    missing = tmp_path / "nope.csv"
+    p = cli("evaluate", "--slam", files["slam"], "--gt", missing, ok=False)
+    py = message(submerge.evaluate, files["slam"], missing)
+    assert p.stderr.strip() == f"error: {py}"
+    p = cli("evaluate", "--slam", files["slam"], "--gt", files["gt"], "--gt-format", "kitti", ok=False)
+    py = message(submerge.evaluate, files["slam"], files["gt"], gt_format="kitti")
+    assert p.stderr.strip() == f"error: {py}" and "expected 12 numbers" in py
+
+
+def test_mistakes_users_make_are_named():
+    run = random_run(2)
+    t, g = run.trajectory(), run.gt()
+    d = run.descriptors
+    assert "expected one descriptor row per trajectory frame" in message(submerge.evaluate, t, g, {"d": d[:-3]})
+    nan = d.copy()
+    nan[4, 2] = np.nan
+    assert "row 4, column 2" in message(submerge.evaluate, t, g, {"d": nan})
+    assert "N x D" in message(submerge.evaluate, t, g, {"d": d[:, 0]})
+    assert "complex" in message(submerge.evaluate, t, g, {"d": d.astype(np.complex64)})
+    assert "`metric`" in message(submerge.evaluate, t, g, {"d": d}, metric="cosin")
+    assert "`eps_dist`" in message(submerge.evaluate, t, g, {"d": d}, eps_dist=-1)
+    assert "`threads`" in message(submerge.evaluate, t, g, {"d": d}, threads=0)
+    assert "`rules`" in message(submerge.evaluate, t, g, {"d": d}, rules=["vrp"])
+    assert "need descriptors" in message(submerge.evaluate, t, g, rules=["vpr"])
+    # seconds given where nanoseconds were meant: the clocks do not meet
+    shifted = submerge.Trajectory(run.times_ns // 10**9, run.positions, run.quaternions)
+    assert "another clock or unit" in message(submerge.evaluate, t, shifted) or "covers none" in message(
+        submerge.evaluate, t, shifted
+    )
+    one = submerge.Trajectory(run.times_ns, run.positions, run.quaternions, np.zeros(len(run.times_ns), np.int64))
+    assert "1 submap" in message(submerge.evaluate, one, g)
+    no_ids = submerge.Trajectory(run.times_ns, run.positions, run.quaternions)
+    assert "`submaps`" in message(submerge.evaluate, no_ids, g)
+    bad_q = run.quaternions.copy()
+    bad_q[3] = 0
+    assert "`slam` row 3" in message(submerge.evaluate, submerge.Trajectory(run.times_ns, run.positions, bad_q, run.submaps), g)
+    short = submerge.Trajectory(run.times_ns, run.positions[:-1], run.quaternions, run.submaps)
+    assert "N x 3" in message(submerge.evaluate, short, g)
+    assert "expected a path or a submerge.Trajectory" in message(submerge.evaluate, 5, g)
+
+
+def test_repeated_timestamps_are_skipped_with_a_warning():
+    run = random_run(3)
+    times = run.times_ns.copy()
+    times[5] = times[4]
+    t = submerge.Trajectory(times, run.positions, run.quaternions, run.submaps)
+    d = np.delete(run.descriptors, 5, axis=0)
+    with pytest.warns(submerge.SubmergeWarning, match="repeat the timestamp|repeats the timestamp"):
+        ev = submerge.evaluate(t, run.gt(), {"d": d}, progress=False)
+    assert ev.to_dict()["frames"] == len(times) - 1
+
+
+def mutate(rng: np.random.Generator, data: bytes) -> bytes:
+    b = bytearray(data)
+    for _ in range(rng.integers(1, 6)):
+        kind = rng.integers(0, 5)
+        if not b:
+            break
+        k = int(rng.integers(0, len(b)))
+        if kind == 0:
+            b[k] = int(rng.integers(0, 256))
+        elif kind == 1:
+            del b[k : k + int(rng.integers(1, 40))]
+        elif kind == 2:
+            b[k:k] = rng.choice([b"nan", b"inf", b"1e400", b"-1", b"\n", b",", b"99999999999999999999"])
+        elif kind == 3:
+            b = b[:k]
+        else:
+            b[k:k] = b[k : k + int(rng.integers(1, 80))]
+    return bytes(b)
+
+
+def test_mutated_files_and_arrays_never_panic(tmp_path):
+    run = random_run(4, frames=40, submaps=4, dim=4)
+    files = run.write(tmp_path / "seed")
+    seeds = {name: files[name].read_bytes() for name in ("slam", "gt", "desc")}
+    rng = np.random.default_rng(0)
+    outcomes = {"ok": 0, "error": 0}
+    for case in range(150):
+        paths = dict(files)
+        name = ("slam", "gt", "desc")[case % 3]
+        paths[name] = tmp_path / f"case{case}-{name}"
+        paths[name].write_bytes(mutate(rng, seeds[name]))
+        try:
+            submerge.evaluate(paths["slam"], paths["gt"], {"d": paths["desc"]}, progress=False)
+            outcomes["ok"] += 1
+        except submerge.SubmergeError:
+            outcomes["error"] += 1
+    for case in range(100):
+        rows = int(rng.integers(0, 50))
+        x = rng.choice([0.0, 1.0, -1.0, np.nan, np.inf, 1e200, 1e-320], size=(rows, int(rng.integers(0, 4))))
+        times = rng.choice([0, 1, 10**18, -5, 2**62], size=rows).astype(np.int64)
+        t = submerge.Trajectory(times, rng.normal(size=(rows, 3)), rng.normal(size=(rows, 4)), rng.integers(0, 3, rows))
+        try:
+            submerge.evaluate(t, t, {"d": x.astype(rng.choice([np.float16, np.float32, np.float64]))}, progress=False)
+            outcomes["ok"] += 1
+        except submerge.SubmergeError:
+            outcomes["error"] += 1
+    assert outcomes["error"] > 0
+
+
+def big_run():
+    """A run large enough that S_vpr takes seconds."""
+    rng = np.random.default_rng(0)
+    n = 24000
+    times = (np.arange(n, dtype=np.int64) + 1) * 10**8
+    pos = np.c_[np.arange(n) * 0.5, np.zeros(n), np.zeros(n)]
+    quat = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
+    labels = np.arange(n) // 50
+    t = submerge.Trajectory(times, pos, quat, labels)
+    return t, rng.normal(size=(n, 256)).astype(np.float32)
+
+
+def test_long_calls_release_the_gil_and_stop_on_ctrl_c():
+    t, x = big_run()
+    ticks = []
+    stop = threading.Event()
+
+    def tick():
+        while not stop.is_set():
+            ticks.append(time.monotonic())
+            time.sleep(0.01)
+
+    ticker = threading.Thread(target=tick)
+    ticker.start()
+    timer = threading.Timer(0.8, lambda: os.kill(os.getpid(), signal.SIGINT))
+    started = time.monotonic()
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            submerge.evaluate(t, t, {"d": x}, rules=["vpr"], progress=False)
+        stopped = time.monotonic() - started
+    finally:
+        stop.set()
+        ticker.join()
+        timer.cancel()
+    assert stopped < 0.8 + 1.0, f"stopped {stopped:.2f} s after the start, 0.8 s after which Ctrl-C came"
+    # the other Python thread ran while the call computed
+    assert len([x for x in ticks if started + 0.1 < x < started + 0.7]) > 10
