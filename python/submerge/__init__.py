@@ -64,7 +64,7 @@ class Trajectory:
         self.timestamps = _time_array(timestamps, "timestamps")
         self.positions = np.ascontiguousarray(positions, dtype=np.float64)
         self.quaternions = np.ascontiguousarray(quaternions, dtype=np.float64)
-        self.submaps = None if submaps is None else np.ascontiguousarray(submaps, dtype=np.int64)
+        self.submaps = None if submaps is None else _ids(submaps)
 
     def __len__(self) -> int:
         return len(self.timestamps)
@@ -107,18 +107,54 @@ class BowDescriptors:
         return csr_matrix((self.data, self.indices, self.indptr), shape=self.shape)
 
     def _native(self) -> tuple:
-        return ("bow", self.indptr, self.indices, self.data)
+        return ("bow", self.indptr, self.indices, self.data, self.words)
 
 
 def _time_array(values: Any, what: str) -> np.ndarray:
     a = np.asarray(values)
     if a.dtype.kind == "M":
+        if np.isnat(a).any():
+            raise SubmergeError(f"`{what}` row {int(np.flatnonzero(np.isnat(a))[0])}: NaT is not a timestamp")
         return np.ascontiguousarray(a.astype("datetime64[ns]").astype(np.int64))
+    if a.dtype.kind == "u" and a.size and a.max() > np.iinfo(np.int64).max:
+        raise SubmergeError(f"`{what}`: unsigned timestamps beyond int64 nanoseconds")
     if a.dtype.kind in "iu":
         return np.ascontiguousarray(a, dtype=np.int64)
     if a.dtype.kind == "f":
         return np.ascontiguousarray(a, dtype=np.float64)
     raise SubmergeError(f"`{what}`: expected int64 nanoseconds or float seconds, found {a.dtype}")
+
+
+def _ids(values: Any) -> np.ndarray:
+    a = np.asarray(values)
+    if a.dtype.kind == "f" and not np.all(np.isfinite(a) & (a == np.round(a))):
+        raise SubmergeError("`submaps`: expected integer submap ids")
+    if a.dtype.kind not in "iuf" and a.size:
+        raise SubmergeError(f"`submaps`: expected integer submap ids, found {a.dtype}")
+    return np.ascontiguousarray(a, dtype=np.int64)
+
+
+def _count(value: Any, what: str, minimum: int = 0) -> int:
+    """A whole number >= minimum, or a SubmergeError naming the keyword."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value < minimum:
+        raise SubmergeError(f"`{what}`: expected a whole number >= {minimum}, found {value!r}")
+    return int(value)
+
+
+def _threads(value: Any) -> Optional[int]:
+    return None if value is None else _count(value, "threads", 1)
+
+
+def _show(progress: Any) -> bool:
+    """Whether to draw the progress line: asked for, and stderr is a terminal or a notebook."""
+    if not progress:
+        return False
+    import sys
+
+    try:
+        return sys.stderr.isatty() or "ipykernel" in sys.modules
+    except (AttributeError, ValueError):
+        return False
 
 
 def _source(value: Any, what: str) -> Any:
@@ -290,7 +326,9 @@ def evaluate(
     ``frame_times``: every image's timestamp (path or array), for the tracked fraction.
     ``slam_time_unit``: ``s`` or ``ns`` to override the detection. ``screening``:
     ``f32`` or ``f64`` (same results). ``threads``: worker threads (default: all cores).
-    ``progress``: draw a progress line on ``sys.stderr``.
+    ``progress``: draw a progress line on ``sys.stderr`` (in a terminal or a notebook).
+    Arrays are read in place while the call runs: do not write to them from another
+    thread meanwhile.
     """
     native = _native.evaluate(
         _source(slam, "slam"),
@@ -307,8 +345,8 @@ def evaluate(
         _frame_times(frame_times),
         slam_time_unit,
         screening,
-        threads,
-        bool(progress),
+        _threads(threads),
+        _show(progress),
     )
     _warn(native.warnings())
     return Evaluation(native)
@@ -340,6 +378,8 @@ def _bool_or_path(value: Any) -> Any:
     if isinstance(value, Trajectory):
         return value._native()
     a = np.asarray(value)
+    if a.dtype.kind == "f" and np.isnan(a).any():
+        raise SubmergeError("`gt`: expected a boolean (or 0/1) matrix, found NaN")
     return a if a.dtype == np.bool_ else a != 0
 
 
@@ -413,14 +453,14 @@ def vpr_eval(
         [_descriptor(v, "query_descriptors") for v in qd],
         mode,
         str(thresholds),
-        [int(x) for x in k],
+        [_count(x, "k", 1) for x in k],
         None if at is None else float(at),
         float(exclude_window),
         float(eps_dist),
         float(eps_rot),
         metric,
-        threads,
-        bool(progress),
+        _threads(threads),
+        _show(progress),
     )
     _warn(native.warnings())
     return VprEvaluation(native)
@@ -490,10 +530,10 @@ def join(
         float(t_max_diff),
         float(gt_max_gap),
         slam_time_unit,
-        int(tradeoff_points),
+        _count(tradeoff_points, "tradeoff_points"),
         screening,
-        threads,
-        bool(progress),
+        _threads(threads),
+        _show(progress),
     )
     _warn(native.warnings())
     result = JoinResult(native)

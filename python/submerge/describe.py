@@ -15,7 +15,7 @@ from typing import Any, Optional, Sequence, Tuple
 
 import numpy as np
 
-from . import BowDescriptors, PathLike, SubmergeError, _native
+from . import BowDescriptors, PathLike, SubmergeError, _count, _native, _show, _threads
 
 __all__ = ["hdc", "onnx", "orb_bow", "train_vocabulary", "HAS_ONNX"]
 
@@ -57,7 +57,7 @@ def orb_bow(
     ``ORBvoc.txt`` or one from :func:`train_vocabulary`), ``features`` ORB features per
     image. Pass the result to :func:`submerge.evaluate` as a descriptor."""
     indptr, indices, data, words, timestamps = _native.orb_bow(
-        _images(images), os.fspath(vocabulary), int(features), threads, bool(progress)
+        _images(images), os.fspath(vocabulary), _count(features, "features", 1), _threads(threads), _show(progress)
     )
     return BowDescriptors(indptr, indices, data, words, timestamps)
 
@@ -83,15 +83,15 @@ def hdc(
     rows, _ = _native.hdc(
         None if images is None else _images(images),
         None if local_features is None else os.fspath(local_features),
-        int(dims),
-        int(grid_x),
-        int(grid_y),
-        int(seed),
-        int(features),
+        _count(dims, "dims", 1),
+        _count(grid_x, "grid_x", 1),
+        _count(grid_y, "grid_y", 1),
+        _count(seed, "seed"),
+        _count(features, "features", 1),
         None if basis is None else os.fspath(basis),
         None if save_basis is None else os.fspath(save_basis),
-        threads,
-        bool(progress),
+        _threads(threads),
+        _show(progress),
     )
     return rows
 
@@ -122,9 +122,9 @@ def onnx(
         None if size is None else (int(size[0]), int(size[1])),
         None if mean is None else [float(x) for x in mean],
         None if std is None else [float(x) for x in std],
-        int(batch),
-        threads,
-        bool(progress),
+        _count(batch, "batch", 1),
+        _threads(threads),
+        _show(progress),
     )
     return rows
 
@@ -143,5 +143,12 @@ def train_vocabulary(
     """Trains a DBoW2 vocabulary (``k`` branches, ``levels`` levels) on the ORB features of
     ``images`` and writes it to ``out`` in ORB-SLAM's text format; returns the summary line."""
     return _native.train_vocabulary(
-        _images(images), os.fspath(out), int(k), int(levels), int(seed), int(features), threads, bool(progress)
+        _images(images),
+        os.fspath(out),
+        _count(k, "k", 2),
+        _count(levels, "levels", 1),
+        _count(seed, "seed"),
+        _count(features, "features", 1),
+        _threads(threads),
+        _show(progress),
     )

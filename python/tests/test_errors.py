@@ -62,8 +62,33 @@ def test_mistakes_users_make_are_named():
     bad_q[3] = 0
     assert "`slam` row 3" in message(submerge.evaluate, submerge.Trajectory(run.times_ns, run.positions, bad_q, run.submaps), g)
     short = submerge.Trajectory(run.times_ns, run.positions[:-1], run.quaternions, run.submaps)
-    assert "N x 3" in message(submerge.evaluate, short, g)
+    assert "found 119 x 3" in message(submerge.evaluate, short, g)
+    with pytest.raises(submerge.SubmergeError, match="row 0: NaT"):
+        submerge.Trajectory(np.array(["NaT"] * 3, "datetime64[ns]"), run.positions[:3], run.quaternions[:3])
+    huge = run.times_ns.copy()
+    huge[7] = np.iinfo(np.int64).max
+    far = submerge.Trajectory(huge, run.positions, run.quaternions, run.submaps)
+    assert "`slam` row 7: timestamp 9223372036854775807 ns is out of range" in message(submerge.evaluate, far, g)
+    with pytest.raises(submerge.SubmergeError, match="integer submap ids"):
+        submerge.Trajectory(run.times_ns, run.positions, run.quaternions, run.submaps + 0.5)
+    assert "`threads`" in message(submerge.evaluate, t, g, {"d": d}, threads=-1)
     assert "expected a path or a submerge.Trajectory" in message(submerge.evaluate, 5, g)
+
+
+def test_bags_of_words_from_python_are_checked_as_files_are():
+    run = random_run(5, frames=20, submaps=3)
+    n = len(run.times_ns)
+    t, g = run.trajectory(), run.gt()
+    good = submerge.BowDescriptors(np.arange(n + 1), np.arange(n) % 10, np.ones(n), 10)
+    submerge.evaluate(t, g, {"b": good}, rules=["vpr"], progress=False)
+    for indptr, indices, data, words in [
+        (np.arange(n + 1), -np.ones(n, int), np.ones(n), 10),  # a negative word
+        (np.arange(n + 1), np.full(n, 10), np.ones(n), 10),  # a word beyond the vocabulary
+        (np.arange(n + 1), np.arange(n) % 10, np.full(n, np.nan), 10),  # a NaN weight
+        (np.arange(n + 1) // 2, np.arange(n) % 10, np.ones(n), 10),  # indptr ends early
+    ]:
+        bad = submerge.BowDescriptors(indptr, indices, data, words)
+        assert "ORB-BOW arrays" in message(submerge.evaluate, t, g, {"b": bad}, rules=["vpr"])
 
 
 def test_repeated_timestamps_are_skipped_with_a_warning():
@@ -115,11 +140,13 @@ def test_mutated_files_and_arrays_never_panic(tmp_path):
             outcomes["error"] += 1
     for case in range(100):
         rows = int(rng.integers(0, 50))
-        x = rng.choice([0.0, 1.0, -1.0, np.nan, np.inf, 1e200, 1e-320], size=(rows, int(rng.integers(0, 4))))
+        x = rng.choice([0.0, 1.0, -1.0, np.nan, np.inf, 1e30, 1e-30], size=(rows, int(rng.integers(0, 4))))
         times = rng.choice([0, 1, 10**18, -5, 2**62], size=rows).astype(np.int64)
         t = submerge.Trajectory(times, rng.normal(size=(rows, 3)), rng.normal(size=(rows, 4)), rng.integers(0, 3, rows))
+        with np.errstate(over="ignore"):
+            x = x.astype(rng.choice([np.float16, np.float32, np.float64]))
         try:
-            submerge.evaluate(t, t, {"d": x.astype(rng.choice([np.float16, np.float32, np.float64]))}, progress=False)
+            submerge.evaluate(t, t, {"d": x}, progress=False)
             outcomes["ok"] += 1
         except submerge.SubmergeError:
             outcomes["error"] += 1

@@ -82,6 +82,8 @@ impl RunInputs {
 
     /// Reads every file of `files`.
     pub fn read(files: &RunFiles, progress: &dyn Progress) -> Result<RunInputs> {
+        let names: Vec<&str> = files.descriptors.iter().map(|(n, _)| n.as_str()).collect();
+        check_names(&names)?;
         let trajectory = timed(progress, "read trajectory", || {
             read_multimap(&files.slam, files.slam_time_unit)
         })?;

@@ -1,10 +1,11 @@
 //! Running one library call from Python: without the GIL, on a worker thread, while the
 //! calling thread watches for Ctrl-C (`Python::check_signals` every 50 ms) and draws the
-//! progress on `sys.stderr` (so that notebooks show it). A panic becomes a
-//! `SubmergeError`, never a `PanicException`.
+//! progress on `sys.stderr` (so that notebooks show it). A panic, in the worker or in the
+//! conversion of the arguments ([`guard`]), becomes a `SubmergeError`, never a
+//! `PanicException`.
 
-use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use pyo3::prelude::*;
@@ -67,12 +68,14 @@ fn draw(py: Python<'_>, text: &str, width: &mut usize) {
 }
 
 /// Runs `work` without the GIL on a worker thread (in a pool of `threads` threads, or
-/// rayon's global pool), watching for Ctrl-C and drawing the progress when `show`.
-pub fn run<T: Send>(
+/// rayon's global pool), watching for Ctrl-C and drawing the progress when `show`. On
+/// Ctrl-C it returns `KeyboardInterrupt` at once; the worker, told to stop, ends at its next
+/// check on its own, and its result is dropped.
+pub fn run<T: Send + 'static>(
     py: Python<'_>,
     threads: Option<usize>,
     show: bool,
-    work: impl FnOnce(&Shared) -> submerge_core::Result<T> + Send,
+    work: impl FnOnce(&Shared) -> submerge_core::Result<T> + Send + 'static,
 ) -> PyResult<T> {
     let pool = match threads {
         Some(0) => {
@@ -88,48 +91,61 @@ pub fn run<T: Send>(
         ),
         None => None,
     };
-    let shared = Shared::default();
-    let mut interrupt: Option<PyErr> = None;
-    let started = Instant::now();
-    let outcome = py.detach(|| {
-        std::thread::scope(|scope| {
-            let worker = scope.spawn(|| match &pool {
+    let shared = Arc::new(Shared::default());
+    let worker = {
+        let shared = Arc::clone(&shared);
+        std::thread::Builder::new()
+            .name("submerge".into())
+            .spawn(move || match pool {
                 Some(p) => p.install(|| work(&shared)),
                 None => work(&shared),
+            })
+            .map_err(|e| SubmergeError::new_err(format!("cannot start a thread: {e}")))?
+    };
+    let mut interrupt: Option<PyErr> = None;
+    let started = Instant::now();
+    py.detach(|| {
+        let (mut width, mut drawn) = (0, started);
+        while !worker.is_finished() && interrupt.is_none() {
+            std::thread::sleep(POLL);
+            Python::attach(|py| {
+                if let Err(e) = py.check_signals() {
+                    shared.cancelled.store(true, Ordering::Relaxed);
+                    interrupt = Some(e);
+                } else if show && drawn.elapsed() >= REDRAW && started.elapsed() >= REDRAW {
+                    draw(py, &shared.line(), &mut width);
+                    drawn = Instant::now();
+                }
             });
-            let (mut width, mut drawn) = (0, started);
-            while !worker.is_finished() {
-                std::thread::sleep(POLL);
-                Python::attach(|py| {
-                    if interrupt.is_none()
-                        && let Err(e) = py.check_signals()
-                    {
-                        shared.cancelled.store(true, Ordering::Relaxed);
-                        interrupt = Some(e);
-                    }
-                    if show && drawn.elapsed() >= REDRAW && started.elapsed() >= REDRAW {
-                        draw(py, &shared.line(), &mut width);
-                        drawn = Instant::now();
-                    }
-                });
-            }
-            if width > 0 {
-                Python::attach(|py| draw(py, "", &mut width));
-                Python::attach(|py| draw(py, "", &mut 0));
-            }
-            worker.join()
-        })
+        }
+        if width > 0 {
+            Python::attach(|py| {
+                draw(py, "", &mut width);
+                draw(py, "", &mut 0);
+            });
+        }
     });
     if let Some(e) = interrupt {
         return Err(e);
     }
-    match outcome {
+    match worker.join() {
         Ok(result) => result.map_err(to_py),
-        Err(panic) => Err(SubmergeError::new_err(format!(
-            "internal error (a bug in submerge: please report it with the inputs): {}",
-            panic_text(&panic)
-        ))),
+        Err(panic) => Err(internal(&panic)),
     }
+}
+
+/// Runs `f` (the conversion of a call's arguments, with the GIL held), turning a panic into
+/// a `SubmergeError` instead of a `PanicException`.
+pub fn guard<T>(f: impl FnOnce() -> PyResult<T>) -> PyResult<T> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).unwrap_or_else(|p| Err(internal(&p)))
+}
+
+/// The error of a panic: a bug, named as one.
+fn internal(panic: &Box<dyn std::any::Any + Send>) -> PyErr {
+    SubmergeError::new_err(format!(
+        "internal error (a bug in submerge: please report it with the inputs): {}",
+        panic_text(panic)
+    ))
 }
 
 /// The message of a panic's payload.

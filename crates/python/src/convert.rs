@@ -20,7 +20,7 @@ use submerge_core::input::TimeUnit;
 use submerge_core::input::arrays::{
     PoseColumns, TimeColumn, ground_truth_from_columns, trajectory_from_columns,
 };
-use submerge_core::input::descriptors::{DescriptorFile, read_descriptor_file};
+use submerge_core::input::descriptors::{DescriptorFile, bow_rows, read_descriptor_file};
 use submerge_core::input::frame_times::read_with_unit;
 use submerge_core::input::ground_truth::{GroundTruth, GtFormat, read_ground_truth};
 use submerge_core::input::trajectory::{MultimapTrajectory, read_multimap};
@@ -28,8 +28,9 @@ use submerge_core::timestamp::Nanos;
 
 use crate::error::{invalid, to_py};
 
-/// The bytes of a C-contiguous NumPy array, read in place: the array is kept alive, and
-/// must not be written to while a call reads it.
+/// The bytes of a C-contiguous NumPy array, read in place: the array is kept alive by the
+/// reference held here. The caller must not write to it while a call reads it (another
+/// Python thread could, since the GIL is released: the docs of the Python functions say so).
 #[derive(Debug)]
 struct ArrayBytes {
     _array: Py<PyAny>,
@@ -38,7 +39,8 @@ struct ArrayBytes {
 }
 
 // SAFETY: the bytes belong to the array held by `_array`, which lives as long as this value;
-// they are only read.
+// submerge only reads them (writes by the user's other threads during a call are the user's
+// data race, as with any NumPy function that releases the GIL).
 unsafe impl Send for ArrayBytes {}
 // SAFETY: as for `Send`: shared reads of memory that does not change.
 unsafe impl Sync for ArrayBytes {}
@@ -50,8 +52,10 @@ impl ByteSource for ArrayBytes {
     }
 }
 
-/// A dense matrix of a 2-D float array: read in place when C-contiguous, aligned and in the
-/// machine's byte order; otherwise copied once into C order, in its own precision.
+/// A dense matrix of a 2-D float array (in the machine's byte order: rust-numpy's type
+/// check refuses others, and the Python layer swaps them): read in place when
+/// C-contiguous (unaligned rows are copied tile by tile as they are read); otherwise copied
+/// once into C order, in its own precision, as a Fortran-order `.npy` file is.
 fn dense_of<T: Element + submerge_core::descriptors::Element>(
     array: &Bound<'_, PyArray2<T>>,
     storage: fn(Elements<T>) -> Storage,
@@ -114,29 +118,33 @@ pub fn descriptors(name: &str, value: &Bound<'_, PyAny>) -> PyResult<DescriptorF
     DescriptorFile::checked(label, matrix.into(), None).map_err(to_py)
 }
 
-/// Bags of words as CSR arrays `("bow", indptr, indices, data)`.
+/// Bags of words as CSR arrays `("bow", indptr, indices, data, words)`, checked as the
+/// `.npz` files of ORB-BOW are.
 fn bow(label: &Path, t: &Bound<'_, PyTuple>) -> PyResult<DescriptorFile> {
     let bad = || {
         invalid(format!(
-            "`descriptors` {}: expected (\"bow\", indptr, indices, data)",
+            "`descriptors` {}: expected (\"bow\", indptr, indices, data, words) as int64, int64, float64 arrays and an int",
             label.display()
         ))
     };
-    let (kind, indptr, indices, data): (String, Vec<i64>, Vec<i64>, Vec<f64>) =
-        t.extract().map_err(|_| bad())?;
-    if kind != "bow" || indptr.first() != Some(&0) || indices.len() != data.len() {
+    type Csr<'py> = (
+        String,
+        PyReadonlyArray1<'py, i64>,
+        PyReadonlyArray1<'py, i64>,
+        PyReadonlyArray1<'py, f64>,
+        u64,
+    );
+    let (kind, indptr, indices, data, words): Csr<'_> = t.extract().map_err(|_| bad())?;
+    if kind != "bow" {
         return Err(bad());
     }
-    let mut vectors = Vec::with_capacity(indptr.len().saturating_sub(1));
-    for w in indptr.windows(2) {
-        let (a, b) = (w[0] as usize, w[1] as usize);
-        if a > b || b > data.len() {
-            return Err(bad());
-        }
-        let row = (a..b).map(|k| (indices[k] as u32, data[k])).collect();
-        vectors.push(row);
-    }
-    DescriptorFile::checked(label, DescriptorMatrix::from_bow(vectors), None).map_err(to_py)
+    let floats =
+        |a: &PyReadonlyArray1<'_, i64>| a.as_array().iter().map(|&v| v as f64).collect::<Vec<_>>();
+    let (indptr, indices) = (floats(&indptr), floats(&indices));
+    let data = data.as_array().to_vec();
+    let shape = [indptr.len().saturating_sub(1) as f64, words as f64];
+    let rows = bow_rows(label, &indptr, &indices, &data, &shape).map_err(to_py)?;
+    DescriptorFile::checked(label, DescriptorMatrix::from_bow(rows), None).map_err(to_py)
 }
 
 /// A timestamp array: `int64` nanoseconds or `float64` (seconds unless any exceeds 1e10).
@@ -276,12 +284,30 @@ pub fn bool_matrix(label: &str, value: &Bound<'_, PyAny>) -> PyResult<Array2<boo
     )))
 }
 
-/// A 2-D float array as a dense matrix (similarities), read in place where it can be.
+/// A 2-D float array as a dense matrix (similarities), read in place where it can be,
+/// unchecked (the library names non-finite similarities itself).
 pub fn float_matrix(label: &str, value: &Bound<'_, PyAny>) -> PyResult<DenseMatrix> {
-    let file = descriptors(label, value)?;
-    match file.matrix {
-        DescriptorMatrix::Dense(m) => Ok(m),
-        DescriptorMatrix::Bow(_) => Err(invalid(format!("`{label}`: expected a 2-D float array"))),
+    let bad = || {
+        invalid(format!(
+            "`{label}`: expected a path or a 2-D float array, found {}",
+            type_name(value)
+        ))
+    };
+    let array = value.cast::<PyUntypedArray>().map_err(|_| bad())?;
+    if array.ndim() != 2 {
+        return Err(invalid(format!(
+            "`{label}`: expected a 2-D array, found shape {:?}",
+            array.shape()
+        )));
+    }
+    if let Ok(a) = value.cast::<PyArray2<f32>>() {
+        dense_of(a, Storage::F32)
+    } else if let Ok(a) = value.cast::<PyArray2<f64>>() {
+        dense_of(a, Storage::F64)
+    } else if let Ok(a) = value.cast::<PyArray2<f16>>() {
+        dense_of(a, Storage::F16)
+    } else {
+        Err(bad())
     }
 }
 

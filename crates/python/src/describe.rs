@@ -115,27 +115,29 @@ pub fn orb_bow<'py>(
     threads: Option<usize>,
     progress: bool,
 ) -> PyResult<Csr<'py>> {
-    let images = self::images(images)?;
-    let params = orb(features);
-    let d = call::run(py, threads, progress, |p| {
-        submerge_describe::files::orb_bow_descriptors(&images, &vocabulary, &params, p)
-    })?;
-    let mut indptr = vec![0i64];
-    let (mut indices, mut data) = (Vec::new(), Vec::new());
-    for v in &d.vectors {
-        for &(w, x) in v {
-            indices.push(i64::from(w));
-            data.push(x);
+    call::guard(|| {
+        let images = self::images(images)?;
+        let params = orb(features);
+        let d = call::run(py, threads, progress, move |p| {
+            submerge_describe::files::orb_bow_descriptors(&images, &vocabulary, &params, p)
+        })?;
+        let mut indptr = vec![0i64];
+        let (mut indices, mut data) = (Vec::new(), Vec::new());
+        for v in &d.vectors {
+            for &(w, x) in v {
+                indices.push(i64::from(w));
+                data.push(x);
+            }
+            indptr.push(indices.len() as i64);
         }
-        indptr.push(indices.len() as i64);
-    }
-    Ok((
-        indptr.into_pyarray(py),
-        indices.into_pyarray(py),
-        data.into_pyarray(py),
-        d.words,
-        seconds(py, d.timestamps),
-    ))
+        Ok((
+            indptr.into_pyarray(py),
+            indices.into_pyarray(py),
+            data.into_pyarray(py),
+            d.words,
+            seconds(py, d.timestamps),
+        ))
+    })
 }
 
 /// `describe hdc` into `(rows, timestamps)`.
@@ -157,23 +159,25 @@ pub fn hdc<'py>(
     threads: Option<usize>,
     progress: bool,
 ) -> PyResult<Rows<'py>> {
-    let source = match (local_features, images) {
-        (Some(path), None) => HdcSource::LocalFeatures(path),
-        (None, Some(images)) => HdcSource::Orb(self::images(images)?, orb(features)),
-        _ => {
-            return Err(invalid(
-                "give the images as `images` or the local features as `local_features`, one of the two",
-            ));
-        }
-    };
-    let params = HdcParams::new(dims, grid_x, grid_y, seed);
-    let mut files = HdcBasisFiles::default();
-    files.read = basis;
-    files.save = save_basis;
-    let (d, _) = call::run(py, threads, progress, |p| {
-        submerge_describe::files::hdc_descriptors(&source, params, &files, p)
-    })?;
-    Ok((rows(py, d.rows, d.dims)?, seconds(py, d.timestamps)))
+    call::guard(|| {
+        let source = match (local_features, images) {
+            (Some(path), None) => HdcSource::LocalFeatures(path),
+            (None, Some(images)) => HdcSource::Orb(self::images(images)?, orb(features)),
+            _ => {
+                return Err(invalid(
+                    "give the images as `images` or the local features as `local_features`, one of the two",
+                ));
+            }
+        };
+        let params = HdcParams::new(dims, grid_x, grid_y, seed);
+        let mut files = HdcBasisFiles::default();
+        files.read = basis;
+        files.save = save_basis;
+        let (d, _) = call::run(py, threads, progress, move |p| {
+            submerge_describe::files::hdc_descriptors(&source, params, &files, p)
+        })?;
+        Ok((rows(py, d.rows, d.dims)?, seconds(py, d.timestamps)))
+    })
 }
 
 /// `describe onnx` into `(rows, timestamps)`.
@@ -192,16 +196,18 @@ pub fn onnx<'py>(
     threads: Option<usize>,
     progress: bool,
 ) -> PyResult<Rows<'py>> {
-    let images = self::images(images)?;
-    let mut params = submerge_describe::onnx::OnnxParams::default();
-    params.size = size;
-    params.mean = mean.unwrap_or(params.mean);
-    params.std = std.unwrap_or(params.std);
-    params.batch = batch;
-    let (d, _, _) = call::run(py, threads, progress, |p| {
-        submerge_describe::files::onnx_descriptors(&images, &model, &params, p)
-    })?;
-    Ok((rows(py, d.rows, d.dims)?, seconds(py, d.timestamps)))
+    call::guard(|| {
+        let images = self::images(images)?;
+        let mut params = submerge_describe::onnx::OnnxParams::default();
+        params.size = size;
+        params.mean = mean.unwrap_or(params.mean);
+        params.std = std.unwrap_or(params.std);
+        params.batch = batch;
+        let (d, _, _) = call::run(py, threads, progress, move |p| {
+            submerge_describe::files::onnx_descriptors(&images, &model, &params, p)
+        })?;
+        Ok((rows(py, d.rows, d.dims)?, seconds(py, d.timestamps)))
+    })
 }
 
 /// `vocabulary train`: writes the vocabulary to `out`; the line the command prints.
@@ -219,11 +225,13 @@ pub fn train_vocabulary(
     threads: Option<usize>,
     progress: bool,
 ) -> PyResult<String> {
-    let images = self::images(images)?;
-    let params = TrainParams::new(k, levels, seed);
-    let orb = orb(features);
-    let summary = call::run(py, threads, progress, |p| {
-        submerge_describe::files::train_vocabulary(&images, &orb, &params, &out, p)
-    })?;
-    Ok(summary.to_string())
+    call::guard(|| {
+        let images = self::images(images)?;
+        let params = TrainParams::new(k, levels, seed);
+        let orb = orb(features);
+        let summary = call::run(py, threads, progress, move |p| {
+            submerge_describe::files::train_vocabulary(&images, &orb, &params, &out, p)
+        })?;
+        Ok(summary.to_string())
+    })
 }

@@ -208,33 +208,40 @@ pub fn evaluate(
     threads: Option<usize>,
     progress: bool,
 ) -> PyResult<NativeEvaluation> {
-    let mut options = EvaluateOptions::default();
-    options.rules = match rules {
-        Some(r) => Rule::parse_list(&r.join(",")).map_err(|e| invalid(format!("`rules`: {e}")))?,
-        None => default_rules(!descriptors.is_empty()),
-    };
-    options.metric = parse("metric", metric)?;
-    options.screening = parse("screening", screening)?;
-    let keywords = GtKeywords {
-        eps_dist,
-        eps_rot,
-        t_max_diff,
-        gt_max_gap,
-    };
-    (options.adjacency, options.association) = keywords.params();
-    options.validate().map_err(to_py)?;
-    let inputs = run_inputs(
-        slam,
-        Some(gt),
-        descriptors,
-        gt_format,
-        gt_times,
-        frame_times,
-        slam_time_unit,
-    )?;
-    let result = call::run(py, threads, progress, |p| {
-        evaluate_inputs(inputs, &options, p)
-    })?;
-    let json = result.json();
-    Ok(NativeEvaluation { result, json })
+    call::guard(|| {
+        let mut options = EvaluateOptions::default();
+        options.rules = match rules {
+            Some(r) => {
+                Rule::parse_list(&r.join(",")).map_err(|e| invalid(format!("`rules`: {e}")))?
+            }
+            None => default_rules(!descriptors.is_empty()),
+        };
+        options.metric = parse("metric", metric)?;
+        options.screening = parse("screening", screening)?;
+        let keywords = GtKeywords {
+            eps_dist,
+            eps_rot,
+            t_max_diff,
+            gt_max_gap,
+        };
+        (options.adjacency, options.association) = keywords.params();
+        options.validate().map_err(to_py)?;
+        let inputs = run_inputs(
+            slam,
+            Some(gt),
+            descriptors,
+            gt_format,
+            gt_times,
+            frame_times,
+            slam_time_unit,
+        )?;
+        let result = call::run(py, threads, progress, move |p| {
+            evaluate_inputs(inputs, &options, p)
+        })?;
+        let mut result = result;
+        // The results need no descriptors: let the arrays (or their copies) go now.
+        result.run.descriptors.clear();
+        let json = result.json();
+        Ok(NativeEvaluation { result, json })
+    })
 }

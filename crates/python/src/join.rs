@@ -94,31 +94,33 @@ pub fn join(
     threads: Option<usize>,
     progress: bool,
 ) -> PyResult<NativeJoin> {
-    let mut options = JoinOptions::new(Rule::parse_one(rule).map_err(to_py)?);
-    options.metric = parse("metric", metric)?;
-    options.relative_pose = parse("relative_pose", relative_pose)?;
-    options.screening = parse("screening", screening)?;
-    let keywords = GtKeywords {
-        eps_dist,
-        eps_rot,
-        t_max_diff,
-        gt_max_gap,
-    };
-    let association;
-    (options.adjacency, association) = keywords.params();
-    let at = JoinAt::new(threshold, tradeoff_points);
-    let inputs = run_inputs(
-        slam,
-        gt,
-        descriptors,
-        gt_format,
-        gt_times,
-        None,
-        slam_time_unit,
-    )?;
-    let report = call::run(py, threads, progress, |p| {
-        join_inputs(inputs, &options, &association, &at, p)
-    })?;
-    let json = report.json();
-    Ok(NativeJoin { report, json })
+    call::guard(|| {
+        let mut options = JoinOptions::new(Rule::parse_one(rule).map_err(to_py)?);
+        options.metric = parse("metric", metric)?;
+        options.relative_pose = parse("relative_pose", relative_pose)?;
+        options.screening = parse("screening", screening)?;
+        let keywords = GtKeywords {
+            eps_dist,
+            eps_rot,
+            t_max_diff,
+            gt_max_gap,
+        };
+        let association;
+        (options.adjacency, association) = keywords.params();
+        let at = JoinAt::new(threshold, tradeoff_points);
+        let inputs = run_inputs(
+            slam,
+            gt,
+            descriptors,
+            gt_format,
+            gt_times,
+            None,
+            slam_time_unit,
+        )?;
+        let report = call::run(py, threads, progress, move |p| {
+            join_inputs(inputs, &options, &association, &at, p)
+        })?;
+        let json = report.json();
+        Ok(NativeJoin { report, json })
+    })
 }

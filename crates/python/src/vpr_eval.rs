@@ -175,60 +175,63 @@ pub fn vpr_eval(
     threads: Option<usize>,
     progress: bool,
 ) -> PyResult<NativeVprEval> {
-    let layout: Layout = parse("layout", layout)?;
-    let mut options = VprEvalOptions::default();
-    options.mode = parse("mode", mode)?;
-    options.thresholds = parse("thresholds", thresholds)?;
-    options.k = k;
-    options.at = at;
-    options.exclude_window = exclude_window;
-    options.adjacency = AdjacencyParams::new(eps_dist, eps_rot);
-    options.metric = parse("metric", metric)?;
-    options.validate().map_err(to_py)?;
-    let keywords = SequenceKeywords {
-        slam,
-        descriptors,
-        gt_format,
-        gt_times,
-        slam_time_unit,
-        query_slam,
-        query_gt,
-        query_descriptors,
-    };
-    let mut inputs = VprEvalInputs::default();
-    inputs.sequence = sequence(&keywords, gt)?;
-    for item in similarity.iter() {
-        let (name, value): (String, Bound<'_, PyAny>) = item.extract()?;
-        let s = match value.extract::<PathBuf>() {
-            Ok(path) => read_similarity(&path, layout, distance).map_err(to_py)?,
-            Err(_) => similarity_of(&convert::float_matrix(&name, &value)?, layout, distance),
+    call::guard(|| {
+        let layout: Layout = parse("layout", layout)?;
+        let mut options = VprEvalOptions::default();
+        options.mode = parse("mode", mode)?;
+        options.thresholds = parse("thresholds", thresholds)?;
+        options.k = k;
+        options.at = at;
+        options.exclude_window = exclude_window;
+        options.adjacency = AdjacencyParams::new(eps_dist, eps_rot);
+        options.metric = parse("metric", metric)?;
+        options.validate().map_err(to_py)?;
+        let keywords = SequenceKeywords {
+            slam,
+            descriptors,
+            gt_format,
+            gt_times,
+            slam_time_unit,
+            query_slam,
+            query_gt,
+            query_descriptors,
         };
-        inputs.similarity.push((name, s));
-    }
-    if database.len() != queries.len() {
-        return Err(invalid(format!(
-            "`database` and `queries`: expected one query set per database, found {} and {}",
-            database.len(),
-            queries.len()
-        )));
-    }
-    for (item, q) in database.iter().zip(queries.iter()) {
-        let (name, value): (String, Bound<'_, PyAny>) = item.extract()?;
-        let d = convert::descriptors(&name, &value)?;
-        let q = convert::descriptors(&format!("{name} queries"), &q)?;
-        inputs.descriptor_pairs.push((name, d, q));
-    }
-    let matrices = !inputs.similarity.is_empty() || !inputs.descriptor_pairs.is_empty();
-    if matrices {
-        let gt = gt.ok_or_else(|| invalid("`gt`: the similarity matrices need a ground truth"))?;
-        inputs.gt = Some(matrix_gt("gt", gt, layout)?);
-    }
-    if let Some(s) = gt_soft {
-        inputs.gt_soft = Some(matrix_gt("gt_soft", s, layout)?);
-    }
-    let report = call::run(py, threads, progress, |p| {
-        vpr_eval_inputs(inputs, &options, p)
-    })?;
-    let json = report.json();
-    Ok(NativeVprEval { report, json })
+        let mut inputs = VprEvalInputs::default();
+        inputs.sequence = sequence(&keywords, gt)?;
+        for item in similarity.iter() {
+            let (name, value): (String, Bound<'_, PyAny>) = item.extract()?;
+            let s = match value.extract::<PathBuf>() {
+                Ok(path) => read_similarity(&path, layout, distance).map_err(to_py)?,
+                Err(_) => similarity_of(&convert::float_matrix(&name, &value)?, layout, distance),
+            };
+            inputs.similarity.push((name, s));
+        }
+        if database.len() != queries.len() {
+            return Err(invalid(format!(
+                "`database` and `queries`: expected one query set per database, found {} and {}",
+                database.len(),
+                queries.len()
+            )));
+        }
+        for (item, q) in database.iter().zip(queries.iter()) {
+            let (name, value): (String, Bound<'_, PyAny>) = item.extract()?;
+            let d = convert::descriptors(&name, &value)?;
+            let q = convert::descriptors(&format!("{name} queries"), &q)?;
+            inputs.descriptor_pairs.push((name, d, q));
+        }
+        let matrices = !inputs.similarity.is_empty() || !inputs.descriptor_pairs.is_empty();
+        if matrices {
+            let gt =
+                gt.ok_or_else(|| invalid("`gt`: the similarity matrices need a ground truth"))?;
+            inputs.gt = Some(matrix_gt("gt", gt, layout)?);
+        }
+        if let Some(s) = gt_soft {
+            inputs.gt_soft = Some(matrix_gt("gt_soft", s, layout)?);
+        }
+        let report = call::run(py, threads, progress, move |p| {
+            vpr_eval_inputs(inputs, &options, p)
+        })?;
+        let json = report.json();
+        Ok(NativeVprEval { report, json })
+    })
 }

@@ -46,6 +46,7 @@ impl TimeColumn {
                 let scale = 10i64.pow(unit.nanos_exponent());
                 let times = v.iter().enumerate().map(|(row, &t)| {
                     t.checked_mul(scale)
+                        .filter(|n| (-Nanos::LIMIT..=Nanos::LIMIT).contains(n))
                         .map(Nanos)
                         .ok_or_else(|| out_of_range(label, row, &t.to_string(), unit))
                 });
@@ -61,7 +62,7 @@ impl TimeColumn {
                 .flatten();
             decimals.push(d.ok_or_else(|| {
                 Error::Invalid(format!(
-                    "`{label}` row {row}: expected a finite timestamp, found {t}"
+                    "`{label}` row {row}: expected a finite timestamp, found {t:?}"
                 ))
             })?);
         }
@@ -72,7 +73,7 @@ impl TimeColumn {
             .enumerate()
             .map(|(row, (d, t))| {
                 d.to_nanos(unit)
-                    .ok_or_else(|| out_of_range(label, row, &t.to_string(), unit))
+                    .ok_or_else(|| out_of_range(label, row, &format!("{t:?}"), unit))
             });
         Ok((times.collect::<Result<_>>()?, unit))
     }
@@ -101,9 +102,9 @@ impl PoseColumns<'_> {
     pub fn poses(&self, label: &str, rows: usize) -> Result<Vec<Pose>> {
         if self.positions.len() != rows * 3 || self.quaternions.len() != rows * 4 {
             return Err(Error::Invalid(format!(
-                "`{label}`: expected {rows} positions (N x 3) and {rows} quaternions (N x 4) for {rows} timestamps, found {} and {} values",
-                self.positions.len(),
-                self.quaternions.len()
+                "`{label}`: expected positions {rows} x 3 and quaternions {rows} x 4 for {rows} timestamps, found {} x 3 and {} x 4",
+                self.positions.len() / 3,
+                self.quaternions.len() / 4
             )));
         }
         let rows = self
@@ -221,6 +222,56 @@ mod tests {
         assert_eq!(
             bad.to_string(),
             "`slam` row 1: expected a finite timestamp, found NaN"
+        );
+        let far = TimeColumn::Nanos(vec![0, i64::MIN]).to_nanos("gt", None);
+        let far = far.unwrap_err().to_string();
+        assert!(
+            far.starts_with("`gt` row 1: timestamp -9223372036854775808 ns is out of range"),
+            "{far}"
+        );
+        let far = TimeColumn::Floats(vec![1e300]).to_nanos("gt", None);
+        let far = far.unwrap_err().to_string();
+        assert!(far.contains("timestamp 1e300 ns is out of range"), "{far}");
+    }
+
+    #[test]
+    fn columns_give_sorted_frames_and_name_bad_rows() {
+        let times = TimeColumn::Nanos(vec![30, 10, 20, 10]);
+        let p = [0.0; 12];
+        let mut q = [0.0, 0.0, 0.0, 1.0].repeat(4);
+        let poses = PoseColumns {
+            positions: &p,
+            quaternions: &q,
+        };
+        let t = trajectory_from_columns("slam", &times, None, poses, &[1, 2, 3, 4]).unwrap();
+        let order: Vec<i64> = t.frames.iter().map(|f| f.submap).collect();
+        assert_eq!(
+            order,
+            vec![2, 3, 1],
+            "sorted by time, the first of a repeated stamp kept"
+        );
+        assert_eq!(t.repeated.as_ref().map(|r| (r.count, r.line)), Some((1, 3)));
+        q[8..12].copy_from_slice(&[0.0; 4]);
+        let poses = PoseColumns {
+            positions: &p,
+            quaternions: &q,
+        };
+        let e = trajectory_from_columns("slam", &times, None, poses, &[1, 2, 3, 4]).unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("`slam` row 2: expected a finite position and a unit quaternion"),
+            "{e}"
+        );
+        let short = PoseColumns {
+            positions: &p[..9],
+            quaternions: &q,
+        };
+        let e = ground_truth_from_columns("gt", &times, short).unwrap_err();
+        assert!(
+            e.to_string().contains(
+                "expected positions 4 x 3 and quaternions 4 x 4 for 4 timestamps, found 3 x 3"
+            ),
+            "{e}"
         );
     }
 }

@@ -241,7 +241,7 @@ fn checked_timestamps(path: &Path, times: Vec<Nanos>, rows: usize) -> Result<Vec
 /// The bag-of-words rows of SciPy's CSR arrays, checked: `indptr` from 0, non-decreasing,
 /// ending at the number of entries; words below `shape[1]`, ascending within a row;
 /// weights finite and positive.
-fn bow_rows(
+pub fn bow_rows(
     path: &Path,
     indptr: &[f64],
     indices: &[f64],

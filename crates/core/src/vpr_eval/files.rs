@@ -97,6 +97,9 @@ impl VprEvalOptions {
         if self.k.contains(&0) {
             return Err(Error::parameter("k", "expected positive integers"));
         }
+        if self.at.is_some_and(|t| !t.is_finite()) {
+            return Err(Error::parameter("at", "expected a finite threshold"));
+        }
         if let Thresholds::Linear(n) = self.thresholds
             && n < 2
         {

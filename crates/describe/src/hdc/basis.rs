@@ -13,6 +13,9 @@ use submerge_core::input::npy::{npy_bytes, npz_bytes, read_array_f64};
 
 /// Seed offset of the x attractors (the projection uses the seed itself).
 const X_STREAM: u64 = 0x5eed_0001;
+/// The largest number of dimensions (and attractors) drawn: far beyond any descriptor in use,
+/// and small enough that the projection fits in memory.
+const MAX_DIMS: usize = 1 << 16;
 /// Seed offset of the y attractors.
 const Y_STREAM: u64 = 0x5eed_0002;
 
@@ -126,6 +129,12 @@ impl Basis {
             return Err(Error::Invalid(format!(
                 "`dims`: the projection needs at least as many dimensions as the local descriptors ({input}), found {}",
                 params.dims
+            )));
+        }
+        if params.dims > MAX_DIMS || params.grid_x.max(params.grid_y) > MAX_DIMS {
+            return Err(Error::Invalid(format!(
+                "`dims`, `grid_x`, `grid_y`: expected at most {MAX_DIMS}, found {}, {}, {}",
+                params.dims, params.grid_x, params.grid_y
             )));
         }
         if params.grid_x == 0 || params.grid_y == 0 {
