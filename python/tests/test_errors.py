@@ -100,6 +100,9 @@ def test_repeated_timestamps_are_skipped_with_a_warning():
     with pytest.warns(submerge.SubmergeWarning, match="repeat the timestamp|repeats the timestamp"):
         ev = submerge.evaluate(t, run.gt(), {"d": d}, progress=False)
     assert ev.to_dict()["frames"] == len(times) - 1
+    # one descriptor row per row given, the repeated one included: the message says why
+    text = message(submerge.evaluate, t, run.gt(), {"d": run.descriptors})
+    assert "repeats a timestamp in 1 row and keeps the first of each (slam:5)" in text
 
 
 def mutate(rng: np.random.Generator, data: bytes) -> bytes:

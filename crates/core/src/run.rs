@@ -348,6 +348,34 @@ fn clocks(gt: &GroundTruth, times: &[Nanos]) -> String {
     )
 }
 
+/// The descriptor row of every frame ([`rows_for_frames`]); when a file has one row per row
+/// of the trajectory as given, before its repeated timestamps were skipped, the message
+/// says so.
+fn frame_rows(
+    file: &DescriptorFile,
+    times: &[Nanos],
+    trajectory: &MultimapTrajectory,
+) -> Result<Vec<usize>> {
+    rows_for_frames(file, times).map_err(|e| match &trajectory.repeated {
+        Some(r) if file.timestamps.is_none() && file.matrix.rows() == times.len() + r.count => {
+            Error::file(
+                &file.path,
+                format!(
+                    "expected one descriptor row per trajectory frame ({}), found {}: the trajectory \
+                     repeats a timestamp in {} and keeps the first of each ({}:{}); leave out the \
+                     descriptors of the skipped rows, or use an .npz with timestamps",
+                    plural(times.len(), "frame"),
+                    plural(file.matrix.rows(), "row"),
+                    plural(r.count, "row"),
+                    r.path.display(),
+                    r.line
+                ),
+            )
+        }
+        _ => e,
+    })
+}
+
 /// Every frame of the trajectory, with each file's rows.
 fn without_ground_truth(
     trajectory: &MultimapTrajectory,
@@ -356,7 +384,7 @@ fn without_ground_truth(
     let times = trajectory.timestamps();
     let rows = files
         .iter()
-        .map(|(_, f)| rows_for_frames(f, &times))
+        .map(|(_, f)| frame_rows(f, &times, trajectory))
         .collect::<Result<Vec<_>>>()?;
     let loaded = LoadedRun::new(
         times,
@@ -387,7 +415,7 @@ fn with_ground_truth(
     }
     let mut rows = Vec::with_capacity(files.len());
     for (_, file) in files {
-        let all = rows_for_frames(file, &times)?;
+        let all = frame_rows(file, &times, trajectory)?;
         rows.push(kept.iter().map(|&i| all[i]).collect());
     }
     let mut loaded = LoadedRun::new(
