@@ -120,8 +120,16 @@ def curves(
         lines.append(line)
     _style(ax, "coverage", "precision")
     if legend and lines:
-        ax.legend(loc="best", fontsize="x-small", framealpha=0.7, handlelength=2.5)
+        _legend(ax, len(lines))
     return lines
+
+
+def _legend(ax: Axes, entries: int) -> None:
+    """Inside where it covers the least (a few entries), else outside on the right."""
+    if entries <= 4:
+        ax.legend(loc="best", fontsize="x-small", framealpha=0.7, handlelength=2.5)
+    else:
+        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize="x-small", frameon=False, handlelength=2.5)
 
 
 def pr_curves(ax: Axes, result: VprEvaluation, *, legend: bool = True, **line_kwargs: Any) -> List[Any]:
@@ -139,14 +147,14 @@ def pr_curves(ax: Axes, result: VprEvaluation, *, legend: bool = True, **line_kw
         lines.append(line)
     _style(ax, "recall", "precision")
     if legend and lines:
-        ax.legend(loc="best", fontsize="small", framealpha=0.85)
+        _legend(ax, len(lines))
     return lines
 
 
 def matrices(axes: Sequence[Axes], evaluation: Evaluation, descriptor: Optional[str] = None) -> List[Any]:
     """Draws ``S_time`` (s), ``S_vpr`` of ``descriptor`` (the first by default) and
-    ``A_gt`` on three axes, as in the paper's Fig. 4, each with a colour bar and the
-    submap ids on the ticks. Returns the images."""
+    ``A_gt`` (black: adjacent) on three axes, as in the paper's Fig. 4, the distances with
+    colour bars, the submap ids on the ticks. Returns the images."""
     if len(axes) != 3:
         raise ValueError("matrices needs three axes: S_time, S_vpr, A_gt")
     if descriptor is None and evaluation.s_vpr:
@@ -160,12 +168,13 @@ def matrices(axes: Sequence[Axes], evaluation: Evaluation, descriptor: Optional[
     for ax, (title, m, cmap) in zip(axes, panels):
         im = ax.imshow(m, cmap=cmap, interpolation="nearest")
         ax.set_title(title)
-        step = max(1, len(ids) // 10)
+        step = max(1, -(-len(ids) // 8))  # at most 8 labelled ticks
         ticks = list(range(0, len(ids), step))
         ax.set_xticks(ticks, [ids[t] for t in ticks])
         ax.set_yticks(ticks, [ids[t] for t in ticks])
         ax.set_xlabel("submap")
-        ax.figure.colorbar(im, ax=ax, fraction=0.046, pad=0.04)
+        if cmap != "Greys":  # A_gt is boolean: black is adjacent
+            ax.figure.colorbar(im, ax=ax, fraction=0.046, pad=0.04)
         images.append(im)
     return images
 
@@ -204,14 +213,16 @@ def trajectory(
 
 
 def joined(ax: Axes, result: JoinResult, *, plane: str = "xy", legend: bool = True) -> List[Any]:
-    """Draws each joined component of :func:`submerge.join`'s result (its joined poses, in
-    the frame of its first submap), one colour per component. Returns the lines."""
+    """Draws each joined component of :func:`submerge.join`'s result (its joined poses, each
+    in the frame of its own first submap, as SLAM gives them: components are not aligned
+    with each other), one colour per component. Returns the lines."""
     axes = {"x": 0, "y": 1, "z": 2}
     i, j = axes[plane[0]], axes[plane[1]]
     lines = []
     comps = result["components"]
     for (t, p, _), c, colour in zip(result.trajectories, comps, submap_colours(len(comps))):
-        label = "submaps " + ", ".join(str(s) for s in c["submaps"])
+        ids = [str(s) for s in c["submaps"]]
+        label = ("submap " if len(ids) == 1 else "submaps ") + ", ".join(ids)
         (line,) = ax.plot(p[:, i], p[:, j], color=colour, linewidth=1.2, label=label)
         lines.append(line)
     ax.set_aspect("equal", adjustable="datalim")

@@ -11,15 +11,16 @@ import submerge.describe as describe
 from conftest import ROOT
 
 
-def write_png(path, grey: np.ndarray) -> None:
-    """An 8-bit grey PNG (no dependency)."""
-    h, w = grey.shape
-    raw = b"".join(b"\x00" + grey[y].tobytes() for y in range(h))
+def write_png(path, pixels: np.ndarray) -> None:
+    """An 8-bit grey (H x W) or RGB (H x W x 3) PNG, without dependencies."""
+    h, w = pixels.shape[:2]
+    colour = 2 if pixels.ndim == 3 else 0
+    raw = b"".join(b"\x00" + pixels[y].tobytes() for y in range(h))
 
     def chunk(kind: bytes, data: bytes) -> bytes:
         return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
 
-    header = struct.pack(">IIBBBBB", w, h, 8, 0, 0, 0, 0)
+    header = struct.pack(">IIBBBBB", w, h, 8, colour, 0, 0, 0)
     path.write_bytes(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", zlib.compress(raw)) + chunk(b"IEND", b""))
 
 
@@ -90,11 +91,22 @@ def test_bad_images_are_named(tmp_path):
         describe.hdc(tmp_path / "missing", progress=False)
 
 
-def test_onnx_when_built_with_it():
+def test_onnx_when_built_with_it(cli, tmp_path):
     if not describe.HAS_ONNX:
         with pytest.raises(submerge.SubmergeError, match="without ONNX"):
             describe.onnx(np.zeros((1, 8, 8, 3), np.uint8), "model.onnx")
         return
-    model = ROOT / "tests" / "data" / "tiny_vpr.onnx"
-    rows = describe.onnx(np.zeros((2, 32, 32, 3), np.uint8), model, size=(32, 32), progress=False)
-    assert rows.shape[0] == 2
+    model = ROOT / "tests" / "data" / "tiny_vpr.onnx"  # input batch x 3 x 48 x 64
+    rgb = np.random.default_rng(1).integers(0, 256, size=(3, 48, 64, 3)).astype(np.uint8)
+    folder = tmp_path / "images"
+    folder.mkdir()
+    for k, img in enumerate(rgb):
+        write_png(folder / f"{k}.png", img)
+    by_array = describe.onnx(rgb, model, progress=False)
+    by_folder = describe.onnx(folder, model, batch=2, progress=False)
+    assert by_array.shape[0] == 3 and np.array_equal(by_array, by_folder)
+    assert np.allclose(np.linalg.norm(by_array, axis=1), 1, atol=1e-6)
+    p = cli("describe", "onnx", "--model", model, "--images", folder, "--out", tmp_path / "d.npz", ok=False)
+    if p.returncode == 0:
+        with np.load(tmp_path / "d.npz") as z:
+            assert np.array_equal(z["descriptors"], by_array)
