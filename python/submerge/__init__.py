@@ -172,7 +172,13 @@ def _descriptor(value: Any, name: str) -> Any:
         return os.fspath(value)
     if isinstance(value, BowDescriptors):
         return value._native()
-    a = np.asarray(value)
+    try:
+        a = np.asarray(value)
+    except (TypeError, ValueError, RuntimeError) as e:
+        raise SubmergeError(
+            f"`descriptors` {name}: cannot read it as an N x D array ({e}); "
+            "a PyTorch tensor goes as tensor.detach().cpu().numpy()"
+        ) from None
     if a.dtype.byteorder == ">":
         a = a.astype(a.dtype.newbyteorder("="))
     if a.dtype in (np.float16, np.float32, np.float64):

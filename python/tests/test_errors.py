@@ -45,6 +45,12 @@ def test_mistakes_users_make_are_named():
     assert "N x D" in message(submerge.evaluate, t, g, {"d": d[:, 0]})
     assert "complex" in message(submerge.evaluate, t, g, {"d": d.astype(np.complex64)})
     assert "`metric`" in message(submerge.evaluate, t, g, {"d": d}, metric="cosin")
+
+    class OnTheGpu:  # what a CUDA tensor does when NumPy asks for its values
+        def __array__(self, *args, **kwargs):
+            raise TypeError("can't convert cuda:0 device type tensor to numpy")
+
+    assert "tensor.detach().cpu().numpy()" in message(submerge.evaluate, t, g, {"d": OnTheGpu()})
     assert "`eps_dist`" in message(submerge.evaluate, t, g, {"d": d}, eps_dist=-1)
     assert "`threads`" in message(submerge.evaluate, t, g, {"d": d}, threads=0)
     assert "`rules`" in message(submerge.evaluate, t, g, {"d": d}, rules=["vrp"])
