@@ -118,7 +118,7 @@ def hdc(
     save_basis: Optional[str],
     threads: Optional[int],
     progress: bool,
-) -> Tuple[np.ndarray, Optional[np.ndarray]]: ...
+) -> np.ndarray: ...
 def onnx(
     images: Any,
     model: str,
@@ -128,7 +128,7 @@ def onnx(
     batch: int,
     threads: Optional[int],
     progress: bool,
-) -> Tuple[np.ndarray, Optional[np.ndarray]]: ...
+) -> np.ndarray: ...
 def train_vocabulary(
     images: Any, out: str, k: int, levels: int, seed: int, features: int, threads: Optional[int], progress: bool
 ) -> str: ...

@@ -80,7 +80,7 @@ def hdc(
     local features in ``local_features`` (``.npz``). ``grid_x`` x ``grid_y`` position
     attractors; ``seed`` draws the projection (or ``basis`` reads a saved one;
     ``save_basis`` saves the one used). Rows follow the images' order."""
-    rows, _ = _native.hdc(
+    rows = _native.hdc(
         None if images is None else _images(images),
         None if local_features is None else os.fspath(local_features),
         _count(dims, "dims", 1),
@@ -116,7 +116,7 @@ def onnx(
             "this submerge was built without ONNX support; install it with "
             'MATURIN_PEP517_ARGS="--features onnx" pip install .'
         )
-    rows, _ = _native.onnx(
+    rows = _native.onnx(
         _images(images),
         os.fspath(model),
         None if size is None else (int(size[0]), int(size[1])),

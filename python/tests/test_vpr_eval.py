@@ -91,3 +91,21 @@ def test_the_figure_is_written(tmp_path):
     assert (tmp_path / "pr.svg").read_text().startswith("<svg")
     with pytest.raises(submerge.SubmergeError):
         r.write_plot(tmp_path / "pr.gif")
+
+
+def test_forms_missing_a_part_are_refused_by_name():
+    run = random_run(6, frames=80, submaps=4)
+    t, g, d = run.trajectory(), run.gt(), {"d": run.descriptors}
+    cases = [
+        (dict(slam=t, descriptors=d), "`gt`: the sequence form needs the ground truth of `slam`"),
+        (dict(slam=t, gt=g, descriptors=d, query_slam=t), "`query_slam` needs `query_gt`"),
+        (dict(slam=t, gt=g, descriptors=d, query_slam=t, query_gt=g, query_descriptors=[run.descriptors] * 2),
+         "`query_descriptors`: expected one per `descriptors` method (1), found 2"),
+        (dict(similarity=np.eye(3)), "`gt`: the similarity matrices need a ground truth"),
+        (dict(database={"a": np.eye(3)}, queries=[np.eye(3)] * 2, gt=np.eye(3, dtype=bool)),
+         "`database` and `queries`: expected one query file per database file, found 1 and 2"),
+    ]
+    for keywords, text in cases:
+        with pytest.raises(submerge.SubmergeError) as e:
+            submerge.vpr_eval(progress=False, **keywords)
+        assert str(e.value) == text

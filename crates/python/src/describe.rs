@@ -92,9 +92,6 @@ fn orb(features: usize) -> OrbParams {
     p
 }
 
-/// Holistic descriptors (`N x D`) and the timestamps of the file names.
-type Rows<'py> = (Bound<'py, PyArray2<f32>>, Option<Bound<'py, PyArray1<f64>>>);
-
 /// Bags of words as CSR arrays.
 type Csr<'py> = (
     Bound<'py, PyArray1<i64>>,
@@ -140,7 +137,7 @@ pub fn orb_bow<'py>(
     })
 }
 
-/// `describe hdc` into `(rows, timestamps)`.
+/// `describe hdc` into an `N x dims` array.
 #[pyfunction]
 #[pyo3(signature = (images, local_features, dims, grid_x, grid_y, seed, features, basis,
     save_basis, threads, progress))]
@@ -158,7 +155,7 @@ pub fn hdc<'py>(
     save_basis: Option<PathBuf>,
     threads: Option<usize>,
     progress: bool,
-) -> PyResult<Rows<'py>> {
+) -> PyResult<Bound<'py, PyArray2<f32>>> {
     call::guard(|| {
         let source = match (local_features, images) {
             (Some(path), None) => HdcSource::LocalFeatures(path),
@@ -176,11 +173,11 @@ pub fn hdc<'py>(
         let (d, _) = call::run(py, threads, progress, move |p| {
             submerge_describe::files::hdc_descriptors(&source, params, &files, p)
         })?;
-        Ok((rows(py, d.rows, d.dims)?, seconds(py, d.timestamps)))
+        rows(py, d.rows, d.dims)
     })
 }
 
-/// `describe onnx` into `(rows, timestamps)`.
+/// `describe onnx` into an `N x D` array.
 #[cfg(feature = "onnx")]
 #[pyfunction]
 #[pyo3(signature = (images, model, size, mean, std, batch, threads, progress))]
@@ -195,7 +192,7 @@ pub fn onnx<'py>(
     batch: usize,
     threads: Option<usize>,
     progress: bool,
-) -> PyResult<Rows<'py>> {
+) -> PyResult<Bound<'py, PyArray2<f32>>> {
     call::guard(|| {
         let images = self::images(images)?;
         let mut params = submerge_describe::onnx::OnnxParams::default();
@@ -206,7 +203,7 @@ pub fn onnx<'py>(
         let (d, _, _) = call::run(py, threads, progress, move |p| {
             submerge_describe::files::onnx_descriptors(&images, &model, &params, p)
         })?;
-        Ok((rows(py, d.rows, d.dims)?, seconds(py, d.timestamps)))
+        rows(py, d.rows, d.dims)
     })
 }
 

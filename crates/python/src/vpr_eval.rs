@@ -9,13 +9,13 @@ use pyo3::prelude::*;
 use pyo3::types::PyList;
 use submerge_core::ground_truth::AdjacencyParams;
 use submerge_core::vpr_eval::{
-    Layout, MatrixGroundTruth, VprEvalInputs, VprEvalOptions, VprEvalReport, read_similarity,
-    similarity_of, vpr_eval_inputs,
+    Layout, MatrixGroundTruth, VprEvalInputs, VprEvalOptions, VprEvalReport,
+    check_database_queries, read_similarity, similarity_of, vpr_eval_inputs,
 };
 
 use crate::call;
 use crate::convert;
-use crate::error::{invalid, parse, to_py};
+use crate::error::{parse, to_py};
 use crate::evaluate::run_inputs;
 
 /// The result of `vpr_eval`, as the Python layer reads it.
@@ -100,11 +100,10 @@ fn sequence(
     let Some(slam) = s.slam else {
         return Ok(None);
     };
-    let gt =
-        gt.ok_or_else(|| invalid("`gt`: the sequence form needs the ground truth of `slam`"))?;
+    // Missing ground truths and mismatched method counts are the library's to refuse.
     let run = run_inputs(
         slam,
-        Some(gt),
+        gt,
         s.descriptors,
         s.gt_format,
         s.gt_times.clone(),
@@ -114,24 +113,18 @@ fn sequence(
     let Some(query_slam) = s.query_slam else {
         return Ok(Some((run, None)));
     };
-    let query_gt = s
-        .query_gt
-        .ok_or_else(|| invalid("`query_slam` needs `query_gt`"))?;
-    let names = run.descriptors.iter().map(|(n, _)| n.clone());
+    // Each query descriptor set takes its method's name (extra ones a name of their own).
     let pairs = PyList::empty(s.descriptors.py());
-    for (name, value) in names.zip(s.query_descriptors.iter()) {
+    for (k, value) in s.query_descriptors.iter().enumerate() {
+        let name = run
+            .descriptors
+            .get(k)
+            .map_or(format!("query {k}"), |d| d.0.clone());
         pairs.append((name, value))?;
-    }
-    if s.query_descriptors.len() != run.descriptors.len() {
-        return Err(invalid(format!(
-            "`query_descriptors`: expected one per `descriptors` method ({}), found {}",
-            run.descriptors.len(),
-            s.query_descriptors.len()
-        )));
     }
     let queries = run_inputs(
         query_slam,
-        Some(query_gt),
+        s.query_gt,
         &pairs,
         None,
         None,
@@ -206,13 +199,7 @@ pub fn vpr_eval(
             };
             inputs.similarity.push((name, s));
         }
-        if database.len() != queries.len() {
-            return Err(invalid(format!(
-                "`database` and `queries`: expected one query set per database, found {} and {}",
-                database.len(),
-                queries.len()
-            )));
-        }
+        check_database_queries(database.len(), queries.len()).map_err(to_py)?;
         for (item, q) in database.iter().zip(queries.iter()) {
             let (name, value): (String, Bound<'_, PyAny>) = item.extract()?;
             let d = convert::descriptors(&name, &value)?;
@@ -220,9 +207,8 @@ pub fn vpr_eval(
             inputs.descriptor_pairs.push((name, d, q));
         }
         let matrices = !inputs.similarity.is_empty() || !inputs.descriptor_pairs.is_empty();
-        if matrices {
-            let gt =
-                gt.ok_or_else(|| invalid("`gt`: the similarity matrices need a ground truth"))?;
+        // (without `gt` the library says that the matrices need one)
+        if let (true, Some(gt)) = (matrices, gt) {
             inputs.gt = Some(matrix_gt("gt", gt, layout)?);
         }
         if let Some(s) = gt_soft {

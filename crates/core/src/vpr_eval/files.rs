@@ -197,13 +197,7 @@ impl VprEvalInputs {
             let s = read_similarity(path, files.layout, files.distance)?;
             inputs.similarity.push((name.clone(), s));
         }
-        if !files.database.is_empty() && files.database.len() != files.queries.len() {
-            return Err(Error::Invalid(format!(
-                "`database` and `queries`: expected one query file per database file, found {} and {}",
-                files.database.len(),
-                files.queries.len()
-            )));
-        }
+        check_database_queries(files.database.len(), files.queries.len())?;
         for ((name, db), queries) in files.database.iter().zip(&files.queries) {
             let d = read_descriptor_file(db)?;
             let q = read_descriptor_file(queries)?;
@@ -218,6 +212,16 @@ impl VprEvalInputs {
             .clone()
             .map(|p| MatrixGroundTruth::File(p, files.layout));
         Ok(inputs)
+    }
+}
+
+/// Fails unless every database has its query set.
+pub fn check_database_queries(databases: usize, queries: usize) -> Result<()> {
+    match databases == queries {
+        true => Ok(()),
+        false => Err(Error::Invalid(format!(
+            "`database` and `queries`: expected one query file per database file, found {databases} and {queries}"
+        ))),
     }
 }
 

@@ -30,8 +30,8 @@ use ndarray::Array2;
 
 use crate::error::{Error, Result};
 pub use files::{
-    MatrixGroundTruth, VprEvalFiles, VprEvalInputs, VprEvalOptions, VprEvalReport, read_similarity,
-    similarity_of, vpr_eval_files, vpr_eval_inputs,
+    MatrixGroundTruth, VprEvalFiles, VprEvalInputs, VprEvalOptions, VprEvalReport,
+    check_database_queries, read_similarity, similarity_of, vpr_eval_files, vpr_eval_inputs,
 };
 pub use pr::{Decisions, PrPoint, thin};
 
