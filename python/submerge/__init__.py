@@ -15,6 +15,7 @@ GIL while it computes, stops on Ctrl-C, and raises :class:`SubmergeError` (a
 from __future__ import annotations
 
 import json
+import operator
 import os
 import warnings as _warnings
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
@@ -216,6 +217,20 @@ def _frame_times(value: Any) -> Any:
     return _time_array(value, "frame_times")
 
 
+def _merges(value: Any) -> Any:
+    if value is None or isinstance(value, (str, os.PathLike)):
+        return _optional_path(value)
+    if isinstance(value, Mapping):
+        try:  # integers only (NumPy's too): 1.7 is not a submap id
+            return {operator.index(k): operator.index(v) for k, v in value.items()}
+        except TypeError:
+            pass
+    raise SubmergeError(
+        f"`slam_merges`: expected a path or a dict {{submap id: map id}} of integers, "
+        f"found {type(value).__name__}"
+    )
+
+
 def _warn(messages: Sequence[str]) -> None:
     for m in messages:
         _warnings.warn(m, SubmergeWarning, stacklevel=3)
@@ -251,7 +266,8 @@ class Evaluation:
     ``results``: one :class:`RuleResult` per rule and descriptor, in the JSON's order.
     ``s_time`` (seconds), ``s_vpr[name]``, ``a_gt``: M x M arrays over the submaps in the
     order of ``submap_ids``; ``submap_frames``: the frames of each submap (``w_j``).
-    ``to_dict()`` is exactly the document ``evaluate --json`` writes."""
+    ``slam_merging`` and ``slam_log``: what the SLAM system itself merged and logged, when
+    given (else None). ``to_dict()`` is exactly the document ``evaluate --json`` writes."""
 
     def __init__(self, native: Any):
         self._native = native
@@ -262,6 +278,11 @@ class Evaluation:
         self.submap_ids: np.ndarray = native.submap_ids()
         self.submap_frames: np.ndarray = native.submap_frames()
         self.warnings: List[str] = native.warnings()
+        slam = json.loads(native.slam_json())
+        #: The SLAM system's own merging, ``{"coverage", "precision", "maps"}``, or None.
+        self.slam_merging: Optional[Dict[str, Any]] = slam["slam_merging"]
+        #: The counts of the SLAM system's log (``maps_created``, ``merges``, ...), or None.
+        self.slam_log: Optional[Dict[str, int]] = slam["slam_log"]
 
     def to_dict(self) -> Dict[str, Any]:
         """The ``evaluate --json`` document, field for field."""
@@ -314,6 +335,8 @@ def evaluate(
     screening: str = "auto",
     threads: Optional[int] = None,
     progress: bool = True,
+    slam_merges: Union[PathLike, Mapping[int, int], None] = None,
+    slam_log: Optional[PathLike] = None,
 ) -> Evaluation:
     """Evaluates joining a multimap SLAM run by the Time, VPR and combined rules
     (``submerge evaluate``).
@@ -334,6 +357,10 @@ def evaluate(
     ``auto`` (bf16 on Intel AMX, else f32), ``bf16``, ``f32`` or ``f64`` (the same
     results). ``threads``: worker threads (default: all cores).
     ``progress``: draw a progress line on ``sys.stderr`` (in a terminal or a notebook).
+    ``slam_merges``: the SLAM system's own merging, a file of ``SUBMAP MAP`` lines or a
+    dict ``{submap: map}`` (unlisted submaps: the map of their own id); it gives
+    ``Evaluation.slam_merging`` and the marker of :func:`submerge.plot.curves`.
+    ``slam_log``: ORB-SLAM3's console output, counted into ``Evaluation.slam_log``.
     Arrays are read in place while the call runs: do not write to them from another
     thread meanwhile.
     """
@@ -354,6 +381,8 @@ def evaluate(
         screening,
         _threads(threads),
         _show(progress),
+        _merges(slam_merges),
+        _optional_path(slam_log),
     )
     _warn(native.warnings())
     return Evaluation(native)

@@ -9,7 +9,7 @@ trajectories coloured by submap. matplotlib is an optional dependency
 
 from __future__ import annotations
 
-from typing import Any, Dict, Iterable, List, Optional, Sequence
+from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence
 
 import numpy as np
 
@@ -80,12 +80,15 @@ def curves(
     descriptors: Optional[Iterable[str]] = None,
     auc_in_legend: bool = True,
     legend: bool = True,
+    slam_merging: bool = True,
     **line_kwargs: Any,
 ) -> List[Any]:
     """Draws the precision-coverage curve of every result (or those of ``rules`` and
     ``descriptors``) of an :class:`Evaluation` (or its ``to_dict()``), each from
     (coverage 0, precision 1) as its AUC is computed: a line style per rule, and a colour
-    per rule (one descriptor) or per descriptor (several). Returns the lines."""
+    per rule (one descriptor) or per descriptor (several). With ``slam_merging`` (and the
+    evaluation's ``slam_merges``), the SLAM system's own merging is a marker, as in the
+    paper's Fig. 5. Returns the lines (and the marker)."""
     rules = None if rules is None else set(rules)
     descriptors = None if descriptors is None else set(descriptors)
     chosen = [
@@ -118,10 +121,24 @@ def curves(
         y = np.concatenate([[1.0], r["precision"]])
         (line,) = ax.plot(x, y, label=label, linewidth=1.2, **style)
         lines.append(line)
+    point = _slam_merging(evaluation) if slam_merging else None
+    if point is not None:
+        (marker,) = ax.plot(
+            [point["coverage"]], [point["precision"]], linestyle="none", marker="^",
+            markersize=7, markerfacecolor="gold", markeredgecolor="black", clip_on=False,
+            label=f"SLAM's own merging (c {point['coverage']:.3f}, p {point['precision']:.3f})",
+        )
+        lines.append(marker)
     _style(ax, "coverage", "precision")
     if legend and lines:
         _legend(ax, len(lines))
     return lines
+
+
+def _slam_merging(evaluation: Any) -> Optional[Dict[str, Any]]:
+    if isinstance(evaluation, Mapping):
+        return evaluation.get("slam_merging")
+    return getattr(evaluation, "slam_merging", None)
 
 
 def _legend(ax: Axes, entries: int) -> None:

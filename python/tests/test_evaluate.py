@@ -190,3 +190,39 @@ def test_help_shows_the_keywords_and_their_defaults():
     assert sig.parameters["t_max_diff"].default == 0.02
     assert "precision" not in sig.parameters and "ground truth" in submerge.evaluate.__doc__
     assert submerge.__version__ == submerge._native.__version__
+
+
+def test_the_slam_systems_merges_and_log_as_the_flags_give_them(cli, tmp_path):
+    run = random_run(4)
+    files = run.write(tmp_path)
+    ids = sorted(set(int(i) for i in run.submaps))
+    merges = {ids[0]: ids[1], ids[2]: ids[1]}
+    (tmp_path / "merges.txt").write_text("# submap map\n" + "".join(f"{a} {b}\n" for a, b in merges.items()))
+    log = "Creation of new map with id: 0\nFail to track local map!\nCreation of new map with id: 1\n*Merge detected\n"
+    (tmp_path / "orbslam3.log").write_text(log)
+    flags = ["--slam-merges", tmp_path / "merges.txt", "--slam-log", tmp_path / "orbslam3.log"]
+    doc, text = cli_json(cli, "evaluate", "--slam", files["slam"], "--gt", files["gt"], *flags)
+    for given in [tmp_path / "merges.txt", merges]:
+        ev = submerge.evaluate(files["slam"], files["gt"], slam_merges=given, slam_log=tmp_path / "orbslam3.log",
+                               progress=False)
+        assert ev.to_json() == text
+    assert ev.slam_merging == doc["slam_merging"] and ev.slam_merging["maps"] == len(ids) - 2
+    assert ev.slam_log["maps_created"] == 2 and ev.slam_log["merges"] == 1
+    plain = submerge.evaluate(files["slam"], files["gt"], progress=False)
+    assert plain.slam_merging is None and plain.slam_log is None and "slam_merging" not in plain.to_dict()
+    with pytest.raises(submerge.SubmergeError, match="submap 12345 is not in the trajectory"):
+        submerge.evaluate(files["slam"], files["gt"], slam_merges={12345: 1}, progress=False)
+    with pytest.raises(submerge.SubmergeError, match="expected a path or a dict"):
+        submerge.evaluate(files["slam"], files["gt"], slam_merges=[(1, 2)], progress=False)
+
+
+def test_hloc_global_features_read_as_their_npz(tmp_path):
+    h5py = pytest.importorskip("h5py")
+    run = random_run(5)
+    files = run.write(tmp_path)
+    with h5py.File(tmp_path / "global-feats-netvlad.h5", "w", libver="latest") as f:
+        for t, row in zip(run.times_ns[::-1], run.descriptors[::-1]):
+            f.create_group(f"db/{t}.png").create_dataset("global_descriptor", data=row)
+    by_h5 = submerge.evaluate(files["slam"], files["gt"], {"net": tmp_path / "global-feats-netvlad.h5"}, progress=False)
+    by_npy = submerge.evaluate(files["slam"], files["gt"], {"net": files["desc"]}, progress=False)
+    assert by_h5.to_json() == by_npy.to_json()

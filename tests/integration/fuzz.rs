@@ -413,3 +413,52 @@ fn local_feature_and_basis_readers_never_panic() {
         let _ = Basis::read(p);
     });
 }
+
+#[test]
+fn slam_merges_and_log_readers_never_panic() {
+    use submerge_core::input::slam_log::read_slam_log;
+    use submerge_core::input::slam_merges::read_slam_merges;
+    let dir = tempfile::tempdir().unwrap();
+    let merges = vec![b"# submap map\n0 2\n1 2\n3 3\n-4 7\n".to_vec()];
+    fuzz(dir.path(), "merges.txt", &merges, 70, |p| {
+        if let Ok(m) = read_slam_merges(p) {
+            let _ = m.check_submaps(&[0, 1, 2, 3].into());
+        }
+    });
+    let log = b"Creation of new map with id: 0\nCreation of new map with last KF id: 0\n\
+        New Map created with 96 points\nFail to track local map!\n*Loop detected\nBAD LOOP!!!\n\
+        Creation of new map with id: 1\n*Merge detected\nMerge finished!\nRelocalized!!\n"
+        .to_vec();
+    fuzz(dir.path(), "log.txt", &[log], 71, |p| {
+        let _ = read_slam_log(p);
+    });
+}
+
+#[test]
+fn hloc_readers_never_panic() {
+    use submerge_core::input::hloc::LocalFeatureFile;
+    let dir = tempfile::tempdir().unwrap();
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/hloc");
+    let seeds: Vec<Vec<u8>> = [
+        "global.h5",
+        "global-half.h5",
+        "local.h5",
+        "hostile/keypoints-0x0.h5",
+        "hostile/descriptors-1d.h5",
+        "hostile/declared-huge.h5",
+        "hostile/cycle.h5",
+        "hostile/bfloat16.h5",
+    ]
+    .iter()
+    .map(|n| std::fs::read(data.join(n)).unwrap())
+    .collect();
+    fuzz(dir.path(), "features.h5", &seeds, 72, |p| {
+        let _ = read_descriptor_file(p);
+        if let Ok(f) = LocalFeatureFile::open(p) {
+            let _ = f.timestamps();
+            for i in 0..f.names().len() {
+                let _ = f.image(i);
+            }
+        }
+    });
+}

@@ -65,7 +65,7 @@ fn write_image_file(path: &Path, f: &ImageFeatures) {
 }
 
 /// Five images of 16-D features in `dir/features/`, named by timestamps.
-fn feature_folder(dir: &Path, seed: u64) -> (PathBuf, Vec<ImageFeatures>) {
+pub fn feature_folder(dir: &Path, seed: u64) -> (PathBuf, Vec<ImageFeatures>) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let folder = dir.join("features");
     std::fs::create_dir_all(&folder).unwrap();
@@ -489,7 +489,12 @@ fn bad_local_features_get_one_clear_line() {
     std::fs::create_dir_all(&empty).unwrap();
     fails_with(dir.path(), &empty, &[], "found none");
     let h5 = crate::util::write(dir.path(), "f.h5", "");
-    fails_with(dir.path(), &h5, &[], "HDF5 is not read");
+    fails_with(
+        dir.path(),
+        &h5,
+        &[],
+        "expected an HDF5 file (hloc's local features: one group per image with keypoints, descriptors and image_size), found an empty file",
+    );
     let whole = std::fs::read(mixed.join("a.npz")).unwrap();
     let cut = dir.path().join("cut.npz");
     std::fs::write(&cut, &whole[..whole.len() / 2]).unwrap();

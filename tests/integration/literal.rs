@@ -245,6 +245,45 @@ pub fn literal_curve(
     literal_curve_from(&literal_matrices(case, metric, eps_dist, eps_rot_deg), rule)
 }
 
+/// Coverage and precision of reachability `r` against `r_gt`, with `W = w w^T` summed over
+/// `i != j` (precision 1 when nothing is reached).
+pub fn literal_metrics(w: &[f64], r: &[Vec<bool>], r_gt: &[Vec<bool>]) -> (f64, f64) {
+    let m = w.len();
+    let (mut total, mut reached, mut correct) = (0.0, 0.0, 0.0);
+    for i in 0..m {
+        for j in 0..m {
+            if i == j {
+                continue;
+            }
+            let wij = w[i] * w[j];
+            total += wij;
+            if r[i][j] {
+                reached += wij;
+                if r_gt[i][j] {
+                    correct += wij;
+                }
+            }
+        }
+    }
+    let precision = if reached > 0.0 {
+        correct / reached
+    } else {
+        1.0
+    };
+    (reached / total, precision)
+}
+
+/// The SLAM system's own merging, literally: `R[i][j]` when both submaps end in one map
+/// (`map_of` of their labels), against `R_gt = nonzero(A_gt^M)`.
+pub fn literal_slam_merging(matrices: &Matrices, map_of: impl Fn(i64) -> i64) -> (f64, f64) {
+    let labels = &matrices.labels;
+    let r: Vec<Vec<bool>> = labels
+        .iter()
+        .map(|&a| labels.iter().map(|&b| map_of(a) == map_of(b)).collect())
+        .collect();
+    literal_metrics(&matrices.w, &r, &reachability(&matrices.a_gt))
+}
+
 /// Every value at which `rule` could change, ascending and distinct, as thresholds: the
 /// state just above each (a gap plus 1 ns, or halfway to the next distance), below all,
 /// and the value reported for each.
@@ -304,33 +343,7 @@ pub fn literal_curve_from(matrices: &Matrices, rule: &Rule) -> (Vec<Point>, f64)
             })
             .collect()
     };
-    let metrics = |a: &[Vec<bool>]| -> (f64, f64) {
-        let r = reachability(a);
-        let (mut total, mut reached, mut correct) = (0.0, 0.0, 0.0);
-        for i in 0..m {
-            for j in 0..m {
-                if i == j {
-                    continue;
-                }
-                let wij = w[i] * w[j];
-                total += wij;
-                if r[i][j] {
-                    reached += wij;
-                    if r_gt[i][j] {
-                        correct += wij;
-                    }
-                }
-            }
-        }
-        (
-            reached / total,
-            if reached > 0.0 {
-                correct / reached
-            } else {
-                1.0
-            },
-        )
-    };
+    let metrics = |a: &[Vec<bool>]| literal_metrics(w, &reachability(a), &r_gt);
     let mut points = Vec::new();
     let mut prev = a_at(below);
     let (c0, p0) = metrics(&prev);

@@ -16,7 +16,9 @@ use submerge_core::rules::Rule;
 use submerge_core::submaps::Submaps;
 use submerge_core::timestamp::Nanos;
 
-use crate::literal::{Case, assert_equals_literal, literal_curve, literal_matrices};
+use crate::literal::{
+    Case, assert_equals_literal, literal_curve, literal_matrices, literal_slam_merging,
+};
 
 /// A random run of `m` submaps with up to `max_frames` frames each.
 pub fn random_case(seed: u64, max_submaps: usize, max_frames: usize, dim: usize) -> Case {
@@ -128,6 +130,46 @@ fn fast_pipeline_equals_literal_on_random_runs() {
         }
     }
     assert_eq!(compared, 120 * 6);
+}
+
+#[test]
+fn slam_merging_equals_literal_on_random_partitions() {
+    use submerge_core::input::slam_merges::SlamMerges;
+    for seed in 0..60u64 {
+        let case = random_case(seed, 7, 6, 3);
+        let mut rng = StdRng::seed_from_u64(seed ^ 0x5eed);
+        let mut ids = case.labels.clone();
+        ids.sort_unstable();
+        ids.dedup();
+        // each submap listed (or not) with a map among a few ids, some of them submaps'
+        let mut pairs: Vec<(i64, i64)> = Vec::new();
+        for &id in &ids {
+            if rng.gen_bool(0.7) {
+                let map = ids[rng.gen_range(0..ids.len())] + rng.gen_range(0..2) * 1000;
+                pairs.push((id, map));
+            }
+        }
+        let merges = SlamMerges::from_pairs("m", &pairs).unwrap();
+        let mut run = case.run();
+        run.slam_merges = Some(merges.clone());
+        let mut options = EvaluateOptions::default();
+        options.rules = vec![Rule::Time];
+        let got = evaluate_run(&run, &options, &NoProgress)
+            .unwrap()
+            .slam_merging
+            .unwrap();
+        let matrices = literal_matrices(&case, Metric::Cosine, 10.0, 20.0);
+        let (c, p) = literal_slam_merging(&matrices, |id| merges.map(id));
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-12;
+        assert!(
+            close(got.coverage, c) && close(got.precision, p),
+            "seed {seed}: {got:?} vs {c} {p}"
+        );
+        let mut maps: Vec<i64> = ids.iter().map(|&id| merges.map(id)).collect();
+        maps.sort_unstable();
+        maps.dedup();
+        assert_eq!(got.maps, maps.len(), "seed {seed}");
+    }
 }
 
 #[test]

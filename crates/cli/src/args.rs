@@ -449,6 +449,14 @@ pub struct EvaluateArgs {
     /// Timestamps of every input image, tracked or not: adds the tracked fraction.
     #[arg(long, value_name = "PATH")]
     pub frame_times: Option<PathBuf>,
+    /// The SLAM system's own merging: lines SUBMAP MAP, the map that holds each submap at
+    /// the end of the run (unlisted: the map of its own id). Adds its point to the curves.
+    #[arg(long, value_name = "PATH")]
+    pub slam_merges: Option<PathBuf>,
+    /// ORB-SLAM3's console output: counts its maps, merges, loops, resets and tracking
+    /// failures (the paper's Table 1).
+    #[arg(long, value_name = "PATH")]
+    pub slam_log: Option<PathBuf>,
     /// Write the results as JSON to this file.
     #[arg(long, value_name = "PATH")]
     pub json: Option<PathBuf>,

@@ -33,6 +33,8 @@ pub fn run(a: &EvaluateArgs) -> Result<()> {
     files.gt_format = a.ground_truth.gt_format;
     files.gt_times = a.ground_truth.gt_times.clone();
     files.frame_times = a.frame_times.clone();
+    files.slam_merges = a.slam_merges.clone();
+    files.slam_log = a.slam_log.clone();
     files.descriptors = pairs(&a.descriptors);
     let started = std::time::Instant::now();
     let bar = Bar::new();

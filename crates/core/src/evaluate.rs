@@ -12,7 +12,7 @@ use crate::rules::{DEFAULT_RULES, Rule};
 use crate::run::{LoadedRun, RunFiles, RunInputs, too_few_submaps};
 use crate::submaps::Submaps;
 use crate::sweep::curve::Edge;
-use crate::sweep::{Curve, components, sweep};
+use crate::sweep::{Curve, SlamMerging, components, slam_merging, sweep};
 use crate::timestamp::Nanos;
 
 /// Why rules that use descriptors cannot run.
@@ -85,6 +85,8 @@ pub struct Evaluation {
     /// One result per rule and descriptor: rules in the order given, and for each rule
     /// that uses descriptors, the descriptors in the order given.
     pub results: Vec<RuleResult>,
+    /// The SLAM system's own merging, when the run gives it (the curves' marker).
+    pub slam_merging: Option<SlamMerging>,
 }
 
 impl Evaluation {
@@ -217,6 +219,10 @@ pub fn evaluate_run(
         }
     }
     progress.timed("rules and sweep", sweep_start.elapsed().as_secs_f64());
+    let slam_merging = run
+        .slam_merges
+        .as_ref()
+        .map(|m| slam_merging(&submaps, &gt_class, m));
     Ok(Evaluation {
         submaps,
         s_time,
@@ -224,6 +230,7 @@ pub fn evaluate_run(
         a_gt,
         gt_class,
         results,
+        slam_merging,
     })
 }
 

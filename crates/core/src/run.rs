@@ -18,6 +18,8 @@ use crate::input::TimeUnit;
 use crate::input::descriptors::{DescriptorFile, read_descriptor_file, rows_for_frames};
 use crate::input::frame_times::{check_tracked_fraction, read_with_unit};
 use crate::input::ground_truth::{GroundTruth, GtFormat, read_ground_truth};
+use crate::input::slam_log::{SlamLog, read_slam_log};
+use crate::input::slam_merges::{SlamMerges, read_slam_merges};
 use crate::input::trajectory::{MultimapTrajectory, read_multimap};
 use crate::progress::{Progress, Warnings, timed};
 use crate::timestamp::{Nanos, span};
@@ -40,6 +42,10 @@ pub struct RunFiles {
     pub descriptors: Vec<(String, PathBuf)>,
     /// Timestamps of every image, for the tracked fraction.
     pub frame_times: Option<PathBuf>,
+    /// The map that holds each submap at the end of the run (the SLAM system's own merging).
+    pub slam_merges: Option<PathBuf>,
+    /// The SLAM system's console output (ORB-SLAM3's), for its counts of maps, merges, loops.
+    pub slam_log: Option<PathBuf>,
 }
 
 impl RunFiles {
@@ -67,6 +73,10 @@ pub struct RunInputs {
     pub descriptors: Vec<(String, DescriptorFile)>,
     /// Timestamps of every image (path or label, ascending times, the unit they were read in).
     pub frame_times: Option<(PathBuf, Vec<Nanos>, TimeUnit)>,
+    /// The SLAM system's own merging.
+    pub slam_merges: Option<SlamMerges>,
+    /// The counts of the SLAM system's console output.
+    pub slam_log: Option<SlamLog>,
 }
 
 impl RunInputs {
@@ -77,6 +87,8 @@ impl RunInputs {
             gt: None,
             descriptors: Vec::new(),
             frame_times: None,
+            slam_merges: None,
+            slam_log: None,
         }
     }
 
@@ -105,6 +117,12 @@ impl RunInputs {
             let (times, unit) = read_with_unit(p)?;
             inputs.frame_times = Some((p.clone(), times, unit));
         }
+        inputs.slam_merges = files
+            .slam_merges
+            .as_deref()
+            .map(read_slam_merges)
+            .transpose()?;
+        inputs.slam_log = files.slam_log.as_deref().map(read_slam_log).transpose()?;
         Ok(inputs)
     }
 }
@@ -143,6 +161,10 @@ pub struct LoadedRun {
     pub warnings: Vec<String>,
     /// The ground truth as read, when it was read from a file.
     pub ground_truth: Option<Arc<GroundTruth>>,
+    /// The SLAM system's own merging, checked against the trajectory's submaps.
+    pub slam_merges: Option<SlamMerges>,
+    /// The counts of the SLAM system's console output.
+    pub slam_log: Option<SlamLog>,
     /// Both clocks' ranges, for messages about frames without ground truth.
     clocks: Option<String>,
 }
@@ -161,6 +183,8 @@ impl LoadedRun {
             tracked_fraction: None,
             warnings: Vec::new(),
             ground_truth: None,
+            slam_merges: None,
+            slam_log: None,
             clocks: None,
         }
     }
@@ -270,6 +294,12 @@ impl LoadedRun {
             warnings.extend(warning);
             run.tracked_fraction = Some(fraction);
         }
+        if let Some(merges) = &inputs.slam_merges {
+            let known = trajectory.frames.iter().map(|f| f.submap).collect();
+            merges.check_submaps(&known)?;
+        }
+        run.slam_merges = inputs.slam_merges;
+        run.slam_log = inputs.slam_log;
         for ((name, file), rows) in inputs.descriptors.into_iter().zip(rows) {
             run = run.with_descriptors(name, Arc::new(file.matrix), rows);
         }

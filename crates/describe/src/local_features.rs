@@ -7,8 +7,13 @@
 //!   features of each image, in order) and `image_size` (2 values for all images, or
 //!   N x 2), and optionally `timestamps` (N).
 //!
-//! With one file per image, the images' timestamps come from the file names when every
-//! name is a number. A folder is read one image at a time, so it may hold any number.
+//! - hloc's local features (`feats-*.h5`, see [`submerge_core::input::hloc`]): one group per
+//!   image with `keypoints` (K x 2), `descriptors` (d x K, as hloc stores them) and
+//!   `image_size`.
+//!
+//! With one file (or group) per image, the images' timestamps come from the names when
+//! every name is a number. A folder or an HDF5 file is read one image at a time, so it may
+//! hold any number.
 
 use std::fs::File;
 use std::io::BufReader;
@@ -17,6 +22,7 @@ use std::path::{Path, PathBuf};
 use crate::hdc::ImageFeatures;
 use crate::images::timestamps_of;
 use submerge_core::error::{Error, Result};
+use submerge_core::input::hloc::{LocalFeatureFile, is_hdf5};
 use submerge_core::input::npy::{read_array_f64, read_timestamps};
 use submerge_core::timestamp::Nanos;
 
@@ -25,6 +31,8 @@ use submerge_core::timestamp::Nanos;
 pub enum LocalFeatureSource {
     /// One `.npz` per image, in this order.
     Files(Vec<PathBuf>),
+    /// hloc's `feats-*.h5`: one group per image, read one image at a time.
+    Hdf5(LocalFeatureFile),
     /// All images in one archive, read whole.
     Archive {
         /// The archive.
@@ -258,11 +266,8 @@ impl LocalFeatureSource {
             }
             return Ok(LocalFeatureSource::Files(files));
         }
-        if path.extension().is_some_and(|e| e == "h5" || e == "hdf5") {
-            return Err(Error::file(
-                path,
-                "HDF5 is not read; save the local features with np.savez (keypoints, descriptors, image_size, counts)",
-            ));
+        if is_hdf5(path) || path.extension().is_some_and(|e| e == "h5" || e == "hdf5") {
+            return Ok(LocalFeatureSource::Hdf5(LocalFeatureFile::open(path)?));
         }
         let archive = open_archive(path)?;
         if has(&archive, "counts") {
@@ -281,6 +286,7 @@ impl LocalFeatureSource {
     pub fn len(&self) -> usize {
         match self {
             LocalFeatureSource::Files(f) => f.len(),
+            LocalFeatureSource::Hdf5(h) => h.names().len(),
             LocalFeatureSource::Archive { images, .. } => images.len(),
         }
     }
@@ -294,6 +300,11 @@ impl LocalFeatureSource {
     pub fn image(&self, i: usize) -> Result<ImageFeatures> {
         match self {
             LocalFeatureSource::Files(f) => read_image_features(&f[i]),
+            LocalFeatureSource::Hdf5(h) => {
+                let f = h.image(i)?;
+                let kp: Vec<f64> = f.keypoints.iter().flat_map(|&(x, y)| [x, y]).collect();
+                image_features(&h.label(i), (&kp, 2), (&f.descriptors, f.dim), f.image_size)
+            }
             LocalFeatureSource::Archive { images, .. } => Ok(images[i].clone()),
         }
     }
@@ -314,6 +325,7 @@ impl LocalFeatureSource {
     pub fn label(&self, i: usize) -> String {
         match self {
             LocalFeatureSource::Files(f) => f[i].display().to_string(),
+            LocalFeatureSource::Hdf5(h) => h.label(i),
             LocalFeatureSource::Archive { path, .. } => format!("{} image {i}", path.display()),
         }
     }
@@ -322,6 +334,7 @@ impl LocalFeatureSource {
     pub fn timestamps(&self) -> Option<Vec<Nanos>> {
         match self {
             LocalFeatureSource::Files(f) => timestamps_of(f),
+            LocalFeatureSource::Hdf5(h) => h.timestamps(),
             LocalFeatureSource::Archive { timestamps, .. } => timestamps.clone(),
         }
     }

@@ -23,6 +23,7 @@ use submerge_core::input::arrays::{
 use submerge_core::input::descriptors::{DescriptorFile, bow_rows, read_descriptor_file};
 use submerge_core::input::frame_times::read_with_unit;
 use submerge_core::input::ground_truth::{GroundTruth, GtFormat, read_ground_truth};
+use submerge_core::input::slam_merges::{SlamMerges, read_slam_merges};
 use submerge_core::input::trajectory::{MultimapTrajectory, read_multimap};
 use submerge_core::timestamp::Nanos;
 
@@ -271,6 +272,25 @@ pub fn frame_times(value: &Bound<'_, PyAny>) -> PyResult<(PathBuf, Vec<Nanos>, T
     let (mut t, unit) = column.to_nanos("frame_times", None).map_err(to_py)?;
     t.sort_unstable();
     Ok((PathBuf::from("frame_times"), t, unit))
+}
+
+/// The SLAM system's own merging: a file of `SUBMAP MAP` lines, or a mapping
+/// `{submap: map}`.
+pub fn slam_merges(value: &Bound<'_, PyAny>) -> PyResult<SlamMerges> {
+    if let Ok(path) = value.extract::<PathBuf>() {
+        return read_slam_merges(&path).map_err(to_py);
+    }
+    let pairs: Vec<(i64, i64)> = value
+        .extract::<std::collections::BTreeMap<i64, i64>>()
+        .map_err(|_| {
+            invalid(format!(
+                "`slam_merges`: expected a path or a dict {{submap id: map id}} of integers, found {}",
+                type_name(value)
+            ))
+        })?
+        .into_iter()
+        .collect();
+    SlamMerges::from_pairs("slam_merges", &pairs).map_err(to_py)
 }
 
 /// A boolean (or 0/1) matrix.

@@ -7,6 +7,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyList;
 use submerge_core::evaluate::{EvaluateOptions, FileEvaluation, default_rules, evaluate_inputs};
 use submerge_core::ground_truth::{AdjacencyParams, AssociationParams};
+use submerge_core::input::slam_log::read_slam_log;
 use submerge_core::rules::Rule;
 use submerge_core::run::RunInputs;
 
@@ -87,6 +88,18 @@ impl NativeEvaluation {
     /// The table `evaluate` prints.
     fn table(&self) -> String {
         self.result.table()
+    }
+
+    /// The SLAM system's own merging and its log's counts as the JSON document has them
+    /// (`{"slam_merging": ..., "slam_log": ...}`, each `null` when not given).
+    fn slam_json(&self) -> String {
+        let ev = &self.result;
+        let merging = ev
+            .evaluation
+            .slam_merging
+            .map(submerge_core::report::json::SlamMergingJson::from);
+        let log = ev.run.slam_log.as_ref().map(|l| l.counts);
+        serde_json::json!({"slam_merging": merging, "slam_log": log}).to_string()
     }
 
     /// The warnings of reading the run.
@@ -187,7 +200,7 @@ impl NativeEvaluation {
 #[pyfunction]
 #[pyo3(signature = (slam, gt, descriptors, rules, metric, eps_dist, eps_rot, gt_format,
     gt_times, t_max_diff, gt_max_gap, frame_times, slam_time_unit, screening, threads,
-    progress))]
+    progress, slam_merges, slam_log))]
 #[allow(clippy::too_many_arguments)]
 pub fn evaluate(
     py: Python<'_>,
@@ -207,6 +220,8 @@ pub fn evaluate(
     screening: &str,
     threads: Option<usize>,
     progress: bool,
+    slam_merges: Option<&Bound<'_, PyAny>>,
+    slam_log: Option<std::path::PathBuf>,
 ) -> PyResult<NativeEvaluation> {
     call::guard(|| {
         let mut options = EvaluateOptions::default();
@@ -226,7 +241,7 @@ pub fn evaluate(
         };
         (options.adjacency, options.association) = keywords.params();
         options.validate().map_err(to_py)?;
-        let inputs = run_inputs(
+        let mut inputs = run_inputs(
             slam,
             Some(gt),
             descriptors,
@@ -235,6 +250,11 @@ pub fn evaluate(
             frame_times,
             slam_time_unit,
         )?;
+        inputs.slam_merges = slam_merges.map(convert::slam_merges).transpose()?;
+        inputs.slam_log = slam_log
+            .map(|p| read_slam_log(&p))
+            .transpose()
+            .map_err(to_py)?;
         let result = call::run(py, threads, progress, move |p| {
             evaluate_inputs(inputs, &options, p)
         })?;

@@ -1,7 +1,7 @@
 //! Descriptor files: a `.npy` matrix (one row per trajectory frame, in time order), or an
 //! `.npz` archive with arrays `descriptors` (N x D) and `timestamps` (N, seconds or
 //! nanoseconds), matched to the frames by timestamp (without `timestamps`, one row per
-//! frame as in a `.npy` file).
+//! frame as in a `.npy` file), or hloc's global features (`.h5`, see [`super::hloc`]).
 
 use std::fs::File;
 use std::io::BufReader;
@@ -66,7 +66,8 @@ impl DescriptorFile {
     }
 }
 
-/// Reads a `.npy` or `.npz` descriptor file and checks that every value is finite.
+/// Reads a `.npy`, `.npz` or hloc global-feature `.h5` descriptor file and checks that
+/// every value is finite.
 pub fn read_descriptor_file(path: &Path) -> Result<DescriptorFile> {
     let file = File::open(path).map_err(|e| Error::io(path, "read", e))?;
     let mut reader = BufReader::new(file);
@@ -82,9 +83,13 @@ pub fn read_descriptor_file(path: &Path) -> Result<DescriptorFile> {
         if n < 4 {
             return Err(Error::file(
                 path,
-                "expected a NumPy .npy or .npz file, found a file of fewer than 4 bytes",
+                "expected a NumPy .npy or .npz file (or hloc's .h5), found a file of fewer than 4 bytes",
             ));
         }
+    }
+    if magic == super::hloc::SIGNATURE[..4] {
+        drop(reader);
+        return super::hloc::read_global_features(path);
     }
     let (matrix, timestamps) = if &magic == b"PK\x03\x04" {
         read_npz(path, reader)?

@@ -1,13 +1,16 @@
 //! Input formats: the multimap trajectory of the SLAM system, the ground truth of the run,
-//! holistic descriptors (`.npy` / `.npz`) and lists of image timestamps, from files or
-//! (`arrays`) from arrays in memory.
+//! holistic descriptors (`.npy` / `.npz`), lists of image timestamps and what the SLAM
+//! system itself merged and logged, from files or (`arrays`) from arrays in memory.
 
 pub mod arrays;
 pub mod bow_file;
 pub mod descriptors;
 pub mod frame_times;
 pub mod ground_truth;
+pub mod hloc;
 pub mod npy;
+pub mod slam_log;
+pub mod slam_merges;
 pub mod text;
 pub mod trajectory;
 

@@ -13,6 +13,8 @@
 //! gt = "nclt/groundtruth_2012-01-08.csv"
 //! gt_format = "nclt"                          # optional: detected
 //! frame_times = "nclt/2012-01-08/times.txt"   # optional: tracked fraction
+//! slam_merges = "nclt/2012-01-08/merges.txt"  # optional: the SLAM system's own merging
+//! slam_log = "nclt/2012-01-08/orbslam3.log"   # optional: its maps, merges and loops
 //! [dataset.descriptors]
 //! netvlad = "nclt/2012-01-08/netvlad.npy"
 //! ```
@@ -52,6 +54,8 @@ struct DatasetFile {
     gt_times: Option<String>,
     slam_time_unit: Option<String>,
     frame_times: Option<String>,
+    slam_merges: Option<String>,
+    slam_log: Option<String>,
     #[serde(default)]
     descriptors: BTreeMap<String, String>,
 }
@@ -180,6 +184,8 @@ pub fn read_experiments(path: &Path) -> Result<Experiments> {
                 .map(|(k, v)| (k.clone(), resolve(v)))
                 .collect(),
             frame_times: d.frame_times.as_deref().map(resolve),
+            slam_merges: d.slam_merges.as_deref().map(resolve),
+            slam_log: d.slam_log.as_deref().map(resolve),
         };
         datasets.push(Dataset {
             name: d.name.clone(),

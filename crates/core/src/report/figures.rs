@@ -11,9 +11,11 @@ use crate::evaluate::FileEvaluation;
 use crate::rules::Rule;
 use crate::sweep::components;
 
-/// Precision-coverage curves of every rule and descriptor of one dataset (Fig. 5).
+/// Precision-coverage curves of every rule and descriptor of one dataset, with the SLAM
+/// system's own merging when known (Fig. 5).
 pub fn curves_figure(dataset: &str, fe: &FileEvaluation) -> Result<Figure> {
-    curves::curves_figure(dataset, &fe.evaluation.results)
+    let ev = &fe.evaluation;
+    curves::curves_figure(dataset, &ev.results, ev.slam_merging.as_ref())
 }
 
 /// The ground truth coloured by submap beside the disjoint submaps (Fig. 1 a-b).

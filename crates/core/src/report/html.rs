@@ -75,21 +75,20 @@ pub fn page(
         }
         h.push_str("</tr>\n");
     }
-    h.push_str(
-        "</table>\n<h2>Runs</h2>\n<table>\n<tr><th class=\"l\">dataset</th><th>frames</th>\
-         <th>frames with ground truth</th><th>submaps</th><th>tracked</th></tr>\n",
-    );
-    for r in &summary.runs {
-        let _ = writeln!(
-            h,
-            "<tr><td class=\"l\">{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
-            escape(&r.dataset),
-            r.frames,
-            r.frames_with_gt,
-            r.submaps,
-            r.tracked_fraction
-                .map_or("-".into(), |t| format!("{:.1}%", 100.0 * t))
-        );
+    h.push_str("</table>\n<h2>Runs</h2>\n<table>\n<tr>");
+    let (header, rows) = summary.run_cells();
+    for (k, col) in header.iter().enumerate() {
+        let class = if k == 0 { " class=\"l\"" } else { "" };
+        let _ = write!(h, "<th{class}>{}</th>", escape(col));
+    }
+    h.push_str("</tr>\n");
+    for row in rows {
+        h.push_str("<tr>");
+        for (k, cell) in row.iter().enumerate() {
+            let class = if k == 0 { " class=\"l\"" } else { "" };
+            let _ = write!(h, "<td{class}>{}</td>", escape(cell));
+        }
+        h.push_str("</tr>\n");
     }
     h.push_str("</table>\n<h2>Figures</h2>\n");
     for f in figures {

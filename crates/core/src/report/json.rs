@@ -1,11 +1,15 @@
 //! The `--json` document of `evaluate`:
 //! `{"frames": N, "submaps": M, ..., "results": [{"rule", "descriptor", "auc", "curve":
-//! [{"threshold", "coverage", "precision"}]}]}`, with a `-inf` threshold written as `null`.
+//! [{"threshold", "coverage", "precision"}]}], "slam_merging": {...}, "slam_log": {...}}`,
+//! with a `-inf` threshold written as `null`, and the last two only when given.
 
 use serde::Serialize;
 
 use crate::evaluate::{EvaluateOptions, Evaluation};
+use crate::input::slam_log::SlamLogCounts;
+use crate::run::LoadedRun;
 use crate::sweep::Curve;
+use crate::sweep::SlamMerging;
 
 /// The whole document.
 #[derive(Debug, Clone, Serialize)]
@@ -28,6 +32,33 @@ pub struct EvaluationJson {
     pub parameters: ParametersJson,
     /// One entry per rule and descriptor.
     pub results: Vec<ResultJson>,
+    /// The SLAM system's own merging, when its merges were given.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub slam_merging: Option<SlamMergingJson>,
+    /// The counts of the SLAM system's console output, when its log was given.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub slam_log: Option<SlamLogCounts>,
+}
+
+/// The point of the SLAM system's own merging.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct SlamMergingJson {
+    /// Weighted coverage of its final maps.
+    pub coverage: f64,
+    /// Weighted precision of its final maps.
+    pub precision: f64,
+    /// How many maps the evaluated submaps end in.
+    pub maps: usize,
+}
+
+impl From<SlamMerging> for SlamMergingJson {
+    fn from(m: SlamMerging) -> Self {
+        SlamMergingJson {
+            coverage: m.coverage,
+            precision: m.precision,
+            maps: m.maps,
+        }
+    }
 }
 
 /// The parameters of the evaluation.
@@ -83,21 +114,15 @@ pub fn curve_json(curve: &Curve) -> Vec<PointJson> {
 }
 
 impl EvaluationJson {
-    /// The document for an evaluation.
-    pub fn new(
-        evaluation: &Evaluation,
-        options: &EvaluateOptions,
-        frames_total: usize,
-        frames_without_gt: usize,
-        tracked_fraction: Option<f64>,
-    ) -> Self {
+    /// The document for an evaluation of `run`.
+    pub fn new(evaluation: &Evaluation, options: &EvaluateOptions, run: &LoadedRun) -> Self {
         let s = &evaluation.submaps;
         EvaluationJson {
             frames: s.frame_count(),
             submaps: s.len(),
-            frames_total,
-            frames_without_gt,
-            tracked_fraction,
+            frames_total: run.frames_total,
+            frames_without_gt: run.frames_without_gt,
+            tracked_fraction: run.tracked_fraction,
             submap_ids: s.ids.clone(),
             submap_frames: s.weights.clone(),
             parameters: ParametersJson {
@@ -117,6 +142,8 @@ impl EvaluationJson {
                     curve: curve_json(&r.curve),
                 })
                 .collect(),
+            slam_merging: evaluation.slam_merging.map(SlamMergingJson::from),
+            slam_log: run.slam_log.as_ref().map(|l| l.counts),
         }
     }
 
@@ -131,15 +158,7 @@ impl EvaluationJson {
 impl crate::evaluate::FileEvaluation {
     /// The `--json` document (`results.json`), pretty-printed with a final newline.
     pub fn json(&self) -> String {
-        let run = &self.run;
-        EvaluationJson::new(
-            &self.evaluation,
-            &self.options,
-            run.frames_total,
-            run.frames_without_gt,
-            run.tracked_fraction,
-        )
-        .to_text()
+        EvaluationJson::new(&self.evaluation, &self.options, &self.run).to_text()
     }
 
     /// The readable summary `evaluate` prints: frames, submaps, tracked fraction, AUCs.
@@ -148,6 +167,7 @@ impl crate::evaluate::FileEvaluation {
             frames_total: self.run.frames_total,
             frames_without_gt: self.run.frames_without_gt,
             tracked_fraction: self.run.tracked_fraction,
+            slam_log: self.run.slam_log.as_ref().map(|l| l.counts),
         };
         super::table::auc_table(&self.evaluation, &summary)
     }

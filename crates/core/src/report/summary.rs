@@ -7,7 +7,9 @@ use std::fmt::Write as _;
 
 use serde::Serialize;
 
+use super::json::SlamMergingJson;
 use crate::evaluate::FileEvaluation;
+use crate::input::slam_log::SlamLogCounts;
 
 /// One row of Table 2.
 #[derive(Debug, Clone, Serialize, PartialEq)]
@@ -51,6 +53,12 @@ pub struct RunRow {
     pub submaps: usize,
     /// Tracked fraction of the images, when known.
     pub tracked_fraction: Option<f64>,
+    /// The counts of the SLAM system's log, when it was given.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub slam_log: Option<SlamLogCounts>,
+    /// The SLAM system's own merging, when its merges were given.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub slam_merging: Option<SlamMergingJson>,
 }
 
 /// Builds the summary of evaluated datasets `(name, evaluation)`.
@@ -95,6 +103,8 @@ pub fn summarize(results: &[(String, &FileEvaluation)]) -> Summary {
             frames_with_gt: fe.evaluation.submaps.frame_count(),
             submaps: fe.evaluation.submaps.len(),
             tracked_fraction: fe.run.tracked_fraction,
+            slam_log: fe.run.slam_log.as_ref().map(|l| l.counts),
+            slam_merging: fe.evaluation.slam_merging.map(SlamMergingJson::from),
         })
         .collect();
     Summary {
@@ -179,22 +189,57 @@ impl Summary {
                 .collect();
             let _ = writeln!(out, "| {} |", cells.join(" | "));
         }
-        out.push_str(
-            "\n| dataset | frames | frames with GT | submaps | tracked |\n|---|---|---|---|---|\n",
-        );
-        for r in &self.runs {
-            let _ = writeln!(
-                out,
-                "| {} | {} | {} | {} | {} |",
-                r.dataset,
-                r.frames,
-                r.frames_with_gt,
-                r.submaps,
-                r.tracked_fraction
-                    .map_or("-".into(), |t| format!("{:.1}%", 100.0 * t))
-            );
+        let (header, rows) = self.run_cells();
+        let _ = writeln!(out, "\n| {} |", header.join(" | "));
+        let _ = writeln!(out, "|{}", "---|".repeat(header.len()));
+        for row in rows {
+            let _ = writeln!(out, "| {} |", row.join(" | "));
         }
         out
+    }
+
+    /// Table 1 as cells: header, then one row per dataset. The SLAM system's counts and
+    /// its own merging are columns when some dataset has them.
+    pub fn run_cells(&self) -> (Vec<String>, Vec<Vec<String>>) {
+        let logs = self.runs.iter().any(|r| r.slam_log.is_some());
+        let merging = self.runs.iter().any(|r| r.slam_merging.is_some());
+        let mut header: Vec<String> = ["dataset", "frames", "frames with GT", "submaps", "tracked"]
+            .map(String::from)
+            .to_vec();
+        if logs {
+            header.extend(["maps created", "merges", "loops"].map(String::from));
+        }
+        if merging {
+            header.push("SLAM merging (coverage, precision)".into());
+        }
+        let rows =
+            self.runs
+                .iter()
+                .map(|r| {
+                    let mut row = vec![
+                        r.dataset.clone(),
+                        r.frames.to_string(),
+                        r.frames_with_gt.to_string(),
+                        r.submaps.to_string(),
+                        r.tracked_fraction
+                            .map_or("-".into(), |t| format!("{:.1}%", 100.0 * t)),
+                    ];
+                    if logs {
+                        match &r.slam_log {
+                            Some(c) => row
+                                .extend([c.maps_created, c.merges, c.loops].map(|n| n.to_string())),
+                            None => row.extend(["-", "-", "-"].map(String::from)),
+                        }
+                    }
+                    if merging {
+                        row.push(r.slam_merging.as_ref().map_or("-".into(), |m| {
+                            format!("{:.4}, {:.4}", m.coverage, m.precision)
+                        }));
+                    }
+                    row
+                })
+                .collect();
+        (header, rows)
     }
 
     /// Table 2 as CSV (full precision): `rule,descriptor,<datasets...>,mean,worst`.

@@ -1,6 +1,24 @@
 //! The table printed on stdout: AUC per rule (rows) and descriptor (columns).
 
+use crate::error::plural;
 use crate::evaluate::Evaluation;
+use crate::input::slam_log::SlamLogCounts;
+
+/// The counts of a SLAM log in words, as one line.
+pub fn log_line(c: &SlamLogCounts) -> String {
+    format!(
+        "{} created, {}, {} ({} rejected), {}, {} ({} undone), {}, {} failing the local map",
+        plural(c.maps_created as usize, "map"),
+        plural(c.merges as usize, "merge"),
+        plural(c.loops as usize, "loop"),
+        c.bad_loops,
+        plural(c.map_resets as usize, "map reset"),
+        plural(c.initializations as usize, "initialization"),
+        c.wrong_initializations,
+        plural(c.relocalizations as usize, "relocalization"),
+        plural(c.local_map_failures as usize, "frame"),
+    )
+}
 
 /// Facts about the run shown above the table.
 #[derive(Debug, Clone, Default)]
@@ -11,6 +29,8 @@ pub struct RunSummary {
     pub frames_without_gt: usize,
     /// Tracked fraction of the images, when known.
     pub tracked_fraction: Option<f64>,
+    /// The counts of the SLAM system's log, when given.
+    pub slam_log: Option<SlamLogCounts>,
 }
 
 /// The readable summary: frames, submaps, tracked fraction, and the AUC table.
@@ -25,6 +45,18 @@ pub fn auc_table(evaluation: &Evaluation, summary: &RunSummary) -> String {
     );
     if let Some(t) = summary.tracked_fraction {
         out.push_str(&format!("tracked: {:.1}% of the images\n", 100.0 * t));
+    }
+    if let Some(c) = &summary.slam_log {
+        out.push_str(&format!("SLAM log: {}\n", log_line(c)));
+    }
+    if let Some(m) = &evaluation.slam_merging {
+        out.push_str(&format!(
+            "SLAM's own merging: coverage {:.4}, precision {:.4} ({} from {})\n",
+            m.coverage,
+            m.precision,
+            plural(m.maps, "map"),
+            plural(s.len(), "submap")
+        ));
     }
     let mut descriptors: Vec<&str> = Vec::new();
     let mut rules: Vec<String> = Vec::new();

@@ -5,6 +5,7 @@
 //! model. Everything here is simulated; nothing is a real measurement.
 
 pub mod appearance;
+pub mod merging;
 pub mod path;
 pub mod roads;
 pub mod tracking;

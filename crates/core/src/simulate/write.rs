@@ -1,7 +1,8 @@
 //! Writes simulated sessions in the very formats `evaluate` reads: `slam.txt` (tum-submap),
 //! `gt.txt` (TUM), `times.txt` (every image), `descriptors/<method>.npy` (float32, one row
-//! per tracked frame in time order), `truth.json` (what was generated), and an
-//! `experiments.toml` listing them all.
+//! per tracked frame in time order), `merges.txt` and `orbslam3.log` (what the SLAM system
+//! itself merged and printed, see [`super::merging`]), `truth.json` (what was generated),
+//! and an `experiments.toml` listing them all.
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -9,6 +10,7 @@ use std::path::Path;
 use serde::Serialize;
 
 use super::Session;
+use super::merging::slam_record;
 use crate::atomic::write_atomic;
 use crate::error::{Error, Result};
 use crate::geometry::Pose;
@@ -69,6 +71,9 @@ pub fn write_session(dir: &Path, s: &Session) -> Result<SessionTruth> {
     write_atomic(&dir.join("slam.txt"), slam.as_bytes())?;
     write_atomic(&dir.join("gt.txt"), gt.as_bytes())?;
     write_atomic(&dir.join("times.txt"), times.as_bytes())?;
+    let record = slam_record(s);
+    write_atomic(&dir.join("merges.txt"), record.merges_text().as_bytes())?;
+    write_atomic(&dir.join("orbslam3.log"), record.log.as_bytes())?;
     let rows = s.tracked_frames();
     for (name, dim, data) in &s.descriptors {
         let path = dir.join("descriptors").join(format!("{name}.npy"));
@@ -102,7 +107,7 @@ pub fn experiments_toml(sessions: &[Session]) -> String {
     for s in sessions {
         let _ = write!(
             out,
-            "\n[[dataset]]\nname = \"{n}\"\nslam = \"{n}/slam.txt\"\ngt = \"{n}/gt.txt\"\ngt_format = \"tum\"\nframe_times = \"{n}/times.txt\"\n[dataset.descriptors]\n",
+            "\n[[dataset]]\nname = \"{n}\"\nslam = \"{n}/slam.txt\"\ngt = \"{n}/gt.txt\"\ngt_format = \"tum\"\nframe_times = \"{n}/times.txt\"\nslam_merges = \"{n}/merges.txt\"\nslam_log = \"{n}/orbslam3.log\"\n[dataset.descriptors]\n",
             n = s.name
         );
         for (name, _, _) in &s.descriptors {

@@ -13,9 +13,11 @@
 pub mod auc;
 pub mod curve;
 pub mod metrics;
+pub mod slam_merging;
 pub mod union_find;
 
 pub use auc::auc;
 pub use curve::{Curve, CurvePoint, sweep};
 pub use metrics::{Weighted, weighted_metrics};
+pub use slam_merging::{SlamMerging, slam_merging};
 pub use union_find::{UnionFind, components};

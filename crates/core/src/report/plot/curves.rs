@@ -9,15 +9,20 @@ use super::{Draw, Figure, err, render};
 use crate::error::Result;
 use crate::evaluate::RuleResult;
 use crate::rules::{COMB1, COMB2, Rule};
+use crate::sweep::SlamMerging;
 
 /// One curve: label, points (coverage, precision) with (0, 1) first, colour, dash pattern.
 type CurveLine = (String, Vec<(f64, f64)>, RGBColor, Option<(u32, u32)>);
+
+/// A labelled point drawn over the curves: the SLAM system's own merging (Fig. 5).
+type Marker = (String, (f64, f64));
 
 /// Curves over one unit square.
 struct Curves {
     title: String,
     lines: Vec<CurveLine>,
     x_desc: &'static str,
+    marker: Option<Marker>,
 }
 
 impl Draw for Curves {
@@ -64,6 +69,23 @@ impl Draw for Curves {
                     + PathElement::new(vec![(b.0, 0), (b.1, 0)], style)
             });
         }
+        if let Some((label, (x, y))) = &self.marker {
+            // a gold triangle edged in black, in the plot and in the legend
+            let gold = RGBColor(255, 200, 0);
+            chart
+                .draw_series(std::iter::once(
+                    EmptyElement::at((*x, *y))
+                        + TriangleMarker::new((0, 0), 9, BLACK.filled())
+                        + TriangleMarker::new((0, 0), 6, gold.filled()),
+                ))
+                .map_err(err)?
+                .label(label.as_str())
+                .legend(move |(x, y)| {
+                    EmptyElement::at((x + 11, y))
+                        + TriangleMarker::new((0, 0), 7, BLACK.filled())
+                        + TriangleMarker::new((0, 0), 4, gold.filled())
+                });
+        }
         draw_legend(&mut chart, SeriesLabelPosition::LowerLeft, 13)
     }
 }
@@ -78,8 +100,13 @@ fn dash_of(rule: &Rule) -> Option<(u32, u32)> {
     }
 }
 
-/// Precision-coverage curves of every rule and descriptor of one dataset (Fig. 5).
-pub fn curves_figure(dataset: &str, results: &[RuleResult]) -> Result<Figure> {
+/// Precision-coverage curves of every rule and descriptor of one dataset (Fig. 5), with
+/// the point of the SLAM system's own merging when it is known.
+pub fn curves_figure(
+    dataset: &str,
+    results: &[RuleResult],
+    slam_merging: Option<&SlamMerging>,
+) -> Result<Figure> {
     let mut descriptors: Vec<String> = Vec::new();
     for r in results {
         if let Some(d) = &r.descriptor
@@ -110,6 +137,15 @@ pub fn curves_figure(dataset: &str, results: &[RuleResult]) -> Result<Figure> {
             title: format!("{dataset}: precision over coverage"),
             lines,
             x_desc: "coverage",
+            marker: slam_merging.map(|m| {
+                (
+                    format!(
+                        "SLAM's own merging (c {:.3}, p {:.3})",
+                        m.coverage, m.precision
+                    ),
+                    (m.coverage, m.precision),
+                )
+            }),
         },
         (900, 650),
         format!("curves_{dataset}"),
@@ -139,6 +175,7 @@ pub fn pr_figure(title: &str, methods: &[PrLine]) -> Result<Figure> {
             title: title.to_string(),
             lines,
             x_desc: "recall",
+            marker: None,
         },
         (900, 650),
         "pr".into(),
