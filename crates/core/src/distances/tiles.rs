@@ -2,7 +2,7 @@
 //! and the [`RowBound`] of every row, measured from exactly the values the kernel reads.
 //!
 //! Rows are loaded as `TileLoader::load_f32` rounds them (each value in f64, scaled,
-//! rounded once to f32), then, for bf16, rounded again to bf16 ([`to_bf16`]); f64 rows are
+//! rounded once to f32), then, for bf16, rounded again to bf16 (`bf16::to_bf16`); f64 rows are
 //! scaled only. `row_bounds` measures the residual of bf16 rows by repeating that
 //! rounding, so the bound of a row is that of the values in its tile; f32 rows, rounded
 //! once, are within the unit roundoff of every value ([`RowBound::rounded`]), f64 rows

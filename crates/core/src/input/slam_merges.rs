@@ -1,7 +1,7 @@
 //! The SLAM system's own merging (`--slam-merges`): lines `SUBMAP MAP` giving the map that
-//! holds each submap at the end of the run, `#` comments and blank lines skipped, and a
-//! first line of words only (a header such as `submap map`); a line that mixes a word and a
-//! number (`O 2`) is an error, not a header.
+//! holds each submap at the end of the run, `#` comments and blank lines skipped, and
+//! lines of words only before the first pair (a header such as `submap map`); a line that
+//! mixes a word and a number (`O 2`) is an error, not a header.
 //!
 //! Submap and map ids share one space, as in ORB-SLAM3, where a submap is the map a
 //! keyframe was created in (`mnOriginMapId`) and a map that survives keeps that id: an
@@ -11,7 +11,7 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
-use super::text::{Record, read_text};
+use super::text::{read_text, records_with};
 use crate::error::{Error, Result, plural};
 
 /// The map of every listed submap, with where each was listed.
@@ -27,33 +27,11 @@ pub struct SlamMerges {
 const EXPECTED: &str =
     "SUBMAP MAP: two integer ids, the submap and the map that holds it at the end of the run";
 
-/// The data lines of the file: every line but comments, blank lines and a first line of
-/// words only (a header).
-fn records(text: &str) -> Vec<Record<'_>> {
-    let mut out = Vec::new();
-    let mut first = true;
-    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-    for (i, raw) in text.lines().enumerate() {
-        let line = raw.trim();
-        if line.is_empty() || line.starts_with('#') || line.starts_with('%') {
-            continue;
-        }
-        let fields: Vec<&str> = line
-            .split(|c: char| c == ',' || c.is_whitespace())
-            .filter(|f| !f.is_empty())
-            .collect();
-        let header = std::mem::take(&mut first)
-            && fields
-                .iter()
-                .all(|f| f.chars().all(|c| c.is_alphabetic() || c == '_'));
-        if !header {
-            out.push(Record {
-                line: i + 1,
-                fields,
-            });
-        }
-    }
-    out
+/// A header: a line of words only (`submap map`), before the first pair.
+fn is_header(fields: &[&str]) -> bool {
+    fields
+        .iter()
+        .all(|f| f.chars().all(|c| c.is_alphabetic() || c == '_'))
 }
 
 /// Reads a `--slam-merges` file.
@@ -63,7 +41,7 @@ pub fn read_slam_merges(path: &Path) -> Result<SlamMerges> {
         path: path.to_path_buf(),
         map_of: BTreeMap::new(),
     };
-    for record in records(&text) {
+    for record in records_with(&text, is_header) {
         record.expect_exactly(path, 2, EXPECTED)?;
         let id = |k: usize, name: &str| -> Result<i64> {
             record.fields[k].parse::<i64>().map_err(|_| {

@@ -33,6 +33,11 @@ pub fn read_text(path: &Path) -> Result<String> {
 /// Splits `text` into records: blank lines and lines starting with `#` or `%` are skipped,
 /// and so is a first non-comment line whose first field is not a number (a CSV header).
 pub fn records(text: &str) -> Vec<Record<'_>> {
+    records_with(text, is_header)
+}
+
+/// [`records`] with another rule for the header lines skipped before the first record.
+pub fn records_with(text: &str, header: impl Fn(&[&str]) -> bool) -> Vec<Record<'_>> {
     let mut out = Vec::new();
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     for (i, raw) in text.lines().enumerate() {
@@ -44,7 +49,7 @@ pub fn records(text: &str) -> Vec<Record<'_>> {
             .split(|c: char| c == ',' || c.is_whitespace())
             .filter(|s| !s.is_empty())
             .collect();
-        if out.is_empty() && is_header(&fields) {
+        if out.is_empty() && header(&fields) {
             continue;
         }
         out.push(Record {
