@@ -30,6 +30,8 @@ pub const SIGNATURE: &[u8; 8] = b"\x89HDF\r\n\x1a\n";
 /// An open HDF5 file, with its groups that hold datasets.
 pub struct H5File {
     path: PathBuf,
+    /// The file's length in bytes.
+    len: u64,
     /// Every group holding at least one dataset, by its full name, in lexicographic order,
     /// with its datasets by name.
     groups: BTreeMap<String, BTreeMap<String, Dataset>>,
@@ -105,12 +107,12 @@ impl H5File {
             // every group has an object header of more than 16 bytes in the file, so a walk
             // that visits more only goes round a cycle of links
             visits_left: len / 16 + 16,
-            file_len: len as u64,
         };
         walk.collect(&file.root(), String::new(), 0)?;
         let groups = walk.groups;
         Ok(H5File {
             path: path.to_path_buf(),
+            len: len as u64,
             groups,
         })
     }
@@ -168,7 +170,6 @@ struct Walk<'a> {
     path: &'a Path,
     groups: BTreeMap<String, BTreeMap<String, Dataset>>,
     visits_left: usize,
-    file_len: u64,
 }
 
 impl Walk<'_> {
@@ -188,9 +189,6 @@ impl Walk<'_> {
         let context = |e| h5_error(path, &format!("cannot read group {name:?}"), e);
         let datasets: BTreeMap<String, Dataset> = group.iter_datasets().map_err(context)?.collect();
         let children: Vec<(String, Group)> = group.iter_groups().map_err(context)?.collect();
-        for (member, ds) in &datasets {
-            self.check_size(&name, member, ds)?;
-        }
         if !datasets.is_empty() {
             self.groups.insert(name.clone(), datasets);
         }
@@ -201,34 +199,6 @@ impl Walk<'_> {
                 format!("{name}/{child}")
             };
             self.collect(&g, full, depth + 1)?;
-        }
-        Ok(())
-    }
-
-    /// Refuses a dataset whose declared size the file cannot hold, even compressed a
-    /// thousand times (a shape written without its data), before anything is allocated.
-    fn check_size(&self, group: &str, member: &str, ds: &Dataset) -> Result<()> {
-        let shape = ds.shape().map_err(|e| {
-            h5_error(
-                self.path,
-                &format!("{group}/{member}: cannot read its shape"),
-                e,
-            )
-        })?;
-        let bytes = shape
-            .iter()
-            .try_fold(8u64, |n, &d| n.checked_mul(d))
-            .unwrap_or(u64::MAX);
-        let limit = self.file_len.saturating_mul(1000).saturating_add(1 << 20);
-        if bytes > limit {
-            return Err(Error::file(
-                self.path,
-                format!(
-                    "{group}/{member}: its shape {shape:?} declares more data than a file of {} \
-                     bytes holds",
-                    self.file_len
-                ),
-            ));
         }
         Ok(())
     }
@@ -332,7 +302,7 @@ fn type_name(t: &Datatype) -> String {
     }
 }
 
-/// The shape and values of a dataset (every value finite).
+/// The shape and values of a dataset.
 pub fn read_values(file: &H5File, group: &str, member: &str) -> Result<(Vec<usize>, Values)> {
     let label = file.label(group, member);
     let ds = file.dataset(group, member)?;
@@ -370,11 +340,6 @@ pub fn read_values(file: &H5File, group: &str, member: &str) -> Result<(Vec<usiz
             values.len()
         )));
     }
-    if let Some(i) = values.to_f64().iter().position(|v| !v.is_finite()) {
-        return Err(Error::Invalid(format!(
-            "{label}: element {i}: expected a finite value, found NaN or infinity"
-        )));
-    }
     Ok((shape, values))
 }
 
@@ -389,11 +354,25 @@ fn shape_and_kind(
     let shape = ds
         .shape()
         .map_err(|e| h5_error(&file.path, &format!("{name}: cannot read its shape"), e))?;
+    // A shape written without its data can declare far more than the file holds, even
+    // compressed a thousand times: refused before anything is allocated for it.
+    let bytes = shape
+        .iter()
+        .try_fold(8u64, |n, &d| n.checked_mul(d))
+        .unwrap_or(u64::MAX);
+    if bytes > file.len.saturating_mul(1000).saturating_add(1 << 20) {
+        return Err(Error::file(
+            &file.path,
+            format!(
+                "{name}: its shape {shape:?} declares more data than a file of {} bytes holds",
+                file.len
+            ),
+        ));
+    }
     let shape: Vec<usize> = shape
         .iter()
-        .map(|&n| usize::try_from(n).ok().filter(|&n| n < 1 << 40))
-        .collect::<Option<_>>()
-        .ok_or_else(|| Error::Invalid(format!("{label}: implausible shape {shape:?}")))?;
+        .map(|&n| usize::try_from(n).unwrap_or(usize::MAX))
+        .collect();
     Ok((shape, kind_of(file, ds, &label, &name)?))
 }
 
@@ -576,28 +555,18 @@ impl LocalFeatureFile {
         let (ks, kp) = read_values(file, name, "keypoints")?;
         let (ds, desc) = read_values(file, name, "descriptors")?;
         let (_, size) = read_values(file, name, "image_size")?;
-        let (k, kcols) = match ks.as_slice() {
-            [0, _] | [0] => (0, 2),
-            [k, c] if *c >= 2 => (*k, *c),
-            s => {
-                return Err(Error::Invalid(format!(
-                    "{}: expected K x 2 keypoints (x, y), found shape {s:?}",
-                    file.label(name, "keypoints")
-                )));
+        let (k, kcols, dim) = local_shapes(file, name, &ks, &ds)?;
+        let finite = |values: Values, member: &str| -> Result<Vec<f64>> {
+            let v = values.to_f64();
+            match v.iter().position(|x| !x.is_finite()) {
+                None => Ok(v),
+                Some(i) => Err(Error::Invalid(format!(
+                    "{}: element {i}: expected a finite value, found NaN or infinity",
+                    file.label(name, member)
+                ))),
             }
         };
-        let dim = match ds.as_slice() {
-            [d, kk] if *kk == k => *d,
-            [0] if k == 0 => 0,
-            s => {
-                return Err(Error::Invalid(format!(
-                    "{}: expected d x {k} descriptors as hloc stores them (one column per \
-                     keypoint), found shape {s:?}",
-                    file.label(name, "descriptors")
-                )));
-            }
-        };
-        let size = size.to_f64();
+        let size = finite(size, "image_size")?;
         let [w, h] = size.as_slice() else {
             return Err(Error::Invalid(format!(
                 "{}: expected 2 values (width, height), found {}",
@@ -605,25 +574,61 @@ impl LocalFeatureFile {
                 size.len()
             )));
         };
-        let kp = kp.to_f64();
-        let desc = desc.to_f64();
-        let mut rows = vec![0.0; k * dim];
-        for (j, column) in desc.chunks(k.max(1)).enumerate().take(dim) {
-            for (r, &v) in column.iter().enumerate() {
-                rows[r * dim + j] = v;
-            }
-        }
+        let kp = finite(kp, "keypoints")?;
         Ok(LocalFeatures {
             keypoints: kp
                 .chunks_exact(kcols)
                 .take(k)
                 .map(|p| (p[0], p[1]))
                 .collect(),
-            descriptors: rows,
+            descriptors: transpose(&finite(desc, "descriptors")?, dim, k),
             dim,
             image_size: (*w, *h),
         })
     }
+}
+
+/// K, the keypoints' columns and d of an image's `keypoints` (K x 2 or more) and
+/// `descriptors` (d x K) shapes; no keypoints is K = 0, whatever the shapes say of it.
+fn local_shapes(
+    file: &H5File,
+    name: &str,
+    keypoints: &[usize],
+    descriptors: &[usize],
+) -> Result<(usize, usize, usize)> {
+    let (k, kcols) = match keypoints {
+        [0, _] | [0] => (0, 2),
+        [k, c] if *c >= 2 => (*k, *c),
+        s => {
+            return Err(Error::Invalid(format!(
+                "{}: expected K x 2 keypoints (x, y), found shape {s:?}",
+                file.label(name, "keypoints")
+            )));
+        }
+    };
+    let dim = match descriptors {
+        [d, kk] if *kk == k => *d,
+        [0] if k == 0 => 0,
+        s => {
+            return Err(Error::Invalid(format!(
+                "{}: expected d x {k} descriptors as hloc stores them (one column per \
+                 keypoint), found shape {s:?}",
+                file.label(name, "descriptors")
+            )));
+        }
+    };
+    Ok((k, kcols, dim))
+}
+
+/// The rows x cols transpose of a row-major matrix.
+fn transpose(m: &[f64], rows: usize, cols: usize) -> Vec<f64> {
+    let mut out = vec![0.0; rows * cols];
+    for (r, row) in m.chunks(cols.max(1)).enumerate().take(rows) {
+        for (c, &v) in row.iter().enumerate() {
+            out[c * rows + r] = v;
+        }
+    }
+    out
 }
 
 #[cfg(test)]
@@ -645,6 +650,14 @@ mod tests {
         let s = timestamps_of_names(&["a/1.5.png", "2"]).unwrap();
         assert_eq!(s, vec![Nanos(1_500_000_000), Nanos(2_000_000_000)]);
         assert_eq!(timestamps_of_names(&["000001.png", "left.png"]), None);
+    }
+
+    #[test]
+    fn transpose_is_hand_computed() {
+        // d x K = 2 x 3, one column per keypoint, to K x d
+        let m = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0];
+        assert_eq!(transpose(&m, 2, 3), vec![1.0, 4.0, 2.0, 5.0, 3.0, 6.0]);
+        assert_eq!(transpose(&[], 16, 0), Vec::<f64>::new());
     }
 
     #[test]
