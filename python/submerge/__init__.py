@@ -403,9 +403,10 @@ class VprEvaluation(dict):
         """The table ``vpr-eval`` prints."""
         return self._native.table()
 
-    def write_plot(self, path: PathLike) -> None:
-        """Writes the precision-recall figure (``.svg`` or ``.png``), as ``--plot``."""
-        self._native.write_plot(os.fspath(path))
+    def write_plot(self, path: PathLike, dpi: int = 300) -> None:
+        """Writes the precision-recall figure (``.svg``, ``.png`` at ``dpi``, or ``.pdf``
+        with its font embedded), as ``--plot``."""
+        self._native.write_plot(os.fspath(path), dpi)
 
 
 def _bool_or_path(value: Any) -> Any:
@@ -518,10 +519,10 @@ class JoinResult(dict):
         """The lines ``join`` prints."""
         return self._native.summary()
 
-    def write(self, out: PathLike) -> None:
-        """Writes ``joined_<k>.tum``, ``join.json``, ``tradeoff.csv`` and the figures into
-        ``out``, as ``join --out``."""
-        self._native.write_dir(os.fspath(out))
+    def write(self, out: PathLike, dpi: int = 300) -> None:
+        """Writes ``joined_<k>.tum``, ``join.json``, ``tradeoff.csv`` and the figures (SVG,
+        PDF, and PNG at ``dpi``) into ``out``, as ``join --out``."""
+        self._native.write_dir(os.fspath(out), dpi)
 
 
 def join(

@@ -26,6 +26,13 @@ def test_join_gives_the_cli_document_files_and_trajectories(cli, tmp_path):
         assert np.allclose(rows[:, 1:4], p, atol=1e-6)
         assert np.allclose(np.abs((rows[:, 4:8] * q).sum(axis=1)), 1, atol=1e-6)
     assert "joined into" in result.summary()
+    # every figure as SVG, PDF and PNG; the PNG's size follows dpi (the joined map is 7 in wide)
+    assert {"joined_map.svg", "joined_map.pdf", "joined_map.png"} <= {p.name for p in (tmp_path / "py").iterdir()}
+    result.write(tmp_path / "lo", dpi=100)
+    png = (tmp_path / "lo" / "joined_map.png").read_bytes()
+    assert int.from_bytes(png[16:20], "big") == 700
+    with pytest.raises(submerge.SubmergeError, match="dpi"):
+        result.write(tmp_path / "bad", dpi=5000)
 
 
 def test_the_time_rule_without_ground_truth_and_its_mistakes():

@@ -89,8 +89,18 @@ def test_the_figure_is_written(tmp_path):
     r = submerge.vpr_eval(rng.normal(size=(10, 12)), np.eye(10, 12, dtype=bool), progress=False)
     r.write_plot(tmp_path / "pr.svg")
     assert (tmp_path / "pr.svg").read_text().startswith("<svg")
+    r.write_plot(tmp_path / "pr.pdf")
+    pdf = (tmp_path / "pr.pdf").read_bytes()
+    assert pdf.startswith(b"%PDF") and b"/FontFile2" in pdf
+    r.write_plot(tmp_path / "pr.png", dpi=100)
+    png = (tmp_path / "pr.png").read_bytes()
+    width = int.from_bytes(png[16:20], "big")
+    assert width == 350  # 3.5 in at 100 dpi
     with pytest.raises(submerge.SubmergeError):
         r.write_plot(tmp_path / "pr.gif")
+    for bad in (10, -1, 2**40):
+        with pytest.raises(submerge.SubmergeError, match="dpi"):
+            r.write_plot(tmp_path / "pr.png", dpi=bad)
 
 
 def test_forms_missing_a_part_are_refused_by_name():

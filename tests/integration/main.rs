@@ -2,6 +2,7 @@
 
 mod bench;
 mod cli;
+mod figures;
 mod formats;
 mod fuzz;
 mod hand_example;

@@ -139,7 +139,8 @@ fn report_numbers_equal_evaluate_json() {
             s(&json).into(),
             "--descriptors".into(),
         ];
-        for m in ["sim-medium", "sim-strong", "sim-weak"] {
+        // in the order of experiments.toml, as the report keeps it
+        for m in ["sim-strong", "sim-medium", "sim-weak"] {
             args.push(format!(
                 "{m}={}",
                 s(&session.join(format!("descriptors/{m}.npy")))

@@ -8,6 +8,7 @@ use submerge_core::distances::Screening;
 use submerge_core::input::TimeUnit;
 use submerge_core::input::ground_truth::GtFormat;
 use submerge_core::join::RelativePose;
+use submerge_core::report::plot::Dpi;
 use submerge_core::rules::Rule;
 use submerge_core::vpr_eval::{Layout, Mode, Thresholds};
 
@@ -127,6 +128,23 @@ fn one_rule(s: &str) -> Result<Rule, String> {
         [rule] => Ok(rule),
         ref rules => Err(format!("expected one rule, found {}", rules.len())),
     }
+}
+
+/// A PNG resolution, checked by the library.
+fn dpi(s: &str) -> Result<Dpi, String> {
+    let v: u32 = s
+        .parse()
+        .map_err(|_| format!("expected a whole number of dots per inch, found {s:?}"))?;
+    Dpi::new(v).map_err(|e| e.to_string())
+}
+
+/// The resolution of the PNG figures (`report`, `demo`, `join`, `vpr-eval --plot`).
+#[derive(Debug, Args)]
+pub struct FigureArgs {
+    /// Resolution of the PNG figures, in dots per inch (figures are sized in inches: 3.5 in
+    /// for one column, 7 in for two; SVG and PDF are vector).
+    #[arg(long, default_value = "300", value_name = "DPI", value_parser = dpi)]
+    pub dpi: Dpi,
 }
 
 /// The command a bench measures.
@@ -346,9 +364,12 @@ pub struct VprEvalArgs {
     /// Write the results as JSON.
     #[arg(long, value_name = "PATH")]
     pub json: Option<PathBuf>,
-    /// Draw the PR curves of all methods (.png or .svg).
+    /// Draw the PR curves of all methods (.png, .svg or .pdf).
     #[arg(long, value_name = "PATH")]
     pub plot: Option<PathBuf>,
+    /// The PNG's resolution.
+    #[command(flatten)]
+    pub figures: FigureArgs,
     /// Where the timings go; --screening is accepted for symmetry with evaluate and join:
     /// vpr-eval's products are f64, exact, whatever it says.
     #[command(flatten)]
@@ -402,6 +423,9 @@ pub struct ReportArgs {
     /// Title of report.html.
     #[arg(long, default_value = "submerge report")]
     pub title: String,
+    /// The PNGs' resolution.
+    #[command(flatten)]
+    pub figures: FigureArgs,
 }
 
 /// `submerge demo`.
@@ -416,6 +440,9 @@ pub struct DemoArgs {
     /// Seed of the simulation.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// The PNGs' resolution.
+    #[command(flatten)]
+    pub figures: FigureArgs,
 }
 
 /// `submerge evaluate`.
@@ -526,6 +553,9 @@ pub struct JoinArgs {
     /// Also write the JSON document here.
     #[arg(long, value_name = "PATH")]
     pub json: Option<PathBuf>,
+    /// The PNGs' resolution.
+    #[command(flatten)]
+    pub figures: FigureArgs,
     /// How the frame pairs are screened, and where the timings go.
     #[command(flatten)]
     pub compute: ComputeArgs,

@@ -30,7 +30,7 @@ pub fn run(a: &JoinArgs) -> Result<()> {
     let report = join_files(&files, &options, &association, &at, &bar)?;
     bar.print_warnings();
     let writing = std::time::Instant::now();
-    report.write_dir(&a.out)?;
+    report.write_dir(&a.out, a.figures.dpi)?;
     if let Some(path) = &a.json {
         write_atomic(path, report.json().as_bytes())?;
     }

@@ -5,33 +5,53 @@ use std::time::Instant;
 
 use anyhow::Result;
 use submerge_core::error::plural;
-use submerge_core::report::build::report_files;
+use submerge_core::join::JoinReport;
+use submerge_core::report::build::{ReportOptions, report_files};
 use submerge_core::simulate::write::write_dataset;
 use submerge_core::simulate::{SimulationConfig, simulate_campus};
 
 use super::args::{DemoArgs, ReportArgs};
 use super::progress::Bar;
 
-fn report(config: &Path, out: &Path, title: &str, note: Option<&str>) -> Result<()> {
+/// Builds the report of `config` into `out` and prints its tables; returns the number of
+/// files written.
+fn report(config: &Path, out: &Path, options: &ReportOptions<'_>) -> Result<usize> {
     let bar = Bar::new();
-    let output = report_files(config, out, title, note, &bar)?;
+    let output = report_files(config, out, options, &bar)?;
     bar.print_warnings();
     print!("{}", output.summary.markdown());
-    println!(
-        "\nwrote {} files into {}; open {}",
-        output.files.len(),
-        out.display(),
-        out.join("report.html").display()
-    );
-    Ok(())
+    Ok(output.files.len())
 }
 
 /// Runs `report`.
 pub fn run(a: &ReportArgs) -> Result<()> {
-    report(&a.config, &a.out, &a.title, None)
+    let mut options = ReportOptions::new(&a.title);
+    options.dpi = a.figures.dpi;
+    let files = report(&a.config, &a.out, &options)?;
+    println!(
+        "\nwrote {files} files into {}; open {}",
+        a.out.display(),
+        a.out.join("report.html").display()
+    );
+    Ok(())
 }
 
-/// Runs `demo`: simulate the built-in campus sessions, then report on them.
+/// The files under `dir`, counted through its subfolders.
+fn count_files(dir: &Path) -> usize {
+    std::fs::read_dir(dir).map_or(0, |entries| {
+        entries
+            .flatten()
+            .map(|e| match e.file_type() {
+                Ok(t) if t.is_dir() => count_files(&e.path()),
+                Ok(_) => 1,
+                Err(_) => 0,
+            })
+            .sum()
+    })
+}
+
+/// Runs `demo`: simulate the built-in campus sessions, join the first, then report on them
+/// all, the join included.
 pub fn demo(a: &DemoArgs) -> Result<()> {
     let start = Instant::now();
     let data = a.out.join("data");
@@ -53,36 +73,43 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
             plural(t.submaps, "submap")
         );
     }
+    let join = demo_join(&data)?;
     eprintln!("evaluating time, vpr, comb1 and comb2 with three simulated VPR methods ...");
-    report(
-        &data.join("experiments.toml"),
-        &a.out,
-        "submerge demo: joining submaps of a simulated campus",
-        Some(
-            "All data on this page are SIMULATED by submerge: a robot driving a generated campus \
-             road network in several sessions, tracking losses drawn from a model, and three \
-             made-up VPR methods (sim-strong, sim-medium, sim-weak) drawn from a place-appearance \
-             model. The numbers show what submerge computes, not how real methods perform.",
-        ),
-    )?;
-    demo_join(&data, &a.out.join("join"))?;
+    let mut options = ReportOptions::new("submerge demo: joining submaps of a simulated campus");
+    options.dpi = a.figures.dpi;
+    options.join = join.as_ref();
+    options.note = Some(
+        "All data on this page are SIMULATED by submerge: a robot driving a generated campus \
+         road network in several sessions, tracking losses drawn from a model, and three \
+         made-up VPR methods (sim-strong, sim-medium, sim-weak) drawn from a place-appearance \
+         model. The numbers show what submerge computes, not how real methods perform.",
+    );
+    let files = report(&data.join("experiments.toml"), &a.out, &options)?;
+    let data_files = count_files(&data);
+    println!(
+        "\nwrote {} files into {} ({data_files} of them the simulated data in {}); open {}",
+        files + data_files,
+        a.out.display(),
+        data.display(),
+        a.out.join("report.html").display()
+    );
+    if let Some(report) = &join {
+        eprintln!(
+            "joined session-1 with comb1 and sim-strong at threshold {:.4} (the largest with precision 1) into {}",
+            report.joining.threshold,
+            a.out.join("join").display()
+        );
+        print!("{}", report.summary());
+    }
     eprintln!("done in {:.1} s", start.elapsed().as_secs_f64());
     Ok(())
 }
 
 /// Joins the first session with comb1 and `sim-strong` at the largest threshold whose
-/// precision is still 1, into `out`.
-fn demo_join(data: &Path, out: &Path) -> Result<()> {
+/// precision is still 1.
+fn demo_join(data: &Path) -> Result<Option<JoinReport>> {
     let bar = Bar::new();
-    let Some(report) = submerge_core::report::demo::demo_join(data, &bar)? else {
-        return Ok(());
-    };
-    eprintln!(
-        "joined session-1 with comb1 and sim-strong at threshold {:.4} (the largest with precision 1)",
-        report.joining.threshold
-    );
+    let report = submerge_core::report::demo::demo_join(data, &bar)?;
     bar.print_warnings();
-    report.write_dir(out)?;
-    print!("{}", report.summary());
-    Ok(())
+    Ok(report)
 }

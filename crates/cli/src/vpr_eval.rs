@@ -49,7 +49,7 @@ pub fn run(a: &VprEvalArgs) -> Result<()> {
         report.write_json(path)?;
     }
     if let Some(path) = &a.plot {
-        report.write_plot(path)?;
+        report.write_plot(path, a.figures.dpi)?;
     }
     if let Some(path) = &a.compute.timings {
         // (vpr-eval's products are f64 whatever --screening says)

@@ -60,10 +60,12 @@ impl NativeJoin {
             .collect()
     }
 
-    /// Writes the joined trajectories, `join.json`, `tradeoff.csv` and the figures into
-    /// `dir`, as `join --out`.
-    fn write_dir(&self, dir: std::path::PathBuf) -> PyResult<()> {
-        self.report.write_dir(&dir).map_err(to_py)
+    /// Writes the joined trajectories, `join.json`, `tradeoff.csv` and the figures (PNGs
+    /// at `dpi`) into `dir`, as `join --out`.
+    #[pyo3(signature = (dir, dpi = 300))]
+    fn write_dir(&self, dir: std::path::PathBuf, dpi: i64) -> PyResult<()> {
+        let dpi = submerge_core::report::plot::Dpi::from_i64(dpi).map_err(to_py)?;
+        self.report.write_dir(&dir, dpi).map(|_| ()).map_err(to_py)
     }
 }
 

@@ -59,10 +59,13 @@ impl NativeVprEval {
             .collect()
     }
 
-    /// Writes the precision-recall figure (`.svg` or `.png`), as `vpr-eval --plot`.
-    fn write_plot(&self, path: PathBuf) -> PyResult<()> {
+    /// Writes the precision-recall figure (`.svg`, `.png` at `dpi`, or `.pdf`), as
+    /// `vpr-eval --plot`.
+    #[pyo3(signature = (path, dpi = 300))]
+    fn write_plot(&self, path: PathBuf, dpi: i64) -> PyResult<()> {
+        let dpi = submerge_core::report::plot::Dpi::from_i64(dpi).map_err(to_py)?;
         submerge_core::report::vpr_eval::check_plot_path(&path).map_err(to_py)?;
-        self.report.write_plot(&path).map_err(to_py)
+        self.report.write_plot(&path, dpi).map_err(to_py)
     }
 }
 

@@ -92,7 +92,7 @@ fn command_line_layouts_distances_json_and_plot() {
         s(&d.join("x.gif")),
     ]);
     assert!(
-        stderr(&out).contains("expected a .png or .svg"),
+        stderr(&out).contains("expected a .png, .svg or .pdf"),
         "{}",
         stderr(&out)
     );

@@ -4,13 +4,16 @@
 use std::path::{Path, PathBuf};
 
 use super::experiments::Experiments;
-use super::figures::{curves_figure, matrices_figure, runs_figure, trajectory_figure};
-use super::html::page;
-use super::plot::Figure;
+use super::figures::{
+    MatricesChoice, curves_figure, matrices_figure, runs_figure, trajectory_figure,
+};
+use super::html::{JoinSection, Page, page};
+use super::plot::{Dpi, FORMATS, Figure};
 use super::summary::{Summary, summarize};
 use super::write_atomic;
 use crate::error::{Error, Result};
 use crate::evaluate::{FileEvaluation, evaluate_files};
+use crate::join::JoinReport;
 use crate::progress::{Prefixed, Progress};
 
 /// What a report wrote.
@@ -24,30 +27,53 @@ pub struct ReportOutput {
     pub warnings: Vec<String>,
 }
 
+/// How a report is written: its title, a note at the top, the PNGs' resolution, and a
+/// join to show beside the evaluation.
+#[derive(Debug, Clone, Copy)]
+pub struct ReportOptions<'a> {
+    /// The title of `report.html`.
+    pub title: &'a str,
+    /// A note shown at the top of the page (e.g. that the data are simulated).
+    pub note: Option<&'a str>,
+    /// The resolution of the PNG figures.
+    pub dpi: Dpi,
+    /// A join written into `join/` and shown in its own section.
+    pub join: Option<&'a JoinReport>,
+}
+
+impl<'a> ReportOptions<'a> {
+    /// A report titled `title` at print resolution, with no note and no join.
+    pub fn new(title: &'a str) -> Self {
+        ReportOptions {
+            title,
+            note: None,
+            dpi: Dpi::default(),
+            join: None,
+        }
+    }
+}
+
 /// Reads `experiments.toml` at `config` and builds its report ([`build_report`]): what
 /// `submerge report` does.
 pub fn report_files(
     config: &Path,
     out: &Path,
-    title: &str,
-    note: Option<&str>,
+    options: &ReportOptions<'_>,
     progress: &dyn Progress,
 ) -> Result<ReportOutput> {
     let experiments = super::experiments::read_experiments(config)?;
-    build_report(&experiments, out, title, note, progress)
+    build_report(&experiments, out, options, progress)
 }
 
-/// Evaluates every dataset and writes into `out`: `summary.json`, `summary.md`,
-/// `summary.csv`, `results/<dataset>.json` (as `evaluate --json`), `figures/*.svg|png`
-/// and `report.html`. `note` is shown at the top of the page.
-pub fn build_report(
+/// A dataset's name and its evaluation.
+type Evaluated = (String, FileEvaluation);
+
+/// Evaluates every dataset of `experiments`, with the warnings of reading them.
+fn evaluate_all(
     experiments: &Experiments,
-    out: &Path,
-    title: &str,
-    note: Option<&str>,
     progress: &dyn Progress,
-) -> Result<ReportOutput> {
-    let mut evaluated: Vec<(String, FileEvaluation)> = Vec::new();
+) -> Result<(Vec<Evaluated>, Vec<String>)> {
+    let mut evaluated = Vec::new();
     let mut warnings = Vec::new();
     for d in &experiments.datasets {
         let named = Prefixed {
@@ -59,17 +85,24 @@ pub fn build_report(
         warnings.extend(fe.run.warnings.iter().map(|w| format!("{}: {w}", d.name)));
         evaluated.push((d.name.clone(), fe));
     }
-    let refs: Vec<(String, &FileEvaluation)> =
-        evaluated.iter().map(|(n, f)| (n.clone(), f)).collect();
-    let summary = summarize(&refs);
+    Ok((evaluated, warnings))
+}
+
+/// The figures of the evaluated datasets: curves, trajectory and matrices of each, then the
+/// runs over all.
+fn draw_figures(
+    evaluated: &[Evaluated],
+    choice: &MatricesChoice,
+    progress: &dyn Progress,
+) -> Result<Vec<Figure>> {
     let mut figures: Vec<Figure> = Vec::new();
     progress.start("figures", evaluated.len() as u64 * 3 + 1);
-    for (name, fe) in &evaluated {
+    for (name, fe) in evaluated {
         figures.push(curves_figure(name, fe)?);
         progress.advance(1);
         figures.push(trajectory_figure(name, fe)?);
         progress.advance(1);
-        figures.push(matrices_figure(name, fe)?);
+        figures.push(matrices_figure(name, fe, choice)?);
         progress.advance(1);
     }
     let names: Vec<String> = evaluated.iter().map(|(n, _)| n.clone()).collect();
@@ -77,6 +110,26 @@ pub fn build_report(
     figures.push(runs_figure(&names, &fes)?);
     progress.advance(1);
     progress.finish();
+    Ok(figures)
+}
+
+/// Evaluates every dataset and writes into `out`: `summary.json`, `summary.md`,
+/// `summary.csv`, `results/<dataset>.json` (as `evaluate --json`),
+/// `figures/*.svg|png|pdf`, the join's folder `join/` when there is one, and
+/// `report.html`.
+pub fn build_report(
+    experiments: &Experiments,
+    out: &Path,
+    options: &ReportOptions<'_>,
+    progress: &dyn Progress,
+) -> Result<ReportOutput> {
+    let (evaluated, warnings) = evaluate_all(experiments, progress)?;
+    let refs: Vec<(String, &FileEvaluation)> =
+        evaluated.iter().map(|(n, f)| (n.clone(), f)).collect();
+    let summary = summarize(&refs);
+    let choice = MatricesChoice::pick(experiments.matrices.as_deref(), &summary);
+    let figures = draw_figures(&evaluated, &choice, progress)?;
+    let join_figures = options.join.map(|j| j.figures()).transpose()?;
 
     for sub in ["results", "figures"] {
         std::fs::create_dir_all(out.join(sub))
@@ -95,27 +148,34 @@ pub fn build_report(
         )?;
     }
     for f in &figures {
-        put(
-            PathBuf::from("figures").join(format!("{}.svg", f.name)),
-            f.svg.as_bytes(),
-        )?;
-        put(
-            PathBuf::from("figures").join(format!("{}.png", f.name)),
-            &f.png,
-        )?;
+        for format in FORMATS {
+            let rel = PathBuf::from("figures").join(format!("{}.{format}", f.name));
+            put(rel, &f.bytes(format, options.dpi)?)?;
+        }
     }
     put("summary.json".into(), summary.json().as_bytes())?;
     put("summary.md".into(), summary.markdown().as_bytes())?;
     put("summary.csv".into(), summary.csv().as_bytes())?;
-    let html = page(
-        title,
-        note,
-        &summary,
-        &figures,
-        &experiments.options,
-        &warnings,
-    );
-    put("report.html".into(), html.as_bytes())?;
+    if let Some(j) = options.join {
+        let figures = join_figures.as_deref().unwrap_or_default();
+        let written = j.write_dir_with(&out.join("join"), options.dpi, figures)?;
+        files.extend(written.into_iter().map(|f| PathBuf::from("join").join(f)));
+    }
+    let join = options
+        .join
+        .zip(join_figures.as_deref())
+        .map(|(report, figures)| JoinSection { report, figures });
+    let html = page(&Page {
+        title: options.title,
+        note: options.note,
+        summary: &summary,
+        figures: &figures,
+        join,
+        options: &experiments.options,
+        warnings: &warnings,
+    });
+    write_atomic(&out.join("report.html"), html.as_bytes())?;
+    files.push("report.html".into());
     Ok(ReportOutput {
         summary,
         files,

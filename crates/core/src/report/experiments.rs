@@ -6,6 +6,8 @@
 //! metric = "cosine"                           # optional
 //! eps_dist = 10.0                             # optional
 //! eps_rot = 20.0                              # optional
+//! matrices = "netvlad"                        # optional: the matrices figure's descriptor
+//!                                             # (default: the best mean AUC of `vpr`)
 //!
 //! [[dataset]]
 //! name = "2012-01-08"
@@ -19,7 +21,6 @@
 //! netvlad = "nclt/2012-01-08/netvlad.npy"
 //! ```
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
@@ -40,6 +41,7 @@ struct ExperimentsFile {
     eps_rot: Option<f64>,
     t_max_diff: Option<f64>,
     gt_max_gap: Option<f64>,
+    matrices: Option<String>,
     #[serde(default, rename = "dataset")]
     datasets: Vec<DatasetFile>,
 }
@@ -57,7 +59,34 @@ struct DatasetFile {
     slam_merges: Option<String>,
     slam_log: Option<String>,
     #[serde(default)]
-    descriptors: BTreeMap<String, String>,
+    descriptors: InOrder,
+}
+
+/// A table of names and paths, in the order of the file.
+#[derive(Debug, Default)]
+struct InOrder(Vec<(String, String)>);
+
+impl<'de> Deserialize<'de> for InOrder {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct Pairs;
+        impl<'de> serde::de::Visitor<'de> for Pairs {
+            type Value = InOrder;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a table of descriptor names and paths")
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(
+                self,
+                mut map: A,
+            ) -> std::result::Result<InOrder, A::Error> {
+                let mut pairs = Vec::new();
+                while let Some(pair) = map.next_entry::<String, String>()? {
+                    pairs.push(pair);
+                }
+                Ok(InOrder(pairs))
+            }
+        }
+        d.deserialize_map(Pairs)
+    }
 }
 
 /// One dataset of an experiment.
@@ -76,6 +105,8 @@ pub struct Experiments {
     pub options: EvaluateOptions,
     /// The datasets, in file order.
     pub datasets: Vec<Dataset>,
+    /// The descriptor of the matrices figure, when the file names one.
+    pub matrices: Option<String>,
 }
 
 /// Reads and checks an `experiments.toml`.
@@ -180,6 +211,7 @@ pub fn read_experiments(path: &Path) -> Result<Experiments> {
             gt_times: d.gt_times.as_deref().map(resolve),
             descriptors: d
                 .descriptors
+                .0
                 .iter()
                 .map(|(k, v)| (k.clone(), resolve(v)))
                 .collect(),
@@ -192,5 +224,19 @@ pub fn read_experiments(path: &Path) -> Result<Experiments> {
             files,
         });
     }
-    Ok(Experiments { options, datasets })
+    if let Some(m) = &file.matrices
+        && !file
+            .datasets
+            .iter()
+            .any(|d| d.descriptors.0.iter().any(|(k, _)| k == m))
+    {
+        return Err(bad(format!(
+            "matrices: {m:?} is not a descriptor of any dataset"
+        )));
+    }
+    Ok(Experiments {
+        options,
+        datasets,
+        matrices: file.matrices.clone(),
+    })
 }

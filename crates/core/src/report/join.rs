@@ -260,30 +260,50 @@ impl crate::join::JoinReport {
     }
 
     /// Writes `dir`: `joined_<k>.tum` per component (removing those left by an earlier run
-    /// with more), `join.json`, `tradeoff.csv` and the figures, each file complete or not
-    /// at all. Everything is computed before the first file is written.
-    pub fn write_dir(&self, dir: &std::path::Path) -> crate::error::Result<()> {
+    /// with more), `join.json`, `tradeoff.csv` and the figures (PNGs at `dpi`), each file
+    /// complete or not at all, and returns the names of the files written. Everything but
+    /// the PNGs (rendered as they are written) is computed before the first file is
+    /// written.
+    pub fn write_dir(
+        &self,
+        dir: &std::path::Path,
+        dpi: super::plot::Dpi,
+    ) -> crate::error::Result<Vec<std::path::PathBuf>> {
+        self.write_dir_with(dir, dpi, &self.figures()?)
+    }
+
+    /// [`Self::write_dir`] with the figures already drawn by [`Self::figures`].
+    pub fn write_dir_with(
+        &self,
+        dir: &std::path::Path,
+        dpi: super::plot::Dpi,
+        figures: &[super::plot::Figure],
+    ) -> crate::error::Result<Vec<std::path::PathBuf>> {
         use super::write_atomic;
         use crate::error::Error;
-        let (doc, figures) = (self.json(), self.figures()?);
+        let doc = self.json();
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, "create the folder", e))?;
+        let mut files = Vec::new();
         for (k, c) in self.joining.components.iter().enumerate() {
             let tum = component_tum(&self.context, c);
-            write_atomic(&dir.join(trajectory_file_name(k)), tum.as_bytes())?;
+            let name = trajectory_file_name(k);
+            write_atomic(&dir.join(&name), tum.as_bytes())?;
+            files.push(name.into());
         }
         remove_stale_trajectories(dir, self.joining.components.len())?;
         write_atomic(&dir.join("join.json"), doc.as_bytes())?;
+        files.push("join.json".into());
         if !self.tradeoff.is_empty() {
             write_atomic(
                 &dir.join("tradeoff.csv"),
                 tradeoff_csv(&self.tradeoff).as_bytes(),
             )?;
+            files.push("tradeoff.csv".into());
         }
-        for f in &figures {
-            write_atomic(&dir.join(format!("{}.svg", f.name)), f.svg.as_bytes())?;
-            write_atomic(&dir.join(format!("{}.png", f.name)), &f.png)?;
+        for f in figures {
+            files.extend(f.write_into(dir, dpi)?);
         }
-        Ok(())
+        Ok(files)
     }
 
     /// The three lines `join` prints: components and edges, the largest component, ATE.

@@ -71,8 +71,9 @@ pub fn auc_table(evaluation: &Evaluation, summary: &RunSummary) -> String {
             rules.push(name);
         }
     }
+    // with no descriptor (the time rule alone) one column, named for what it holds
     let columns: Vec<&str> = if descriptors.is_empty() {
-        vec!["-"]
+        vec!["AUC"]
     } else {
         descriptors.clone()
     };

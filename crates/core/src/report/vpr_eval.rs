@@ -3,25 +3,31 @@
 use std::path::Path;
 
 use super::plot::curves::{PrLine, pr_figure};
+use super::plot::{Dpi, FORMATS};
 use super::write_atomic;
 use crate::error::{Error, Result};
 use crate::vpr_eval::{VprEvalReport, thin};
 
-/// Fails unless `path` names a `.png` or `.svg` file (checked before any work is done).
-pub fn check_plot_path(path: &Path) -> Result<()> {
-    match path.extension().and_then(|e| e.to_str()) {
-        Some("png" | "svg") => Ok(()),
-        _ => Err(Error::Invalid(format!(
-            "`plot` {}: expected a .png or .svg file name",
-            path.display()
-        ))),
-    }
+/// The format of the figure file `path` (`svg`, `png` or `pdf`, by its extension); fails
+/// for any other name (checked before any work is done).
+pub fn check_plot_path(path: &Path) -> Result<&'static str> {
+    let ext = path.extension().and_then(|e| e.to_str());
+    FORMATS
+        .into_iter()
+        .find(|f| ext.is_some_and(|e| e.eq_ignore_ascii_case(f)))
+        .ok_or_else(|| {
+            Error::Invalid(format!(
+                "`plot` {}: expected a .png, .svg or .pdf file name",
+                path.display()
+            ))
+        })
 }
 
 impl VprEvalReport {
-    /// Draws the precision-recall curves into `path`, an SVG or PNG by its extension.
-    pub fn write_plot(&self, path: &Path) -> Result<()> {
-        check_plot_path(path)?;
+    /// Draws the precision-recall curves into `path`, an SVG, PNG (at `dpi`) or PDF by its
+    /// extension.
+    pub fn write_plot(&self, path: &Path, dpi: Dpi) -> Result<()> {
+        let format = check_plot_path(path)?;
         let methods: Vec<PrLine> = self
             .methods
             .iter()
@@ -29,9 +35,6 @@ impl VprEvalReport {
             .collect();
         let title = format!("precision-recall ({} mode)", self.options.mode);
         let fig = pr_figure(&title, &methods)?;
-        match path.extension().and_then(|e| e.to_str()) {
-            Some("svg") => write_atomic(path, fig.svg.as_bytes()),
-            _ => write_atomic(path, &fig.png),
-        }
+        write_atomic(path, &fig.bytes(format, dpi)?)
     }
 }

@@ -4,7 +4,8 @@
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::style::color;
+use super::palette::color;
+use super::style::{LABEL_PT, TWO_COLUMN, font, house_mesh, pt};
 use super::{Draw, Figure, err, render};
 use crate::error::Result;
 
@@ -18,6 +19,7 @@ struct Bars {
 impl Draw for Bars {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
         root.fill(&WHITE).map_err(err)?;
+        let root = root.margin(pt(4.0), 0, 0, 0);
         let (w, _) = root.dim_in_pixel();
         let (l, r) = root.split_horizontally(w / 2);
         let n = self.names.len();
@@ -32,27 +34,26 @@ impl Draw for Bars {
         ] {
             let names = self.names.clone();
             let mut chart = ChartBuilder::on(panel)
-                .caption(title, ("sans-serif", 18))
-                .margin(12)
-                .x_label_area_size(40)
-                .y_label_area_size(48)
+                .caption(title, font(LABEL_PT))
+                .margin(pt(6.0))
+                .x_label_area_size(pt(18.0))
+                .y_label_area_size(pt(26.0))
                 .build_cartesian_2d(-0.5f64..n as f64 - 0.5, 0f64..top)
                 .map_err(err)?;
-            chart
-                .configure_mesh()
+            let name_of = move |x: &f64| {
+                let k = x.round();
+                if (x - k).abs() < 1e-6 && k >= 0.0 && (k as usize) < names.len() {
+                    names[k as usize].clone()
+                } else {
+                    String::new()
+                }
+            };
+            let mut mesh = chart.configure_mesh();
+            house_mesh(&mut mesh)
                 .disable_x_mesh()
                 .x_labels(n.max(1))
-                .x_label_formatter(&move |x| {
-                    let k = x.round();
-                    if (x - k).abs() < 1e-6 && k >= 0.0 && (k as usize) < names.len() {
-                        names[k as usize].clone()
-                    } else {
-                        String::new()
-                    }
-                })
-                .label_style(("sans-serif", 13))
-                .draw()
-                .map_err(err)?;
+                .x_label_formatter(&name_of);
+            mesh.draw().map_err(err)?;
             chart
                 .draw_series(values.iter().enumerate().map(|(k, &v)| {
                     Rectangle::new(
@@ -78,7 +79,7 @@ pub fn runs_figure(names: &[String], tracked: Vec<f64>, submaps: Vec<f64>) -> Re
                 .collect(),
             submaps,
         },
-        (1000, 380),
+        (TWO_COLUMN, 2.2),
         "runs".into(),
         "Tracked fraction of the images and number of submaps per dataset".into(),
     )

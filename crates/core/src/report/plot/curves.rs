@@ -4,18 +4,33 @@
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::style::{color, draw_legend};
+use super::legend::{Legend, Swatch};
+use super::palette::color;
+use super::style::{ONE_COLUMN, draw_mesh, inches, pt, stroke, titled};
 use super::{Draw, Figure, err, render};
 use crate::error::Result;
 use crate::evaluate::RuleResult;
 use crate::rules::{COMB1, COMB2, Rule};
 use crate::sweep::SlamMerging;
 
-/// One curve: label, points (coverage, precision) with (0, 1) first, colour, dash pattern.
-type CurveLine = (String, Vec<(f64, f64)>, RGBColor, Option<(u32, u32)>);
+/// One curve: label, points (coverage, precision) with (0, 1) first, colour, dash pattern
+/// in points.
+type CurveLine = (String, Vec<(f64, f64)>, RGBColor, Option<(f64, f64)>);
 
 /// A labelled point drawn over the curves: the SLAM system's own merging (Fig. 5).
 type Marker = (String, (f64, f64));
+
+/// The width of the curves, in points.
+const CURVE_PT: f64 = 1.25;
+
+/// The gold of the SLAM system's own merging.
+const GOLD: RGBColor = RGBColor(255, 200, 0);
+
+/// The height of the axes of a curves figure, in inches.
+const AXES_HEIGHT: f64 = 2.9;
+
+/// The left and bottom label areas of a curves figure, in points.
+const LABEL_AREAS: (f64, f64) = (30.0, 26.0);
 
 /// Curves over one unit square.
 struct Curves {
@@ -25,78 +40,105 @@ struct Curves {
     marker: Option<Marker>,
 }
 
+impl Curves {
+    /// The legend: one entry per curve, then the marker.
+    fn legend(&self) -> Legend {
+        let mut legend = Legend::default();
+        for (label, _, c, dash) in &self.lines {
+            let swatch = Swatch::Line {
+                color: *c,
+                width: CURVE_PT,
+                dash: *dash,
+            };
+            legend.push(label.clone(), swatch);
+        }
+        if let Some((label, _)) = &self.marker {
+            legend.push(label.clone(), Swatch::Triangle(GOLD));
+        }
+        legend
+    }
+
+    /// Where the legend goes: `None` inside the axes, else the columns of a strip below.
+    fn legend_below(&self) -> Option<usize> {
+        let width = inches(ONE_COLUMN, 0.0).0 - pt(LABEL_AREAS.0 + 12.0);
+        let legend = self.legend();
+        let plot = (width, inches(0.0, AXES_HEIGHT).1 - pt(LABEL_AREAS.1 + 20.0));
+        (!legend.fits_inside(plot)).then(|| legend.columns_within(width, 2))
+    }
+
+    /// The figure's size in inches: the axes, and the legend's strip when it is below.
+    fn size(&self) -> (f64, f64) {
+        let strip = self.legend_below().map_or(0.0, |cols| {
+            self.legend().size(cols).1 as f64 / pt(72.0) as f64
+        });
+        (ONE_COLUMN, AXES_HEIGHT + strip + 0.08)
+    }
+}
+
 impl Draw for Curves {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
-        root.fill(&WHITE).map_err(err)?;
-        let mut chart = ChartBuilder::on(root)
-            .caption(&self.title, ("sans-serif", 22))
-            .margin(16)
-            .x_label_area_size(48)
-            .y_label_area_size(58)
+        let root = titled(root, &self.title)?;
+        let legend = self.legend();
+        let below = self.legend_below();
+        let (axes, strip) = match below {
+            Some(cols) => {
+                let h = root.dim_in_pixel().1 as i32 - legend.size(cols).1 as i32 - pt(6.0) as i32;
+                let (a, b) = root.split_vertically(h.max(1));
+                (a, Some(b))
+            }
+            None => (root.clone(), None),
+        };
+        let mut chart = ChartBuilder::on(&axes)
+            .margin(pt(6.0))
+            .x_label_area_size(pt(LABEL_AREAS.1))
+            .y_label_area_size(pt(LABEL_AREAS.0))
             .build_cartesian_2d(0f64..1f64, 0f64..1.02f64)
             .map_err(err)?;
-        chart
-            .configure_mesh()
-            .x_desc(self.x_desc)
-            .y_desc("precision")
-            .label_style(("sans-serif", 15))
-            .axis_desc_style(("sans-serif", 17))
-            .light_line_style(RGBColor(235, 235, 235))
-            .bold_line_style(RGBColor(215, 215, 215))
-            .draw()
-            .map_err(err)?;
-        for (label, pts, c, dash) in &self.lines {
-            let style = c.stroke_width(2);
-            let series = match dash {
+        draw_mesh(&mut chart, self.x_desc, "precision", true)?;
+        for (_, pts, c, dash) in &self.lines {
+            let style = stroke(*c, CURVE_PT);
+            match dash {
                 None => chart.draw_series(LineSeries::new(pts.iter().copied(), style)),
                 Some((size, gap)) => chart.draw_series(DashedLineSeries::new(
                     pts.iter().copied(),
-                    *size,
-                    *gap,
+                    pt(*size),
+                    pt(*gap),
                     style,
                 )),
             }
             .map_err(err)?;
-            // two strokes in the legend, so that dashed rules look dashed there too
-            let (a, b) = match dash {
-                None => ((0, 11), (11, 22)),
-                Some((size, _)) if *size >= 8 => ((0, 9), (13, 22)),
-                Some(_) => ((0, 4), (9, 13)),
-            };
-            series.label(label.as_str()).legend(move |(x, y)| {
-                EmptyElement::at((x, y))
-                    + PathElement::new(vec![(a.0, 0), (a.1, 0)], style)
-                    + PathElement::new(vec![(b.0, 0), (b.1, 0)], style)
-            });
         }
-        if let Some((label, (x, y))) = &self.marker {
-            // a gold triangle edged in black, in the plot and in the legend
-            let gold = RGBColor(255, 200, 0);
+        if let Some((_, (x, y))) = &self.marker {
+            // a gold triangle edged in black
             chart
                 .draw_series(std::iter::once(
                     EmptyElement::at((*x, *y))
-                        + TriangleMarker::new((0, 0), 9, BLACK.filled())
-                        + TriangleMarker::new((0, 0), 6, gold.filled()),
+                        + TriangleMarker::new((0, 0), pt(5.0), BLACK.filled())
+                        + TriangleMarker::new((0, 0), pt(3.5), GOLD.filled()),
                 ))
-                .map_err(err)?
-                .label(label.as_str())
-                .legend(move |(x, y)| {
-                    EmptyElement::at((x + 11, y))
-                        + TriangleMarker::new((0, 0), 7, BLACK.filled())
-                        + TriangleMarker::new((0, 0), 4, gold.filled())
-                });
+                .map_err(err)?;
         }
-        draw_legend(&mut chart, SeriesLabelPosition::LowerLeft, 13)
+        match (strip, below) {
+            (Some(area), Some(cols)) => {
+                let (w, _) = legend.size(cols);
+                let x = (area.dim_in_pixel().0 as i32 - w as i32) / 2;
+                legend.draw_at(&area, (x.max(0), 0), cols)
+            }
+            _ => {
+                let lines: Vec<&[(f64, f64)]> = self.lines.iter().map(|l| l.1.as_slice()).collect();
+                legend.draw_inside(&chart, &lines)
+            }
+        }
     }
 }
 
 /// The dash pattern of a rule: solid for `time` and `vpr`, dashed for the combined rules.
-fn dash_of(rule: &Rule) -> Option<(u32, u32)> {
+fn dash_of(rule: &Rule) -> Option<(f64, f64)> {
     match rule {
         Rule::Time | Rule::Vpr => None,
-        Rule::Combined(c) if *c == COMB1 => Some((10, 5)),
-        Rule::Combined(c) if *c == COMB2 => Some((3, 4)),
-        Rule::Combined(_) => Some((14, 4)),
+        Rule::Combined(c) if *c == COMB1 => Some((4.0, 2.0)),
+        Rule::Combined(c) if *c == COMB2 => Some((1.25, 1.75)),
+        Rule::Combined(_) => Some((6.0, 1.5)),
     }
 }
 
@@ -132,22 +174,23 @@ pub fn curves_figure(
             (label, pts, c, dash_of(&r.rule))
         })
         .collect();
+    let curves = Curves {
+        title: format!("{dataset}: precision over coverage"),
+        lines,
+        x_desc: "coverage",
+        marker: slam_merging.map(|m| {
+            (
+                format!(
+                    "SLAM's own merging (c {:.3}, p {:.3})",
+                    m.coverage, m.precision
+                ),
+                (m.coverage, m.precision),
+            )
+        }),
+    };
     render(
-        &Curves {
-            title: format!("{dataset}: precision over coverage"),
-            lines,
-            x_desc: "coverage",
-            marker: slam_merging.map(|m| {
-                (
-                    format!(
-                        "SLAM's own merging (c {:.3}, p {:.3})",
-                        m.coverage, m.precision
-                    ),
-                    (m.coverage, m.precision),
-                )
-            }),
-        },
-        (900, 650),
+        &curves,
+        curves.size(),
         format!("curves_{dataset}"),
         format!(
             "{dataset}: precision-coverage curves of all rules (colour: descriptor; line: rule)"
@@ -170,17 +213,13 @@ pub fn pr_figure(title: &str, methods: &[PrLine]) -> Result<Figure> {
             (format!("{name} (AUC {auc:.3})"), p, color(k), None)
         })
         .collect();
-    let mut fig = render(
-        &Curves {
-            title: title.to_string(),
-            lines,
-            x_desc: "recall",
-            marker: None,
-        },
-        (900, 650),
-        "pr".into(),
-        title.to_string(),
-    )?;
+    let curves = Curves {
+        title: title.to_string(),
+        lines,
+        x_desc: "recall",
+        marker: None,
+    };
+    let mut fig = render(&curves, curves.size(), "pr".into(), title.to_string())?;
     fig.caption = format!("{title}: precision over recall");
     Ok(fig)
 }

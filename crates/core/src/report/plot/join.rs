@@ -5,7 +5,12 @@
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::style::{color, draw_legend};
+use super::legend::{Legend, Swatch};
+use super::palette::color;
+use super::style::{
+    FALSE_RED, GT_GREY, ONE_COLUMN, TEXT_PT, TWO_COLUMN, draw_mesh, font, house_mesh, pt, stroke,
+    titled,
+};
 use super::trajectory::{bounds, equal_aspect, project_poses};
 use super::{Draw, Figure, err, render};
 use crate::error::{Result, plural};
@@ -27,82 +32,93 @@ struct JoinedMap {
 
 impl Draw for JoinedMap {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
-        root.fill(&WHITE).map_err(err)?;
-        let root = root.titled(&self.title, ("sans-serif", 20)).map_err(err)?;
+        let root = titled(root, &self.title)?;
         let (w, h) = root.dim_in_pixel();
         let all = self
             .gt
             .iter()
             .chain(self.submaps.iter().flat_map(|(_, p)| p.iter()))
             .copied();
-        let b = equal_aspect(bounds(all), (w - 70) as f64, (h - 90) as f64);
+        let (label_x, label_y) = (pt(25.0), pt(34.0));
+        let b = equal_aspect(
+            bounds(all),
+            (w - label_y - pt(12.0)) as f64,
+            (h - label_x - pt(28.0)) as f64,
+        );
         let mut chart = ChartBuilder::on(&root)
-            .caption(&self.subtitle, ("sans-serif", 14))
-            .margin(10)
-            .x_label_area_size(32)
-            .y_label_area_size(52)
+            .caption(&self.subtitle, font(TEXT_PT))
+            .margin(pt(5.0))
+            .x_label_area_size(label_x)
+            .y_label_area_size(label_y)
             .build_cartesian_2d(b.0..b.1, b.2..b.3)
             .map_err(err)?;
-        chart
-            .configure_mesh()
-            .disable_mesh()
-            .label_style(("sans-serif", 12))
-            .x_desc(if self.gt.is_empty() { "" } else { "m" })
-            .draw()
-            .map_err(err)?;
+        let (x_desc, y_desc) = if self.gt.is_empty() {
+            ("x (the reference submap's units)", "y")
+        } else {
+            ("x (m)", "y (m)")
+        };
+        draw_mesh(&mut chart, x_desc, y_desc, false)?;
+        let mut legend = Legend::default();
         if !self.gt.is_empty() {
             chart
                 .draw_series(LineSeries::new(
                     self.gt.iter().copied(),
-                    RGBColor(215, 215, 215).stroke_width(4),
+                    stroke(GT_GREY, 2.0),
                 ))
-                .map_err(err)?
-                .label("ground truth")
-                .legend(|(x, y)| {
-                    PathElement::new(
-                        vec![(x, y), (x + 20, y)],
-                        RGBColor(215, 215, 215).stroke_width(4),
-                    )
-                });
+                .map_err(err)?;
+            let swatch = Swatch::Line {
+                color: GT_GREY,
+                width: 2.0,
+                dash: None,
+            };
+            legend.push("ground truth", swatch);
         }
         for (k, pts) in &self.submaps {
             chart
-                .draw_series(LineSeries::new(
-                    pts.iter().copied(),
-                    color(*k).stroke_width(2),
-                ))
+                .draw_series(LineSeries::new(pts.iter().copied(), stroke(color(*k), 1.0)))
                 .map_err(err)?;
         }
-        let (true_style, false_style) =
-            (BLACK.stroke_width(1), RGBColor(214, 39, 40).stroke_width(3));
-        let mut labelled = (false, false);
+        let (true_width, false_width) = (0.5, 1.5);
         for &(p, q, false_edge) in &self.edges {
+            let (c, width) = if false_edge {
+                (FALSE_RED, false_width)
+            } else {
+                (BLACK, true_width)
+            };
+            let mark = |at| {
+                if false_edge {
+                    Cross::new(at, pt(3.0), stroke(c, width)).into_dyn()
+                } else {
+                    Circle::new(at, pt(1.5), c.filled()).into_dyn()
+                }
+            };
             chart
-                .draw_series([p, q].into_iter().map(|c| {
-                    if false_edge {
-                        Cross::new(c, 6, false_style).into_dyn()
-                    } else {
-                        Circle::new(c, 3, BLACK.filled()).into_dyn()
-                    }
-                }))
+                .draw_series([p, q].into_iter().map(mark))
                 .map_err(err)?;
-            let style = if false_edge { false_style } else { true_style };
-            let series = chart
-                .draw_series(std::iter::once(PathElement::new(vec![p, q], style)))
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    vec![p, q],
+                    stroke(c, width),
+                )))
                 .map_err(err)?;
-            if false_edge && !labelled.1 {
-                labelled.1 = true;
-                series
-                    .label("edge the ground truth does not confirm")
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], false_style));
-            } else if !false_edge && !labelled.0 {
-                labelled.0 = true;
-                series
-                    .label("edge (the frames it rests on)")
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], true_style));
+        }
+        for (false_edge, label) in [
+            (false, "edge (the frames it rests on)"),
+            (true, "edge the ground truth does not confirm"),
+        ] {
+            if self.edges.iter().any(|e| e.2 == false_edge) {
+                let (color, width) = if false_edge {
+                    (FALSE_RED, false_width)
+                } else {
+                    (BLACK, true_width)
+                };
+                let dash = None;
+                legend.push(label, Swatch::Line { color, width, dash });
             }
         }
-        draw_legend(&mut chart, SeriesLabelPosition::UpperRight, 12)
+        let mut lines: Vec<&[(f64, f64)]> = vec![self.gt.as_slice()];
+        lines.extend(self.submaps.iter().map(|(_, p)| p.as_slice()));
+        legend.draw_inside(&chart, &lines)
     }
 }
 
@@ -220,7 +236,7 @@ pub fn joined_map_figure(
     };
     render(
         &map,
-        (1000, 800),
+        (TWO_COLUMN, 5.0),
         "joined_map".into(),
         "The joined map coloured by original submap, edges the ground truth does not confirm in red".into(),
     )
@@ -235,8 +251,7 @@ struct Tradeoff {
 
 impl Draw for Tradeoff {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
-        root.fill(&WHITE).map_err(err)?;
-        let root = root.titled(&self.title, ("sans-serif", 20)).map_err(err)?;
+        let root = titled(root, &self.title)?;
         let has_ate = self.points.iter().any(|p| p.joined_ate_rmse.is_some());
         let (w, h) = root.dim_in_pixel();
         let (top, bottom) = if has_ate {
@@ -253,38 +268,34 @@ impl Draw for Tradeoff {
         let vline = |y0: f64, y1: f64| {
             DashedLineSeries::new(
                 vec![(self.chosen, y0), (self.chosen, y1)],
-                6,
-                4,
-                RGBColor(120, 120, 120).stroke_width(1),
+                pt(3.0),
+                pt(2.0),
+                stroke(RGBColor(120, 120, 120), 0.75),
             )
         };
         let mut chart = ChartBuilder::on(&top)
-            .margin(12)
-            .x_label_area_size(if has_ate { 10 } else { 40 })
-            .y_label_area_size(60)
+            .margin(pt(6.0))
+            .x_label_area_size(if has_ate { pt(6.0) } else { pt(24.0) })
+            .y_label_area_size(pt(34.0))
             .build_cartesian_2d(x_range.clone(), 0f64..1.02f64)
             .map_err(err)?;
-        chart
-            .configure_mesh()
-            .y_desc("largest component (share of frames)")
-            .x_desc(if has_ate { "" } else { "threshold" })
-            .label_style(("sans-serif", 13))
-            .axis_desc_style(("sans-serif", 14))
-            .light_line_style(RGBColor(235, 235, 235))
-            .bold_line_style(RGBColor(215, 215, 215))
-            .draw()
-            .map_err(err)?;
-        let blue = RGBColor(31, 119, 180);
+        draw_mesh(
+            &mut chart,
+            if has_ate { "" } else { "threshold" },
+            "largest component (share)",
+            true,
+        )?;
+        let blue = color(0);
         let pts: Vec<(f64, f64)> = self
             .points
             .iter()
             .map(|p| (p.threshold, p.largest_component_fraction))
             .collect();
         chart
-            .draw_series(LineSeries::new(pts.iter().copied(), blue.stroke_width(2)))
+            .draw_series(LineSeries::new(pts.iter().copied(), stroke(blue, 1.25)))
             .map_err(err)?;
         chart
-            .draw_series(pts.iter().map(|&p| Circle::new(p, 3, blue.filled())))
+            .draw_series(pts.iter().map(|&p| Circle::new(p, pt(1.5), blue.filled())))
             .map_err(err)?;
         chart.draw_series(vline(0.0, 1.02)).map_err(err)?;
         if !has_ate {
@@ -319,9 +330,9 @@ impl Draw for Tradeoff {
         };
         let top_y = y1;
         let mut chart = ChartBuilder::on(&bottom)
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(60)
+            .margin(pt(6.0))
+            .x_label_area_size(pt(24.0))
+            .y_label_area_size(pt(34.0))
             .build_cartesian_2d(x_range.clone(), y0..y1)
             .map_err(err)?;
         let decade = |v: &f64| {
@@ -333,22 +344,18 @@ impl Draw for Tradeoff {
             }
         };
         let mut mesh = chart.configure_mesh();
-        mesh.x_desc("threshold")
-            .y_desc(if log {
-                "ATE RMSE (m, log scale)"
-            } else {
-                "ATE RMSE (m)"
-            })
-            .label_style(("sans-serif", 13))
-            .axis_desc_style(("sans-serif", 14))
-            .light_line_style(RGBColor(235, 235, 235))
-            .bold_line_style(RGBColor(215, 215, 215));
+        house_mesh(&mut mesh).x_desc("threshold").y_desc(if log {
+            "ATE RMSE (m, log)"
+        } else {
+            "ATE RMSE (m)"
+        });
         if log {
             mesh.y_labels((y1 - y0) as usize + 1)
                 .y_label_formatter(&decade);
         }
         mesh.draw().map_err(err)?;
-        let orange = RGBColor(255, 127, 14);
+        let orange = color(1);
+        let mut legend = Legend::default();
         let joined: Vec<(f64, f64)> = self
             .points
             .iter()
@@ -362,42 +369,44 @@ impl Draw for Tradeoff {
         chart
             .draw_series(LineSeries::new(
                 joined.iter().copied(),
-                orange.stroke_width(2),
+                stroke(orange, 1.25),
             ))
-            .map_err(err)?
-            .label("all components")
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 20, y)], orange.stroke_width(2))
-            });
+            .map_err(err)?;
+        let line = |color, dash| Swatch::Line {
+            color,
+            width: 1.25,
+            dash,
+        };
+        legend.push("all components", line(orange, None));
+        let dash = (4.0, 2.0);
         chart
             .draw_series(DashedLineSeries::new(
                 largest.iter().copied(),
-                8,
-                4,
-                blue.stroke_width(2),
+                pt(dash.0),
+                pt(dash.1),
+                stroke(blue, 1.25),
             ))
-            .map_err(err)?
-            .label("largest component")
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 20, y)], blue.stroke_width(2))
-            });
+            .map_err(err)?;
+        legend.push("largest component", line(blue, Some(dash)));
+        let mut lines = vec![joined.clone(), largest.clone()];
         if let Some(u) = self.unjoined {
             let grey = RGBColor(120, 120, 120);
+            let flat = vec![(x_range.start, y(u)), (x_range.end, y(u))];
+            let dots = (1.25, 1.25);
             chart
                 .draw_series(DashedLineSeries::new(
-                    vec![(x_range.start, y(u)), (x_range.end, y(u))],
-                    3,
-                    3,
-                    grey.stroke_width(2),
+                    flat.clone(),
+                    pt(dots.0),
+                    pt(dots.1),
+                    stroke(grey, 1.25),
                 ))
-                .map_err(err)?
-                .label("unjoined submaps")
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], grey.stroke_width(2))
-                });
+                .map_err(err)?;
+            legend.push("unjoined submaps", line(grey, Some(dots)));
+            lines.push(flat);
         }
         chart.draw_series(vline(y0, top_y)).map_err(err)?;
-        draw_legend(&mut chart, SeriesLabelPosition::UpperLeft, 12)
+        let lines: Vec<&[(f64, f64)]> = lines.iter().map(Vec::as_slice).collect();
+        legend.draw_inside(&chart, &lines)
     }
 }
 
@@ -421,7 +430,7 @@ pub fn tradeoff_figure(
     };
     render(
         &t,
-        (900, 700),
+        (ONE_COLUMN, 4.2),
         "tradeoff".into(),
         "The largest component's share of the frames and the ATE over the threshold".into(),
     )

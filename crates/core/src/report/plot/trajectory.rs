@@ -4,7 +4,8 @@
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::style::color;
+use super::palette::color;
+use super::style::{GT_GREY, LABEL_PT, TEXT_PT, TWO_COLUMN, draw_mesh, font, pt, stroke, titled};
 use super::{Draw, Figure, err, render};
 use crate::error::Result;
 use crate::geometry::{Pose, projection};
@@ -52,42 +53,33 @@ pub(crate) fn equal_aspect(b: (f64, f64, f64, f64), w: f64, h: f64) -> (f64, f64
 
 impl Draw for Trajectories {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
-        root.fill(&WHITE).map_err(err)?;
-        let root = root.titled(&self.title, ("sans-serif", 22)).map_err(err)?;
+        let root = titled(root, &self.title)?;
         let (w, h) = root.dim_in_pixel();
         let (left, right) = root.split_horizontally(w / 2);
         // (a) ground truth coloured by submap
+        let (label_x, label_y) = (pt(25.0), pt(34.0));
         let b = equal_aspect(
             bounds(self.all.iter().copied()),
-            (w / 2 - 70) as f64,
-            (h - 80) as f64,
+            (w / 2 - label_y - pt(12.0)) as f64,
+            (h - label_x - pt(26.0)) as f64,
         );
         let mut chart = ChartBuilder::on(&left)
-            .caption("(a) ground truth, coloured by submap", ("sans-serif", 16))
-            .margin(10)
-            .x_label_area_size(32)
-            .y_label_area_size(48)
+            .caption("(a) ground truth, coloured by submap", font(LABEL_PT))
+            .margin(pt(5.0))
+            .x_label_area_size(label_x)
+            .y_label_area_size(label_y)
             .build_cartesian_2d(b.0..b.1, b.2..b.3)
             .map_err(err)?;
-        chart
-            .configure_mesh()
-            .disable_mesh()
-            .label_style(("sans-serif", 12))
-            .x_desc("m")
-            .draw()
-            .map_err(err)?;
+        draw_mesh(&mut chart, "x (m)", "y (m)", false)?;
         chart
             .draw_series(LineSeries::new(
                 self.all.iter().copied(),
-                RGBColor(210, 210, 210).stroke_width(1),
+                stroke(GT_GREY, 0.75),
             ))
             .map_err(err)?;
         for (k, (_, pts)) in self.submaps_gt.iter().enumerate() {
             chart
-                .draw_series(LineSeries::new(
-                    pts.iter().copied(),
-                    color(k).stroke_width(2),
-                ))
+                .draw_series(LineSeries::new(pts.iter().copied(), stroke(color(k), 1.25)))
                 .map_err(err)?;
         }
         // (b) the submaps as the SLAM system sees them, each in its own frame
@@ -97,9 +89,9 @@ impl Draw for Trajectories {
         let mut chart = ChartBuilder::on(&right)
             .caption(
                 "(b) the submaps, each in its own frame and scale",
-                ("sans-serif", 16),
+                font(LABEL_PT),
             )
-            .margin(10)
+            .margin(pt(5.0))
             .build_cartesian_2d(0f64..cols as f64, 0f64..rows as f64)
             .map_err(err)?;
         for (k, (id, pts)) in self.submaps_slam.iter().enumerate() {
@@ -114,14 +106,14 @@ impl Draw for Trajectories {
             chart
                 .draw_series(LineSeries::new(
                     pts.iter().copied().map(map),
-                    color(k).stroke_width(2),
+                    stroke(color(k), 1.25),
                 ))
                 .map_err(err)?;
             chart
                 .draw_series(std::iter::once(Text::new(
                     format!("#{id}"),
                     (cx + 0.06, cy + 0.97),
-                    ("sans-serif", 11).into_font().color(&RGBColor(90, 90, 90)),
+                    font(TEXT_PT).color(&RGBColor(90, 90, 90)),
                 )))
                 .map_err(err)?;
         }
@@ -186,7 +178,7 @@ pub fn trajectory_figure(dataset: &str, tracks: &Tracks<'_>) -> Result<Figure> {
             submaps_gt,
             submaps_slam,
         },
-        (1300, 640),
+        (TWO_COLUMN, 3.4),
         format!("trajectory_{dataset}"),
         format!(
             "{dataset}: (a) ground truth coloured by submap (grey: not tracked), (b) the submaps as the SLAM system sees them"
