@@ -180,7 +180,7 @@ fn report_takes_the_matrices_descriptor_and_the_dpi() {
         "100",
     ]);
     let m = std::fs::read_to_string(out.join("figures/matrices_session-1.svg")).unwrap();
-    assert!(m.contains("vpr / sim-weak") && m.contains("`matrices` in experiments.toml"));
+    assert!(m.contains("vpr / sim-weak") && m.contains("as `matrices` in experiments.toml says"));
     assert_eq!(png_size(&out.join("figures/curves_session-1.png")).0, 350);
     assert_eq!(png_size(&out.join("figures/runs.png")).0, 700);
     // a descriptor no dataset has, and a resolution out of range: one line each

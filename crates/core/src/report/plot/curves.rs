@@ -29,6 +29,9 @@ const GOLD: RGBColor = RGBColor(255, 200, 0);
 /// The height of the axes of a curves figure, in inches.
 const AXES_HEIGHT: f64 = 2.9;
 
+/// The gap between the axes and a legend below them, in points.
+const LEGEND_GAP_PT: f64 = 6.0;
+
 /// The left and bottom label areas of a curves figure, in points.
 const LABEL_AREAS: (f64, f64) = (30.0, 26.0);
 
@@ -68,8 +71,9 @@ impl Curves {
 
     /// The figure's size in inches: the axes, and the legend's strip when it is below.
     fn size(&self) -> (f64, f64) {
+        // the strip and its gap, so that the axes are as tall either way
         let strip = self.legend_below().map_or(0.0, |cols| {
-            self.legend().size(cols).1 as f64 / pt(72.0) as f64
+            (self.legend().size(cols).1 + pt(LEGEND_GAP_PT)) as f64 / pt(72.0) as f64
         });
         (ONE_COLUMN, AXES_HEIGHT + strip + 0.08)
     }
@@ -82,7 +86,9 @@ impl Draw for Curves {
         let below = self.legend_below();
         let (axes, strip) = match below {
             Some(cols) => {
-                let h = root.dim_in_pixel().1 as i32 - legend.size(cols).1 as i32 - pt(6.0) as i32;
+                let h = root.dim_in_pixel().1 as i32
+                    - legend.size(cols).1 as i32
+                    - pt(LEGEND_GAP_PT) as i32;
                 let (a, b) = root.split_vertically(h.max(1));
                 (a, Some(b))
             }
@@ -125,7 +131,11 @@ impl Draw for Curves {
                 legend.draw_at(&area, (x.max(0), 0), cols)
             }
             _ => {
-                let lines: Vec<&[(f64, f64)]> = self.lines.iter().map(|l| l.1.as_slice()).collect();
+                // the marker counts as data the legend must not cover
+                let marker: Vec<(f64, f64)> = self.marker.iter().map(|m| m.1).collect();
+                let mut lines: Vec<&[(f64, f64)]> =
+                    self.lines.iter().map(|l| l.1.as_slice()).collect();
+                lines.push(&marker);
                 legend.draw_inside(&chart, &lines)
             }
         }

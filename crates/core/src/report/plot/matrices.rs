@@ -124,7 +124,15 @@ impl Matrices {
         let m = self.ids.len();
         let (w, _) = area.dim_in_pixel();
         let room = (w as f64 - pt(30.0) as f64).max(1.0);
-        let step = ((m as f64 * pt(14.0) as f64) / room).ceil().max(1.0) as usize;
+        // room for the widest id and a gap per label
+        let widest = self
+            .ids
+            .iter()
+            .map(|id| font(TEXT_PT).box_size(&id.to_string()).map_or(0, |s| s.0))
+            .max()
+            .unwrap_or(0);
+        let per_label = (widest + pt(5.0)) as f64;
+        let step = ((m as f64 * per_label) / room).ceil().max(1.0) as usize;
         let cells = |flip| Cells { m, step, flip };
         let ids = self.ids.clone();
         let label = move |v: &f64, flip: bool| {

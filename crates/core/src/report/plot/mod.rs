@@ -202,7 +202,7 @@ pub(crate) fn sorted_resources(mut pdf: Vec<u8>) -> Vec<u8> {
     while k < pdf.len() {
         // skip streams: their bytes are not dictionaries
         if pdf[k..].starts_with(b"stream\n") {
-            k = find(&pdf, b"endstream", k + 7).map_or(pdf.len(), |e| e + 9);
+            k = find(&pdf, b"\nendstream\nendobj", k + 7).map_or(pdf.len(), |e| e + 17);
             continue;
         }
         match RESOURCE_DICTS.iter().find(|d| pdf[k..].starts_with(d)) {
@@ -312,7 +312,7 @@ mod tests {
     fn resource_entries_are_sorted_in_place_outside_streams() {
         let pdf = b"1 0 obj\n<<\n  /Resources <<\n    /ExtGState <<\n      /gs1 9 0 R\n      \
 /gs0 7 0 R\n    >>\n    /Font <<\n      /fo0 1 0 R\n    >>\n  >>\n>>\nstream\n\
-/ExtGState <<\n      /b\n      /a\n    >>\nendstream\n"
+/ExtGState <<\n      /b\n      /a\n    >>\nendstream\nendobj\n"
             .to_vec();
         let sorted = sorted_resources(pdf.clone());
         assert_eq!(sorted.len(), pdf.len());
