@@ -39,6 +39,7 @@ __all__ = [
     "describe",
     "evaluate",
     "join",
+    "transferred_threshold",
     "vpr_eval",
 ]
 
@@ -241,15 +242,27 @@ class RuleResult:
 
     ``threshold``, ``coverage`` and ``precision`` are arrays over the curve's points in
     ascending threshold; a threshold of ``-inf`` is the always-present state (``null`` in
-    JSON)."""
+    JSON). ``coverage_at_precision`` and ``threshold_at_precision`` are the operating points
+    (C@100P is ``coverage_at_precision["1"]``), as in the JSON."""
 
-    def __init__(self, rule: str, descriptor: Optional[str], auc: float, points: np.ndarray):
+    def __init__(
+        self,
+        rule: str,
+        descriptor: Optional[str],
+        auc: float,
+        points: np.ndarray,
+        operating: Sequence[Tuple[str, float, Optional[float]]] = (),
+    ):
         self.rule = rule
         self.descriptor = descriptor
         self.auc = auc
         self.threshold = points[:, 0].copy()
         self.coverage = points[:, 1].copy()
         self.precision = points[:, 2].copy()
+        #: The largest coverage at precision >= 1, 0.95 and 0.9: ``{"1": c, "0.95": c, "0.9": c}``.
+        self.coverage_at_precision: Dict[str, float] = {k: c for k, c, _ in operating}
+        #: The thresholds of those points (None: the always-present state, or none reached).
+        self.threshold_at_precision: Dict[str, Optional[float]] = {k: t for k, _, t in operating}
 
     @property
     def label(self) -> str:
@@ -271,7 +284,9 @@ class Evaluation:
 
     def __init__(self, native: Any):
         self._native = native
-        self.results: List[RuleResult] = [RuleResult(*c) for c in native.curves()]
+        self.results: List[RuleResult] = [
+            RuleResult(*c, operating=o) for c, o in zip(native.curves(), native.operating_points())
+        ]
         self.s_time: np.ndarray = native.s_time()
         self.s_vpr: Dict[str, np.ndarray] = {n: native.s_vpr(n) for n in native.descriptor_names()}
         self.a_gt: np.ndarray = native.a_gt()
@@ -525,13 +540,33 @@ class JoinResult(dict):
         self._native.write_dir(os.fspath(out), dpi)
 
 
+def transferred_threshold(
+    summary: PathLike,
+    rule: str,
+    descriptor: Optional[str] = None,
+    held_out: Optional[str] = None,
+) -> Dict[str, Any]:
+    """The threshold a report's ``summary.json`` transfers to ``rule`` and ``descriptor``:
+    to its dataset ``held_out`` (chosen by the other datasets), or with none to a new run
+    (chosen by all of them). Returns ``{"threshold": tau* (None for -inf), "join_threshold":
+    the threshold to pass to ``join(threshold=...)`` (just above tau*; None for -inf, where
+    it depends on the run: pass ``threshold_from`` to ``join`` instead), "origin": where it
+    came from}``."""
+    tau, join_at, origin = _native.transferred_threshold(
+        os.fspath(summary), rule, descriptor, held_out
+    )
+    return {"threshold": tau, "join_threshold": join_at, "origin": origin}
+
+
 def join(
     slam: Union[PathLike, Trajectory],
     gt: Union[PathLike, Trajectory, None] = None,
     descriptors: Optional[Mapping[str, Any]] = None,
     *,
     rule: str,
-    threshold: float,
+    threshold: Optional[float] = None,
+    threshold_from: Optional[PathLike] = None,
+    held_out: Optional[str] = None,
     relative_pose: str = "same-place",
     out: Optional[PathLike] = None,
     metric: str = "cosine",
@@ -552,14 +587,18 @@ def join(
     edges and gives the ATE). ``relative_pose``: ``same-place`` or ``gt``. ``out``: a
     folder to write as ``join --out`` does (or call ``write`` later). ``screening``: the
     precision of the products that screen the matched frame pairs (as for ``evaluate``;
-    the same results). Returns the ``--json`` document with the joined trajectories as
+    the same results). ``threshold_from``: a report's ``summary.json`` to take the threshold
+    from instead (see :func:`transferred_threshold`; ``held_out`` names the report's dataset
+    it is transferred to). Returns the ``--json`` document with the joined trajectories as
     arrays."""
     native = _native.join(
         _source(slam, "slam"),
         None if gt is None else _source(gt, "gt"),
         _named(descriptors, "descriptors", "descriptors"),
         rule,
-        float(threshold),
+        None if threshold is None else float(threshold),
+        None if threshold_from is None else os.fspath(threshold_from),
+        held_out,
         relative_pose,
         metric,
         float(eps_dist),

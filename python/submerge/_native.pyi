@@ -23,6 +23,7 @@ class NativeEvaluation:
     def submap_ids(self) -> np.ndarray: ...
     def submap_frames(self) -> np.ndarray: ...
     def curves(self) -> List[Tuple[str, Optional[str], float, np.ndarray]]: ...
+    def operating_points(self) -> List[List[Tuple[str, float, Optional[float]]]]: ...
     def write_dir(self, dir: str) -> None: ...
 
 class NativeJoin:
@@ -59,12 +60,18 @@ def evaluate(
     slam_merges: Any,
     slam_log: Optional[str],
 ) -> NativeEvaluation: ...
+def transferred_threshold(
+    summary: str, rule: str, descriptor: Optional[str], held_out: Optional[str]
+) -> Tuple[Optional[float], Optional[float], str]: ...
+
 def join(
     slam: Any,
     gt: Any,
     descriptors: List[Tuple[str, Any]],
     rule: str,
-    threshold: float,
+    threshold: Optional[float],
+    threshold_from: Optional[str],
+    held_out: Optional[str],
     relative_pose: str,
     metric: str,
     eps_dist: float,

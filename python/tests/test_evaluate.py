@@ -226,3 +226,21 @@ def test_hloc_global_features_read_as_their_npz(tmp_path):
     by_h5 = submerge.evaluate(files["slam"], files["gt"], {"net": tmp_path / "global-feats-netvlad.h5"}, progress=False)
     by_npy = submerge.evaluate(files["slam"], files["gt"], {"net": files["desc"]}, progress=False)
     assert by_h5.to_json() == by_npy.to_json()
+
+
+def test_operating_points_follow_each_curve():
+    run = random_run(3, submaps=6)
+    ev = submerge.evaluate(run.trajectory(), run.gt(), {"d": run.descriptors}, progress=False)
+    for r, doc in zip(ev.results, ev.to_dict()["results"]):
+        assert list(r.coverage_at_precision) == ["1", "0.95", "0.9"]
+        assert r.coverage_at_precision == doc["coverage_at_precision"]
+        assert r.threshold_at_precision == doc["threshold_at_precision"]
+        for key in ("1", "0.95", "0.9"):
+            precise = np.flatnonzero(r.precision >= float(key))
+            if len(precise) == 0:
+                assert r.coverage_at_precision[key] == 0 and r.threshold_at_precision[key] is None
+                continue
+            last = precise[-1]
+            assert r.coverage_at_precision[key] == r.coverage[precise].max() == r.coverage[last]
+            t = r.threshold[last]
+            assert r.threshold_at_precision[key] == (None if t == -np.inf else t)

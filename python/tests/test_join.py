@@ -1,5 +1,7 @@
 """`submerge.join`: the CLI's document and files, and the joined trajectories as arrays."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -46,3 +48,41 @@ def test_the_time_rule_without_ground_truth_and_its_mistakes():
     with pytest.raises(submerge.SubmergeError, match="`descriptors`"):
         two = {"a": run.descriptors, "b": run.descriptors}
         submerge.join(run.trajectory(), descriptors=two, rule="vpr", threshold=0.2, progress=False)
+
+
+def test_a_threshold_transferred_from_a_report_as_the_cli_takes_it(cli, tmp_path):
+    cli("demo", "--sessions", "2", "--out", tmp_path / "demo")
+    summary = tmp_path / "demo" / "summary.json"
+    doc = json.loads(summary.read_text())
+    row = next(r for r in doc["transfer"] if r["rule"] == "vpr" and r["descriptor"] == "sim-strong")
+    t = submerge.transferred_threshold(summary, "vpr", "sim-strong", held_out="session-1")
+    assert t["threshold"] == row["datasets"]["session-1"]["threshold"]
+    if t["threshold"] is None:
+        assert t["join_threshold"] is None
+    else:
+        assert t["join_threshold"] == np.nextafter(t["threshold"], np.inf)
+    assert "transferred to session-1" in t["origin"]
+    assert submerge.transferred_threshold(summary, "vpr", "sim-strong")["threshold"] == row["threshold_from_all"]
+    session = tmp_path / "demo" / "data" / "session-1"
+    files = dict(slam=session / "slam.txt", gt=session / "gt.txt")
+    desc = session / "descriptors" / "sim-strong.npy"
+    cli_doc, _ = cli_json(cli, "join", "--slam", files["slam"], "--gt", files["gt"], "--descriptors",
+                          f"sim-strong={desc}", "--rule", "vpr", "--threshold-from", summary,
+                          "--held-out", "session-1", "--out", tmp_path / "cli")
+    result = submerge.join(files["slam"], files["gt"], {"sim-strong": desc}, rule="vpr",
+                           threshold_from=summary, held_out="session-1", progress=False)
+    assert result == cli_doc
+    for wrong in (dict(threshold=1.0, threshold_from=summary), dict(), dict(threshold=1.0, held_out="session-1")):
+        with pytest.raises(submerge.SubmergeError, match="expected `threshold`, or `threshold_from`"):
+            submerge.join(files["slam"], rule="time", progress=False, **wrong)
+    # two descriptors, or none for a rule that needs one: said before the summary is read
+    missing = tmp_path / "missing.json"
+    with pytest.raises(submerge.SubmergeError, match="expected one method, found 2"):
+        two = {"a": desc, "b": desc}
+        submerge.join(files["slam"], descriptors=two, rule="vpr", threshold_from=missing, progress=False)
+    with pytest.raises(submerge.SubmergeError, match="needs descriptors"):
+        submerge.join(files["slam"], rule="vpr", threshold_from=missing, progress=False)
+    with pytest.raises(submerge.SubmergeError, match="session-9"):
+        submerge.transferred_threshold(summary, "vpr", "sim-strong", held_out="session-9")
+    with pytest.raises(submerge.SubmergeError, match="missing.json"):
+        submerge.transferred_threshold(tmp_path / "missing.json", "vpr")

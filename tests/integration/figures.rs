@@ -147,6 +147,25 @@ fn demo_writes_every_figure_as_svg_png_and_pdf_with_the_font_embedded() {
     }
     assert!(html.contains("<h2>Join</h2>") && html.contains("href=\"join/tradeoff.pdf\""));
     assert!(html.contains("href=\"figures/runs.pdf\""));
+    // the join of session 1 is at the threshold the other sessions transfer to it
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let row = summary["transfer"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["rule"] == "comb1" && r["descriptor"] == "sim-strong")
+        .unwrap();
+    let tau = row["datasets"]["session-1"]["threshold"].as_f64();
+    let join: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("join/join.json")).unwrap())
+            .unwrap();
+    assert_eq!(join["threshold_from"]["tau_star"].as_f64(), tau);
+    if let Some(tau) = tau {
+        assert_eq!(join["threshold"].as_f64().unwrap(), tau.next_up());
+    }
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.contains("<h2>Threshold transfer</h2>") && html.contains("C@100P"));
     // the table's rows in the order of experiments.toml: sim-strong, sim-medium, sim-weak
     let md = std::fs::read_to_string(out.join("summary.md")).unwrap();
     let at = |d: &str| md.find(&format!("| vpr | {d} |")).unwrap();

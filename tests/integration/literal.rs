@@ -403,3 +403,30 @@ pub fn assert_equals_literal(
         "{label}: {fast_auc} vs {auc}"
     );
 }
+
+/// The literal state with every edge whose activation is at most `tau` (`None`: `-inf`,
+/// only the edges the rule always has): `A` at a threshold just above `tau`, its
+/// reachability, and coverage and precision (`None` when nothing is reached).
+pub fn literal_state_at(matrices: &Matrices, rule: &Rule, tau: Option<f64>) -> (f64, Option<f64>) {
+    let m = matrices.labels.len();
+    let above = match (rule, tau) {
+        // a time threshold is a whole number of nanoseconds here (gaps are exact)
+        (Rule::Time, Some(t)) => Tau::Gap((t * 1e9).round() as i128 + 1),
+        (Rule::Time, None) => Tau::Gap(i128::MIN),
+        (_, Some(t)) => Tau::Distance(t.next_up()),
+        (_, None) => Tau::Distance(f64::NEG_INFINITY),
+    };
+    let a: Vec<Vec<bool>> = (0..m)
+        .map(|i| {
+            (0..m)
+                .map(|j| {
+                    i == j || adjacent(rule, matrices.s_time[i][j], matrices.s_vpr[i][j], above)
+                })
+                .collect()
+        })
+        .collect();
+    let r = reachability(&a);
+    let reached = (0..m).any(|i| (0..m).any(|j| i != j && r[i][j]));
+    let (c, p) = literal_metrics(&matrices.w, &r, &reachability(&matrices.a_gt));
+    (c, reached.then_some(p))
+}

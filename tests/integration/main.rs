@@ -18,5 +18,6 @@ mod real_data;
 mod simulate_report;
 mod slam_system;
 mod timestamps;
+mod transfer;
 mod util;
 mod vpr_eval;

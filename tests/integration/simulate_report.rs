@@ -11,7 +11,7 @@ use submerge_core::run::RunFiles;
 use submerge_core::simulate::write::write_dataset;
 use submerge_core::simulate::{SimulationConfig, simulate_campus};
 
-use crate::util::{run_err, run_ok, s, shared_data, stderr, write};
+use crate::util::{run_err, run_ok, run_ok_with_stderr, s, shared_data, stderr, write};
 
 fn small_config(seed: u64) -> SimulationConfig {
     let mut config = SimulationConfig::default();
@@ -184,9 +184,17 @@ fn report_numbers_equal_evaluate_json() {
     let csv = std::fs::read_to_string(out.join("summary.csv")).unwrap();
     assert_eq!(
         csv.lines().next().unwrap(),
-        "rule,descriptor,session-1,session-2,mean,worst"
+        "measure,rule,descriptor,session-1,session-2,mean,worst"
     );
-    assert_eq!(csv.lines().count(), 11);
+    // AUC, C@100P, and the transfer's coverage and precision of ten rows each
+    assert_eq!(csv.lines().count(), 1 + 4 * 10);
+    for row in table {
+        let (rule, descriptor) = (row["rule"].as_str().unwrap(), row["descriptor"].as_str());
+        let line = format!("auc,{rule},{},", descriptor.unwrap_or(""));
+        let auc = csv.lines().find(|l| l.starts_with(&line)).unwrap();
+        let last: f64 = auc.rsplit(',').next().unwrap().parse().unwrap();
+        assert_eq!(last, row["worst"].as_f64().unwrap(), "{auc}");
+    }
     for f in [
         "curves_session-1",
         "trajectory_session-2",
@@ -307,7 +315,8 @@ fn simulate_from_kitti_ground_truth() {
 fn demo_writes_the_report() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("demo");
-    let stdout = run_ok(&["demo", "--sessions", "1", "--out", s(&out), "--quiet"]);
+    let (stdout, stderr) =
+        run_ok_with_stderr(&["demo", "--sessions", "1", "--out", s(&out), "--quiet"]);
     assert!(stdout.contains("session-1"), "{stdout}");
     for f in [
         "summary.json",
@@ -315,13 +324,13 @@ fn demo_writes_the_report() {
         "summary.csv",
         "report.html",
         "data/experiments.toml",
-        "join/join.json",
-        "join/joined_0.tum",
-        "join/joined_map.png",
-        "join/tradeoff.svg",
     ] {
         assert!(out.join(f).exists(), "{f}");
     }
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     assert!(html.contains("SIMULATED"));
+    // one session has no other to take a threshold from: no join, and it says why
+    assert!(!out.join("join").exists());
+    assert!(stderr.contains("session-1 is not joined"), "{stderr}");
+    assert!(html.contains("Threshold transfer needs two or more datasets"));
 }

@@ -534,8 +534,16 @@ pub struct JoinArgs {
     #[arg(long, value_name = "R", value_parser = one_rule)]
     pub rule: Rule,
     /// The threshold (seconds for the time rule, a descriptor distance otherwise).
-    #[arg(long, value_name = "TAU")]
-    pub threshold: f64,
+    #[arg(long, value_name = "TAU", required_unless_present = "threshold_from")]
+    pub threshold: Option<f64>,
+    /// Take the threshold from a report's summary.json instead: the one its datasets
+    /// choose together for this rule and descriptor (see --held-out).
+    #[arg(long, value_name = "SUMMARY.json", conflicts_with = "threshold")]
+    pub threshold_from: Option<PathBuf>,
+    /// With --threshold-from: the threshold transferred to this dataset of the report
+    /// (chosen by the others), for joining one of the report's own runs honestly.
+    #[arg(long, value_name = "DATASET")]
+    pub held_out: Option<String>,
     /// Transforms of VPR edges from matched frames taken at the same place, or from their
     /// ground-truth relative pose (an upper bound).
     #[arg(long, default_value = "same-place", value_name = "same-place|gt")]

@@ -1,7 +1,7 @@
 //! `submerge join`: flags into one [`join_files`] call, its report into files and a summary.
 
 use anyhow::Result;
-use submerge_core::join::{JoinAt, JoinOptions, join_files};
+use submerge_core::join::{JoinAt, JoinOptions, Threshold, join_files};
 use submerge_core::report::write_atomic;
 use submerge_core::run::RunFiles;
 
@@ -26,7 +26,18 @@ pub fn run(a: &JoinArgs) -> Result<()> {
     files.descriptors = a.descriptors.iter().map(NamedPath::pair).collect();
     let started = std::time::Instant::now();
     let bar = Bar::new();
-    let at = JoinAt::new(a.threshold, a.tradeoff_points);
+    let threshold = match (&a.threshold_from, a.threshold) {
+        (Some(summary), _) => Threshold::FromSummary {
+            summary: summary.clone(),
+            held_out: a.held_out.clone(),
+        },
+        (None, _) if a.held_out.is_some() => anyhow::bail!(
+            "--held-out names a dataset of --threshold-from SUMMARY.json, which is missing"
+        ),
+        (None, Some(t)) => Threshold::Below(t),
+        (None, None) => anyhow::bail!("expected --threshold TAU or --threshold-from SUMMARY.json"),
+    };
+    let at = JoinAt::with(threshold, a.tradeoff_points);
     let report = join_files(&files, &options, &association, &at, &bar)?;
     bar.print_warnings();
     let writing = std::time::Instant::now();

@@ -5,8 +5,9 @@ use std::time::Instant;
 
 use anyhow::Result;
 use submerge_core::error::plural;
-use submerge_core::join::JoinReport;
-use submerge_core::report::build::{ReportOptions, report_files};
+use submerge_core::report::build::{ReportOptions, evaluate_report, report_files};
+use submerge_core::report::demo::{DEMO_RULE, DEMO_SESSION, demo_join};
+use submerge_core::report::experiments::read_experiments;
 use submerge_core::simulate::write::write_dataset;
 use submerge_core::simulate::{SimulationConfig, simulate_campus};
 
@@ -73,43 +74,45 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
             plural(t.submaps, "submap")
         );
     }
-    let join = demo_join(&data)?;
     eprintln!("evaluating time, vpr, comb1 and comb2 with three simulated VPR methods ...");
+    let bar = Bar::new();
+    let experiments = read_experiments(&data.join("experiments.toml"))?;
+    let evaluated = evaluate_report(&experiments, &bar)?;
+    let metric = evaluated.options().metric;
+    let join = demo_join(&data, &evaluated.summary, metric, &bar)?;
     let mut options = ReportOptions::new("submerge demo: joining submaps of a simulated campus");
     options.dpi = a.figures.dpi;
-    options.join = join.as_ref();
+    options.join = join.as_ref().map(|(report, _)| report);
     options.note = Some(
         "All data on this page are SIMULATED by submerge: a robot driving a generated campus \
          road network in several sessions, tracking losses drawn from a model, and three \
          made-up VPR methods (sim-strong, sim-medium, sim-weak) drawn from a place-appearance \
          model. The numbers show what submerge computes, not how real methods perform.",
     );
-    let files = report(&data.join("experiments.toml"), &a.out, &options)?;
+    let output = evaluated.write(&a.out, &options, &bar)?;
+    bar.print_warnings();
+    print!("{}", output.summary.markdown());
     let data_files = count_files(&data);
     println!(
         "\nwrote {} files into {} ({data_files} of them the simulated data in {}); open {}",
-        files + data_files,
+        output.files.len() + data_files,
         a.out.display(),
         data.display(),
         a.out.join("report.html").display()
     );
-    if let Some(report) = &join {
-        eprintln!(
-            "joined session-1 with comb1 and sim-strong at threshold {:.4} (the largest with precision 1) into {}",
-            report.joining.threshold,
-            a.out.join("join").display()
-        );
-        print!("{}", report.summary());
+    let (rule, descriptor) = DEMO_RULE;
+    match &join {
+        Some((report, _)) => {
+            eprintln!(
+                "joined {DEMO_SESSION} with {rule} and {descriptor} at the threshold transferred from the other sessions into {}",
+                a.out.join("join").display()
+            );
+            print!("{}", report.summary());
+        }
+        None => eprintln!(
+            "{DEMO_SESSION} is not joined: its threshold is transferred from the other sessions, and there are none (--sessions 2 or more)"
+        ),
     }
     eprintln!("done in {:.1} s", start.elapsed().as_secs_f64());
     Ok(())
-}
-
-/// Joins the first session with comb1 and `sim-strong` at the largest threshold whose
-/// precision is still 1.
-fn demo_join(data: &Path) -> Result<Option<JoinReport>> {
-    let bar = Bar::new();
-    let report = submerge_core::report::demo::demo_join(data, &bar)?;
-    bar.print_warnings();
-    Ok(report)
 }

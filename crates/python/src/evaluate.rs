@@ -10,6 +10,7 @@ use submerge_core::ground_truth::{AdjacencyParams, AssociationParams};
 use submerge_core::input::slam_log::read_slam_log;
 use submerge_core::rules::Rule;
 use submerge_core::run::RunInputs;
+use submerge_core::sweep::PRECISION_KEYS;
 
 use crate::call;
 use crate::convert;
@@ -186,6 +187,29 @@ impl NativeEvaluation {
                 }
                 let name = r.rule.to_string();
                 (name, r.descriptor.clone(), r.auc, a.into_pyarray(py))
+            })
+            .collect()
+    }
+
+    /// Every curve's operating points: `(least precision's JSON key, coverage, threshold)`
+    /// for 1, 0.95 and 0.9, the threshold `None` for `-inf`.
+    fn operating_points(&self) -> Vec<Vec<(&'static str, f64, Option<f64>)>> {
+        let results = &self.result.evaluation.results;
+        results
+            .iter()
+            .map(|r| {
+                let points = r.curve.operating_points();
+                PRECISION_KEYS
+                    .iter()
+                    .zip(points)
+                    .map(|(key, p)| {
+                        (
+                            *key,
+                            p.coverage,
+                            p.threshold.is_finite().then_some(p.threshold),
+                        )
+                    })
+                    .collect()
             })
             .collect()
     }

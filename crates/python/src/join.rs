@@ -5,7 +5,7 @@ use numpy::IntoPyArray;
 use numpy::ndarray::Array2;
 use pyo3::prelude::*;
 use pyo3::types::PyList;
-use submerge_core::join::{JoinAt, JoinOptions, JoinReport, join_inputs};
+use submerge_core::join::{JoinAt, JoinOptions, JoinReport, Threshold, join_inputs};
 use submerge_core::rules::Rule;
 
 use crate::call;
@@ -71,9 +71,9 @@ impl NativeJoin {
 
 /// `join` on paths or arrays (see `submerge.join`).
 #[pyfunction]
-#[pyo3(signature = (slam, gt, descriptors, rule, threshold, relative_pose, metric, eps_dist,
-    eps_rot, gt_format, gt_times, t_max_diff, gt_max_gap, slam_time_unit, tradeoff_points,
-    screening, threads, progress))]
+#[pyo3(signature = (slam, gt, descriptors, rule, threshold, threshold_from, held_out,
+    relative_pose, metric, eps_dist, eps_rot, gt_format, gt_times, t_max_diff, gt_max_gap,
+    slam_time_unit, tradeoff_points, screening, threads, progress))]
 #[allow(clippy::too_many_arguments)]
 pub fn join(
     py: Python<'_>,
@@ -81,7 +81,9 @@ pub fn join(
     gt: Option<&Bound<'_, PyAny>>,
     descriptors: &Bound<'_, PyList>,
     rule: &str,
-    threshold: f64,
+    threshold: Option<f64>,
+    threshold_from: Option<std::path::PathBuf>,
+    held_out: Option<String>,
     relative_pose: &str,
     metric: &str,
     eps_dist: f64,
@@ -109,7 +111,17 @@ pub fn join(
         };
         let association;
         (options.adjacency, association) = keywords.params();
-        let at = JoinAt::new(threshold, tradeoff_points);
+        let threshold = match (threshold_from, threshold) {
+            (Some(summary), None) => Threshold::FromSummary { summary, held_out },
+            (None, Some(t)) if held_out.is_none() => Threshold::Below(t),
+            _ => {
+                return Err(to_py(submerge_core::Error::parameter(
+                    "threshold",
+                    "expected `threshold`, or `threshold_from` (with `held_out` optional)",
+                )));
+            }
+        };
+        let at = JoinAt::with(threshold, tradeoff_points);
         let inputs = run_inputs(
             slam,
             gt,
@@ -124,5 +136,27 @@ pub fn join(
         })?;
         let json = report.json();
         Ok(NativeJoin { report, json })
+    })
+}
+
+/// The threshold a report's `summary.json` transfers to a rule and descriptor (see
+/// `submerge.transferred_threshold`): `(tau*, the threshold to join at, origin)`, with
+/// `tau*` `None` for `-inf`.
+#[pyfunction]
+#[pyo3(signature = (summary, rule, descriptor, held_out))]
+pub fn transferred_threshold(
+    summary: std::path::PathBuf,
+    rule: &str,
+    descriptor: Option<&str>,
+    held_out: Option<&str>,
+) -> PyResult<(Option<f64>, Option<f64>, String)> {
+    call::guard(|| {
+        let rule = Rule::parse_one(rule).map_err(to_py)?;
+        let t = submerge_core::report::transfer::transferred_threshold(
+            &summary, &rule, descriptor, held_out,
+        )
+        .map_err(to_py)?;
+        let tau = t.threshold.is_finite().then_some(t.threshold);
+        Ok((tau, t.join_threshold, t.origin))
     })
 }

@@ -23,6 +23,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<vpr_eval::NativeVprEval>()?;
     m.add_function(wrap_pyfunction!(evaluate::evaluate, m)?)?;
     m.add_function(wrap_pyfunction!(join::join, m)?)?;
+    m.add_function(wrap_pyfunction!(join::transferred_threshold, m)?)?;
     m.add_function(wrap_pyfunction!(vpr_eval::vpr_eval, m)?)?;
     m.add_function(wrap_pyfunction!(describe::orb_bow, m)?)?;
     m.add_function(wrap_pyfunction!(describe::hdc, m)?)?;

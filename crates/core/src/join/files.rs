@@ -6,36 +6,143 @@ use super::compose::{Joining, join_at};
 use super::context::{JoinContext, JoinOptions};
 use super::tradeoff::{TradeoffPoint, tradeoff, tradeoff_thresholds};
 use crate::error::{Error, Result};
+use crate::evaluate::rule_edges;
 use crate::ground_truth::AssociationParams;
 use crate::progress::{Progress, timed};
+use crate::report::transfer::{TransferredThreshold, transferred_threshold};
+use crate::rules::Activation;
 use crate::run::{LoadedRun, RunFiles, RunInputs};
+use std::path::PathBuf;
 
-/// Where to join and how many other thresholds to sweep.
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[non_exhaustive]
-pub struct JoinAt {
-    /// The threshold of the joining (finite).
-    pub threshold: f64,
-    /// Thresholds of the trade-off sweep (0: none).
-    pub tradeoff_points: usize,
+/// The threshold of a join.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Threshold {
+    /// The rule at `tau`: the edges whose activation is below it (`join --threshold`).
+    Below(f64),
+    /// Every edge whose activation is at most this: the state of a curve point of this
+    /// threshold (`-inf`: only the edges the rule always has).
+    AtMost(f64),
+    /// The threshold a report's `summary.json` transfers to the rule and descriptor: to
+    /// its dataset `held_out`, or with none to a new run (`join --threshold-from`).
+    FromSummary {
+        /// The report's `summary.json`.
+        summary: PathBuf,
+        /// The report's dataset this run is (it gets the threshold the others choose).
+        held_out: Option<String>,
+    },
 }
 
+/// Where to join and how many other thresholds to sweep.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub struct JoinAt {
+    /// The threshold of the joining.
+    pub threshold: Threshold,
+    /// Thresholds of the trade-off sweep (0: none).
+    pub tradeoff_points: usize,
+    /// The report's threshold this one is, when it was transferred.
+    pub transferred: Option<TransferredThreshold>,
+}
+
+/// The largest threshold magnitude a join takes: the trade-off's axis must stay finite.
+const MAX_THRESHOLD: f64 = 1e300;
+
 impl JoinAt {
-    /// Joining at `threshold`, with the trade-off over `tradeoff_points` thresholds.
+    /// Joining below `threshold` (finite), with the trade-off over `tradeoff_points`
+    /// thresholds.
     pub fn new(threshold: f64, tradeoff_points: usize) -> Self {
+        JoinAt::with(Threshold::Below(threshold), tradeoff_points)
+    }
+
+    /// Joining at `threshold`, with the trade-off over `tradeoff_points` thresholds.
+    pub fn with(threshold: Threshold, tradeoff_points: usize) -> Self {
         JoinAt {
             threshold,
             tradeoff_points,
+            transferred: None,
         }
     }
 
-    /// Fails unless the threshold is finite.
+    /// Joining at a threshold transferred from a report: every edge whose activation is at
+    /// most its `tau*`.
+    pub fn transferred(t: &TransferredThreshold, tradeoff_points: usize) -> Self {
+        JoinAt {
+            threshold: Threshold::AtMost(t.threshold),
+            tradeoff_points,
+            transferred: Some(t.clone()),
+        }
+    }
+
+    /// Fails unless the threshold is a number the rule can compare with.
     pub fn validate(&self) -> Result<()> {
-        match self.threshold.is_finite() {
-            true => Ok(()),
-            false => Err(Error::parameter(
+        let bad = |t: f64, what: &str| {
+            let found = match t.abs() < 1e15 {
+                true => t.to_string(),
+                false => format!("{t:e}"),
+            };
+            Err(Error::parameter(
                 "threshold",
-                format!("expected a finite number, found {}", self.threshold),
+                format!("expected {what}, found {found}"),
+            ))
+        };
+        // NaN is in range nowhere
+        let in_range = |t: f64| t.abs() < MAX_THRESHOLD;
+        match self.threshold {
+            Threshold::Below(t) if !in_range(t) => {
+                bad(t, "a finite number (of magnitude below 1e300)")
+            }
+            Threshold::AtMost(t) if !(in_range(t) || t == f64::NEG_INFINITY) => {
+                bad(t, "a finite number (of magnitude below 1e300) or -inf")
+            }
+            _ => Ok(()),
+        }
+    }
+
+    /// The threshold `FromSummary` names, read for the rule and `descriptor` of `options`
+    /// (whose metric must be the report's); any other threshold as it is.
+    fn read_summary(&self, options: &JoinOptions, descriptor: Option<&str>) -> Result<JoinAt> {
+        let Threshold::FromSummary { summary, held_out } = &self.threshold else {
+            return Ok(self.clone());
+        };
+        let rule = &options.rule;
+        let t = transferred_threshold(summary, rule, descriptor, held_out.as_deref())?;
+        if let Some(m) = t
+            .metric
+            .filter(|&m| rule.uses_descriptors() && m != options.metric)
+        {
+            return Err(Error::file(
+                summary,
+                format!(
+                    "its thresholds are {m} distances and this join measures {}: give `metric` {m}",
+                    options.metric
+                ),
+            ));
+        }
+        let at = JoinAt::transferred(&t, self.tradeoff_points);
+        at.validate()?;
+        Ok(at)
+    }
+
+    /// The threshold below which the context's rule has the edges of this one:
+    /// `AtMost(t)` is just above `t`, or for `-inf` the smallest activation that is not
+    /// always present (0 when there is none).
+    fn below(&self, ctx: &JoinContext) -> Result<f64> {
+        let rule = &ctx.options.rule;
+        match &self.threshold {
+            Threshold::Below(t) => Ok(*t),
+            Threshold::AtMost(t) if t.is_finite() => Ok(rule.just_above(*t)),
+            Threshold::AtMost(_) => {
+                let s_vpr = ctx.s_vpr.as_ref().map(|v| &v.distances);
+                let smallest = rule_edges(rule, &ctx.s_time, s_vpr)
+                    .iter()
+                    .filter(|e| e.activation != Activation::Always)
+                    .map(|e| e.activation)
+                    .min();
+                Ok(smallest.map_or(0.0, Activation::value))
+            }
+            Threshold::FromSummary { summary, .. } => Err(Error::file(
+                summary,
+                "the summary's threshold was not read before joining",
             )),
         }
     }
@@ -53,6 +160,8 @@ pub struct JoinReport {
     /// The trade-off points, ascending thresholds, the joining's own among them (empty
     /// without a sweep).
     pub tradeoff: Vec<TradeoffPoint>,
+    /// The report's threshold it joined at, when it was transferred.
+    pub transferred: Option<TransferredThreshold>,
 }
 
 impl JoinReport {
@@ -75,8 +184,10 @@ pub fn join_files(
     if ignored.is_some() {
         files.descriptors.clear();
     }
+    let descriptor = files.descriptors.first().map(|d| d.0.as_str());
+    let at = at.read_summary(options, descriptor)?;
     let inputs = RunInputs::read(&files, progress)?;
-    join_checked(inputs, options, association, at, ignored, progress)
+    join_checked(inputs, options, association, &at, ignored, progress)
 }
 
 /// Joins a run whose inputs were read or given in memory (ground truth optional, at most
@@ -92,7 +203,9 @@ pub fn join_inputs(
     if ignored.is_some() {
         inputs.descriptors.clear();
     }
-    join_checked(inputs, options, association, at, ignored, progress)
+    let descriptor = inputs.descriptors.first().map(|d| d.0.as_str());
+    let at = at.read_summary(options, descriptor)?;
+    join_checked(inputs, options, association, &at, ignored, progress)
 }
 
 /// Checks the parameters and the number of descriptor methods; the warning when the time
@@ -150,14 +263,16 @@ pub fn join_run(
 ) -> Result<JoinReport> {
     at.validate()?;
     let descriptor = run.descriptors.first().map(|d| d.name.clone());
+    let at = at.read_summary(options, descriptor.as_deref())?;
     let context = JoinContext::new(run, options.clone(), progress)?;
-    let joining = timed(progress, "join", || join_at(&context, at.threshold));
+    let threshold = at.below(&context)?;
+    let joining = timed(progress, "join", || join_at(&context, threshold));
     let tradeoff = match at.tradeoff_points {
         0 => Vec::new(),
         n => {
             // The chosen threshold's point is the joining already made.
             let mut thresholds = tradeoff_thresholds(&context, n);
-            thresholds.retain(|&t| t != at.threshold);
+            thresholds.retain(|&t| t != threshold);
             let mut points = timed(progress, "trade-off", || {
                 tradeoff(&context, &thresholds, progress)
             });
@@ -172,5 +287,6 @@ pub fn join_run(
         descriptor: descriptor.filter(|_| options.rule.uses_descriptors()),
         joining,
         tradeoff,
+        transferred: at.transferred,
     })
 }

@@ -22,7 +22,7 @@ pub use crate::geometry::{Ate, Sim3, ate_rmse, umeyama};
 pub use compose::{JoinedComponent, Joining, join_at};
 pub use context::{GtAlignment, JoinContext, JoinOptions, RelativePose};
 pub use edges::{EdgeMethod, JoinedEdge};
-pub use files::{JoinAt, JoinReport, join_files, join_inputs, join_run};
+pub use files::{JoinAt, JoinReport, Threshold, join_files, join_inputs, join_run};
 pub use forest::{EdgeKind, ForestEdge, spanning_forest};
 pub use matches::{Match, best_partners, matched_pairs};
 pub use tradeoff::{TradeoffPoint, tradeoff, tradeoff_thresholds};

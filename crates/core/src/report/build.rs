@@ -92,13 +92,14 @@ fn evaluate_all(
 /// runs over all.
 fn draw_figures(
     evaluated: &[Evaluated],
+    summary: &Summary,
     choice: &MatricesChoice,
     progress: &dyn Progress,
 ) -> Result<Vec<Figure>> {
     let mut figures: Vec<Figure> = Vec::new();
     progress.start("figures", evaluated.len() as u64 * 3 + 1);
     for (name, fe) in evaluated {
-        figures.push(curves_figure(name, fe)?);
+        figures.push(curves_figure(name, fe, summary)?);
         progress.advance(1);
         figures.push(trajectory_figure(name, fe)?);
         progress.advance(1);
@@ -113,6 +114,40 @@ fn draw_figures(
     Ok(figures)
 }
 
+/// The evaluations of a report's datasets and their summary, before anything is written.
+#[derive(Debug, Clone)]
+pub struct EvaluatedReport {
+    /// Each dataset's name and evaluation, in the file's order.
+    evaluated: Vec<Evaluated>,
+    /// The tables over all datasets.
+    pub summary: Summary,
+    /// Warnings of the evaluations.
+    pub warnings: Vec<String>,
+    /// The options every dataset was evaluated with.
+    options: crate::evaluate::EvaluateOptions,
+    /// The descriptor of the matrices figure, when the file names one.
+    matrices: Option<String>,
+}
+
+/// Evaluates every dataset of `experiments` and summarizes them (the first half of
+/// [`build_report`]).
+pub fn evaluate_report(
+    experiments: &Experiments,
+    progress: &dyn Progress,
+) -> Result<EvaluatedReport> {
+    let (evaluated, warnings) = evaluate_all(experiments, progress)?;
+    let refs: Vec<(String, &FileEvaluation)> =
+        evaluated.iter().map(|(n, f)| (n.clone(), f)).collect();
+    let summary = summarize(&refs, experiments.target_precision);
+    Ok(EvaluatedReport {
+        evaluated,
+        summary,
+        warnings,
+        options: experiments.options.clone(),
+        matrices: experiments.matrices.clone(),
+    })
+}
+
 /// Evaluates every dataset and writes into `out`: `summary.json`, `summary.md`,
 /// `summary.csv`, `results/<dataset>.json` (as `evaluate --json`),
 /// `figures/*.svg|png|pdf`, the join's folder `join/` when there is one, and
@@ -123,62 +158,76 @@ pub fn build_report(
     options: &ReportOptions<'_>,
     progress: &dyn Progress,
 ) -> Result<ReportOutput> {
-    let (evaluated, warnings) = evaluate_all(experiments, progress)?;
-    let refs: Vec<(String, &FileEvaluation)> =
-        evaluated.iter().map(|(n, f)| (n.clone(), f)).collect();
-    let summary = summarize(&refs);
-    let choice = MatricesChoice::pick(experiments.matrices.as_deref(), &summary);
-    let figures = draw_figures(&evaluated, &choice, progress)?;
-    let join_figures = options.join.map(|j| j.figures()).transpose()?;
+    evaluate_report(experiments, progress)?.write(out, options, progress)
+}
 
-    for sub in ["results", "figures"] {
-        std::fs::create_dir_all(out.join(sub))
-            .map_err(|e| Error::io(&out.join(sub), "create the folder", e))?;
+impl EvaluatedReport {
+    /// The options every dataset was evaluated with.
+    pub fn options(&self) -> &crate::evaluate::EvaluateOptions {
+        &self.options
     }
-    let mut files = Vec::new();
-    let mut put = |rel: PathBuf, bytes: &[u8]| -> Result<()> {
-        write_atomic(&out.join(&rel), bytes)?;
-        files.push(rel);
-        Ok(())
-    };
-    for (name, fe) in &evaluated {
-        put(
-            PathBuf::from("results").join(format!("{name}.json")),
-            fe.json().as_bytes(),
-        )?;
-    }
-    for f in &figures {
-        for format in FORMATS {
-            let rel = PathBuf::from("figures").join(format!("{}.{format}", f.name));
-            put(rel, &f.bytes(format, options.dpi)?)?;
+
+    /// Draws the figures and writes the report into `out` (the second half of
+    /// [`build_report`]).
+    pub fn write(
+        &self,
+        out: &Path,
+        options: &ReportOptions<'_>,
+        progress: &dyn Progress,
+    ) -> Result<ReportOutput> {
+        let (evaluated, summary, warnings) = (&self.evaluated, &self.summary, &self.warnings);
+        let choice = MatricesChoice::pick(self.matrices.as_deref(), summary);
+        let figures = draw_figures(evaluated, summary, &choice, progress)?;
+        let join_figures = options.join.map(|j| j.figures()).transpose()?;
+        for sub in ["results", "figures"] {
+            std::fs::create_dir_all(out.join(sub))
+                .map_err(|e| Error::io(&out.join(sub), "create the folder", e))?;
         }
+        let mut files = Vec::new();
+        let mut put = |rel: PathBuf, bytes: &[u8]| -> Result<()> {
+            write_atomic(&out.join(&rel), bytes)?;
+            files.push(rel);
+            Ok(())
+        };
+        for (name, fe) in evaluated {
+            put(
+                PathBuf::from("results").join(format!("{name}.json")),
+                fe.json().as_bytes(),
+            )?;
+        }
+        for f in &figures {
+            for format in FORMATS {
+                let rel = PathBuf::from("figures").join(format!("{}.{format}", f.name));
+                put(rel, &f.bytes(format, options.dpi)?)?;
+            }
+        }
+        put("summary.json".into(), summary.json().as_bytes())?;
+        put("summary.md".into(), summary.markdown().as_bytes())?;
+        put("summary.csv".into(), summary.csv().as_bytes())?;
+        if let Some(j) = options.join {
+            let figures = join_figures.as_deref().unwrap_or_default();
+            let written = j.write_dir_with(&out.join("join"), options.dpi, figures)?;
+            files.extend(written.into_iter().map(|f| PathBuf::from("join").join(f)));
+        }
+        let join = options
+            .join
+            .zip(join_figures.as_deref())
+            .map(|(report, figures)| JoinSection { report, figures });
+        let html = page(&Page {
+            title: options.title,
+            note: options.note,
+            summary,
+            figures: &figures,
+            join,
+            options: &self.options,
+            warnings,
+        });
+        write_atomic(&out.join("report.html"), html.as_bytes())?;
+        files.push("report.html".into());
+        Ok(ReportOutput {
+            summary: summary.clone(),
+            files,
+            warnings: warnings.clone(),
+        })
     }
-    put("summary.json".into(), summary.json().as_bytes())?;
-    put("summary.md".into(), summary.markdown().as_bytes())?;
-    put("summary.csv".into(), summary.csv().as_bytes())?;
-    if let Some(j) = options.join {
-        let figures = join_figures.as_deref().unwrap_or_default();
-        let written = j.write_dir_with(&out.join("join"), options.dpi, figures)?;
-        files.extend(written.into_iter().map(|f| PathBuf::from("join").join(f)));
-    }
-    let join = options
-        .join
-        .zip(join_figures.as_deref())
-        .map(|(report, figures)| JoinSection { report, figures });
-    let html = page(&Page {
-        title: options.title,
-        note: options.note,
-        summary: &summary,
-        figures: &figures,
-        join,
-        options: &experiments.options,
-        warnings: &warnings,
-    });
-    write_atomic(&out.join("report.html"), html.as_bytes())?;
-    files.push("report.html".into());
-    Ok(ReportOutput {
-        summary,
-        files,
-        warnings,
-    })
 }

@@ -1,41 +1,57 @@
 //! The join of `demo`: session 1 of the simulated campus joined with `comb1` and
-//! `sim-strong` at the largest threshold whose precision is still 1, read off its curve.
+//! `sim-strong` at the threshold transferred to it from the other sessions, as a deployed
+//! system would have to choose it (not session 1's own best, which it could not know).
 
 use std::path::Path;
 
-use crate::error::Result;
-use crate::evaluate::{EvaluateOptions, evaluate_files};
+use super::summary::Summary;
+use super::transfer::{TransferredThreshold, threshold_in};
+use crate::descriptors::Metric;
+use crate::error::{Error, Result};
 use crate::ground_truth::AssociationParams;
 use crate::join::{JoinAt, JoinOptions, JoinReport, join_files};
-use crate::progress::{NoProgress, Progress};
+use crate::progress::Progress;
 use crate::rules::Rule;
 use crate::run::RunFiles;
 
-/// Joins `data/session-1` (as `demo` writes it); `None` when no threshold has precision 1.
-pub fn demo_join(data: &Path, progress: &dyn Progress) -> Result<Option<JoinReport>> {
-    let session = data.join("session-1");
+/// The session the demo joins.
+pub const DEMO_SESSION: &str = "session-1";
+
+/// The rule and descriptor the demo joins with.
+pub const DEMO_RULE: (&str, &str) = ("comb1", "sim-strong");
+
+/// Joins `data/session-1` (as `demo` writes it) at the threshold `summary` transfers to
+/// it, with the report's descriptor `metric`; `None` when the summary has no transfer (a
+/// single session).
+pub fn demo_join(
+    data: &Path,
+    summary: &Summary,
+    metric: Metric,
+    progress: &dyn Progress,
+) -> Result<Option<(JoinReport, TransferredThreshold)>> {
+    let session = data.join(DEMO_SESSION);
     let mut files = RunFiles::new(session.join("slam.txt"), Some(session.join("gt.txt")));
-    let descriptors = session.join("descriptors/sim-strong.npy");
-    files.descriptors = vec![("sim-strong".into(), descriptors)];
-    let rule = Rule::parse_one("comb1")?;
-    let options = EvaluateOptions {
-        rules: vec![rule],
-        ..EvaluateOptions::default()
-    };
-    let evaluation = evaluate_files(&files, &options, &NoProgress)?;
-    let curve = &evaluation.evaluation.results[0].curve;
-    let Some(tau) = curve
-        .points
-        .iter()
-        .rev()
-        .find(|p| p.precision == 1.0 && p.threshold.is_finite())
-        .map(|p| p.threshold.next_up())
-    else {
+    let (rule, descriptor) = DEMO_RULE;
+    let descriptors = session.join(format!("descriptors/{descriptor}.npy"));
+    files.descriptors = vec![(descriptor.into(), descriptors)];
+    let rule = Rule::parse_one(rule)?;
+    if summary.transfer.is_empty() {
         return Ok(None);
-    };
+    }
+    let datasets = summary.datasets.len();
+    let session = Some(DEMO_SESSION);
+    let threshold = threshold_in(
+        &summary.transfer,
+        datasets,
+        &rule,
+        Some(descriptor),
+        session,
+    )
+    .map_err(Error::Invalid)?;
     let mut join = JoinOptions::new(rule);
-    join.adjacency = options.adjacency;
+    join.metric = metric;
     let association = AssociationParams::default();
-    let at = JoinAt::new(tau, 24);
-    join_files(&files, &join, &association, &at, progress).map(Some)
+    let at = JoinAt::transferred(&threshold, 24);
+    let report = join_files(&files, &join, &association, &at, progress)?;
+    Ok(Some((report, threshold)))
 }

@@ -8,6 +8,7 @@
 //! eps_rot = 20.0                              # optional
 //! matrices = "netvlad"                        # optional: the matrices figure's descriptor
 //!                                             # (default: the best mean AUC of `vpr`)
+//! target_precision = 1.0                      # optional: of the threshold transfer
 //!
 //! [[dataset]]
 //! name = "2012-01-08"
@@ -42,6 +43,7 @@ struct ExperimentsFile {
     t_max_diff: Option<f64>,
     gt_max_gap: Option<f64>,
     matrices: Option<String>,
+    target_precision: Option<f64>,
     #[serde(default, rename = "dataset")]
     datasets: Vec<DatasetFile>,
 }
@@ -107,6 +109,8 @@ pub struct Experiments {
     pub datasets: Vec<Dataset>,
     /// The descriptor of the matrices figure, when the file names one.
     pub matrices: Option<String>,
+    /// The precision the transferred thresholds are chosen to reach, in (0, 1].
+    pub target_precision: f64,
 }
 
 /// Reads and checks an `experiments.toml`.
@@ -183,6 +187,14 @@ pub fn read_experiments(path: &Path) -> Result<Experiments> {
             *slot = v;
         }
     }
+    let target_precision = file
+        .target_precision
+        .unwrap_or(super::transfer::DEFAULT_TARGET_PRECISION);
+    if !(target_precision > 0.0 && target_precision <= 1.0) {
+        return Err(bad(format!(
+            "target_precision: expected a number in (0, 1], found {target_precision}"
+        )));
+    }
     if file.datasets.is_empty() {
         return Err(bad(
             "expected at least one [[dataset]] with name, slam, gt and descriptors".into(),
@@ -238,5 +250,6 @@ pub fn read_experiments(path: &Path) -> Result<Experiments> {
         options,
         datasets,
         matrices: file.matrices.clone(),
+        target_precision,
     })
 }

@@ -3,6 +3,7 @@
 //! [`super::plot`].
 
 use super::plot::Figure;
+use super::plot::curves::TransferredPoints;
 use super::plot::matrices::MatrixPanels;
 use super::plot::trajectory::Tracks;
 use super::plot::{bars, curves, matrices, trajectory};
@@ -13,10 +14,36 @@ use crate::rules::Rule;
 use crate::sweep::components;
 
 /// Precision-coverage curves of every rule and descriptor of one dataset, with the SLAM
-/// system's own merging when known (Fig. 5).
-pub fn curves_figure(dataset: &str, fe: &FileEvaluation) -> Result<Figure> {
+/// system's own merging when known (Fig. 5) and each curve's point at the threshold
+/// `summary` transfers to the dataset.
+pub fn curves_figure(dataset: &str, fe: &FileEvaluation, summary: &Summary) -> Result<Figure> {
     let ev = &fe.evaluation;
-    curves::curves_figure(dataset, &ev.results, ev.slam_merging.as_ref())
+    let transferred = (!summary.transfer.is_empty()).then(|| TransferredPoints {
+        points: ev
+            .results
+            .iter()
+            .map(|r| transferred_point(summary, dataset, r))
+            .collect(),
+        target_precision: summary.target_precision,
+    });
+    curves::curves_figure(
+        dataset,
+        &ev.results,
+        ev.slam_merging.as_ref(),
+        transferred.as_ref(),
+    )
+}
+
+/// The `(coverage, precision)` of a result at the threshold transferred to `dataset`, when
+/// it joins something there.
+fn transferred_point(summary: &Summary, dataset: &str, r: &RuleResult) -> Option<(f64, f64)> {
+    let rule = r.rule.to_string();
+    let row = summary
+        .transfer
+        .iter()
+        .find(|t| t.rule == rule && t.descriptor == r.descriptor)?;
+    let t = row.datasets.get(dataset)?;
+    t.precision.map(|p| (t.coverage, p))
 }
 
 /// The ground truth coloured by submap beside the disjoint submaps (Fig. 1 a-b).
@@ -176,7 +203,11 @@ mod tests {
     fn summary(table: Vec<TableRow>) -> Summary {
         Summary {
             datasets: vec![],
+            parameters: None,
             table,
+            c_at_100p: vec![],
+            target_precision: 1.0,
+            transfer: vec![],
             runs: vec![],
         }
     }

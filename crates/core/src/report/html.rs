@@ -5,7 +5,7 @@
 use std::fmt::Write as _;
 
 use super::plot::{FORMATS, Figure};
-use super::summary::Summary;
+use super::summary::{Cell, Summary};
 use crate::evaluate::EvaluateOptions;
 use crate::join::JoinReport;
 
@@ -119,6 +119,48 @@ fn join_html(h: &mut String, join: &JoinSection<'_>) {
     }
 }
 
+/// A table whose first two columns (rule, descriptor) are left-aligned and whose cells
+/// among the best three of their column are shaded.
+fn ranked_table(h: &mut String, (header, rows): (Vec<String>, Vec<Vec<Cell>>)) {
+    h.push_str("<table>\n<tr>");
+    for (k, col) in header.iter().enumerate() {
+        let class = if k < 2 { " class=\"l\"" } else { "" };
+        let _ = write!(h, "<th{class}>{}</th>", escape(col));
+    }
+    h.push_str("</tr>\n");
+    for row in rows {
+        h.push_str("<tr>");
+        for (k, (text, rank)) in row.iter().enumerate() {
+            let class = match (k < 2, rank) {
+                (true, _) => " class=\"l\"".to_string(),
+                (false, Some(r)) => format!(" class=\"r{r}\""),
+                _ => String::new(),
+            };
+            let _ = write!(h, "<td{class}>{}</td>", escape(text));
+        }
+        h.push_str("</tr>\n");
+    }
+    h.push_str("</table>\n");
+}
+
+/// A table whose first `left` columns are left-aligned.
+fn plain_table(h: &mut String, (header, rows): (Vec<String>, Vec<Vec<String>>), left: usize) {
+    let class = |k: usize| if k < left { " class=\"l\"" } else { "" };
+    h.push_str("<table>\n<tr>");
+    for (k, col) in header.iter().enumerate() {
+        let _ = write!(h, "<th{}>{}</th>", class(k), escape(col));
+    }
+    h.push_str("</tr>\n");
+    for row in rows {
+        h.push_str("<tr>");
+        for (k, cell) in row.iter().enumerate() {
+            let _ = write!(h, "<td{}>{}</td>", class(k), escape(cell));
+        }
+        h.push_str("</tr>\n");
+    }
+    h.push_str("</table>\n");
+}
+
 /// The whole page.
 pub fn page(p: &Page<'_>) -> String {
     let (title, note, summary, options, warnings) =
@@ -142,46 +184,26 @@ pub fn page(p: &Page<'_>) -> String {
     h.push_str(
         "<h2>AUC of precision over coverage</h2>\n<p>Rows: joining rule and descriptor; \
          columns: datasets, their mean and the worst case. The best three of each column are \
-         shaded (best in bold).</p>\n<table>\n<tr>",
+         shaded (best in bold).</p>\n",
     );
-    let (header, rows) = summary.cells();
-    for (k, col) in header.iter().enumerate() {
-        let _ = write!(
-            h,
-            "<th{}>{}</th>",
-            if k < 2 { " class=\"l\"" } else { "" },
-            escape(col)
-        );
+    ranked_table(&mut h, summary.cells());
+    h.push_str(
+        "<h2>Coverage at precision 1 (C@100P)</h2>\n<p>The largest coverage among the \
+         points of precision 1: how much a rule joins without a single wrong join, at the \
+         best threshold of each dataset.</p>\n",
+    );
+    ranked_table(&mut h, summary.coverage_cells());
+    let _ = writeln!(
+        h,
+        "<h2>Threshold transfer</h2>\n<p>{}</p>",
+        escape(&summary.transfer_caption())
+    );
+    if !summary.transfer.is_empty() {
+        plain_table(&mut h, summary.transfer_cells(), 2);
     }
-    h.push_str("</tr>\n");
-    for row in rows {
-        h.push_str("<tr>");
-        for (k, (text, rank)) in row.iter().enumerate() {
-            let class = match (k < 2, rank) {
-                (true, _) => " class=\"l\"".to_string(),
-                (false, Some(r)) => format!(" class=\"r{r}\""),
-                _ => String::new(),
-            };
-            let _ = write!(h, "<td{class}>{}</td>", escape(text));
-        }
-        h.push_str("</tr>\n");
-    }
-    h.push_str("</table>\n<h2>Runs</h2>\n<table>\n<tr>");
-    let (header, rows) = summary.run_cells();
-    for (k, col) in header.iter().enumerate() {
-        let class = if k == 0 { " class=\"l\"" } else { "" };
-        let _ = write!(h, "<th{class}>{}</th>", escape(col));
-    }
-    h.push_str("</tr>\n");
-    for row in rows {
-        h.push_str("<tr>");
-        for (k, cell) in row.iter().enumerate() {
-            let class = if k == 0 { " class=\"l\"" } else { "" };
-            let _ = write!(h, "<td{class}>{}</td>", escape(cell));
-        }
-        h.push_str("</tr>\n");
-    }
-    h.push_str("</table>\n<h2>Figures</h2>\n");
+    h.push_str("<h2>Runs</h2>\n");
+    plain_table(&mut h, summary.run_cells(), 1);
+    h.push_str("<h2>Figures</h2>\n");
     for f in p.figures {
         figure_html(&mut h, f, "figures");
     }

@@ -15,6 +15,10 @@ pub struct JoinJson {
     pub rule: String,
     /// The threshold.
     pub threshold: f64,
+    /// The report's transferred threshold it joined at, when it was (`join
+    /// --threshold-from`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub threshold_from: Option<ThresholdFromJson>,
     /// The descriptor's name (none for the time rule).
     pub descriptor: Option<String>,
     /// `same-place` or `gt`.
@@ -35,6 +39,42 @@ pub struct JoinJson {
     pub edges: Vec<EdgeJson>,
     /// The joined map summarised over thresholds.
     pub tradeoff: Vec<TradeoffPoint>,
+}
+
+/// Where a transferred threshold came from.
+#[derive(Debug, Clone, Serialize)]
+pub struct ThresholdFromJson {
+    /// The report's `summary.json` (`null`: a summary in memory, as `demo`'s).
+    pub summary: Option<String>,
+    /// The dataset it was transferred to (`null`: chosen by all, for a new run).
+    pub held_out: Option<String>,
+    /// `tau*` (`null` for `-inf`: only the edges the rule always has).
+    pub tau_star: Option<f64>,
+    /// The precision it was chosen to reach.
+    pub target_precision: f64,
+    /// All of it in words.
+    pub origin: String,
+}
+
+impl ThresholdFromJson {
+    /// The document of a transferred threshold.
+    pub fn of(t: &crate::report::transfer::TransferredThreshold) -> Self {
+        ThresholdFromJson {
+            summary: t.summary.as_ref().map(|p| p.display().to_string()),
+            held_out: t.held_out.clone(),
+            tau_star: super::json::threshold_json(t.threshold),
+            target_precision: t.target_precision,
+            origin: t.origin.clone(),
+        }
+    }
+}
+
+/// How a join meets a transferred `tau*`, in words.
+fn joined_how(tau_star: f64) -> &'static str {
+    match tau_star.is_finite() {
+        true => "joined just above it",
+        false => "joined below the run's smallest activation: only the edges the rule always has",
+    }
 }
 
 /// One component.
@@ -125,6 +165,7 @@ impl JoinJson {
         JoinJson {
             rule: ctx.options.rule.to_string(),
             threshold: joining.threshold,
+            threshold_from: None,
             descriptor: descriptor
                 .filter(|_| ctx.options.rule.uses_descriptors())
                 .map(str::to_string),
@@ -240,7 +281,9 @@ impl crate::join::JoinReport {
     /// The `--json` document (`join.json`), pretty-printed with a final newline.
     pub fn json(&self) -> String {
         let descriptor = self.descriptor.as_deref();
-        JoinJson::new(&self.context, descriptor, &self.joining, &self.tradeoff).to_text()
+        let mut doc = JoinJson::new(&self.context, descriptor, &self.joining, &self.tradeoff);
+        doc.threshold_from = self.transferred.as_ref().map(ThresholdFromJson::of);
+        doc.to_text()
     }
 
     /// The figures: the joined map, and the trade-off when it was swept.
@@ -306,7 +349,8 @@ impl crate::join::JoinReport {
         Ok(files)
     }
 
-    /// The three lines `join` prints: components and edges, the largest component, ATE.
+    /// The lines `join` prints: where the threshold came from (when it was not given),
+    /// components and edges, the largest component, ATE.
     pub fn summary(&self) -> String {
         use crate::error::plural;
         let (ctx, j) = (&self.context, &self.joining);
@@ -315,9 +359,16 @@ impl crate::join::JoinReport {
             Some(f) => format!(" ({f} false)"),
             None => String::new(),
         };
-        let mut s = format!(
-            "{} at threshold {}: {} joined into {} by {}{checked}\n",
-            ctx.options.rule,
+        let mut s = match &self.transferred {
+            Some(t) => format!("tau* = {}; {}\n", t.origin, joined_how(t.threshold)),
+            None => String::new(),
+        };
+        let rule = match &self.descriptor {
+            Some(d) => format!("{} / {d}", ctx.options.rule),
+            None => ctx.options.rule.to_string(),
+        };
+        s += &format!(
+            "{rule} at threshold {}: {} joined into {} by {}{checked}\n",
             j.threshold,
             plural(ctx.submaps.len(), "submap"),
             plural(j.components.len(), "component"),

@@ -1,5 +1,6 @@
 //! The `--json` document of `evaluate`:
-//! `{"frames": N, "submaps": M, ..., "results": [{"rule", "descriptor", "auc", "curve":
+//! `{"frames": N, "submaps": M, ..., "results": [{"rule", "descriptor", "auc",
+//! "coverage_at_precision": {"1", "0.95", "0.9"}, "threshold_at_precision": {...}, "curve":
 //! [{"threshold", "coverage", "precision"}]}], "slam_merging": {...}, "slam_log": {...}}`,
 //! with a `-inf` threshold written as `null`, and the last two only when given.
 
@@ -8,8 +9,8 @@ use serde::Serialize;
 use crate::evaluate::{EvaluateOptions, Evaluation};
 use crate::input::slam_log::SlamLogCounts;
 use crate::run::LoadedRun;
-use crate::sweep::Curve;
 use crate::sweep::SlamMerging;
+use crate::sweep::{AtPrecision, Curve};
 
 /// The whole document.
 #[derive(Debug, Clone, Serialize)]
@@ -62,7 +63,7 @@ impl From<SlamMerging> for SlamMergingJson {
 }
 
 /// The parameters of the evaluation.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct ParametersJson {
     /// Descriptor metric.
     pub metric: String,
@@ -76,6 +77,19 @@ pub struct ParametersJson {
     pub gt_max_gap: f64,
 }
 
+impl ParametersJson {
+    /// The parameters of `options`.
+    pub fn of(options: &EvaluateOptions) -> Self {
+        ParametersJson {
+            metric: options.metric.to_string(),
+            eps_dist: options.adjacency.eps_dist,
+            eps_rot: options.adjacency.eps_rot_deg,
+            t_max_diff: options.association.max_diff,
+            gt_max_gap: options.association.max_gap,
+        }
+    }
+}
+
 /// One rule with one descriptor.
 #[derive(Debug, Clone, Serialize)]
 pub struct ResultJson {
@@ -85,8 +99,43 @@ pub struct ResultJson {
     pub descriptor: Option<String>,
     /// Area under the curve.
     pub auc: f64,
+    /// The largest coverage among the points of precision at least 1, 0.95 and 0.9.
+    pub coverage_at_precision: ByPrecision<f64>,
+    /// The thresholds of those points (`null`: the always-present state, or none).
+    pub threshold_at_precision: ByPrecision<Option<f64>>,
     /// The points of the curve.
     pub curve: Vec<PointJson>,
+}
+
+/// One value per least precision, under the keys `"1"`, `"0.95"` and `"0.9"`.
+#[derive(Debug, Clone, Copy, Serialize, PartialEq)]
+pub struct ByPrecision<T> {
+    /// At precision 1 (C@100P).
+    #[serde(rename = "1")]
+    pub p100: T,
+    /// At precision 0.95.
+    #[serde(rename = "0.95")]
+    pub p95: T,
+    /// At precision 0.9.
+    #[serde(rename = "0.9")]
+    pub p90: T,
+}
+
+impl<T> ByPrecision<T> {
+    /// The values of a curve's operating points at [`crate::sweep::PRECISION_LEVELS`].
+    pub fn of(curve: &Curve, value: impl Fn(&AtPrecision) -> T) -> Self {
+        let [p100, p95, p90] = curve.operating_points();
+        ByPrecision {
+            p100: value(&p100),
+            p95: value(&p95),
+            p90: value(&p90),
+        }
+    }
+}
+
+/// A threshold as JSON: `null` for `-inf`.
+pub fn threshold_json(t: f64) -> Option<f64> {
+    t.is_finite().then_some(t)
 }
 
 /// One curve point.
@@ -106,7 +155,7 @@ pub fn curve_json(curve: &Curve) -> Vec<PointJson> {
         .points
         .iter()
         .map(|p| PointJson {
-            threshold: p.threshold.is_finite().then_some(p.threshold),
+            threshold: threshold_json(p.threshold),
             coverage: p.coverage,
             precision: p.precision,
         })
@@ -125,13 +174,7 @@ impl EvaluationJson {
             tracked_fraction: run.tracked_fraction,
             submap_ids: s.ids.clone(),
             submap_frames: s.weights.clone(),
-            parameters: ParametersJson {
-                metric: options.metric.to_string(),
-                eps_dist: options.adjacency.eps_dist,
-                eps_rot: options.adjacency.eps_rot_deg,
-                t_max_diff: options.association.max_diff,
-                gt_max_gap: options.association.max_gap,
-            },
+            parameters: ParametersJson::of(options),
             results: evaluation
                 .results
                 .iter()
@@ -139,6 +182,10 @@ impl EvaluationJson {
                     rule: r.rule.to_string(),
                     descriptor: r.descriptor.clone(),
                     auc: r.auc,
+                    coverage_at_precision: ByPrecision::of(&r.curve, |p| p.coverage),
+                    threshold_at_precision: ByPrecision::of(&r.curve, |p| {
+                        threshold_json(p.threshold)
+                    }),
                     curve: curve_json(&r.curve),
                 })
                 .collect(),

@@ -13,6 +13,7 @@ pub mod json;
 pub mod plot;
 pub mod summary;
 pub mod table;
+pub mod transfer;
 pub mod vpr_eval;
 
 pub use crate::atomic::{write_atomic, write_atomic_with};

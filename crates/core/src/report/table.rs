@@ -1,7 +1,7 @@
 //! The table printed on stdout: AUC per rule (rows) and descriptor (columns).
 
 use crate::error::plural;
-use crate::evaluate::Evaluation;
+use crate::evaluate::{Evaluation, RuleResult};
 use crate::input::slam_log::SlamLogCounts;
 
 /// The counts of a SLAM log in words, as one line.
@@ -58,6 +58,26 @@ pub fn auc_table(evaluation: &Evaluation, summary: &RunSummary) -> String {
             plural(s.len(), "submap")
         ));
     }
+    out.push_str(&rule_table(
+        "AUC (precision over coverage)",
+        evaluation,
+        |r| r.auc,
+    ));
+    out.push_str(&rule_table(
+        "C@100P (the largest coverage at precision 1)",
+        evaluation,
+        |r| r.curve.coverage_at_precision(1.0).coverage,
+    ));
+    let described = evaluation.results.iter().any(|r| r.descriptor.is_some());
+    if evaluation.results.iter().any(|r| r.descriptor.is_none()) && described {
+        out.push_str("(time uses no descriptors: its value is the same in every column)\n");
+    }
+    out
+}
+
+/// One value per result: rules in rows, descriptors in columns (one column, `value`, for
+/// the time rule alone), under a title line and after a blank line.
+fn rule_table(title: &str, evaluation: &Evaluation, value: impl Fn(&RuleResult) -> f64) -> String {
     let mut descriptors: Vec<&str> = Vec::new();
     let mut rules: Vec<String> = Vec::new();
     for r in &evaluation.results {
@@ -72,14 +92,15 @@ pub fn auc_table(evaluation: &Evaluation, summary: &RunSummary) -> String {
         }
     }
     // with no descriptor (the time rule alone) one column, named for what it holds
+    let column = title.split(' ').next().unwrap_or("value");
     let columns: Vec<&str> = if descriptors.is_empty() {
-        vec!["AUC"]
+        vec![column]
     } else {
         descriptors.clone()
     };
     let w0 = rules.iter().map(|r| r.len()).max().unwrap_or(4).max(4);
     let widths: Vec<usize> = columns.iter().map(|c| c.len().max(6)).collect();
-    out.push_str(&format!("\nAUC (precision over coverage)\n{:<w0$}", "rule"));
+    let mut out = format!("\n{title}\n{:<w0$}", "rule");
     for (c, w) in columns.iter().zip(&widths) {
         out.push_str(&format!("  {c:>w$}"));
     }
@@ -87,19 +108,16 @@ pub fn auc_table(evaluation: &Evaluation, summary: &RunSummary) -> String {
     for rule in &rules {
         out.push_str(&format!("{rule:<w0$}"));
         for (c, w) in columns.iter().zip(&widths) {
-            let value = evaluation.results.iter().find(|r| {
+            let found = evaluation.results.iter().find(|r| {
                 r.rule.to_string() == *rule
                     && (r.descriptor.is_none() || r.descriptor.as_deref() == Some(*c))
             });
-            match value {
-                Some(r) => out.push_str(&format!("  {:>w$.4}", r.auc)),
+            match found {
+                Some(r) => out.push_str(&format!("  {:>w$.4}", value(r))),
                 None => out.push_str(&format!("  {:>w$}", "-")),
             }
         }
         out.push('\n');
-    }
-    if evaluation.results.iter().any(|r| r.descriptor.is_none()) && !descriptors.is_empty() {
-        out.push_str("(time uses no descriptors: its AUC is the same in every column)\n");
     }
     out
 }

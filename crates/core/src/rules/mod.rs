@@ -146,6 +146,17 @@ impl Rule {
         !matches!(self, Rule::Time)
     }
 
+    /// Whether two rules join alike: the same kind and parameters, whatever their names
+    /// (`comb1` is `comb:2,10,2`).
+    pub fn same_parameters(&self, other: &Rule) -> bool {
+        match (self, other) {
+            (Rule::Combined(a), Rule::Combined(b)) => {
+                a.tau_time == b.tau_time && a.f_time == b.f_time && a.f_vpr == b.f_vpr
+            }
+            _ => self == other,
+        }
+    }
+
     /// The activation threshold of an edge with distances `s_time`, `s_vpr`.
     /// (`-0.0` counts as `0.0`.)
     pub fn activation(&self, s_time: Nanos, s_vpr: f64) -> Activation {

@@ -9,15 +9,21 @@
 //!   above that value, and a first point for the state below all values (the edges that
 //!   are always present) when its coverage is > 0. The sweep adds edges in order to a
 //!   union-find whose components carry the weight of each ground-truth class they hold.
+//! - Beyond the paper: the coverage at a least precision (C@100P) and the state at a
+//!   threshold transferred from other runs ([`operating`], [`transfer`](mod@transfer)).
 
 pub mod auc;
 pub mod curve;
 pub mod metrics;
+pub mod operating;
 pub mod slam_merging;
+pub mod transfer;
 pub mod union_find;
 
 pub use auc::auc;
 pub use curve::{Curve, CurvePoint, sweep};
 pub use metrics::{Weighted, weighted_metrics};
+pub use operating::{AtPrecision, PRECISION_KEYS, PRECISION_LEVELS, State};
 pub use slam_merging::{SlamMerging, slam_merging};
+pub use transfer::{Transferred, chosen_threshold, transfer};
 pub use union_find::{UnionFind, components};

@@ -4,7 +4,7 @@
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::legend::{Legend, Swatch};
+use super::legend::{Legend, Mark, Swatch, draw_mark};
 use super::palette::color;
 use super::style::{ONE_COLUMN, draw_mesh, inches, pt, stroke, titled};
 use super::{Draw, Figure, err, render};
@@ -19,6 +19,10 @@ type CurveLine = (String, Vec<(f64, f64)>, RGBColor, Option<(f64, f64)>);
 
 /// A labelled point drawn over the curves: the SLAM system's own merging (Fig. 5).
 type Marker = (String, (f64, f64));
+
+/// Points drawn on the curves in their colours, a mark per rule, with one legend entry per
+/// mark: the transferred operating points.
+type Marks = (String, Mark, Vec<(RGBColor, (f64, f64))>);
 
 /// The width of the curves, in points.
 const CURVE_PT: f64 = 1.25;
@@ -41,6 +45,7 @@ struct Curves {
     lines: Vec<CurveLine>,
     x_desc: &'static str,
     marker: Option<Marker>,
+    dots: Vec<Marks>,
 }
 
 impl Curves {
@@ -54,6 +59,10 @@ impl Curves {
                 dash: *dash,
             };
             legend.push(label.clone(), swatch);
+        }
+        // in the order of the rules: circles (time, vpr) first
+        for (label, mark, _) in self.dots.iter().rev() {
+            legend.push(label.clone(), Swatch::Mark(*mark, BLACK));
         }
         if let Some((label, _)) = &self.marker {
             legend.push(label.clone(), Swatch::Triangle(GOLD));
@@ -114,6 +123,16 @@ impl Draw for Curves {
             }
             .map_err(err)?;
         }
+        // each in its curve's colour, the largest marks first
+        let plot = chart.plotting_area();
+        let (area, base) = (plot.strip_coord_spec(), plot.get_base_pixel());
+        for (_, mark, points) in &self.dots {
+            for (c, p) in points {
+                let (x, y) = chart.backend_coord(p);
+                draw_mark(&area, *mark, *c, (x - base.0, y - base.1))?;
+            }
+        }
+        // the SLAM system's own point over them: one marker, the one the legend names
         if let Some((_, (x, y))) = &self.marker {
             // a gold triangle edged in black
             chart
@@ -131,8 +150,9 @@ impl Draw for Curves {
                 legend.draw_at(&area, (x.max(0), 0), cols)
             }
             _ => {
-                // the marker counts as data the legend must not cover
-                let marker: Vec<(f64, f64)> = self.marker.iter().map(|m| m.1).collect();
+                // the markers count as data the legend must not cover
+                let mut marker: Vec<(f64, f64)> = self.marker.iter().map(|m| m.1).collect();
+                marker.extend(self.dots.iter().flat_map(|d| d.2.iter().map(|p| p.1)));
                 let mut lines: Vec<&[(f64, f64)]> =
                     self.lines.iter().map(|l| l.1.as_slice()).collect();
                 lines.push(&marker);
@@ -142,22 +162,77 @@ impl Draw for Curves {
     }
 }
 
+/// The mark of a rule's transferred point: a circle for `time` and `vpr` (told apart by
+/// colour), a square for `comb1`, a diamond for `comb2`, a triangle for other combined rules.
+fn mark_of(rule: &Rule) -> Mark {
+    match rule {
+        Rule::Time | Rule::Vpr => Mark::Circle,
+        r if r.same_parameters(&Rule::Combined(COMB1)) => Mark::Square,
+        r if r.same_parameters(&Rule::Combined(COMB2)) => Mark::Diamond,
+        Rule::Combined(_) => Mark::Triangle,
+    }
+}
+
+/// The transferred points of `results` (drawn as `lines`), grouped by mark, the largest
+/// marks first; each group's legend names its rules.
+fn transferred_marks(
+    results: &[RuleResult],
+    lines: &[CurveLine],
+    t: &TransferredPoints,
+) -> Vec<Marks> {
+    let mut groups: std::collections::BTreeMap<Mark, (Vec<String>, Vec<_>)> = Default::default();
+    for ((r, line), p) in results.iter().zip(lines).zip(&t.points) {
+        let Some(p) = p else { continue };
+        let (rules, points) = groups.entry(mark_of(&r.rule)).or_default();
+        let name = r.rule.to_string();
+        if !rules.contains(&name) {
+            rules.push(name);
+        }
+        points.push((line.2, *p));
+    }
+    groups
+        .into_iter()
+        .map(|(mark, (rules, points))| {
+            // one name, or the two that share the circle; other combined rules together
+            let names = match rules.len() {
+                1 => rules[0].clone(),
+                _ if mark == Mark::Circle => rules.join(", "),
+                _ => "other combined rules".into(),
+            };
+            (format!("{names} at transferred threshold"), mark, points)
+        })
+        .collect()
+}
+
 /// The dash pattern of a rule: solid for `time` and `vpr`, dashed for the combined rules.
 fn dash_of(rule: &Rule) -> Option<(f64, f64)> {
     match rule {
         Rule::Time | Rule::Vpr => None,
-        Rule::Combined(c) if *c == COMB1 => Some((4.0, 2.0)),
-        Rule::Combined(c) if *c == COMB2 => Some((1.25, 1.75)),
+        r if r.same_parameters(&Rule::Combined(COMB1)) => Some((4.0, 2.0)),
+        r if r.same_parameters(&Rule::Combined(COMB2)) => Some((1.25, 1.75)),
         Rule::Combined(_) => Some((6.0, 1.5)),
     }
 }
 
+/// The operating points of a dataset's curves at the thresholds transferred from the other
+/// datasets: per result (in order) its `(coverage, precision)` when it joins something,
+/// and the target precision.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TransferredPoints {
+    /// One per result.
+    pub points: Vec<Option<(f64, f64)>>,
+    /// The target precision of the transfer.
+    pub target_precision: f64,
+}
+
 /// Precision-coverage curves of every rule and descriptor of one dataset (Fig. 5), with
-/// the point of the SLAM system's own merging when it is known.
+/// the point of the SLAM system's own merging when it is known and the points at the
+/// transferred thresholds when there are some.
 pub fn curves_figure(
     dataset: &str,
     results: &[RuleResult],
     slam_merging: Option<&SlamMerging>,
+    transferred: Option<&TransferredPoints>,
 ) -> Result<Figure> {
     let mut descriptors: Vec<String> = Vec::new();
     for r in results {
@@ -167,7 +242,7 @@ pub fn curves_figure(
             descriptors.push(d.clone());
         }
     }
-    let lines = results
+    let lines: Vec<CurveLine> = results
         .iter()
         .map(|r| {
             let rule = r.rule.to_string();
@@ -184,10 +259,12 @@ pub fn curves_figure(
             (label, pts, c, dash_of(&r.rule))
         })
         .collect();
+    let dots = transferred.map_or_else(Vec::new, |t| transferred_marks(results, &lines, t));
     let curves = Curves {
         title: format!("{dataset}: precision over coverage"),
         lines,
         x_desc: "coverage",
+        dots,
         marker: slam_merging.map(|m| {
             (
                 format!(
@@ -198,12 +275,21 @@ pub fn curves_figure(
             )
         }),
     };
+    let caption = match transferred {
+        Some(t) => format!(
+            "; marks: each curve at the threshold transferred from the other datasets for a \
+             target precision of {} (circle: time, vpr; square: comb1; diamond: comb2; \
+             triangle: other combined rules; none where nothing is joined)",
+            crate::report::transfer::short(t.target_precision)
+        ),
+        None => String::new(),
+    };
     render(
         &curves,
         curves.size(),
         format!("curves_{dataset}"),
         format!(
-            "{dataset}: precision-coverage curves of all rules (colour: descriptor; line: rule)"
+            "{dataset}: precision-coverage curves of all rules (colour: descriptor; line: rule){caption}"
         ),
     )
 }
@@ -228,6 +314,7 @@ pub fn pr_figure(title: &str, methods: &[PrLine]) -> Result<Figure> {
         lines,
         x_desc: "recall",
         marker: None,
+        dots: Vec::new(),
     };
     let mut fig = render(&curves, curves.size(), "pr".into(), title.to_string())?;
     fig.caption = format!("{title}: precision over recall");

@@ -23,6 +23,8 @@ pub(crate) enum Swatch {
     },
     /// A triangle of `fill` edged in black.
     Triangle(RGBColor),
+    /// A point marker, white inside, edged in a colour.
+    Mark(Mark, RGBColor),
     /// A filled square (a matrix cell).
     Cell(RGBColor),
 }
@@ -38,6 +40,69 @@ const SWATCH_PT: f64 = 16.0;
 const GAP_PT: f64 = 4.0;
 const PAD_PT: f64 = 3.0;
 const ROW_PT: f64 = TEXT_PT * 1.4;
+
+/// The shape of a point marker, one per joining rule.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub(crate) enum Mark {
+    /// The largest: drawn first, so smaller marks on the same point stay visible.
+    Diamond,
+    /// A square.
+    Square,
+    /// A triangle pointing down.
+    Triangle,
+    /// The smallest.
+    Circle,
+}
+
+impl Mark {
+    /// The outline's vertices around `(x, y)`, in SVG units.
+    fn outline(self, (x, y): (i32, i32)) -> Vec<(i32, i32)> {
+        let at = |r: f64, a: f64| {
+            let r = pt(r) as f64;
+            (
+                x + (r * a.cos()).round() as i32,
+                y + (r * a.sin()).round() as i32,
+            )
+        };
+        let ring = |r: f64, n: usize, start: f64| -> Vec<(i32, i32)> {
+            (0..n)
+                .map(|k| at(r, start + std::f64::consts::TAU * k as f64 / n as f64))
+                .collect()
+        };
+        use std::f64::consts::FRAC_PI_4;
+        match self {
+            Mark::Diamond => ring(3.6, 4, 0.0),
+            Mark::Square => ring(3.3, 4, FRAC_PI_4),
+            // y grows downwards: the first vertex at the bottom
+            Mark::Triangle => ring(3.2, 3, std::f64::consts::FRAC_PI_2),
+            Mark::Circle => ring(2.4, 4, 0.0),
+        }
+    }
+}
+
+/// Draws a mark centred at `at` of `area`: white inside (so that it hides what lies
+/// under it, and smaller marks drawn after it stay visible) and edged in `edge`.
+pub(crate) fn draw_mark<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    mark: Mark,
+    edge: RGBColor,
+    at: (i32, i32),
+) -> Result<(), String> {
+    let line = stroke(edge, 1.1);
+    if mark == Mark::Circle {
+        // a true circle: a polygon this small would show its vertices
+        let r = pt(2.4);
+        area.draw(&Circle::new(at, r, WHITE.filled()))
+            .map_err(err)?;
+        return area.draw(&Circle::new(at, r, line)).map_err(err);
+    }
+    let outline = mark.outline(at);
+    area.draw(&Polygon::new(outline.clone(), WHITE.filled()))
+        .map_err(err)?;
+    let mut closed = outline;
+    closed.push(closed[0]);
+    area.draw(&PathElement::new(closed, line)).map_err(err)
+}
 
 /// Where a legend may go inside the plotting area, in order of preference.
 const SPOTS: [(f64, f64); 8] = [
@@ -179,6 +244,7 @@ fn draw_swatch<DB: DrawingBackend>(
             area.draw(&TriangleMarker::new(c, pt(3.0), fill.filled()))
                 .map_err(err)
         }
+        Swatch::Mark(mark, fill) => draw_mark(area, mark, fill, (x + len / 2, y)),
         Swatch::Cell(fill) => {
             let s = pt(3.5) as i32;
             let c = x + len / 2;
