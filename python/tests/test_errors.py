@@ -163,9 +163,10 @@ def test_mutated_files_and_arrays_never_panic(tmp_path):
 
 
 def big_run():
-    """A run large enough that S_vpr takes seconds."""
+    """A run large enough that S_vpr takes seconds (about 6 s on 2 cores: well past the
+    0.8 s at which the test's Ctrl-C comes, even on a fast or idle machine)."""
     rng = np.random.default_rng(0)
-    n = 24000
+    n = 40000
     times = (np.arange(n, dtype=np.int64) + 1) * 10**8
     pos = np.c_[np.arange(n) * 0.5, np.zeros(n), np.zeros(n)]
     quat = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
