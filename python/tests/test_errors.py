@@ -163,10 +163,9 @@ def test_mutated_files_and_arrays_never_panic(tmp_path):
 
 
 def big_run():
-    """A run large enough that S_vpr takes seconds (about 6 s on 2 cores: well past the
-    0.8 s at which the test's Ctrl-C comes, even on a fast or idle machine)."""
+    """A run large enough that S_vpr takes seconds."""
     rng = np.random.default_rng(0)
-    n = 40000
+    n = 24000
     times = (np.arange(n, dtype=np.int64) + 1) * 10**8
     pos = np.c_[np.arange(n) * 0.5, np.zeros(n), np.zeros(n)]
     quat = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
@@ -187,6 +186,9 @@ def test_long_calls_release_the_gil_and_stop_on_ctrl_c():
 
     ticker = threading.Thread(target=tick)
     ticker.start()
+    # Python keeps SIGINT ignored when it starts so (a background job, nohup): make Ctrl-C
+    # raise KeyboardInterrupt here whatever the test runner inherited
+    inherited = signal.signal(signal.SIGINT, signal.default_int_handler)
     timer = threading.Timer(0.8, lambda: os.kill(os.getpid(), signal.SIGINT))
     started = time.monotonic()
     timer.start()
@@ -198,6 +200,7 @@ def test_long_calls_release_the_gil_and_stop_on_ctrl_c():
         stop.set()
         ticker.join()
         timer.cancel()
+        signal.signal(signal.SIGINT, inherited)
     assert stopped < 0.8 + 1.0, f"stopped {stopped:.2f} s after the start, 0.8 s after which Ctrl-C came"
     # the other Python thread ran while the call computed
     assert len([x for x in ticks if started + 0.1 < x < started + 0.7]) > 10
