@@ -8,6 +8,7 @@ use pyo3::types::PyList;
 use submerge_core::evaluate::{EvaluateOptions, FileEvaluation, default_rules, evaluate_inputs};
 use submerge_core::ground_truth::{AdjacencyParams, AssociationParams};
 use submerge_core::input::slam_log::read_slam_log;
+use submerge_core::report::json::threshold_json;
 use submerge_core::rules::Rule;
 use submerge_core::run::RunInputs;
 use submerge_core::sweep::PRECISION_KEYS;
@@ -202,13 +203,7 @@ impl NativeEvaluation {
                 PRECISION_KEYS
                     .iter()
                     .zip(points)
-                    .map(|(key, p)| {
-                        (
-                            *key,
-                            p.coverage,
-                            p.threshold.is_finite().then_some(p.threshold),
-                        )
-                    })
+                    .map(|(key, p)| (*key, p.coverage, threshold_json(p.threshold)))
                     .collect()
             })
             .collect()

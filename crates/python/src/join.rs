@@ -156,7 +156,7 @@ pub fn transferred_threshold(
             &summary, &rule, descriptor, held_out,
         )
         .map_err(to_py)?;
-        let tau = t.threshold.is_finite().then_some(t.threshold);
+        let tau = submerge_core::report::json::threshold_json(t.threshold);
         Ok((tau, t.join_threshold, t.origin))
     })
 }
