@@ -103,7 +103,7 @@ def onnx(
     size: Optional[Tuple[int, int]] = None,
     mean: Optional[Sequence[float]] = None,
     std: Optional[Sequence[float]] = None,
-    batch: int = 8,
+    batch: int = 1,
     threads: Optional[int] = None,
     progress: bool = True,
 ) -> np.ndarray:

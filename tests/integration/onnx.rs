@@ -171,6 +171,107 @@ mod with_tract {
         }
     }
 
+    /// The largest difference between the descriptors of two export styles of one model
+    /// (the same weights) on the same 5 images, and whether both have unit rows.
+    fn between_export_styles(a: &str, b: &str, w: u32, h: u32) -> f64 {
+        let dir = tempfile::tempdir().unwrap();
+        images(dir.path(), 5, w, h);
+        let img = dir.path().join("img");
+        let mut described = vec![];
+        for name in [a, b] {
+            let out = dir.path().join(format!("{name}.npz"));
+            let m = model(name);
+            run_ok(&[
+                "describe",
+                "onnx",
+                "--model",
+                s(&m),
+                "--images",
+                s(&img),
+                "--batch",
+                "2",
+                "--out",
+                s(&out),
+                "-q",
+            ]);
+            described.push(rows(&out));
+        }
+        let pairs = described[0]
+            .iter()
+            .flatten()
+            .zip(described[1].iter().flatten());
+        pairs.map(|(p, q)| (p - q).abs()).fold(0.0, f64::max)
+    }
+
+    // `tests/python/export_torch_models.py` wrote these with PyTorch 2.15: the dynamo
+    // exporter's files (opset 20, weights in `.onnx.data`, `value_info` with the symbolic
+    // batch on every intermediate tensor, which tract could not unify with the batch it
+    // runs at) and the TorchScript exporter's (opset 17, one file, a ScatterND with the
+    // constant index -1 in the SALAD head, which tract refused as out of bounds).
+
+    #[test]
+    fn a_gem_cnn_in_both_export_styles_equals_onnxruntime_and_itself() {
+        let worst =
+            between_export_styles("gem_cnn_torchscript.onnx", "gem_cnn_dynamo.onnx", 56, 40);
+        assert!(worst < 1e-5, "the two exports differ by {worst}");
+        for name in ["gem_cnn_torchscript.onnx", "gem_cnn_dynamo.onnx"] {
+            if let Some(worst) = against_onnxruntime(name, 56, 40, 24) {
+                assert!(
+                    worst < 1e-5,
+                    "{name}: largest difference from onnxruntime: {worst}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_salad_head_in_both_export_styles_equals_onnxruntime_and_itself() {
+        let worst = between_export_styles("salad_torchscript.onnx", "salad_dynamo.onnx", 48, 32);
+        assert!(worst < 1e-5, "the two exports differ by {worst}");
+        for name in ["salad_torchscript.onnx", "salad_dynamo.onnx"] {
+            if let Some(worst) = against_onnxruntime(name, 48, 32, 32) {
+                assert!(
+                    worst < 1e-5,
+                    "{name}: largest difference from onnxruntime: {worst}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_dynamo_export_without_its_data_file_names_the_missing_file() {
+        let dir = tempfile::tempdir().unwrap();
+        images(dir.path(), 1, 56, 40);
+        let alone = dir.path().join("gem_cnn_dynamo.onnx");
+        std::fs::copy(model("gem_cnn_dynamo.onnx"), &alone).unwrap();
+        let (img, out) = (dir.path().join("img"), dir.path().join("never.npz"));
+        crate::util::expect_one_line_error(
+            &[
+                "describe",
+                "onnx",
+                "--model",
+                s(&alone),
+                "--images",
+                s(&img),
+                "--out",
+                s(&out),
+            ],
+            "gem_cnn_dynamo.onnx.data",
+            &out,
+        );
+        let e = crate::util::stderr(&crate::util::run_err(&[
+            "describe",
+            "onnx",
+            "--model",
+            s(&alone),
+            "--images",
+            s(&img),
+            "--out",
+            s(&out),
+        ]));
+        assert!(e.contains("keep it beside the model"), "{e}");
+    }
+
     #[test]
     fn batching_and_threads_do_not_change_the_descriptors() {
         let dir = tempfile::tempdir().unwrap();

@@ -726,8 +726,9 @@ pub struct OnnxArgs {
     /// Channel standard deviations divided by; ImageNet's by default.
     #[arg(long, num_args = 3, value_names = ["R", "G", "B"])]
     pub std: Option<Vec<f32>>,
-    /// Images per inference call (when the model's batch axis is dynamic).
-    #[arg(long, default_value_t = 8, value_name = "N")]
+    /// Images per inference call (when the model's batch axis is dynamic); calls run in
+    /// parallel, and 1 is the fastest with tract.
+    #[arg(long, default_value_t = 1, value_name = "N")]
     pub batch: usize,
     /// The descriptors file: .npz (descriptors, float32, plus timestamps when every image
     /// name is a number) or .npy.

@@ -77,7 +77,6 @@ pub mod ground_truth;
 pub mod input;
 pub mod join;
 pub mod progress;
-#[cfg(feature = "report")]
 pub mod report;
 pub mod rules;
 pub mod run;

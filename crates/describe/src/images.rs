@@ -189,10 +189,18 @@ pub fn read_rgb(path: &Path) -> Result<image::RgbImage> {
 }
 
 fn decode(path: &Path) -> Result<DynamicImage> {
-    image::ImageReader::open(path)
-        .map_err(|e| Error::file(path, format!("cannot open: {e}")))?
+    let bytes = std::fs::read(path).map_err(|e| Error::file(path, format!("cannot open: {e}")))?;
+    let reader = image::ImageReader::new(std::io::Cursor::new(&bytes))
         .with_guessed_format()
-        .map_err(|e| Error::file(path, format!("cannot read: {e}")))?
+        .map_err(|e| Error::file(path, format!("cannot read: {e}")))?;
+    if reader.format() == Some(image::ImageFormat::Jpeg) {
+        crate::jpeg::check_complete(path, &bytes)?;
+        #[cfg(feature = "libjpeg-turbo")]
+        if let Some(image) = crate::jpeg::decode(path, &bytes)? {
+            return Ok(image);
+        }
+    }
+    reader
         .decode()
         .map_err(|e| Error::file(path, format!("expected a PNG, JPEG or TIFF image: {e}")))
 }

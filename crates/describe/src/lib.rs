@@ -17,7 +17,9 @@ pub mod files;
 pub mod hdc;
 pub mod holistic_file;
 pub mod images;
+pub mod jpeg;
 pub mod local_features;
 #[cfg(feature = "onnx")]
 pub mod onnx;
 pub mod orb;
+pub mod resize;

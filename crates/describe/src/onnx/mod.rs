@@ -7,6 +7,8 @@
 
 use std::path::{Path, PathBuf};
 
+mod scatter_nd;
+
 use rayon::prelude::*;
 use tract_onnx::prelude::*;
 use tract_onnx::tract_hir::infer::Factoid;
@@ -32,7 +34,9 @@ pub struct OnnxParams {
     pub mean: [f32; 3],
     /// Channel standard deviations divided by.
     pub std: [f32; 3],
-    /// Images per inference call (when the model's batch axis is dynamic).
+    /// Images per inference call (when the model's batch axis is dynamic). 1 by default:
+    /// the calls run in parallel, one per thread, and tract runs a batch of 8 slower per
+    /// image than 8 calls of one (measured on ResNet-50 and MobileNetV3, BENCHMARKS.md).
     pub batch: usize,
 }
 
@@ -42,7 +46,7 @@ impl Default for OnnxParams {
             size: None,
             mean: IMAGENET_MEAN,
             std: IMAGENET_STD,
-            batch: 8,
+            batch: 1,
         }
     }
 }
@@ -81,10 +85,22 @@ pub struct OnnxModel {
     path: PathBuf,
 }
 
+/// An error of tract's as one line: its whole chain of causes (`{e:#}` joins them with
+/// `: `), where the first line alone often names only the node that failed, not why.
 fn model_error(path: &Path, what: &str, e: impl std::fmt::Display) -> Error {
-    // tract's errors chain their causes on separate lines; keep one line.
-    let message = e.to_string().replace('\n', "; ");
+    let message = format!("{e:#}").replace('\n', "; ");
     Error::file(path, format!("{what}: {message}"))
+}
+
+/// tract's ONNX reader, set for what `torch.onnx.export` writes: its shape hints
+/// (`value_info`) are ignored, since the dynamo exporter (PyTorch 2.9 and later) annotates
+/// intermediate tensors with the symbolic batch, which tract cannot unify with the batch
+/// the model is run at (the shapes are inferred from the input instead); and `ScatterND`
+/// takes negative constant indices.
+fn onnx_reader() -> tract_onnx::Onnx {
+    let mut reader = tract_onnx::onnx().with_ignore_value_info(true);
+    scatter_nd::register(&mut reader.op_register);
+    reader
 }
 
 /// The fixed size of each input axis (`None` where the axis is dynamic or unknown).
@@ -103,9 +119,17 @@ fn input_axes(fact: &InferenceFact) -> Option<Vec<Option<usize>>> {
 impl OnnxModel {
     /// Loads and checks a model: one float input of `N x 3 x H x W`.
     pub fn load(path: &Path, params: &OnnxParams) -> Result<Self> {
-        let model = tract_onnx::onnx()
-            .model_for_path(path)
-            .map_err(|e| model_error(path, "cannot read the ONNX model", e))?;
+        let model = onnx_reader().model_for_path(path).map_err(|e| {
+            let external = format!("{e:#}").contains("external data");
+            let what = if external {
+                "cannot read the ONNX model's weights, which it keeps in a separate file \
+                 (external data, as `torch.onnx.export` writes `MODEL.onnx.data`): keep it \
+                 beside the model, under the name it was written with"
+            } else {
+                "cannot read the ONNX model"
+            };
+            model_error(path, what, e)
+        })?;
         let inputs = model.inputs.len();
         if inputs != 1 {
             return Err(Error::file(
@@ -213,12 +237,7 @@ impl OnnxModel {
         let rgb = if (rgb.width() as usize, rgb.height() as usize) == (w, h) {
             rgb
         } else {
-            image::imageops::resize(
-                &rgb,
-                w as u32,
-                h as u32,
-                image::imageops::FilterType::Triangle,
-            )
+            crate::resize::resize_bilinear(&rgb, w as u32, h as u32)
         };
         let mut out = vec![0f32; 3 * h * w];
         for (i, p) in rgb.pixels().enumerate() {
