@@ -110,7 +110,10 @@ def onnx(
     """Descriptors (``N x D`` float32, L2-normalised) of ``images`` by an ONNX model
     (tract, pure Rust): RGB scaled to [0, 1], resized to ``size`` = (height, width) (the
     model's own when fixed), normalised by ``mean`` and ``std`` (ImageNet's by default),
-    ``batch`` images per inference call. Needs a build with ``--features onnx``."""
+    ``batch`` images per inference call (1, the default, is the fastest: calls run in
+    parallel). Needs a build with ``--features onnx``; with ``--features
+    onnx,libjpeg-turbo`` JPEGs are decoded as PIL decodes them, so that the model sees the
+    pixels of a PIL pipeline."""
     if not HAS_ONNX:
         raise SubmergeError(
             "this submerge was built without ONNX support; install it with "

@@ -1,6 +1,9 @@
-//! `submerge describe onnx`: a small generated model (`tests/data/tiny_vpr.onnx`, made by
-//! `tests/python/make_onnx_models.py`) run by tract against onnxruntime on the same pixels
-//! (skipped without `pip install onnxruntime numpy`), and the errors for wrong models.
+//! `submerge describe onnx`: small models run by tract against onnxruntime on the same
+//! pixels (skipped without `pip install onnxruntime numpy`): two built with the `onnx`
+//! package (`tiny_vpr.onnx`, `heads.onnx`, by `tests/python/make_onnx_models.py`) and two
+//! exported by PyTorch in both of its styles (`gem_cnn_*`, `salad_*`, by
+//! `tests/python/export_torch_models.py`), which must also agree with each other; and the
+//! errors for wrong models.
 //! Needs the `onnx` feature; without it, the command says how to build it.
 
 use std::path::{Path, PathBuf};
@@ -172,7 +175,7 @@ mod with_tract {
     }
 
     /// The largest difference between the descriptors of two export styles of one model
-    /// (the same weights) on the same 5 images, and whether both have unit rows.
+    /// (the same weights) on the same 5 images.
     fn between_export_styles(a: &str, b: &str, w: u32, h: u32) -> f64 {
         let dir = tempfile::tempdir().unwrap();
         images(dir.path(), 5, w, h);
@@ -245,21 +248,7 @@ mod with_tract {
         let alone = dir.path().join("gem_cnn_dynamo.onnx");
         std::fs::copy(model("gem_cnn_dynamo.onnx"), &alone).unwrap();
         let (img, out) = (dir.path().join("img"), dir.path().join("never.npz"));
-        crate::util::expect_one_line_error(
-            &[
-                "describe",
-                "onnx",
-                "--model",
-                s(&alone),
-                "--images",
-                s(&img),
-                "--out",
-                s(&out),
-            ],
-            "gem_cnn_dynamo.onnx.data",
-            &out,
-        );
-        let e = crate::util::stderr(&crate::util::run_err(&[
+        let args = [
             "describe",
             "onnx",
             "--model",
@@ -268,8 +257,16 @@ mod with_tract {
             s(&img),
             "--out",
             s(&out),
-        ]));
-        assert!(e.contains("keep it beside the model"), "{e}");
+        ];
+        crate::util::expect_one_line_error(
+            &args,
+            "keep it beside the model, under the name it was written with: Canonicalizing ONNX \
+             external data path",
+            &out,
+        );
+        // A data file that is there but too short is not called missing.
+        std::fs::write(dir.path().join("gem_cnn_dynamo.onnx.data"), [0u8; 16]).unwrap();
+        crate::util::expect_one_line_error(&args, "cannot read the ONNX model: ", &out);
     }
 
     #[test]
@@ -379,5 +376,21 @@ mod with_tract {
         );
         let bad = crate::util::write(dir.path(), "img/2.png", "not an image");
         fails(&tiny, &[], s(&bad));
+        // A JPEG cut short (a copy interrupted, say) is refused, not filled with grey.
+        std::fs::remove_file(&bad).unwrap();
+        let jpeg = std::fs::read(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/jpeg/progressive.jpg"),
+        )
+        .unwrap();
+        let cut = dir.path().join("img/3.jpg");
+        std::fs::write(&cut, &jpeg[..jpeg.len() * 2 / 3]).unwrap();
+        fails(
+            &tiny,
+            &[],
+            &format!(
+                "{}: expected a JPEG image: the file ends before its image data does (truncated?)",
+                s(&cut)
+            ),
+        );
     }
 }

@@ -6,7 +6,8 @@ writes are committed, so the tests need none of them.
   EigenPlaces, at toy size), exported by the TorchScript exporter (`dynamo=False`, opset
   17), weights inside the file, dynamic batch.
 - gem_cnn_dynamo.onnx (+ gem_cnn_dynamo.onnx.data): the same model exported as
-  `torch.onnx.export` does by default since PyTorch 2.9 (the dynamo exporter, opset 18),
+  `torch.onnx.export` does by default since PyTorch 2.9 (the dynamo exporter; opset 20 with
+  PyTorch 2.15),
   with the weights in a separate file and `value_info` shape hints that carry the symbolic
   batch on intermediate tensors.
 - salad_dynamo.onnx (+ .onnx.data): a SALAD-style head (cluster scores, a dustbin assigned

@@ -11,7 +11,8 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-SIZES = [(11, 16), (40, 61), (48, 20), (100, 90), (13, 64), (48, 64)]
+# (40, 61) and (27, 54) have their vertical pass first in Pillow 13, (28, 54) just not.
+SIZES = [(11, 16), (40, 61), (48, 20), (100, 90), (13, 64), (48, 64), (28, 54), (27, 54)]
 
 
 def main():

@@ -188,7 +188,9 @@ pub fn read_rgb(path: &Path) -> Result<image::RgbImage> {
     Ok(decode(path)?.to_rgb8())
 }
 
-fn decode(path: &Path) -> Result<DynamicImage> {
+/// Decodes an image file (PNG, JPEG, TIFF), refusing JPEGs that are cut short; JPEGs by
+/// libjpeg-turbo with the feature `libjpeg-turbo`.
+pub(crate) fn decode(path: &Path) -> Result<DynamicImage> {
     let bytes = std::fs::read(path).map_err(|e| Error::file(path, format!("cannot open: {e}")))?;
     let reader = image::ImageReader::new(std::io::Cursor::new(&bytes))
         .with_guessed_format()

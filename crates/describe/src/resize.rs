@@ -1,9 +1,10 @@
 //! Bilinear resizing as PIL computes `Image.resize(size, Image.BILINEAR)` on 8-bit images
 //! (torchvision's `transforms.Resize` on PIL images calls it), so that a model sees the
 //! pixels it saw in a PIL pipeline: a triangle filter widened by the scale when shrinking,
-//! its weights normalised and rounded to 22-bit fixed point, a horizontal pass rounded to
-//! 8 bits, then a vertical pass. Pillow 13 sometimes runs the vertical pass first, by a rule
-//! not reproduced here; those images differ from PIL's by at most 1 grey level.
+//! its weights normalised and rounded to 22-bit fixed point, one pass along each axis whose
+//! size changes, each rounded to 8 bits. The horizontal pass comes first, unless the height
+//! shrinks by more than twice as many pixels as the width does (Pillow 13 chooses so; its
+//! rule was found by comparing both orders with its output on 3,000 random shapes).
 
 use image::RgbImage;
 
@@ -42,7 +43,7 @@ fn taps(input: usize, output: usize) -> Taps {
         let first = ((center - support + 0.5) as i64).max(0) as usize;
         let last = ((center + support + 0.5) as i64).min(input as i64) as usize;
         let w: Vec<f64> = (first..last)
-            .map(|x| triangle((x as f64 - center + 0.5) / filter_scale))
+            .map(|x| triangle((x as f64 - center + 0.5) * (1.0 / filter_scale)))
             .collect();
         let total: f64 = w.iter().sum();
         for (k, &w) in w.iter().enumerate() {
@@ -106,16 +107,24 @@ fn vertical(src: &[u8], w: usize, taps: &Taps) -> Vec<u8> {
 }
 
 /// `img` resized to `width x height` as PIL's bilinear `resize` does (unchanged at its own
-/// size; each axis is resampled only when its size changes).
+/// size; each axis is resampled only when its size changes, in PIL's order).
 pub fn resize_bilinear(img: &RgbImage, width: u32, height: u32) -> RgbImage {
     let (w, h) = (img.width() as usize, img.height() as usize);
     let (ow, oh) = (width as usize, height as usize);
-    let mut pixels = img.as_raw().clone();
-    if ow != w {
-        pixels = horizontal(&pixels, (w, h), &taps(w, ow));
+    if w * h * ow * oh == 0 {
+        return RgbImage::new(width, height);
     }
-    if oh != h {
-        pixels = vertical(&pixels, ow, &taps(h, oh));
+    let mut pixels = img.as_raw().clone();
+    let mut size = (w, h);
+    let vertical_first = oh < h && (h - oh) as i64 > 2 * (w as i64 - ow as i64);
+    for along_rows in [!vertical_first, vertical_first] {
+        if along_rows && ow != w {
+            pixels = horizontal(&pixels, size, &taps(w, ow));
+            size.0 = ow;
+        } else if !along_rows && oh != h {
+            pixels = vertical(&pixels, size.0, &taps(h, oh));
+            size.1 = oh;
+        }
     }
     RgbImage::from_raw(width, height, pixels).expect("the resized buffer has width x height pixels")
 }
@@ -161,21 +170,10 @@ mod tests {
             let ours = resize_bilinear(&img, ow, oh);
             let pairs = || ours.as_raw().iter().zip(theirs.iter());
             let differing = pairs().filter(|(a, b)| a != b).count();
-            let worst = pairs().map(|(&a, &b)| a.abs_diff(b)).max().unwrap();
-            if name == "out_40x61" {
-                // Pillow 13 runs this one's vertical pass first (an order it chooses by a
-                // rule of its own; its older C code always ran the horizontal pass first),
-                // so the intermediate rounding differs.
-                assert!(
-                    worst <= 1 && differing < ours.len() / 3,
-                    "{name}: {differing}, {worst}"
-                );
-            } else {
-                assert_eq!(differing, 0, "{name}: {differing} values differ from PIL's");
-            }
+            assert_eq!(differing, 0, "{name}: {differing} values differ from PIL's");
             checked += 1;
         }
-        assert_eq!(checked, 6);
+        assert_eq!(checked, 8);
     }
 
     #[test]

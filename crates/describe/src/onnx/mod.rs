@@ -92,6 +92,22 @@ fn model_error(path: &Path, what: &str, e: impl std::fmt::Display) -> Error {
     Error::file(path, format!("{what}: {message}"))
 }
 
+/// What reading a model failed at: its external weights file when that is missing (the
+/// dynamo exporter writes `MODEL.onnx.data` beside the model), else the model.
+fn read_failure(e: &TractError) -> &'static str {
+    let missing = e.chain().any(|c| {
+        c.downcast_ref::<std::io::Error>()
+            .is_some_and(|io| io.kind() == std::io::ErrorKind::NotFound)
+    });
+    if missing && format!("{e:#}").contains("external data") {
+        "cannot read the ONNX model's weights, which it keeps in a separate file (external \
+         data, as `torch.onnx.export` writes `MODEL.onnx.data`): keep it beside the model, \
+         under the name it was written with"
+    } else {
+        "cannot read the ONNX model"
+    }
+}
+
 /// tract's ONNX reader, set for what `torch.onnx.export` writes: its shape hints
 /// (`value_info`) are ignored, since the dynamo exporter (PyTorch 2.9 and later) annotates
 /// intermediate tensors with the symbolic batch, which tract cannot unify with the batch
@@ -119,17 +135,9 @@ fn input_axes(fact: &InferenceFact) -> Option<Vec<Option<usize>>> {
 impl OnnxModel {
     /// Loads and checks a model: one float input of `N x 3 x H x W`.
     pub fn load(path: &Path, params: &OnnxParams) -> Result<Self> {
-        let model = onnx_reader().model_for_path(path).map_err(|e| {
-            let external = format!("{e:#}").contains("external data");
-            let what = if external {
-                "cannot read the ONNX model's weights, which it keeps in a separate file \
-                 (external data, as `torch.onnx.export` writes `MODEL.onnx.data`): keep it \
-                 beside the model, under the name it was written with"
-            } else {
-                "cannot read the ONNX model"
-            };
-            model_error(path, what, e)
-        })?;
+        let model = onnx_reader()
+            .model_for_path(path)
+            .map_err(|e| model_error(path, read_failure(&e), e))?;
         let inputs = model.inputs.len();
         if inputs != 1 {
             return Err(Error::file(
@@ -319,5 +327,62 @@ impl OnnxModel {
         );
         progress.finish();
         done.map(|()| out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A model of `tests/data` prepared for batches of 2 by `reader`, or tract's error.
+    fn prepare(reader: tract_onnx::Onnx, name: &str) -> std::result::Result<(), String> {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../tests/data")
+            .join(name);
+        let model = reader.model_for_path(&path).map_err(|e| format!("{e:#}"))?;
+        let fact = model.input_fact(0).map_err(|e| format!("{e:#}"))?.clone();
+        let dims: Vec<usize> = fact
+            .shape
+            .dims()
+            .skip(1)
+            .filter_map(|d| d.concretize()?.to_usize().ok())
+            .collect();
+        let input = f32::fact([2, dims[0], dims[1], dims[2]]);
+        model
+            .with_input_fact(0, input.into())
+            .and_then(|m| m.into_optimized())
+            .map(|_| ())
+            .map_err(|e| format!("{e:#}"))
+    }
+
+    #[test]
+    fn tract_alone_refuses_what_the_reader_is_set_for() {
+        // The dynamo export's `value_info` carries the symbolic batch.
+        let e = prepare(tract_onnx::onnx(), "gem_cnn_dynamo.onnx").unwrap_err();
+        assert!(e.contains("unify"), "{e}");
+        // The TorchScript export of the SALAD head has a ScatterND with index -1.
+        let plain = tract_onnx::onnx().with_ignore_value_info(true);
+        let e = prepare(plain, "salad_torchscript.onnx").unwrap_err();
+        assert!(e.contains("out of bounds"), "{e}");
+        for name in [
+            "gem_cnn_dynamo.onnx",
+            "salad_torchscript.onnx",
+            "salad_dynamo.onnx",
+        ] {
+            prepare(onnx_reader(), name).unwrap();
+        }
+    }
+
+    #[test]
+    fn model_errors_keep_the_whole_chain_on_one_line() {
+        let e = anyhow_chain();
+        let line = model_error(Path::new("m.onnx"), "cannot prepare", e).to_string();
+        assert_eq!(line, "m.onnx: cannot prepare: outer: middle: root cause");
+    }
+
+    fn anyhow_chain() -> TractError {
+        TractError::msg("root cause")
+            .context("middle")
+            .context("outer")
     }
 }
