@@ -212,13 +212,17 @@ mod with_tract {
     // runs at) and the TorchScript exporter's (opset 17, one file, a ScatterND with the
     // constant index -1 in the SALAD head, which tract refused as out of bounds).
 
-    #[test]
-    fn a_gem_cnn_in_both_export_styles_equals_onnxruntime_and_itself() {
-        let worst =
-            between_export_styles("gem_cnn_torchscript.onnx", "gem_cnn_dynamo.onnx", 56, 40);
-        assert!(worst < 1e-5, "the two exports differ by {worst}");
-        for name in ["gem_cnn_torchscript.onnx", "gem_cnn_dynamo.onnx"] {
-            if let Some(worst) = against_onnxruntime(name, 56, 40, 24) {
+    /// Both export styles of `stem` (input `w x h`, `dims`-D descriptors) agree with each
+    /// other and with onnxruntime within 1e-5.
+    fn both_export_styles_agree(stem: &str, w: u32, h: u32, dims: usize) {
+        let (torchscript, dynamo) = (
+            format!("{stem}_torchscript.onnx"),
+            format!("{stem}_dynamo.onnx"),
+        );
+        let worst = between_export_styles(&torchscript, &dynamo, w, h);
+        assert!(worst < 1e-5, "the two exports of {stem} differ by {worst}");
+        for name in [&torchscript, &dynamo] {
+            if let Some(worst) = against_onnxruntime(name, w, h, dims) {
                 assert!(
                     worst < 1e-5,
                     "{name}: largest difference from onnxruntime: {worst}"
@@ -228,17 +232,13 @@ mod with_tract {
     }
 
     #[test]
+    fn a_gem_cnn_in_both_export_styles_equals_onnxruntime_and_itself() {
+        both_export_styles_agree("gem_cnn", 56, 40, 24);
+    }
+
+    #[test]
     fn a_salad_head_in_both_export_styles_equals_onnxruntime_and_itself() {
-        let worst = between_export_styles("salad_torchscript.onnx", "salad_dynamo.onnx", 48, 32);
-        assert!(worst < 1e-5, "the two exports differ by {worst}");
-        for name in ["salad_torchscript.onnx", "salad_dynamo.onnx"] {
-            if let Some(worst) = against_onnxruntime(name, 48, 32, 32) {
-                assert!(
-                    worst < 1e-5,
-                    "{name}: largest difference from onnxruntime: {worst}"
-                );
-            }
-        }
+        both_export_styles_agree("salad", 48, 32, 32);
     }
 
     #[test]
@@ -267,6 +267,19 @@ mod with_tract {
         // A data file that is there but too short is not called missing.
         std::fs::write(dir.path().join("gem_cnn_dynamo.onnx.data"), [0u8; 16]).unwrap();
         crate::util::expect_one_line_error(&args, "cannot read the ONNX model: ", &out);
+        // The weights file given as the model.
+        let data = model("gem_cnn_dynamo.onnx.data");
+        let args = [
+            "describe",
+            "onnx",
+            "--model",
+            s(&data),
+            "--images",
+            s(&img),
+            "--out",
+            s(&out),
+        ];
+        crate::util::expect_one_line_error(&args, "give the model itself (MODEL.onnx)", &out);
     }
 
     #[test]

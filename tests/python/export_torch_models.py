@@ -115,26 +115,14 @@ class Salad(nn.Module):
 def export(model, path, size, dynamo):
     model.eval()
     example = (torch.rand(2, 3, *size),)
+    names = dict(input_names=["images"], output_names=["descriptor"])
     if dynamo:
-        torch.onnx.export(
-            model,
-            example,
-            str(path),
-            input_names=["images"],
-            output_names=["descriptor"],
-            dynamic_shapes={"x": {0: torch.export.Dim("batch")}},
-            external_data=True,
-        )
+        batch = ({0: torch.export.Dim("batch")},)
+        torch.onnx.export(model, example, str(path), dynamic_shapes=batch, external_data=True, **names)
     else:
+        batch = {"images": {0: "batch"}, "descriptor": {0: "batch"}}
         torch.onnx.export(
-            model,
-            example,
-            str(path),
-            input_names=["images"],
-            output_names=["descriptor"],
-            dynamic_axes={"images": {0: "batch"}, "descriptor": {0: "batch"}},
-            opset_version=17,
-            dynamo=False,
+            model, example, str(path), dynamic_axes=batch, opset_version=17, dynamo=False, **names
         )
 
 

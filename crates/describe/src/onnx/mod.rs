@@ -93,8 +93,9 @@ fn model_error(path: &Path, what: &str, e: impl std::fmt::Display) -> Error {
 }
 
 /// What reading a model failed at: its external weights file when that is missing (the
-/// dynamo exporter writes `MODEL.onnx.data` beside the model), else the model.
-fn read_failure(e: &TractError) -> &'static str {
+/// dynamo exporter writes `MODEL.onnx.data` beside the model), or the model, which a user
+/// may have confused with that weights file.
+fn read_failure(path: &Path, e: &TractError) -> &'static str {
     let missing = e.chain().any(|c| {
         c.downcast_ref::<std::io::Error>()
             .is_some_and(|io| io.kind() == std::io::ErrorKind::NotFound)
@@ -103,6 +104,9 @@ fn read_failure(e: &TractError) -> &'static str {
         "cannot read the ONNX model's weights, which it keeps in a separate file (external \
          data, as `torch.onnx.export` writes `MODEL.onnx.data`): keep it beside the model, \
          under the name it was written with"
+    } else if path.extension().is_some_and(|x| x == "data") {
+        "cannot read the ONNX model: this looks like its weights file (MODEL.onnx.data); give \
+         the model itself (MODEL.onnx), with this file beside it"
     } else {
         "cannot read the ONNX model"
     }
@@ -137,7 +141,7 @@ impl OnnxModel {
     pub fn load(path: &Path, params: &OnnxParams) -> Result<Self> {
         let model = onnx_reader()
             .model_for_path(path)
-            .map_err(|e| model_error(path, read_failure(&e), e))?;
+            .map_err(|e| model_error(path, read_failure(path, &e), e))?;
         let inputs = model.inputs.len();
         if inputs != 1 {
             return Err(Error::file(
