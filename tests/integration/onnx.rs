@@ -81,21 +81,26 @@ mod with_tract {
             .collect()
     }
 
-    fn describe(dir: &Path, out: &Path, extra: &[&str]) -> String {
-        let m = model("tiny_vpr.onnx");
-        let img = dir.join("img");
+    /// The arguments of `describe onnx --model m --images img --out out`, then `extra`.
+    fn onnx_args<'a>(m: &'a Path, img: &'a Path, out: &'a Path, extra: &[&'a str]) -> Vec<&'a str> {
         let mut args = vec![
             "describe",
             "onnx",
             "--model",
-            s(&m),
+            s(m),
             "--images",
-            s(&img),
+            s(img),
             "--out",
             s(out),
-            "-q",
         ];
         args.extend_from_slice(extra);
+        args
+    }
+
+    fn describe(dir: &Path, out: &Path, extra: &[&str]) -> String {
+        let m = model("tiny_vpr.onnx");
+        let img = dir.join("img");
+        let args = onnx_args(&m, &img, out, &[&["-q"], extra].concat());
         run_ok(&args)
     }
 
@@ -111,19 +116,7 @@ mod with_tract {
         let m = model(name);
         let img = dir.path().join("img");
         // Batches of 3: the last one is padded.
-        let printed = run_ok(&[
-            "describe",
-            "onnx",
-            "--model",
-            s(&m),
-            "--images",
-            s(&img),
-            "--batch",
-            "3",
-            "--out",
-            s(&out),
-            "-q",
-        ]);
+        let printed = run_ok(&onnx_args(&m, &img, &out, &["--batch", "3", "-q"]));
         assert!(
             printed.contains(&format!("7 descriptors of {dims} dimensions")),
             "{printed}"
@@ -184,19 +177,7 @@ mod with_tract {
         for name in [a, b] {
             let out = dir.path().join(format!("{name}.npz"));
             let m = model(name);
-            run_ok(&[
-                "describe",
-                "onnx",
-                "--model",
-                s(&m),
-                "--images",
-                s(&img),
-                "--batch",
-                "2",
-                "--out",
-                s(&out),
-                "-q",
-            ]);
+            run_ok(&onnx_args(&m, &img, &out, &["--batch", "2", "-q"]));
             described.push(rows(&out));
         }
         let pairs = described[0]
@@ -248,16 +229,7 @@ mod with_tract {
         let alone = dir.path().join("gem_cnn_dynamo.onnx");
         std::fs::copy(model("gem_cnn_dynamo.onnx"), &alone).unwrap();
         let (img, out) = (dir.path().join("img"), dir.path().join("never.npz"));
-        let args = [
-            "describe",
-            "onnx",
-            "--model",
-            s(&alone),
-            "--images",
-            s(&img),
-            "--out",
-            s(&out),
-        ];
+        let args = onnx_args(&alone, &img, &out, &[]);
         crate::util::expect_one_line_error(
             &args,
             "keep it beside the model, under the name it was written with: Canonicalizing ONNX \
@@ -269,16 +241,7 @@ mod with_tract {
         crate::util::expect_one_line_error(&args, "cannot read the ONNX model: ", &out);
         // The weights file given as the model.
         let data = model("gem_cnn_dynamo.onnx.data");
-        let args = [
-            "describe",
-            "onnx",
-            "--model",
-            s(&data),
-            "--images",
-            s(&img),
-            "--out",
-            s(&out),
-        ];
+        let args = onnx_args(&data, &img, &out, &[]);
         crate::util::expect_one_line_error(&args, "give the model itself (MODEL.onnx)", &out);
     }
 
@@ -301,19 +264,7 @@ mod with_tract {
             dir.path().join("img"),
         );
         let files = crate::util::output_on_threads(
-            &[
-                "describe",
-                "onnx",
-                "--model",
-                s(&m),
-                "--images",
-                s(&img),
-                "--batch",
-                "2",
-                "--out",
-                s(&out),
-                "-q",
-            ],
+            &onnx_args(&m, &img, &out, &["--batch", "2", "-q"]),
             &out,
             &["1", "2"],
         );
@@ -355,17 +306,7 @@ mod with_tract {
         // `describe onnx --model MODEL --images img/ --out never.npz EXTRA...` must fail
         // with one line containing `expected`, and write nothing.
         let fails = |m: &Path, extra: &[&str], expected: &str| {
-            let mut args = vec![
-                "describe",
-                "onnx",
-                "--model",
-                s(m),
-                "--images",
-                s(&img),
-                "--out",
-                s(&out),
-            ];
-            args.extend_from_slice(extra);
+            let args = onnx_args(m, &img, &out, extra);
             crate::util::expect_one_line_error(&args, expected, &out);
         };
         fails(

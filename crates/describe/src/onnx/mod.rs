@@ -1,9 +1,9 @@
 //! Holistic descriptors from an ONNX model (NetVLAD, CosPlace, MixVPR, EigenPlaces, ...
 //! exported from PyTorch), run by tract in pure Rust: each image is decoded to RGB,
-//! resized to the model's input size (bilinear, with the filter widened when shrinking,
-//! as PIL's and torchvision's antialiased resize), scaled to `[0, 1]`, normalised per
-//! channel (`(x - mean) / std`, ImageNet's by default), batched as `N x 3 x H x W`
-//! float32, and the model's output per image flattened and L2-normalised.
+//! resized to the model's input size as PIL's bilinear `resize` does ([`crate::resize`]),
+//! scaled to `[0, 1]`, normalised per channel (`(x - mean) / std`, ImageNet's by
+//! default), batched as `N x 3 x H x W` float32, and the model's output per image flattened
+//! and L2-normalised.
 
 use std::path::{Path, PathBuf};
 
