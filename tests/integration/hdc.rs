@@ -614,11 +614,17 @@ fn orb_hdc_on_corridor_against_the_published_methods() {
     let (auc, r1) =
         crate::util::vpr_eval_auc_r1("orb-hdc", &r, &q, &gt, &dir.path().join("v.json"));
     eprintln!("ORB-HDC on Corridor: AUC {auc}, R@1 {r1}");
-    // Regression value for the defaults (4096 dims, 5 x 7 attractors, seed 1, 1000 ORB
-    // features), reported in the README beside ORB-BOW and the ten published methods.
+    // Regression values for the defaults (4096 dims, 5 x 7 attractors, seed 1, 1000 ORB
+    // features), reported in the README beside ORB-BOW and the ten published methods. They
+    // depend on the JPEG decoder: zune-jpeg, or libjpeg-turbo (as OpenCV and PIL decode).
+    let (want_auc, want_r1) = if cfg!(feature = "libjpeg-turbo") {
+        (0.39741, 0.6216)
+    } else {
+        (0.39725, 0.6396)
+    };
     assert!(
-        (auc - 0.39725).abs() < 5e-5,
+        (auc - want_auc).abs() < 5e-5,
         "ORB-HDC AUC on Corridor: {auc}"
     );
-    assert!((r1 - 0.6396).abs() < 5e-5, "ORB-HDC R@1 on Corridor: {r1}");
+    assert!((r1 - want_r1).abs() < 5e-5, "ORB-HDC R@1 on Corridor: {r1}");
 }

@@ -538,9 +538,12 @@ fn orb_bow_on_corridor_against_the_published_methods() {
         .unwrap();
     assert_eq!(auc, auc2);
     // Regression value for the defaults (k 10, L 6, seed 1, 1000 features), reported in the
-    // README beside the ten published methods.
-    assert!(
-        (auc - 0.2840).abs() < 5e-5,
-        "ORB-BOW AUC on Corridor: {auc}"
-    );
+    // README beside the ten published methods. It depends on the JPEG decoder: zune-jpeg, or
+    // libjpeg-turbo (as OpenCV and PIL decode).
+    let want = if cfg!(feature = "libjpeg-turbo") {
+        0.2668
+    } else {
+        0.2840
+    };
+    assert!((auc - want).abs() < 5e-5, "ORB-BOW AUC on Corridor: {auc}");
 }
