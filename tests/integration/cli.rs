@@ -452,3 +452,29 @@ fn library_parameters_are_shown_as_flags() {
     let out = evaluate(&run).ok();
     assert!(out.contains("AUC"), "{out}");
 }
+
+#[test]
+fn version_names_the_jpeg_decoder_and_the_onnx_support() {
+    let long = run_ok(&["--version"]);
+    let decoder = submerge_describe::images::JPEG_DECODER;
+    let onnx = if cfg!(feature = "onnx") {
+        "tract"
+    } else {
+        "not built (feature onnx)"
+    };
+    let want = format!(
+        "submerge {}\nJPEG decoder: {decoder}\nONNX models: {onnx}\n",
+        env!("CARGO_PKG_VERSION")
+    );
+    assert_eq!(long, want);
+    assert_eq!(
+        decoder,
+        if cfg!(feature = "libjpeg-turbo") {
+            "libjpeg-turbo"
+        } else {
+            "zune-jpeg"
+        }
+    );
+    let short = run_ok(&["-V"]);
+    assert_eq!(short, format!("submerge {}\n", env!("CARGO_PKG_VERSION")));
+}

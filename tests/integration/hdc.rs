@@ -617,7 +617,7 @@ fn orb_hdc_on_corridor_against_the_published_methods() {
     // Regression values for the defaults (4096 dims, 5 x 7 attractors, seed 1, 1000 ORB
     // features), reported in the README beside ORB-BOW and the ten published methods. They
     // depend on the JPEG decoder: zune-jpeg, or libjpeg-turbo (as OpenCV and PIL decode).
-    let (want_auc, want_r1) = if cfg!(feature = "libjpeg-turbo") {
+    let (want_auc, want_r1) = if submerge_describe::images::JPEG_DECODER == "libjpeg-turbo" {
         (0.39741, 0.6216)
     } else {
         (0.39725, 0.6396)

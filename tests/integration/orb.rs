@@ -540,7 +540,7 @@ fn orb_bow_on_corridor_against_the_published_methods() {
     // Regression value for the defaults (k 10, L 6, seed 1, 1000 features), reported in the
     // README beside the ten published methods. It depends on the JPEG decoder: zune-jpeg, or
     // libjpeg-turbo (as OpenCV and PIL decode).
-    let want = if cfg!(feature = "libjpeg-turbo") {
+    let want = if submerge_describe::images::JPEG_DECODER == "libjpeg-turbo" {
         0.2668
     } else {
         0.2840

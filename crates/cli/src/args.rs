@@ -14,7 +14,7 @@ use submerge_core::vpr_eval::{Layout, Mode, Thresholds};
 
 /// How much of a multimap SLAM run could place recognition join, and how much of it correctly?
 #[derive(Debug, Parser)]
-#[command(name = "submerge", version, about, long_about = None)]
+#[command(name = "submerge", version, long_version = long_version(), about, long_about = None)]
 pub struct Cli {
     /// Worker threads (default: RAYON_NUM_THREADS, else all cores).
     #[arg(long, global = true)]
@@ -25,6 +25,23 @@ pub struct Cli {
     /// The command.
     #[command(subcommand)]
     pub command: Command,
+}
+
+/// `--version`: the version, the JPEG decoder (it moves ORB's scores) and the ONNX support.
+fn long_version() -> &'static str {
+    static TEXT: std::sync::LazyLock<String> = std::sync::LazyLock::new(|| {
+        let onnx = if cfg!(feature = "onnx") {
+            "tract"
+        } else {
+            "not built (feature onnx)"
+        };
+        format!(
+            "{}\nJPEG decoder: {}\nONNX models: {onnx}",
+            env!("CARGO_PKG_VERSION"),
+            submerge_describe::images::JPEG_DECODER
+        )
+    });
+    TEXT.as_str()
 }
 
 /// The subcommand path being run (`["describe", "hdc"]`), set once by `main`.

@@ -188,6 +188,14 @@ pub fn read_rgb(path: &Path) -> Result<image::RgbImage> {
     Ok(decode(path)?.to_rgb8())
 }
 
+/// The JPEG decoder of this build: `"libjpeg-turbo"` (feature `libjpeg-turbo`, the pixels of
+/// OpenCV and PIL) or `"zune-jpeg"` (a few grey levels apart).
+pub const JPEG_DECODER: &str = if cfg!(feature = "libjpeg-turbo") {
+    "libjpeg-turbo"
+} else {
+    "zune-jpeg"
+};
+
 /// Decodes an image file (PNG, JPEG, TIFF), refusing JPEGs that are cut short; JPEGs by
 /// libjpeg-turbo with the feature `libjpeg-turbo`.
 pub(crate) fn decode(path: &Path) -> Result<DynamicImage> {
