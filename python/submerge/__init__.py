@@ -406,13 +406,25 @@ def evaluate(
 class VprEvaluation(dict):
     """The ``vpr-eval --json`` document (this ``dict`` is exactly it), with each method's
     precision-recall curve as arrays in ``curves[name]`` (columns threshold, precision,
-    recall), ``warnings`` and ``table()``."""
+    recall), ``warnings``, ``table()`` and, for the benchmark form, ``predictions[name]``."""
 
     def __init__(self, native: Any):
         super().__init__(json.loads(native.json()))
         self._native = native
         self.curves: Dict[str, np.ndarray] = dict(native.curves())
         self.warnings: List[str] = native.warnings()
+        #: The benchmark form's predictions per method: ``predictions`` (queries x K
+        #: database indices, best first), ``distances`` (queries x K), ``positives`` (per
+        #: query) and ``first_positive_rank`` (from 1; 0 without a positive).
+        self.predictions: Dict[str, Dict[str, np.ndarray]] = {
+            name: {
+                "predictions": p,
+                "distances": d,
+                "positives": n,
+                "first_positive_rank": r,
+            }
+            for name, p, d, n, r in native.predictions()
+        }
 
     def table(self) -> str:
         """The table ``vpr-eval`` prints."""
@@ -422,6 +434,11 @@ class VprEvaluation(dict):
         """Writes the precision-recall figure (``.svg``, ``.png`` at ``dpi``, or ``.pdf``
         with its font embedded), as ``--plot``."""
         self._native.write_plot(os.fspath(path), dpi)
+
+    def write_predictions(self, path: PathLike) -> None:
+        """Writes each query's first predictions as ``vpr-eval --predictions`` does (the
+        benchmark form: database and queries with positions)."""
+        self._native.write_predictions(os.fspath(path))
 
 
 def _bool_or_path(value: Any) -> Any:
@@ -433,6 +450,16 @@ def _bool_or_path(value: Any) -> Any:
     if a.dtype.kind == "f" and np.isnan(a).any():
         raise SubmergeError("`gt`: expected a boolean (or 0/1) matrix, found NaN")
     return a if a.dtype == np.bool_ else a != 0
+
+
+def _positions(value: Any, what: str) -> Any:
+    """A path as ``str``; anything array-like as an N x D float64 array (a vector as N x 1)."""
+    if value is None or isinstance(value, (str, os.PathLike)):
+        return _optional_path(value)
+    a = np.asarray(value, dtype=np.float64)
+    if a.ndim == 1:
+        a = a[:, None]
+    return np.ascontiguousarray(a)
 
 
 def vpr_eval(
@@ -452,6 +479,11 @@ def vpr_eval(
     query_slam: Union[PathLike, Trajectory, None] = None,
     query_gt: Union[PathLike, Trajectory, None] = None,
     query_descriptors: Any = None,
+    positions: Optional[PathLike] = None,
+    db_positions: Any = None,
+    query_positions: Any = None,
+    radius: Optional[float] = None,
+    recall_values: Sequence[int] = (1, 5, 10, 20),
     mode: str = "multi",
     thresholds: Union[str, int] = "exact",
     k: Sequence[int] = (1, 5, 10),
@@ -473,7 +505,16 @@ def vpr_eval(
     - ``slam`` with its ``gt`` (ground truth) and ``descriptors``, matched against itself
       (pairs closer in time than ``exclude_window`` s left out) or against ``query_slam``
       with ``query_gt`` and ``query_descriptors``; true matches lie within ``eps_dist`` m
-      and ``eps_rot`` degrees.
+      and ``eps_rot`` degrees;
+    - the VPR benchmarks: ``database`` and ``queries`` with ``db_positions`` and
+      ``query_positions`` (N x 2 or N x 3 arrays, or paths: ``.npy``, text, or a list of
+      image paths named ``path/@utm_east@utm_north@...``) or ``positions`` (an ``.npz``
+      with ``utmDb``, ``utmQ`` and optionally ``posDistThr``). A database image within
+      ``radius`` (default ``posDistThr``, else 25 m) of a query is a positive; the document
+      adds ``recall_at_n`` (R@N over all queries, for ``recall_values``),
+      ``queries_without_positive`` and ``radius``, beside the exact curve of every pair;
+      ``predictions`` holds each query's first predictions. Streamed over the database
+      file: no database x query matrix is held.
 
     ``mode``: ``multi`` (every entry a decision) or ``single`` (each query's best).
     ``thresholds``: ``"exact"`` or N linearly spaced. ``k``: the K of Recall@K. ``at``:
@@ -503,6 +544,11 @@ def vpr_eval(
         None if query_slam is None else _source(query_slam, "query_slam"),
         None if query_gt is None else _source(query_gt, "query_gt"),
         [_descriptor(v, "query_descriptors") for v in qd],
+        _optional_path(positions),
+        _positions(db_positions, "db_positions"),
+        _positions(query_positions, "query_positions"),
+        None if radius is None else float(radius),
+        [_count(x, "recall_values", 1) for x in recall_values],
         mode,
         str(thresholds),
         [_count(x, "k", 1) for x in k],

@@ -38,6 +38,10 @@ class NativeVprEval:
     def table(self) -> str: ...
     def warnings(self) -> List[str]: ...
     def curves(self) -> List[Tuple[str, np.ndarray]]: ...
+    def predictions(
+        self,
+    ) -> List[Tuple[str, np.ndarray, np.ndarray, np.ndarray, np.ndarray]]: ...
+    def write_predictions(self, path: str) -> None: ...
     def write_plot(self, path: str, dpi: int = 300) -> None: ...
 
 def evaluate(
@@ -102,6 +106,11 @@ def vpr_eval(
     query_slam: Any,
     query_gt: Any,
     query_descriptors: List[Any],
+    positions: Optional[str],
+    db_positions: Any,
+    query_positions: Any,
+    radius: Optional[float],
+    recall_values: Sequence[int],
     mode: str,
     thresholds: str,
     k: Sequence[int],

@@ -317,8 +317,40 @@ pub struct VprEvalArgs {
     pub queries: Vec<PathBuf>,
     /// Ground truth: VPR-Bench CSV (query,matching_references) or a boolean .npy in the
     /// matrix's layout; with --slam, the ground-truth trajectory (any evaluate format).
+    #[arg(long, value_name = "PATH", required_unless_present_any = ["positions", "db_positions"])]
+    pub gt: Option<PathBuf>,
+    /// Benchmark ground truth: an .npz with the positions of both sets, utmDb and utmQ
+    /// (and posDistThr), as Patch-NetVLAD's dataset_gt_files.
+    #[arg(long, value_name = "PATH", conflicts_with_all = ["gt", "db_positions"])]
+    pub positions: Option<PathBuf>,
+    /// Benchmark ground truth: the database images' positions (.npy or text N x 2|3, or a
+    /// list of image paths named path/@utm_east@utm_north@...).
+    #[arg(
+        long,
+        value_name = "PATH",
+        requires = "query_positions",
+        conflicts_with = "gt"
+    )]
+    pub db_positions: Option<PathBuf>,
+    /// Benchmark ground truth: the queries' positions (as --db-positions).
+    #[arg(long, value_name = "PATH", requires = "db_positions")]
+    pub query_positions: Option<PathBuf>,
+    /// Benchmark: a database image within this distance of a query is a positive
+    /// (inclusive; default 25, or posDistThr of --positions).
+    #[arg(long, value_name = "M")]
+    pub radius: Option<f64>,
+    /// Benchmark: the N of R@N (over all queries), comma-separated.
+    #[arg(
+        long,
+        default_value = "1,5,10,20",
+        value_delimiter = ',',
+        value_name = "N,..."
+    )]
+    pub recall_values: Vec<usize>,
+    /// Benchmark: write each query's first predictions, their distances, its number of
+    /// positives and the rank of its first positive (.npz).
     #[arg(long, value_name = "PATH")]
-    pub gt: PathBuf,
+    pub predictions: Option<PathBuf>,
     /// One sequence against itself: its trajectory (as evaluate reads it) ...
     #[arg(long, value_name = "PATH")]
     pub slam: Option<PathBuf>,
@@ -353,7 +385,8 @@ pub struct VprEvalArgs {
     /// With --slam: ... and turned by less than this (degrees, strict <).
     #[arg(long, default_value_t = 20.0, value_name = "DEG")]
     pub eps_rot: f64,
-    /// With --slam: the descriptor metric (similarity = cosine, or minus the distance).
+    /// With --slam or positions: the descriptor metric (similarity = cosine, or minus the
+    /// distance; euclidean ranks as faiss' IndexFlatL2).
     #[arg(long, default_value = "cosine", value_name = "cosine|euclidean")]
     pub metric: Metric,
     /// Soft ground truth (entries neither true nor false), same formats.
@@ -372,7 +405,7 @@ pub struct VprEvalArgs {
     /// exact (every distinct value) or N (the tutorial's N linearly spaced thresholds).
     #[arg(long, default_value = "exact", value_name = "exact|N")]
     pub thresholds: Thresholds,
-    /// The K of Recall@K, comma-separated.
+    /// The K of the tutorial's Recall@K (over the queries with a true match), comma-separated.
     #[arg(long, default_value = "1,5,10", value_delimiter = ',')]
     pub k: Vec<usize>,
     /// Also report precision and recall at this threshold.
@@ -388,7 +421,8 @@ pub struct VprEvalArgs {
     #[command(flatten)]
     pub figures: FigureArgs,
     /// Where the timings go; --screening is accepted for symmetry with evaluate and join:
-    /// vpr-eval's products are f64, exact, whatever it says.
+    /// vpr-eval's products are f64 (with positions: f32 in one fixed order), exact,
+    /// whatever it says.
     #[command(flatten)]
     pub compute: ComputeArgs,
 }

@@ -21,11 +21,21 @@ pub fn run(a: &VprEvalArgs) -> Result<()> {
     options.adjacency.eps_dist = a.eps_dist;
     options.adjacency.eps_rot_deg = a.eps_rot;
     options.metric = a.metric;
+    options.recall_values = a.recall_values.clone();
+    options.radius = a.radius;
     if let Some(p) = &a.plot {
         check_plot_path(p)?;
     }
+    if a.predictions.is_some() && a.positions.is_none() && a.db_positions.is_none() {
+        anyhow::bail!(
+            "--predictions: predictions are written for --database and --queries with --positions (or --db-positions and --query-positions)"
+        );
+    }
     let mut files = VprEvalFiles::default();
-    files.gt = a.gt.clone();
+    files.gt = a.gt.clone().unwrap_or_default();
+    files.positions = a.positions.clone();
+    files.db_positions = a.db_positions.clone();
+    files.query_positions = a.query_positions.clone();
     files.gt_soft = a.gt_soft.clone();
     files.similarity = pairs(&a.similarity);
     files.layout = a.layout;
@@ -51,9 +61,21 @@ pub fn run(a: &VprEvalArgs) -> Result<()> {
     if let Some(path) = &a.plot {
         report.write_plot(path, a.figures.dpi)?;
     }
+    if let Some(path) = &a.predictions {
+        report.write_predictions(path)?;
+    }
     if let Some(path) = &a.compute.timings {
-        // (vpr-eval's products are f64 whatever --screening says)
-        bar.write_timings(path, started, Some(Kernel::F64))?;
+        // (vpr-eval's products are f64 whatever --screening says; with positions f32 in
+        // one fixed order)
+        let kernel = match report
+            .methods
+            .first()
+            .is_some_and(|(_, r)| r.benchmark.is_some())
+        {
+            true => Kernel::F32,
+            false => Kernel::F64,
+        };
+        bar.write_timings(path, started, Some(kernel))?;
     }
     Ok(())
 }

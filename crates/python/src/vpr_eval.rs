@@ -8,8 +8,9 @@ use numpy::ndarray::Array2;
 use pyo3::prelude::*;
 use pyo3::types::PyList;
 use submerge_core::ground_truth::AdjacencyParams;
+use submerge_core::input::positions::{Positions, from_array, read_positions, read_positions_npz};
 use submerge_core::vpr_eval::{
-    Layout, MatrixGroundTruth, VprEvalInputs, VprEvalOptions, VprEvalReport,
+    BenchmarkPositions, Layout, MatrixGroundTruth, VprEvalInputs, VprEvalOptions, VprEvalReport,
     check_database_queries, read_similarity, similarity_of, vpr_eval_inputs,
 };
 
@@ -59,6 +60,45 @@ impl NativeVprEval {
             .collect()
     }
 
+    /// Each method's predictions (the benchmark form): `(name, predictions, distances,
+    /// positives, first_positive_rank)`, the first two queries x K.
+    #[allow(clippy::type_complexity)]
+    fn predictions<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<
+        Vec<(
+            String,
+            Bound<'py, numpy::PyArray2<i64>>,
+            Bound<'py, numpy::PyArray2<f64>>,
+            Bound<'py, numpy::PyArray1<i64>>,
+            Bound<'py, numpy::PyArray1<i64>>,
+        )>,
+    > {
+        let mut out = Vec::new();
+        for (name, r) in &self.report.methods {
+            let Some(b) = &r.benchmark else { continue };
+            let p = &b.predictions;
+            let shape = (p.positives.len(), p.k);
+            let indices = Array2::from_shape_vec(shape, p.indices.clone()).expect("queries x k");
+            let distances =
+                Array2::from_shape_vec(shape, p.distances.clone()).expect("queries x k");
+            out.push((
+                name.clone(),
+                indices.into_pyarray(py),
+                distances.into_pyarray(py),
+                p.positives.clone().into_pyarray(py),
+                p.first_positive_rank.clone().into_pyarray(py),
+            ));
+        }
+        Ok(out)
+    }
+
+    /// Writes the predictions `.npz`, as `vpr-eval --predictions`.
+    fn write_predictions(&self, path: PathBuf) -> PyResult<()> {
+        self.report.write_predictions(&path).map_err(to_py)
+    }
+
     /// Writes the precision-recall figure (`.svg`, `.png` at `dpi`, or `.pdf`), as
     /// `vpr-eval --plot`.
     #[pyo3(signature = (path, dpi = 300))]
@@ -76,6 +116,54 @@ fn matrix_gt(label: &str, value: &Bound<'_, PyAny>, layout: Layout) -> PyResult<
     }
     let m = convert::bool_matrix(label, value)?;
     Ok(MatrixGroundTruth::Matrix(label.into(), m, layout))
+}
+
+/// The positions of one set of images: a path (`.npy`, text, a list of image paths) or an
+/// `N x 1|2|3` float array.
+fn positions_of(label: &str, value: &Bound<'_, PyAny>) -> PyResult<Positions> {
+    if let Ok(path) = value.extract::<PathBuf>() {
+        return read_positions(&path).map_err(to_py);
+    }
+    let a = value
+        .extract::<numpy::PyReadonlyArray2<'_, f64>>()
+        .map_err(|_| {
+            crate::error::invalid(format!(
+                "`{label}`: expected a path or an N x 2 (or N x 3) float array, found {}",
+                convert::type_name(value)
+            ))
+        })?;
+    let a = a.as_array();
+    let values: Vec<f64> = a.iter().copied().collect();
+    from_array(a.shape(), &values, &format!("`{label}`")).map_err(to_py)
+}
+
+/// The benchmark form's ground truth: `positions` (an `.npz` path) or both sets.
+fn benchmark_positions(
+    positions: Option<PathBuf>,
+    db_positions: Option<&Bound<'_, PyAny>>,
+    query_positions: Option<&Bound<'_, PyAny>>,
+) -> PyResult<Option<BenchmarkPositions>> {
+    match (positions, db_positions, query_positions) {
+        (None, None, None) => Ok(None),
+        (Some(npz), None, None) => {
+            let a = read_positions_npz(&npz).map_err(to_py)?;
+            let mut p = BenchmarkPositions::default();
+            (p.database, p.queries, p.radius) = (a.database, a.queries, a.radius);
+            Ok(Some(p))
+        }
+        (None, Some(db), Some(q)) => {
+            let mut p = BenchmarkPositions::default();
+            p.database = positions_of("db_positions", db)?;
+            p.queries = positions_of("query_positions", q)?;
+            Ok(Some(p))
+        }
+        (Some(_), _, _) => Err(crate::error::invalid(
+            "give `positions` (an .npz with utmDb and utmQ) or `db_positions` and `query_positions`, not both".to_string(),
+        )),
+        _ => Err(crate::error::invalid(
+            "`db_positions` and `query_positions` go together: give both".to_string(),
+        )),
+    }
 }
 
 /// The keywords of the sequence form.
@@ -141,6 +229,7 @@ fn sequence(
 #[pyfunction]
 #[pyo3(signature = (similarity, gt, gt_soft, layout, distance, database, queries, slam,
     descriptors, gt_format, gt_times, slam_time_unit, query_slam, query_gt, query_descriptors,
+    positions, db_positions, query_positions, radius, recall_values,
     mode, thresholds, k, at, exclude_window, eps_dist, eps_rot, metric, threads, progress))]
 #[allow(clippy::too_many_arguments)]
 pub fn vpr_eval(
@@ -160,6 +249,11 @@ pub fn vpr_eval(
     query_slam: Option<&Bound<'_, PyAny>>,
     query_gt: Option<&Bound<'_, PyAny>>,
     query_descriptors: &Bound<'_, PyList>,
+    positions: Option<PathBuf>,
+    db_positions: Option<&Bound<'_, PyAny>>,
+    query_positions: Option<&Bound<'_, PyAny>>,
+    radius: Option<f64>,
+    recall_values: Vec<usize>,
     mode: &str,
     thresholds: &str,
     k: Vec<usize>,
@@ -181,6 +275,8 @@ pub fn vpr_eval(
         options.exclude_window = exclude_window;
         options.adjacency = AdjacencyParams::new(eps_dist, eps_rot);
         options.metric = parse("metric", metric)?;
+        options.radius = radius;
+        options.recall_values = recall_values;
         options.validate().map_err(to_py)?;
         let keywords = SequenceKeywords {
             slam,
@@ -194,6 +290,7 @@ pub fn vpr_eval(
         };
         let mut inputs = VprEvalInputs::default();
         inputs.sequence = sequence(&keywords, gt)?;
+        inputs.positions = benchmark_positions(positions, db_positions, query_positions)?;
         for item in similarity.iter() {
             let (name, value): (String, Bound<'_, PyAny>) = item.extract()?;
             let s = match value.extract::<PathBuf>() {

@@ -1,6 +1,8 @@
 //! Frame-level VPR metrics, by the form of `vpr-eval`'s input: similarity matrices
-//! (`matrix`), SLAM sequences (`sequence`), and the command line (`cli`).
+//! (`matrix`), SLAM sequences (`sequence`), database and queries with positions
+//! (`benchmark`), and the command line (`cli`).
 
+mod benchmark;
 mod cli;
 mod matrix;
 mod sequence;

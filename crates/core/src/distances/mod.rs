@@ -4,6 +4,7 @@
 pub mod amx;
 pub mod bf16;
 pub mod bow;
+pub mod fixed_order;
 pub mod kernel;
 pub mod screening;
 pub mod tiles;

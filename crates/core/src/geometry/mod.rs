@@ -13,7 +13,7 @@ pub mod projection;
 pub mod sim3;
 pub mod umeyama;
 
-pub use neighbours::{PlaceIndex, SamePlace};
+pub use neighbours::{PlaceIndex, RadiusIndex, SamePlace};
 pub use pose::Pose;
 pub use sim3::Sim3;
 pub use umeyama::{Ate, ate_rmse, umeyama};

@@ -2,6 +2,9 @@
 //! whose orientations differ by less than `eps_rot` (the angle of `R_a^T R_b`, strict). The
 //! positions within `eps_dist` come from a k-d tree radius search, so the cost grows with
 //! the number of close pairs, not with the product of the set sizes.
+//!
+//! [`RadiusIndex`] is the VPR benchmarks' rule instead: positions within a radius,
+//! inclusive, decided as scikit-learn's `radius_neighbors` decides it.
 
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 
@@ -82,6 +85,66 @@ fn point(p: &Pose) -> [f64; 3] {
     [p.translation.x, p.translation.y, p.translation.z]
 }
 
+/// A k-d tree over positions, answering which lie within a radius of a query position,
+/// inclusive, exactly as scikit-learn's `NearestNeighbors.radius_neighbors` decides it (the
+/// positives of the VPR benchmarks): the squared distance summed coordinate by coordinate
+/// in double precision, `d = 0; d += (q_k - p_k)^2`, compared with `radius * radius`
+/// ([`within_radius`]). The tree only proposes candidates (within a slightly larger radius);
+/// each is decided by that rule.
+pub struct RadiusIndex {
+    points: Vec<[f64; 3]>,
+    dims: usize,
+    /// `None` for an empty set.
+    tree: Option<ImmutableKdTree<f64, 3>>,
+}
+
+impl RadiusIndex {
+    /// The index of `points` (finite; `dims` coordinates used, the others 0).
+    pub fn new(points: &[[f64; 3]], dims: usize) -> Self {
+        let tree = (!points.is_empty()).then(|| {
+            ImmutableKdTree::new_from_slice(points).expect("k-d tree over finite positions")
+        });
+        RadiusIndex {
+            points: points.to_vec(),
+            dims,
+            tree,
+        }
+    }
+
+    /// The indexed positions within `radius` of `query` ([`within_radius`]), ascending.
+    pub fn within(&self, query: &[f64; 3], radius: f64) -> Vec<u32> {
+        let Some(tree) = &self.tree else {
+            return Vec::new();
+        };
+        let r2 = radius * radius;
+        // candidates by kiddo's own arithmetic, in a radius a little larger than the rule's
+        let wider = r2 * (1.0 + 1e-9) + f64::MIN_POSITIVE;
+        let mut found: Vec<u32> = tree
+            .query(query)
+            .within::<SquaredEuclidean<f64>>(wider)
+            .unsorted()
+            .execute()
+            .into_iter()
+            .map(|n| n.item as u32)
+            .filter(|&i| within_radius(query, &self.points[i as usize], self.dims, r2))
+            .collect();
+        found.sort_unstable();
+        found
+    }
+}
+
+/// Whether `p` lies within the radius whose square is `r2` of `q`, as scikit-learn's k-d
+/// tree decides it: `d = 0; for k: t = q_k - p_k; d += t * t` in double precision, then
+/// `d <= r2`.
+pub fn within_radius(q: &[f64; 3], p: &[f64; 3], dims: usize, r2: f64) -> bool {
+    let mut d = 0.0f64;
+    for k in 0..dims {
+        let t = q[k] - p[k];
+        d += t * t;
+    }
+    d <= r2
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -123,5 +186,45 @@ mod tests {
                 .same_place_as(&outside[0])
                 .is_empty()
         );
+    }
+
+    #[test]
+    fn radius_search_is_inclusive_and_exact_at_the_boundary() {
+        // (15, 20) is exactly 25 away: inside, as for scikit-learn (625 <= 625)
+        let db = [
+            [15.0, 20.0, 0.0],
+            [15.0, 20.000001, 0.0],
+            [-25.0, 0.0, 0.0],
+            [0.0, 25.0 + 1e-12, 0.0],
+        ];
+        let index = RadiusIndex::new(&db, 2);
+        assert_eq!(index.within(&[0.0, 0.0, 0.0], 25.0), vec![0, 2]);
+        // 0.1 + 0.2 away in f64 is 0.30000000000000004: outside a radius of 0.3
+        let db = [[0.1 + 0.2, 0.0, 0.0], [0.3, 0.0, 0.0]];
+        let index = RadiusIndex::new(&db, 1);
+        assert_eq!(index.within(&[0.0, 0.0, 0.0], 0.3), vec![1]);
+        assert!(RadiusIndex::new(&[], 2).within(&[0.0; 3], 1.0).is_empty());
+    }
+
+    #[test]
+    fn radius_search_finds_what_the_literal_rule_finds() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
+        let mut p = || {
+            [
+                rng.gen_range(0.0..100.0f64).round(),
+                rng.gen_range(0.0..100.0f64).round(),
+                0.0,
+            ]
+        };
+        let db: Vec<[f64; 3]> = (0..2000).map(|_| p()).collect();
+        let queries: Vec<[f64; 3]> = (0..100).map(|_| p()).collect();
+        let index = RadiusIndex::new(&db, 2);
+        for q in &queries {
+            // integer positions: many exactly at distance 5 (3-4-5 triangles)
+            let want: Vec<u32> = (0..db.len() as u32)
+                .filter(|&i| within_radius(q, &db[i as usize], 2, 25.0))
+                .collect();
+            assert_eq!(index.within(q, 5.0), want);
+        }
     }
 }

@@ -8,16 +8,18 @@ use std::path::{Path, PathBuf};
 
 use ndarray::Array2;
 
+use super::benchmark::{Positives, evaluate_benchmark};
 use super::ground_truth::read_vpr_ground_truth;
 use super::sequence::{evaluate_sequence, similarity_matrix, two_sequences};
 use super::{Layout, Mode, Thresholds, VprResult, evaluate_matrix};
-use crate::descriptors::{DenseMatrix, Metric, zero_rows_warning};
+use crate::descriptors::{DenseMatrix, Metric, zero_rows_message, zero_rows_warning};
 use crate::error::{Error, Result, ResultExt};
 use crate::ground_truth::{AdjacencyParams, AssociationParams};
 use crate::input::TimeUnit;
 use crate::input::descriptors::{DescriptorFile, read_descriptor_file};
 use crate::input::ground_truth::GtFormat;
 use crate::input::npy::read_matrix;
+use crate::input::positions::{Positions, read_positions, read_positions_npz};
 use crate::progress::{Progress, Warnings};
 use crate::run::{LoadedRun, RunFiles, RunInputs};
 
@@ -55,6 +57,13 @@ pub struct VprEvalFiles {
     pub query_gt: Option<PathBuf>,
     /// The query trajectory's descriptor file of each method of `descriptors`.
     pub query_descriptors: Vec<PathBuf>,
+    /// The benchmark form's ground truth: an `.npz` with the positions of both sets
+    /// (`utmDb`, `utmQ`, optionally `posDistThr`).
+    pub positions: Option<PathBuf>,
+    /// The benchmark form's ground truth: the database images' positions.
+    pub db_positions: Option<PathBuf>,
+    /// The benchmark form's ground truth: the queries' positions.
+    pub query_positions: Option<PathBuf>,
 }
 
 /// The parameters of `vpr-eval`; `Default` gives the command line's.
@@ -73,8 +82,13 @@ pub struct VprEvalOptions {
     pub exclude_window: f64,
     /// `eps_dist` and `eps_rot` of a true match between sequence frames.
     pub adjacency: AdjacencyParams,
-    /// The descriptor metric of the sequence forms.
+    /// The descriptor metric of the sequence forms and of the benchmark form.
     pub metric: Metric,
+    /// The N of R@N (the benchmark form), each positive.
+    pub recall_values: Vec<usize>,
+    /// The radius of a positive in the benchmark form (`None`: the positions archive's
+    /// `posDistThr`, else 25).
+    pub radius: Option<f64>,
 }
 
 impl Default for VprEvalOptions {
@@ -87,6 +101,8 @@ impl Default for VprEvalOptions {
             exclude_window: 30.0,
             adjacency: AdjacencyParams::default(),
             metric: Metric::Cosine,
+            recall_values: vec![1, 5, 10, 20],
+            radius: None,
         }
     }
 }
@@ -96,6 +112,20 @@ impl VprEvalOptions {
     pub fn validate(&self) -> Result<()> {
         if self.k.contains(&0) {
             return Err(Error::parameter("k", "expected positive integers"));
+        }
+        if self.recall_values.is_empty() || self.recall_values.contains(&0) {
+            return Err(Error::parameter(
+                "recall_values",
+                "expected one or more positive integers",
+            ));
+        }
+        if let Some(r) = self.radius
+            && !(r.is_finite() && r > 0.0)
+        {
+            return Err(Error::parameter(
+                "radius",
+                format!("expected a positive distance, found {r}"),
+            ));
         }
         if self.at.is_some_and(|t| !t.is_finite()) {
             return Err(Error::parameter("at", "expected a finite threshold"));
@@ -149,6 +179,55 @@ pub struct VprEvalInputs {
     pub gt: Option<MatrixGroundTruth>,
     /// The soft ground truth of the matrices.
     pub gt_soft: Option<MatrixGroundTruth>,
+    /// The positions of the database and the queries (the benchmark form).
+    pub positions: Option<BenchmarkPositions>,
+}
+
+/// The ground truth of the benchmark form: the positions of the database images and of the
+/// queries, and the radius their file gives (`posDistThr`).
+#[derive(Debug, Clone, Default)]
+#[non_exhaustive]
+pub struct BenchmarkPositions {
+    /// The database images' positions, in descriptor row order.
+    pub database: Positions,
+    /// The queries' positions, in descriptor row order.
+    pub queries: Positions,
+    /// The radius of the positions file, if it has one.
+    pub radius: Option<f64>,
+}
+
+impl BenchmarkPositions {
+    /// Reads `positions` (both sets in one `.npz`) or `db_positions` and `query_positions`.
+    pub fn read(files: &VprEvalFiles) -> Result<Option<BenchmarkPositions>> {
+        match (&files.positions, &files.db_positions, &files.query_positions) {
+            (None, None, None) => Ok(None),
+            (Some(npz), None, None) => {
+                let a = read_positions_npz(npz)?;
+                Ok(Some(BenchmarkPositions {
+                    database: a.database,
+                    queries: a.queries,
+                    radius: a.radius,
+                }))
+            }
+            (None, Some(db), Some(q)) => Ok(Some(BenchmarkPositions {
+                database: read_positions(db)?,
+                queries: read_positions(q)?,
+                radius: None,
+            })),
+            (Some(_), _, _) => Err(Error::Invalid(
+                "give `positions` (one .npz with utmDb and utmQ) or `db_positions` and `query_positions`, not both".into(),
+            )),
+            _ => Err(Error::Invalid(
+                "`db_positions` and `query_positions` go together: give both".into(),
+            )),
+        }
+    }
+
+    /// The positives within the options' radius (else the file's, else 25).
+    fn positives(&self, options: &VprEvalOptions) -> Result<Positives> {
+        let radius = options.radius.or(self.radius).unwrap_or(25.0);
+        Positives::search(&self.database, &self.queries, radius)
+    }
 }
 
 /// The ground truth of similarity matrices: a file (VPR-Bench CSV or boolean `.npy`) in a
@@ -198,13 +277,19 @@ impl VprEvalInputs {
             inputs.similarity.push((name.clone(), s));
         }
         check_database_queries(files.database.len(), files.queries.len())?;
+        inputs.positions = BenchmarkPositions::read(files)?;
+        if inputs.positions.is_some() && !files.gt.as_os_str().is_empty() {
+            return Err(Error::Invalid(
+                "give the ground truth as `gt` (a matrix, or with `slam` a trajectory) or as positions, not both".into(),
+            ));
+        }
         for ((name, db), queries) in files.database.iter().zip(&files.queries) {
             let d = read_descriptor_file(db)?;
             let q = read_descriptor_file(queries)?;
             inputs.descriptor_pairs.push((name.clone(), d, q));
         }
         let has_matrices = !inputs.similarity.is_empty() || !inputs.descriptor_pairs.is_empty();
-        if has_matrices {
+        if has_matrices && inputs.positions.is_none() {
             inputs.gt = Some(MatrixGroundTruth::File(files.gt.clone(), files.layout));
         }
         inputs.gt_soft = files
@@ -252,6 +337,25 @@ pub fn vpr_eval_inputs(
         options: options.clone(),
         warnings: Vec::new(),
     };
+    if let Some(positions) = &inputs.positions {
+        if inputs.descriptor_pairs.is_empty()
+            || !inputs.similarity.is_empty()
+            || inputs.sequence.is_some()
+            || inputs.gt.is_some()
+        {
+            return Err(Error::Invalid(
+                "positions are the ground truth of `database` NAME=PATH and `queries` PATH alone (not of `similarity`, `slam` or `gt`)".into(),
+            ));
+        }
+        benchmark(
+            positions,
+            &inputs.descriptor_pairs,
+            options,
+            progress,
+            &mut report,
+        )?;
+        return Ok(report);
+    }
     if let Some((run, queries)) = inputs.sequence {
         sequences(run, queries, options, progress, &mut report)?;
     }
@@ -284,6 +388,65 @@ pub fn vpr_eval_inputs(
         report.methods.push((name.clone(), r));
     }
     Ok(report)
+}
+
+/// The benchmark form: every descriptor pair against the positives of the positions.
+fn benchmark(
+    positions: &BenchmarkPositions,
+    pairs: &[(String, DescriptorFile, DescriptorFile)],
+    options: &VprEvalOptions,
+    progress: &dyn Progress,
+    report: &mut VprEvalReport,
+) -> Result<()> {
+    let positives = positions.positives(options)?;
+    let mut warnings = Warnings::new(progress);
+    if positives.queries_without() > 0 {
+        warnings.extend([format!(
+            "{} of {} queries have no database image within {} of their position: they count as misses in R@N (as VPR-methods-evaluation counts them)",
+            positives.queries_without(),
+            positives.of.len(),
+            positives.radius
+        )]);
+    }
+    for (name, db, queries) in pairs {
+        check_positions(db, &positions.database)?;
+        check_positions(queries, &positions.queries)?;
+        let r = evaluate_benchmark(dense(db)?, dense(queries)?, &positives, options, progress)
+            .context(|| name.clone())?;
+        if options.metric == Metric::Cosine
+            && let Some(b) = &r.benchmark
+        {
+            warnings.extend(zero_rows_message(&db.path, b.zero_rows.0));
+            warnings.extend(zero_rows_message(&queries.path, b.zero_rows.1));
+        }
+        report.methods.push((name.clone(), r));
+    }
+    report.warnings.extend(warnings.into_list());
+    Ok(())
+}
+
+/// The dense rows of a descriptor file of the benchmark form.
+fn dense(f: &DescriptorFile) -> Result<&DenseMatrix> {
+    f.matrix.as_dense().ok_or_else(|| {
+        Error::file(
+            &f.path,
+            "expected dense descriptors (rows of numbers) for the benchmark form, found ORB-BOW bags of words",
+        )
+    })
+}
+
+/// Fails unless `file` has one descriptor row per position.
+fn check_positions(file: &DescriptorFile, positions: &Positions) -> Result<()> {
+    match file.matrix.rows() == positions.len() {
+        true => Ok(()),
+        false => Err(Error::Invalid(format!(
+            "{} holds {} descriptor rows but {} gives {} positions: expected one position per row, in the same order",
+            file.path.display(),
+            file.matrix.rows(),
+            positions.source,
+            positions.len()
+        ))),
+    }
 }
 
 /// A similarity matrix `s[db, query]` of a matrix in `layout` (negated for distances).

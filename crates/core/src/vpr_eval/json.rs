@@ -7,6 +7,7 @@ use std::path::Path;
 
 use serde::Serialize;
 
+use super::benchmark::BenchmarkRecall;
 use super::files::VprEvalReport;
 use super::{PrPoint, VprResult};
 use crate::atomic::write_atomic_with;
@@ -43,11 +44,27 @@ impl From<&PrPoint> for PointOut {
     }
 }
 
+/// `(N, value)` pairs as a JSON object in their order (`{"1": .., "5": .., "10": ..}`).
+struct InOrder<'a>(&'a [(usize, f64)]);
+
+impl Serialize for InOrder<'_> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut map = s.serialize_map(Some(self.0.len()))?;
+        for (n, v) in self.0 {
+            map.serialize_entry(&n.to_string(), v)?;
+        }
+        map.end()
+    }
+}
+
 #[derive(Serialize)]
 struct MethodOut<'a> {
     name: &'a str,
     auc: f64,
     r_at_100p: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    recall_at_n: Option<InOrder<'a>>,
     recall_at_k: BTreeMap<String, Option<f64>>,
     curve: CurveOut<'a>,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -60,6 +77,7 @@ impl<'a> MethodOut<'a> {
             name,
             auc: r.auc,
             r_at_100p: r.r_at_100p,
+            recall_at_n: r.benchmark.as_ref().map(|b| InOrder(&b.recall_at_n)),
             recall_at_k: r
                 .recall_at_k
                 .iter()
@@ -76,17 +94,33 @@ struct Doc<'a> {
     #[serde(flatten)]
     first: Option<MethodOut<'a>>,
     mode: String,
+    #[serde(flatten)]
+    benchmark: Option<BenchmarkOut>,
     #[serde(skip_serializing_if = "Vec::is_empty")]
     methods: Vec<MethodOut<'a>>,
+}
+
+/// The benchmark form's fields of the whole document (the same for every method).
+#[derive(Serialize)]
+struct BenchmarkOut {
+    radius: f64,
+    queries: usize,
+    queries_without_positive: usize,
 }
 
 impl VprEvalReport {
     /// The document, serialised as it streams.
     fn doc(&self) -> Doc<'_> {
         let all = || self.methods.iter().map(|(n, r)| MethodOut::new(n, r));
+        let benchmark = self.methods.first().and_then(|(_, r)| r.benchmark.as_ref());
         Doc {
             first: all().next(),
             mode: self.options.mode.to_string(),
+            benchmark: benchmark.map(|b| BenchmarkOut {
+                radius: b.radius,
+                queries: b.queries,
+                queries_without_positive: b.queries_without_positive,
+            }),
             methods: match self.methods.len() {
                 1 => Vec::new(),
                 _ => all().collect(),
@@ -110,8 +144,15 @@ impl VprEvalReport {
         })
     }
 
-    /// The table `vpr-eval` prints: AUC, R@100P, Recall@K and the chosen threshold's point.
+    /// The table `vpr-eval` prints: AUC, R@100P, Recall@K and the chosen threshold's point;
+    /// for the benchmark form R@N over all queries (in percent, one decimal, as the papers
+    /// give it), AUC and R@100P.
     pub fn table(&self) -> String {
+        if let Some((_, r)) = self.methods.first()
+            && let Some(b) = &r.benchmark
+        {
+            return self.benchmark_table(b);
+        }
         let o = &self.options;
         let at_header = o.at.map_or(String::new(), |t| {
             format!(" {:>10} {:>10}", format!("P@{t}"), format!("R@{t}"))
@@ -138,6 +179,39 @@ impl VprEvalReport {
                 r.auc, r.r_at_100p
             ));
         }
+        s
+    }
+
+    /// The table of the benchmark form.
+    fn benchmark_table(&self, b: &BenchmarkRecall) -> String {
+        let ns: String = b
+            .recall_at_n
+            .iter()
+            .map(|(n, _)| format!("{:>7}", format!("R@{n}")))
+            .collect();
+        let mut s = format!("{:<16}{ns} {:>8} {:>8}\n", "method", "AUC", "R@100P");
+        for (name, r) in &self.methods {
+            let rn: String = r
+                .benchmark
+                .iter()
+                .flat_map(|b| &b.recall_at_n)
+                .map(|(_, v)| format!("{:>7.1}", 100.0 * v))
+                .collect();
+            s.push_str(&format!(
+                "{name:<16}{rn} {:>8.4} {:>8.4}\n",
+                r.auc, r.r_at_100p
+            ));
+        }
+        s.push_str(&format!(
+            "R@N in percent of all {} queries ({} without a database image within {}); AUC and R@100P over {}\n",
+            b.queries,
+            b.queries_without_positive,
+            b.radius,
+            match self.options.mode {
+                super::Mode::Multi => "every database x query pair",
+                super::Mode::Single => "each query's best match",
+            }
+        ));
         s
     }
 }

@@ -16,10 +16,13 @@
 //!   among the K most similar entries (on ties the later database index ranks first, as a
 //!   stable ascending sort read from its end does).
 
+pub mod benchmark;
+pub mod binned;
 pub mod files;
 pub mod ground_truth;
 pub mod json;
 pub mod pr;
+pub mod predictions;
 pub mod recall_at_k;
 pub mod sequence;
 
@@ -30,8 +33,9 @@ use ndarray::Array2;
 
 use crate::error::{Error, Result};
 pub use files::{
-    MatrixGroundTruth, VprEvalFiles, VprEvalInputs, VprEvalOptions, VprEvalReport,
-    check_database_queries, read_similarity, similarity_of, vpr_eval_files, vpr_eval_inputs,
+    BenchmarkPositions, MatrixGroundTruth, VprEvalFiles, VprEvalInputs, VprEvalOptions,
+    VprEvalReport, check_database_queries, read_similarity, similarity_of, vpr_eval_files,
+    vpr_eval_inputs,
 };
 pub use pr::{Decisions, PrPoint, thin};
 
@@ -154,6 +158,8 @@ pub struct VprResult {
     pub curve: Vec<PrPoint>,
     /// Precision and recall at a chosen threshold.
     pub at_threshold: Option<PrPoint>,
+    /// R@N over all queries and the predictions (the benchmark form only).
+    pub benchmark: Option<benchmark::BenchmarkRecall>,
 }
 
 /// Evaluates `s[db, query]` against `gt` (and `soft`), all of the same shape.
@@ -219,5 +225,6 @@ pub fn evaluate_matrix(
             .collect(),
         at_threshold: at.map(|t| decisions.at(t)),
         curve,
+        benchmark: None,
     })
 }

@@ -327,6 +327,7 @@ fn evaluate_scored<S: TileScores>(
         recall_at_k,
         curve,
         at_threshold,
+        benchmark: None,
     })
 }
 

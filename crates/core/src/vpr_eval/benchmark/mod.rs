@@ -1,0 +1,440 @@
+//! The VPR benchmark protocol: a database and queries with positions (Pitts30k/250k, Tokyo
+//! 24/7, MSLS, Nordland, SF-XL), evaluated as VPR-methods-evaluation and the CosPlace,
+//! EigenPlaces, MixVPR and SALAD papers evaluate them, at any size, in one pass.
+//!
+//! - A database image is a **positive** of a query when their positions are at most the
+//!   radius apart (25 m; Nordland 10), decided as scikit-learn's `radius_neighbors` decides
+//!   it ([`RadiusIndex`]).
+//! - The **predictions** of a query are its database images by descending similarity, the
+//!   lower index first on equal similarity (faiss' `IndexFlatL2`, NumPy's argmax). Under
+//!   the Euclidean metric the similarity is minus the L2 distance, so this is
+//!   `IndexFlatL2`'s order; under the cosine metric (the default) it is the order of the
+//!   L2 distances of the L2-normalised descriptors.
+//! - **R@N** is the share of *all* queries with a positive among their first N predictions
+//!   (a query without any positive is a miss), for N = 1, 5, 10, 20 by default.
+//!
+//! Beside them, from the same pass, the exact precision-recall curve: over every database
+//! x query pair (multi mode; the true pairs are the positives) or over each query's best
+//! match (single mode), its AUC and R@100P, by the binning of [`crate::vpr_eval::binned`];
+//! the tutorial's Recall@K over the queries that have a positive; and per query its first K
+//! predictions, its number of positives and the rank of its first positive.
+//!
+//! Similarities are single-precision dot products in one fixed order
+//! ([`crate::distances::fixed_order`]), the same bits on every CPU and thread count, as
+//! faiss computes them in single precision. The database is read block by block from its
+//! (memory-mapped) file ([`pass`]); no database x query matrix is ever held.
+
+pub mod pass;
+pub mod ranking;
+
+use rayon::prelude::*;
+
+use self::pass::{Pass, Queries, Sink, Sums, load_row, similarity};
+use self::ranking::{Candidate, Ties, before};
+use super::binned::{CellIndex, FalseBins, TrueValues, pr_point};
+use super::pr::{Decisions, PrPoint, auc, linspace, r_at_100p};
+use super::{Mode, Thresholds, VprEvalOptions, VprResult};
+use crate::descriptors::{DenseMatrix, Metric};
+use crate::distances::fixed_order::pair_products8;
+use crate::error::{Error, Result};
+use crate::geometry::RadiusIndex;
+use crate::input::positions::Positions;
+use crate::progress::{Progress, check_cancelled};
+
+/// The positives of every query: the database images within the radius of its position.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Positives {
+    /// Per query, the database indices of its positives, ascending.
+    pub of: Vec<Vec<u32>>,
+    /// The radius.
+    pub radius: f64,
+    /// The number of database images.
+    pub database: usize,
+}
+
+/// More positives than this in all are refused: positions in degrees with a radius in
+/// metres make every database image a positive of every query.
+pub const MAX_POSITIVES: usize = 1 << 29;
+
+impl Positives {
+    /// The positives of `queries` among `database` within `radius` (k-d tree search).
+    pub fn search(database: &Positions, queries: &Positions, radius: f64) -> Result<Positives> {
+        if !(radius.is_finite() && radius > 0.0) {
+            return Err(Error::parameter(
+                "radius",
+                format!("expected a positive distance, found {radius}"),
+            ));
+        }
+        if database.dims != queries.dims {
+            return Err(Error::Invalid(format!(
+                "the database positions ({}) have {} coordinates, the query positions ({}) {}",
+                database.source, database.dims, queries.source, queries.dims
+            )));
+        }
+        let index = RadiusIndex::new(&database.points, database.dims);
+        let found = std::sync::atomic::AtomicUsize::new(0);
+        let of: Vec<Vec<u32>> = queries
+            .points
+            .par_iter()
+            .map(|q| {
+                if found.load(std::sync::atomic::Ordering::Relaxed) > MAX_POSITIVES {
+                    return Vec::new();
+                }
+                let p = index.within(q, radius);
+                found.fetch_add(p.len(), std::sync::atomic::Ordering::Relaxed);
+                p
+            })
+            .collect();
+        let total = found.into_inner();
+        if total > MAX_POSITIVES {
+            return Err(Error::Invalid(format!(
+                "more than {MAX_POSITIVES} database images lie within {radius} of a query: expected positions in metres (UTM east, north) and a radius in metres; positions in degrees make every image a positive"
+            )));
+        }
+        Ok(Positives {
+            of,
+            radius,
+            database: database.len(),
+        })
+    }
+
+    /// The number of queries without any positive.
+    pub fn queries_without(&self) -> usize {
+        self.of.iter().filter(|p| p.is_empty()).count()
+    }
+
+    /// The number of (query, positive) pairs.
+    pub fn count(&self) -> usize {
+        self.of.iter().map(Vec::len).sum()
+    }
+
+    /// Whether database image `d` is a positive of query `q`.
+    pub fn holds(&self, q: usize, d: u32) -> bool {
+        self.of[q].binary_search(&d).is_ok()
+    }
+}
+
+/// What the benchmark form adds to the curve: R@N over all queries and the predictions.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BenchmarkRecall {
+    /// `(N, R@N)`: the share of all queries with a positive among their first N predictions.
+    pub recall_at_n: Vec<(usize, f64)>,
+    /// The number of queries.
+    pub queries: usize,
+    /// Queries without any positive (misses in R@N).
+    pub queries_without_positive: usize,
+    /// The radius of a positive.
+    pub radius: f64,
+    /// Each query's first predictions, positives and first positive's rank.
+    pub predictions: Predictions,
+    /// All-zero descriptor rows of the database and of the queries.
+    pub zero_rows: (usize, usize),
+}
+
+/// Each query's first `k` predictions (row-major, `queries x k`), as VPR-methods-evaluation
+/// keeps them to look at failures.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Predictions {
+    /// Predictions per query.
+    pub k: usize,
+    /// Database indices, best first (-1 past the end of a database of fewer than `k`).
+    pub indices: Vec<i64>,
+    /// Their distances: the L2 distance (Euclidean metric) or the cosine distance
+    /// `1 - similarity` (cosine metric); infinite past the end.
+    pub distances: Vec<f64>,
+    /// Each query's number of positives.
+    pub positives: Vec<i64>,
+    /// The rank (from 1) of each query's best-ranked positive among all database images;
+    /// 0 for a query without positives.
+    pub first_positive_rank: Vec<i64>,
+}
+
+/// Evaluates database descriptors `db` against query descriptors `queries` (rows in the
+/// order of the positions) with their `positives`, by the benchmark protocol (see the
+/// module documentation) and the options' curve mode, thresholds, Recall@K, R@N and
+/// metric; `options` is validated first.
+pub fn evaluate_benchmark(
+    db: &DenseMatrix,
+    queries: &DenseMatrix,
+    positives: &Positives,
+    options: &VprEvalOptions,
+    progress: &dyn Progress,
+) -> Result<VprResult> {
+    options.validate()?;
+    check_sizes(db, queries, positives)?;
+    let metric = options.metric;
+    let loaded = Queries::new(queries, metric);
+    let values = positive_values(db, metric, &loaded, positives);
+    let best_positive: Vec<Option<Candidate>> = values
+        .iter()
+        .zip(&positives.of)
+        .map(|(v, p)| best_of(v, p))
+        .collect();
+    let truth = TrueValues::new(values.concat());
+    let index = CellIndex::new(&truth.u);
+    let exact_multi = options.mode == Mode::Multi && options.thresholds == Thresholds::Exact;
+    let pass = Pass {
+        db,
+        metric,
+        queries: &loaded,
+        positives: &positives.of,
+        best_positive: &best_positive,
+        k_benchmark: options.recall_values.iter().copied().max().unwrap_or(1),
+        k_tutorial: options.k.iter().copied().max().unwrap_or(1),
+        at: options.at.filter(|_| options.mode == Mode::Multi),
+        sink: if exact_multi {
+            Sink::Exact(&truth, &index)
+        } else {
+            Sink::Nothing
+        },
+    };
+    let sums = pass.run(progress);
+    check_cancelled(progress)?;
+    let (curve, at_threshold) = match options.mode {
+        Mode::Single => single_curve(&sums, positives, options),
+        Mode::Multi => multi_curve(&pass, &sums, &truth, options, progress)?,
+    };
+    Ok(VprResult {
+        auc: auc(&curve),
+        r_at_100p: r_at_100p(&curve),
+        recall_at_k: recall_at_k(&sums, positives, &options.k),
+        curve,
+        at_threshold,
+        benchmark: Some(BenchmarkRecall {
+            zero_rows: (sums.zero_rows, loaded.loaded.zero_rows),
+            ..benchmark_recall(&sums, positives, options, metric)
+        }),
+    })
+}
+
+/// Fails unless the descriptors and the positives fit together.
+fn check_sizes(db: &DenseMatrix, queries: &DenseMatrix, positives: &Positives) -> Result<()> {
+    if db.dim() != queries.dim() {
+        return Err(Error::Invalid(format!(
+            "the database descriptors have {} dimensions, the queries {}",
+            db.dim(),
+            queries.dim()
+        )));
+    }
+    if db.rows() == 0 || queries.rows() == 0 || db.dim() == 0 {
+        return Err(Error::Invalid(format!(
+            "expected database and query descriptors, found {} x {} and {} x {}",
+            db.rows(),
+            db.dim(),
+            queries.rows(),
+            queries.dim()
+        )));
+    }
+    if db.rows() != positives.database || queries.rows() != positives.of.len() {
+        return Err(Error::Invalid(format!(
+            "{} database and {} query descriptors, but positions of {} database images and {} queries",
+            db.rows(),
+            queries.rows(),
+            positives.database,
+            positives.of.len()
+        )));
+    }
+    if db.rows() > u32::MAX as usize {
+        return Err(Error::Invalid(format!(
+            "{} database images: at most {} are supported",
+            db.rows(),
+            u32::MAX
+        )));
+    }
+    if positives.count() == 0 {
+        return Err(Error::Invalid(format!(
+            "no query has a database image within {} of its position: recall is undefined (expected positions in metres, UTM east and north, and --radius in metres)",
+            positives.radius
+        )));
+    }
+    Ok(())
+}
+
+/// The similarity of every query with each of its positives, in the order of the positives
+/// (eight chains at a time, the same bits as the tiles).
+fn positive_values(
+    db: &DenseMatrix,
+    metric: Metric,
+    queries: &Queries,
+    positives: &Positives,
+) -> Vec<Vec<f64>> {
+    let dim = db.dim();
+    positives
+        .of
+        .par_iter()
+        .enumerate()
+        .map_init(
+            || (vec![0.0f64; dim], vec![0.0f32; 8 * dim]),
+            |(buf, rows), (q, p)| {
+                let mut out = Vec::with_capacity(p.len());
+                for group in p.chunks(8) {
+                    let mut norms = [0.0; 8];
+                    for (k, norm) in norms.iter_mut().enumerate() {
+                        let d = group[k.min(group.len() - 1)] as usize;
+                        let row = &mut rows[k * dim..(k + 1) * dim];
+                        *norm = load_row(db, metric, d, buf, row).0;
+                    }
+                    let ys: [&[f32]; 8] = std::array::from_fn(|k| &rows[k * dim..(k + 1) * dim]);
+                    let products = pair_products8(queries.row(q), ys);
+                    let nq = queries.loaded.norms[q];
+                    for k in 0..group.len() {
+                        out.push(similarity(metric, products[k], nq, norms[k]));
+                    }
+                }
+                out
+            },
+        )
+        .collect()
+}
+
+/// The best of the candidates `(values[i], p[i])` in the benchmark's order.
+fn best_of(values: &[f64], p: &[u32]) -> Option<Candidate> {
+    values
+        .iter()
+        .copied()
+        .zip(p.iter().copied())
+        .reduce(|a, b| if before(b, a, Ties::LowerIndex) { b } else { a })
+}
+
+/// The single-mode curve (each query's best match) and its point at `options.at`.
+fn single_curve(
+    sums: &Sums,
+    positives: &Positives,
+    options: &VprEvalOptions,
+) -> (Vec<PrPoint>, Option<PrPoint>) {
+    let items: Vec<(f64, bool)> = (0..positives.of.len())
+        .filter_map(|q| {
+            let &(s, d) = sums.rankings.benchmark(q).first()?;
+            Some((s, positives.holds(q, d)))
+        })
+        .collect();
+    let with_positive = positives.of.len() - positives.queries_without();
+    let decisions = Decisions::from_items(items, with_positive);
+    let curve = match options.thresholds {
+        Thresholds::Exact => decisions.exact_curve(),
+        Thresholds::Linear(n) => decisions.linear_curve(n),
+    };
+    (curve, options.at.map(|t| decisions.at(t)))
+}
+
+/// The multi-mode curve (every database x query pair) and its point at `options.at`: from
+/// the exact bins, or with N linear thresholds from a second pass that bins the false
+/// values at them.
+fn multi_curve(
+    pass: &Pass,
+    sums: &Sums,
+    truth: &TrueValues,
+    options: &VprEvalOptions,
+    progress: &dyn Progress,
+) -> Result<(Vec<PrPoint>, Option<PrPoint>)> {
+    let positives = truth.count();
+    let at = options
+        .at
+        .map(|t| pr_point(t, truth.at_least(t), sums.at, positives));
+    let curve = match options.thresholds {
+        Thresholds::Exact => {
+            let bins: &FalseBins = sums.bins.as_ref().expect("the exact sink's bins");
+            bins.exact_curve(truth, positives)
+        }
+        Thresholds::Linear(n) => {
+            let max = (0..pass.queries.count)
+                .filter_map(|q| sums.rankings.benchmark(q).first().map(|c| c.0))
+                .fold(f64::NEG_INFINITY, f64::max);
+            let min = sums
+                .false_min
+                .min(*truth.u.last().expect("positives exist"));
+            let ts = linspace(max, min, n);
+            let second = Pass {
+                sink: Sink::Linear(&ts),
+                at: None,
+                ..*pass
+            };
+            let counts = second.run(progress).linear;
+            check_cancelled(progress)?;
+            let mut fp = 0;
+            ts.iter()
+                .enumerate()
+                .map(|(k, &t)| {
+                    fp += counts[k];
+                    pr_point(t, truth.at_least(t), fp, positives)
+                })
+                .collect()
+        }
+    };
+    Ok((curve, at))
+}
+
+/// The tutorial's Recall@K for each K of `ks`: over the queries with a positive, the share
+/// with one among their K best (the later index first on equal similarity).
+fn recall_at_k(sums: &Sums, positives: &Positives, ks: &[usize]) -> Vec<(usize, Option<f64>)> {
+    let with = positives.of.len() - positives.queries_without();
+    ks.iter()
+        .map(|&k| {
+            let hits = (0..positives.of.len())
+                .filter(|&q| {
+                    let best = sums.rankings.tutorial(q);
+                    best.iter().take(k).any(|&(_, d)| positives.holds(q, d))
+                })
+                .count();
+            (k, (with > 0).then(|| hits as f64 / with as f64))
+        })
+        .collect()
+}
+
+/// R@N over all queries, and each query's predictions.
+fn benchmark_recall(
+    sums: &Sums,
+    positives: &Positives,
+    options: &VprEvalOptions,
+    metric: Metric,
+) -> BenchmarkRecall {
+    let queries = positives.of.len();
+    let rank = |q: usize| match positives.of[q].is_empty() {
+        true => 0,
+        false => sums.above[q] as i64 + 1,
+    };
+    let ranks: Vec<i64> = (0..queries).map(rank).collect();
+    let recall_at_n = options
+        .recall_values
+        .iter()
+        .map(|&n| {
+            let hits = ranks.iter().filter(|&&r| r >= 1 && r <= n as i64).count();
+            (n, hits as f64 / queries as f64)
+        })
+        .collect();
+    let k = options.recall_values.iter().copied().max().unwrap_or(1);
+    let mut indices = Vec::with_capacity(queries * k);
+    let mut distances = Vec::with_capacity(queries * k);
+    for q in 0..queries {
+        let best = sums.rankings.benchmark(q);
+        for i in 0..k {
+            match best.get(i) {
+                Some(&(s, d)) => {
+                    indices.push(i64::from(d));
+                    distances.push(match metric {
+                        Metric::Cosine => 1.0 - s,
+                        Metric::Euclidean => -s,
+                    });
+                }
+                None => {
+                    indices.push(-1);
+                    distances.push(f64::INFINITY);
+                }
+            }
+        }
+    }
+    BenchmarkRecall {
+        recall_at_n,
+        queries,
+        queries_without_positive: positives.queries_without(),
+        radius: positives.radius,
+        predictions: Predictions {
+            k,
+            indices,
+            distances,
+            positives: positives.of.iter().map(|p| p.len() as i64).collect(),
+            first_positive_rank: ranks,
+        },
+        zero_rows: (sums.zero_rows, 0),
+    }
+}

@@ -1,0 +1,337 @@
+//! The one pass over the database: blocks of [`BLOCK`] database rows, read from the file
+//! (memory-mapped) as they are needed, against every query, in tiles of [`CHUNK`] queries.
+//! Each tile of products is turned into similarities and visited at once: every value is
+//! offered to its query's rankings, counted against the query's best positive (the rank of
+//! the first positive), and, unless it is a positive itself, sent to the sink of the false
+//! values (the bins of the exact curve, the bins of N linear thresholds, or nothing in
+//! single mode). Nothing of size database x queries is ever held: a worker keeps its
+//! buffers (a block of rows, its packed panels, one tile) and its sums from block to block,
+//! and the sums of all workers are merged exactly at the end.
+
+use std::ops::Range;
+
+use rayon::prelude::*;
+
+use super::ranking::{Candidate, Rankings};
+use crate::descriptors::metric::squared_norm;
+use crate::descriptors::tiles::unit_scale;
+use crate::descriptors::{DenseMatrix, Metric};
+use crate::distances::fixed_order::{MR, NR, Packed, tile_products};
+use crate::progress::Progress;
+use crate::scratch::PerWorker;
+use crate::vpr_eval::binned::{CellIndex, FalseBins, TrueValues};
+
+/// Database rows per task.
+pub const BLOCK: usize = 128;
+/// Queries per tile of products.
+pub const CHUNK: usize = 16 * MR;
+
+/// Row-major rows of one side, loaded for the products (see [`load_row`]), with the
+/// squared norms of the loaded rows.
+#[derive(Debug, Clone, Default)]
+pub struct Loaded {
+    /// The rows, one after the other.
+    pub rows: Vec<f32>,
+    /// The squared Euclidean norm of each loaded row, in double precision.
+    pub norms: Vec<f64>,
+    /// Rows of the last load whose norm is 0.
+    pub zero_rows: usize,
+    buf: Vec<f64>,
+}
+
+impl Loaded {
+    /// Loads `rows` of `m` under `metric`, replacing what was loaded.
+    pub fn load(&mut self, m: &DenseMatrix, metric: Metric, rows: Range<usize>) {
+        let dim = m.dim();
+        self.rows.clear();
+        self.rows.resize(rows.len() * dim, 0.0);
+        self.norms.clear();
+        self.zero_rows = 0;
+        self.buf.resize(dim, 0.0);
+        for (k, r) in rows.enumerate() {
+            let out = &mut self.rows[k * dim..(k + 1) * dim];
+            let (norm, zero) = load_row(m, metric, r, &mut self.buf, out);
+            self.norms.push(norm);
+            self.zero_rows += usize::from(zero);
+        }
+    }
+}
+
+/// Loads row `r` of `m` into `out` as the products read it: each value converted to double
+/// precision, times `1 / |x|` under the cosine metric (0 for an all-zero row) or 1 under
+/// the Euclidean one, rounded once to single precision. Returns the squared norm of the
+/// loaded row (in double precision, in `metric::squared_norm`'s order) and whether the row
+/// is all zeros; `buf` holds `dim` values.
+pub fn load_row(
+    m: &DenseMatrix,
+    metric: Metric,
+    r: usize,
+    buf: &mut [f64],
+    out: &mut [f32],
+) -> (f64, bool) {
+    m.row_into(r, buf);
+    let norm = squared_norm(buf).sqrt();
+    let scale = unit_scale(metric, norm);
+    for (o, &x) in out.iter_mut().zip(buf.iter()) {
+        *o = (x * scale) as f32;
+    }
+    for (b, &o) in buf.iter_mut().zip(out.iter()) {
+        *b = f64::from(o);
+    }
+    (squared_norm(buf), norm == 0.0)
+}
+
+/// The similarity of two loaded rows from their product `p` (their squared norms `na`,
+/// `nb`): `p` itself under the cosine metric; minus the distance under the Euclidean one,
+/// `-sqrt(max(0, (na + nb) - 2 p))`.
+#[inline]
+pub fn similarity(metric: Metric, p: f64, na: f64, nb: f64) -> f64 {
+    match metric {
+        Metric::Cosine => p,
+        Metric::Euclidean => -((na + nb) - 2.0 * p).max(0.0).sqrt(),
+    }
+}
+
+/// The queries, loaded once and packed in tiles of [`CHUNK`].
+pub struct Queries {
+    /// The loaded rows (row-major) and their norms.
+    pub loaded: Loaded,
+    /// The packed tiles, [`CHUNK`] queries each (the last one fewer).
+    pub tiles: Vec<Packed>,
+    /// The number of queries.
+    pub count: usize,
+    /// Values per row.
+    pub dim: usize,
+}
+
+impl Queries {
+    /// The rows of `m`, loaded under `metric` and packed.
+    pub fn new(m: &DenseMatrix, metric: Metric) -> Self {
+        let (count, dim) = (m.rows(), m.dim());
+        let mut loaded = Loaded::default();
+        loaded.load(m, metric, 0..count);
+        let tiles = (0..count)
+            .step_by(CHUNK)
+            .map(|start| {
+                let n = CHUNK.min(count - start);
+                let mut p = Packed::default();
+                p.pack(&loaded.rows[start * dim..], n, dim, MR);
+                p
+            })
+            .collect();
+        Queries {
+            loaded,
+            tiles,
+            count,
+            dim,
+        }
+    }
+
+    /// Row `q` as loaded.
+    pub fn row(&self, q: usize) -> &[f32] {
+        &self.loaded.rows[q * self.dim..(q + 1) * self.dim]
+    }
+}
+
+/// Where the false values go.
+#[derive(Clone, Copy)]
+pub enum Sink<'a> {
+    /// Nowhere (single mode: only each query's best match counts).
+    Nothing,
+    /// The bins of the exact curve against the true values.
+    Exact(&'a TrueValues, &'a CellIndex),
+    /// The bins of the descending thresholds `ts`: entry `k` counts the values below
+    /// `ts[k - 1]` and at or above `ts[k]` (the last, those below every threshold).
+    Linear(&'a [f64]),
+}
+
+/// The sums of one worker's share of the database (and, merged, of all of it).
+#[derive(Debug, Clone)]
+pub struct Sums {
+    /// Each query's best database images.
+    pub rankings: Rankings,
+    /// Per query: the database images that rank before its best positive.
+    pub above: Vec<u64>,
+    /// The false values against the true values ([`Sink::Exact`]).
+    pub bins: Option<FalseBins>,
+    /// The false values against linear thresholds ([`Sink::Linear`]).
+    pub linear: Vec<u64>,
+    /// False values at or above the threshold `at`.
+    pub at: u64,
+    /// The smallest false value.
+    pub false_min: f64,
+    /// Database rows whose norm is 0.
+    pub zero_rows: usize,
+}
+
+impl Sums {
+    fn new(pass: &Pass) -> Self {
+        Sums {
+            rankings: Rankings::new(pass.queries.count, pass.k_benchmark, pass.k_tutorial),
+            above: vec![0; pass.queries.count],
+            bins: match pass.sink {
+                Sink::Exact(truth, _) => Some(FalseBins::new(truth.u.len())),
+                _ => None,
+            },
+            linear: match pass.sink {
+                Sink::Linear(ts) => vec![0; ts.len() + 1],
+                _ => Vec::new(),
+            },
+            at: 0,
+            false_min: f64::INFINITY,
+            zero_rows: 0,
+        }
+    }
+
+    fn merge(mut self, o: &Sums) -> Sums {
+        self.rankings.merge(&o.rankings);
+        self.above
+            .iter_mut()
+            .zip(&o.above)
+            .for_each(|(a, b)| *a += b);
+        if let (Some(a), Some(b)) = (&mut self.bins, &o.bins) {
+            a.merge(b);
+        }
+        self.linear
+            .iter_mut()
+            .zip(&o.linear)
+            .for_each(|(a, b)| *a += b);
+        self.at += o.at;
+        self.false_min = self.false_min.min(o.false_min);
+        self.zero_rows += o.zero_rows;
+        self
+    }
+}
+
+/// What one worker keeps from block to block.
+struct Worker {
+    block: Loaded,
+    packed: Packed,
+    tile: Vec<f64>,
+    sums: Sums,
+}
+
+/// The pass over the database (see the module documentation).
+pub struct Pass<'a> {
+    /// The database descriptors.
+    pub db: &'a DenseMatrix,
+    /// The metric.
+    pub metric: Metric,
+    /// The queries, loaded.
+    pub queries: &'a Queries,
+    /// Each query's positives, ascending.
+    pub positives: &'a [Vec<u32>],
+    /// Each query's best positive (benchmark order), if it has one.
+    pub best_positive: &'a [Option<Candidate>],
+    /// Candidates kept per query in the benchmark's order.
+    pub k_benchmark: usize,
+    /// Candidates kept per query in the tutorial's order.
+    pub k_tutorial: usize,
+    /// Count the false values at or above this threshold.
+    pub at: Option<f64>,
+    /// Where the false values go.
+    pub sink: Sink<'a>,
+}
+
+impl Pass<'_> {
+    /// Runs the pass over every block of the database, in parallel; stops early (with
+    /// partial sums) when `progress` is cancelled.
+    pub fn run(&self, progress: &dyn Progress) -> Sums {
+        let n = self.db.rows();
+        let blocks = n.div_ceil(BLOCK);
+        let workers: PerWorker<Worker> = PerWorker::new();
+        progress.start("database images", n as u64);
+        (0..blocks).into_par_iter().for_each(|b| {
+            if progress.cancelled() {
+                return;
+            }
+            let rows = b * BLOCK..((b + 1) * BLOCK).min(n);
+            let len = rows.len() as u64;
+            workers.with(|| self.worker(), |w| self.block(rows, w));
+            progress.advance(len);
+        });
+        progress.finish();
+        let mut all = workers.into_values().into_iter().map(|w| w.sums);
+        let first = all.next().unwrap_or_else(|| Sums::new(self));
+        all.fold(first, |a, b| a.merge(&b))
+    }
+
+    fn worker(&self) -> Worker {
+        Worker {
+            block: Loaded::default(),
+            packed: Packed::default(),
+            tile: vec![0.0; CHUNK * BLOCK],
+            sums: Sums::new(self),
+        }
+    }
+
+    /// The products of database `rows` with every query, visited tile by tile.
+    fn block(&self, rows: Range<usize>, w: &mut Worker) {
+        w.block.load(self.db, self.metric, rows.clone());
+        w.sums.zero_rows += w.block.zero_rows;
+        w.packed.pack(&w.block.rows, rows.len(), self.db.dim(), NR);
+        for (t, tile) in self.queries.tiles.iter().enumerate() {
+            tile_products(tile, &w.packed, &mut w.tile, BLOCK);
+            for i in 0..tile.rows() {
+                let q = t * CHUNK + i;
+                let values = &mut w.tile[i * BLOCK..i * BLOCK + rows.len()];
+                self.visit(q, rows.start, values, &w.block.norms, &mut w.sums);
+            }
+        }
+    }
+
+    /// Visits the products `values` of query `q` with the database rows from `start`.
+    fn visit(&self, q: usize, start: usize, values: &mut [f64], norms: &[f64], sums: &mut Sums) {
+        if self.metric == Metric::Euclidean {
+            let nq = self.queries.loaded.norms[q];
+            for (v, &nd) in values.iter_mut().zip(norms) {
+                *v = similarity(Metric::Euclidean, *v, nq, nd);
+            }
+        }
+        for (j, &s) in values.iter().enumerate() {
+            if s >= sums.rankings.bar(q) {
+                sums.rankings.offer(q, s, (start + j) as u32);
+            }
+        }
+        if let Some((vb, db)) = self.best_positive[q] {
+            let first = start as u32;
+            sums.above[q] += values
+                .iter()
+                .zip(first..)
+                .filter(|&(&s, d)| s > vb || (s == vb && d < db))
+                .count() as u64;
+        }
+        // the false values: the runs between this block's positives of q
+        let p = &self.positives[q];
+        let end = start + values.len();
+        let lo = p.partition_point(|&d| (d as usize) < start);
+        let hi = lo + p[lo..].partition_point(|&d| (d as usize) < end);
+        let mut from = 0;
+        for &d in &p[lo..hi] {
+            let j = d as usize - start;
+            self.falses(&values[from..j], sums);
+            from = j + 1;
+        }
+        self.falses(&values[from..], sums);
+    }
+
+    /// Sends false values to the sink.
+    fn falses(&self, values: &[f64], sums: &mut Sums) {
+        sums.false_min = values.iter().fold(sums.false_min, |m, &s| m.min(s));
+        if let Some(t) = self.at {
+            sums.at += values.iter().filter(|&&s| s >= t).count() as u64;
+        }
+        match self.sink {
+            Sink::Nothing => {}
+            Sink::Exact(truth, index) => {
+                let bins = sums.bins.as_mut().expect("bins of the exact sink");
+                bins.add_all(index, &truth.u, values);
+            }
+            Sink::Linear(ts) => {
+                for &s in values {
+                    sums.linear[ts.partition_point(|&t| t > s)] += 1;
+                }
+            }
+        }
+    }
+}
