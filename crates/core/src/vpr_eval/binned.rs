@@ -69,6 +69,8 @@ pub enum Place {
 pub struct CellIndex {
     lo: f64,
     scale: f64,
+    /// The last cell, as a float.
+    top: f64,
     /// Per cell: the number of true values in higher cells, and [`HOLDS`] when true values
     /// fall in the cell itself.
     cells: Vec<u32>,
@@ -94,6 +96,7 @@ impl CellIndex {
         let mut index = CellIndex {
             lo,
             scale,
+            top: (count - 1) as f64,
             cells: vec![0; count],
         };
         // cells from the highest down; u descends, so its cells do too
@@ -111,9 +114,12 @@ impl CellIndex {
     /// The cell of `v`: monotone in `v`, values outside the range in the end cells.
     #[inline]
     fn cell(&self, v: f64) -> usize {
-        let pos = (v - self.lo) * self.scale;
-        let c = if pos >= 0.0 { pos as usize } else { 0 };
-        c.min(self.cells.len() - 1)
+        // clamped as a float, so that the conversion is one instruction (Rust's saturating
+        // `as` costs a few more, and this runs for every false pair)
+        let pos = ((v - self.lo) * self.scale).max(0.0).min(self.top);
+        // SAFETY: `max` and `min` return their non-NaN operand, so `pos` is a number in
+        // [0, cells - 1], representable as an i64.
+        unsafe { pos.to_int_unchecked::<i64>() as usize }
     }
 
     /// Where `v` lies among `u` (the values the index was made of).
@@ -197,34 +203,38 @@ impl FalseBins {
 
     /// Adds the false values `values`, placed by `index` among `u`. The table cells, true
     /// values and bins that a value needs are random reads of megabytes; they are fetched
-    /// ahead in a pipeline of three batches (cells of the next batch, true values and bins
-    /// of this one, the sums of the previous one), so that the reads of many values overlap.
+    /// ahead in a pipeline of batches (the cells of batch `b`, then the bins of batch
+    /// `b - 1`, then the sums of batch `b - 2`), so that the reads of many values overlap.
     pub fn add_all(&mut self, index: &CellIndex, u: &[f64], values: &[f64]) {
         const BATCH: usize = 16;
         let batches = values.len().div_ceil(BATCH);
-        let batch =
-            |b: usize| &values[(b * BATCH).min(values.len())..((b + 1) * BATCH).min(values.len())];
-        let mut cells = [[0usize; BATCH]; 2];
-        let mut places = [Place::Inside(0); BATCH];
-        for b in 0..=batches {
-            // the cells of batch b, fetched
-            for (c, &v) in cells[b % 2].iter_mut().zip(batch(b)) {
+        let batch = |b: usize| {
+            let start = (b * BATCH).min(values.len());
+            &values[start..(start + BATCH).min(values.len())]
+        };
+        let mut cells = [[0usize; BATCH]; 3];
+        let mut places = [[Place::Inside(0); BATCH]; 3];
+        for b in 0..batches + 2 {
+            // batch b: its cells, fetched
+            for (c, &v) in cells[b % 3].iter_mut().zip(batch(b)) {
                 *c = index.cell(v);
                 prefetch(&index.cells[*c]);
             }
-            if b == 0 {
-                continue;
-            }
-            // batch b - 1: its cells are in cache; place it, fetching its bins
-            let previous = batch(b - 1);
-            for ((p, &c), &v) in places.iter_mut().zip(&cells[(b - 1) % 2]).zip(previous) {
-                *p = index.place_in(c, u, v);
-                if let Place::Inside(r) = *p {
-                    prefetch(&self.bins[r]);
+            // batch b - 1: placed, its bins fetched
+            if let Some(p) = b.checked_sub(1) {
+                let (cs, ps) = (&cells[p % 3], &mut places[p % 3]);
+                for ((place, &c), &v) in ps.iter_mut().zip(cs).zip(batch(p)) {
+                    *place = index.place_in(c, u, v);
+                    if let Place::Inside(r) = *place {
+                        prefetch(&self.bins[r]);
+                    }
                 }
             }
-            for (&p, &v) in places.iter().zip(previous) {
-                self.add(v, p);
+            // batch b - 2: added
+            if let Some(p) = b.checked_sub(2) {
+                for (&place, &v) in places[p % 3].iter().zip(batch(p)) {
+                    self.add(v, place);
+                }
             }
         }
     }

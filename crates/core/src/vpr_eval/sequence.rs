@@ -7,17 +7,9 @@
 //! 1. the true pairs come from a k-d tree radius search (they are few);
 //! 2. their similarities come from the tiles of the matrix product that hold them;
 //! 3. one pass over all tiles (256 x 256 frames, upper triangle) bins every false pair
-//!    against the sorted distinct similarities of the true pairs: how many false pairs lie
-//!    at or above each, strictly above each, and the smallest false value between two
-//!    consecutive true values. It also keeps each query's best match and its K best.
-//!
-//! That is exactly what the exact curve needs. Between two values where recall changes,
-//! only false pairs are added: precision falls at constant recall, a vertical segment.
-//! The curve keeps each point where recall changes and the point just before it (the
-//! bottom of the vertical segment), plus the last point at the smallest similarity. The
-//! points left out lie on those vertical segments, so the polyline, its AUC and R@100P
-//! are exactly those of the curve over every distinct threshold. With N thresholds, a
-//! second pass bins the false pairs at the thresholds instead.
+//!    against the sorted distinct similarities of the true pairs ([`super::binned`]: that
+//!    is exactly what the exact curve needs), and keeps each query's best match and its K
+//!    best. With N thresholds, a second pass bins the false pairs at the thresholds instead.
 //!
 //! Similarities: the cosine similarity for the cosine metric, the negated distance for the
 //! Euclidean one (DBoW2's L1 score for bags of words, whatever the metric), from the tiles
@@ -30,6 +22,7 @@
 
 use rayon::prelude::*;
 
+use super::binned::{CellIndex, FalseBins, TrueValues as Truth, pr_point};
 use super::pr::{Decisions, PrPoint, auc, linspace, r_at_100p};
 use super::{Mode, Thresholds, VprEvalOptions, VprResult, snap};
 use std::ops::Range;
@@ -85,71 +78,10 @@ fn push_top(top: &mut TopK, c: (f64, usize), k: usize) {
     top.truncate(k);
 }
 
-/// A lookup table over descending values `u`, so that the two ranks of a value (how many
-/// of `u` are above it, and how many at or above it) take a few comparisons instead of a
-/// binary search over millions of values.
-struct ValueIndex {
-    lo: f64,
-    scale: f64,
-    /// For bucket b: the first index of `u` whose value falls in bucket b or a lower one.
-    start: Vec<u32>,
-}
-
-impl ValueIndex {
-    fn new(u: &[f64]) -> Self {
-        let buckets = (u.len() * 2).clamp(1, 1 << 22);
-        let (hi, lo) = match (u.first(), u.last()) {
-            (Some(&h), Some(&l)) => (h, l),
-            _ => (0.0, 0.0),
-        };
-        let scale = if hi > lo {
-            buckets as f64 / (hi - lo)
-        } else {
-            0.0
-        };
-        let bucket = |v: f64| (((v - lo) * scale) as usize).min(buckets - 1);
-        // start[b] = first k with bucket(u[k]) <= b (u descending, so buckets descend)
-        let mut start = vec![0u32; buckets];
-        let mut k = u.len();
-        for (b, slot) in start.iter_mut().enumerate() {
-            while k > 0 && bucket(u[k - 1]) <= b {
-                k -= 1;
-            }
-            *slot = k as u32;
-        }
-        ValueIndex { lo, scale, start }
-    }
-
-    /// (number of `u` greater than `v`, number of `u` greater than or equal to `v`).
-    fn ranks(&self, u: &[f64], v: f64) -> (usize, usize) {
-        let pos = (v - self.lo) * self.scale;
-        if pos.is_nan() || pos < 0.0 {
-            return (u.len(), u.len());
-        }
-        let b = (pos as usize).min(self.start.len() - 1);
-        // values of higher buckets are all above v, of lower buckets all below: only
-        // bucket b, u[start[b]..start[b - 1]], needs comparing
-        let from = self.start[b] as usize;
-        let to = if b == 0 {
-            u.len()
-        } else {
-            self.start[b - 1] as usize
-        };
-        let bucket = &u[from..to];
-        (
-            from + bucket.partition_point(|&x| x > v),
-            from + bucket.partition_point(|&x| x >= v),
-        )
-    }
-}
-
 /// Per-worker sums of the pass over the tiles.
 #[derive(Debug, Clone)]
 struct Acc {
-    ge: Vec<u64>,
-    gt: Vec<u64>,
-    min_above: Vec<f64>,
-    negatives: u64,
+    bins: FalseBins,
     neg_at: u64,
     max: f64,
     min: f64,
@@ -164,10 +96,7 @@ impl Acc {
     fn new(groups: usize, has_true: &[bool], k: usize) -> Self {
         let n = has_true.len();
         Acc {
-            ge: vec![0; groups + 1],
-            gt: vec![0; groups + 1],
-            min_above: vec![f64::INFINITY; groups + 1],
-            negatives: 0,
+            bins: FalseBins::new(groups),
             neg_at: 0,
             max: f64::NEG_INFINITY,
             min: f64::INFINITY,
@@ -209,26 +138,15 @@ impl Acc {
         if truth {
             return;
         }
-        self.negatives += 1;
         if at.is_some_and(|t| v >= t) {
             self.neg_at += 1;
         }
-        let (ge, gt) = groups.index.ranks(&groups.u, v);
-        self.ge[ge] += 1;
-        self.gt[gt] += 1;
-        if ge == gt {
-            self.min_above[ge] = self.min_above[ge].min(v);
-        }
+        self.bins.add(v, groups.index.place(&groups.truth.u, v));
     }
 
     /// The sums of `self` and `o` (`k` best kept of each query).
     fn merge(mut self, o: Acc, k: usize) -> Acc {
-        for i in 0..self.ge.len() {
-            self.ge[i] += o.ge[i];
-            self.gt[i] += o.gt[i];
-            self.min_above[i] = self.min_above[i].min(o.min_above[i]);
-        }
-        self.negatives += o.negatives;
+        self.bins.merge(&o.bins);
         self.neg_at += o.neg_at;
         self.max = self.max.max(o.max);
         self.min = self.min.min(o.min);
@@ -537,7 +455,7 @@ impl<'a, S: TileScores> Pass<'a, S> {
             .tile_pairs
             .par_chunks(self.chunk)
             .map(|pairs| {
-                let mut acc = Acc::new(groups.u.len(), has_true, kmax);
+                let mut acc = Acc::new(groups.truth.u.len(), has_true, kmax);
                 for &ab in pairs {
                     if progress.cancelled() {
                         break;
@@ -553,7 +471,7 @@ impl<'a, S: TileScores> Pass<'a, S> {
         progress.finish();
         accs.into_iter()
             .reduce(|x, y| x.merge(y, kmax))
-            .unwrap_or_else(|| Acc::new(groups.u.len(), has_true, kmax))
+            .unwrap_or_else(|| Acc::new(groups.truth.u.len(), has_true, kmax))
     }
 
     /// The false pairs binned at descending thresholds `ts`: entry `k` counts those below
@@ -582,33 +500,18 @@ impl<'a, S: TileScores> Pass<'a, S> {
     }
 }
 
-/// The distinct similarities of the true pairs, descending, with their counts and an index
-/// for ranking other values against them.
+/// The distinct similarities of the true pairs, with the index that places other values
+/// among them.
 struct TrueValues {
-    groups: Vec<(f64, u64)>,
-    u: Vec<f64>,
-    index: ValueIndex,
+    truth: Truth,
+    index: CellIndex,
 }
 
 impl TrueValues {
-    fn new(mut true_values: Vec<f64>) -> Self {
-        true_values.sort_by(|a, b| b.total_cmp(a));
-        let mut groups: Vec<(f64, u64)> = Vec::new();
-        for v in &true_values {
-            match groups.last_mut() {
-                Some(g) if g.0 == *v => g.1 += 1,
-                _ => groups.push((*v, 1)),
-            }
-        }
-        let u: Vec<f64> = groups.iter().map(|g| g.0).collect();
-        let index = ValueIndex::new(&u);
-        TrueValues { groups, u, index }
-    }
-
-    /// How many true pairs have a similarity at or above `t`.
-    fn at_least(&self, t: f64) -> u64 {
-        let k = self.u.partition_point(|&x| x >= t);
-        self.groups[..k].iter().map(|g| g.1).sum()
+    fn new(true_values: Vec<f64>) -> Self {
+        let truth = Truth::new(true_values);
+        let index = CellIndex::new(&truth.u);
+        TrueValues { truth, index }
     }
 }
 
@@ -647,19 +550,6 @@ fn single_curve(
     (curve, options.at.map(|t| dec.at(t)))
 }
 
-/// The point of threshold `threshold` with `tp` true and `fp` false pairs at or above it.
-fn pr_point(threshold: f64, tp: u64, fp: u64, positives: usize) -> PrPoint {
-    PrPoint {
-        threshold,
-        precision: if tp + fp == 0 {
-            1.0
-        } else {
-            tp as f64 / (tp + fp) as f64
-        },
-        recall: tp as f64 / positives as f64,
-    }
-}
-
 /// The multi-mode curve (every pair) and its point at `options.at`.
 fn multi_curve<S: TileScores>(
     pass: &Pass<S>,
@@ -669,7 +559,7 @@ fn multi_curve<S: TileScores>(
     options: &VprEvalOptions,
 ) -> (Vec<PrPoint>, Option<PrPoint>) {
     let curve = match options.thresholds {
-        Thresholds::Exact => exact_multi_curve(groups, acc, positives),
+        Thresholds::Exact => acc.bins.exact_curve(&groups.truth, positives as u64),
         Thresholds::Linear(count) => {
             let ts = linspace(acc.max, acc.min, count);
             let bins = pass.false_bins(&ts);
@@ -678,34 +568,13 @@ fn multi_curve<S: TileScores>(
                 .enumerate()
                 .map(|(k, &t)| {
                     fp += bins[k];
-                    pr_point(t, groups.at_least(t), fp, positives)
+                    pr_point(t, groups.truth.at_least(t), fp, positives as u64)
                 })
                 .collect()
         }
     };
-    let at = |t: f64| pr_point(t, groups.at_least(t), acc.neg_at, positives);
+    let at = |t: f64| pr_point(t, groups.truth.at_least(t), acc.neg_at, positives as u64);
     (curve, options.at.map(at))
-}
-
-/// The exact multi-mode curve from the bins: each point where recall changes and the point
-/// just before it, and the last point at the smallest similarity.
-fn exact_multi_curve(groups: &TrueValues, acc: &Acc, positives: usize) -> Vec<PrPoint> {
-    let mut curve = Vec::new();
-    let (mut tp, mut ge, mut gt) = (0u64, 0u64, 0u64);
-    for (k, g) in groups.groups.iter().enumerate() {
-        ge += acc.ge[k];
-        gt += acc.gt[k];
-        if acc.min_above[k].is_finite() {
-            curve.push(pr_point(acc.min_above[k], tp, gt, positives));
-        }
-        tp += g.1;
-        curve.push(pr_point(g.0, tp, ge, positives));
-    }
-    let last = *groups.u.last().expect("positives exist");
-    if acc.min < last {
-        curve.push(pr_point(acc.min, tp, acc.negatives, positives));
-    }
-    curve
 }
 
 /// The dense similarity matrix `s[db, query]` of two sets of descriptor rows: the cosine
@@ -800,32 +669,4 @@ pub fn two_sequences(
         }
     }
     Ok((s, gt))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::ValueIndex;
-
-    #[test]
-    fn value_index_ranks_equal_binary_search() {
-        let mut u: Vec<f64> = (0..500).map(|k| ((k * 7919) % 613) as f64 / 37.0).collect();
-        u.sort_by(|a, b| b.total_cmp(a));
-        u.dedup();
-        let index = ValueIndex::new(&u);
-        for k in -50i64..800 {
-            let v = k as f64 / 41.0;
-            for v in [v, u[(k.unsigned_abs() as usize) % u.len()]] {
-                let want = (
-                    u.partition_point(|&x| x > v),
-                    u.partition_point(|&x| x >= v),
-                );
-                assert_eq!(index.ranks(&u, v), want, "{v}");
-            }
-        }
-        let one = [0.5];
-        let index = ValueIndex::new(&one);
-        assert_eq!(index.ranks(&one, 0.5), (0, 1));
-        assert_eq!(index.ranks(&one, 0.4), (1, 1));
-        assert_eq!(index.ranks(&one, 0.6), (0, 0));
-    }
 }

@@ -133,6 +133,38 @@ impl Queries {
     }
 }
 
+/// Offers the similarities `values` of query `q` with the database rows from `start` to its
+/// rankings: eight at a time, only those at or above the bar one by one (after the first
+/// blocks, few are).
+fn offer_all(rankings: &mut Rankings, q: usize, start: usize, values: &[f64]) {
+    let mut bar = rankings.bar(q);
+    for (c, chunk) in values.chunks(8).enumerate() {
+        let top = chunk
+            .iter()
+            .fold(f64::NEG_INFINITY, |m, &s| if s > m { s } else { m });
+        if top < bar {
+            continue;
+        }
+        for (j, &s) in chunk.iter().enumerate() {
+            if s >= bar {
+                rankings.offer(q, s, (start + c * 8 + j) as u32);
+                bar = rankings.bar(q);
+            }
+        }
+    }
+}
+
+/// How many of the database rows from `start`, of similarities `values`, rank before the
+/// candidate `best` (a higher similarity, or an equal one and a lower index).
+fn ranked_before(best: Candidate, start: usize, values: &[f64]) -> u64 {
+    let (vb, db) = best;
+    let mut n = 0u64;
+    for (d, &s) in (start as u64..).zip(values) {
+        n += u64::from(s > vb) + u64::from(s == vb && d < u64::from(db));
+    }
+    n
+}
+
 /// Where the false values go.
 #[derive(Clone, Copy)]
 pub enum Sink<'a> {
@@ -208,6 +240,8 @@ struct Worker {
     block: Loaded,
     packed: Packed,
     tile: Vec<f64>,
+    /// The false values of one tile.
+    falses: Vec<f64>,
     sums: Sums,
 }
 
@@ -261,6 +295,7 @@ impl Pass<'_> {
             block: Loaded::default(),
             packed: Packed::default(),
             tile: vec![0.0; CHUNK * BLOCK],
+            falses: Vec::with_capacity(CHUNK * BLOCK),
             sums: Sums::new(self),
         }
     }
@@ -272,34 +307,37 @@ impl Pass<'_> {
         w.packed.pack(&w.block.rows, rows.len(), self.db.dim(), NR);
         for (t, tile) in self.queries.tiles.iter().enumerate() {
             tile_products(tile, &w.packed, &mut w.tile, BLOCK);
+            w.falses.clear();
             for i in 0..tile.rows() {
                 let q = t * CHUNK + i;
                 let values = &mut w.tile[i * BLOCK..i * BLOCK + rows.len()];
-                self.visit(q, rows.start, values, &w.block.norms, &mut w.sums);
+                self.visit(q, rows.start, values, &w.block.norms, &mut w.sums, &mut w.falses);
             }
+            self.falses(&w.falses, &mut w.sums);
         }
     }
 
-    /// Visits the products `values` of query `q` with the database rows from `start`.
-    fn visit(&self, q: usize, start: usize, values: &mut [f64], norms: &[f64], sums: &mut Sums) {
+    /// Visits the products `values` of query `q` with the database rows from `start`: the
+    /// rankings and the rank of the first positive in `sums`, the false values appended to
+    /// `falses`.
+    fn visit(
+        &self,
+        q: usize,
+        start: usize,
+        values: &mut [f64],
+        norms: &[f64],
+        sums: &mut Sums,
+        falses: &mut Vec<f64>,
+    ) {
         if self.metric == Metric::Euclidean {
             let nq = self.queries.loaded.norms[q];
             for (v, &nd) in values.iter_mut().zip(norms) {
                 *v = similarity(Metric::Euclidean, *v, nq, nd);
             }
         }
-        for (j, &s) in values.iter().enumerate() {
-            if s >= sums.rankings.bar(q) {
-                sums.rankings.offer(q, s, (start + j) as u32);
-            }
-        }
-        if let Some((vb, db)) = self.best_positive[q] {
-            let first = start as u32;
-            sums.above[q] += values
-                .iter()
-                .zip(first..)
-                .filter(|&(&s, d)| s > vb || (s == vb && d < db))
-                .count() as u64;
+        offer_all(&mut sums.rankings, q, start, values);
+        if let Some(best) = self.best_positive[q] {
+            sums.above[q] += ranked_before(best, start, values);
         }
         // the false values: the runs between this block's positives of q
         let p = &self.positives[q];
@@ -309,10 +347,10 @@ impl Pass<'_> {
         let mut from = 0;
         for &d in &p[lo..hi] {
             let j = d as usize - start;
-            self.falses(&values[from..j], sums);
+            falses.extend_from_slice(&values[from..j]);
             from = j + 1;
         }
-        self.falses(&values[from..], sums);
+        falses.extend_from_slice(&values[from..]);
     }
 
     /// Sends false values to the sink.
