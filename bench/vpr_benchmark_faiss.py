@@ -2,8 +2,8 @@
 """VPR-methods-evaluation's evaluation step, as its main.py and test_dataset.py do it: the
 baseline of `bench/vpr_benchmark.sh` and the oracle of the `vpr-eval` benchmark tests.
 
-Descriptors from `.npy` files (np.load), positions from `.npy` files or a Patch-NetVLAD
-`.npz` (utmDb, utmQ); faiss `IndexFlatL2` add + search(max N) for the predictions,
+Descriptors from `.npy` files (np.load), positions from `.npy` files, lists of image paths
+(`path/@utm_east@utm_north@...@.jpg`) or a Patch-NetVLAD `.npz` (utmDb, utmQ); faiss `IndexFlatL2` add + search(max N) for the predictions,
 scikit-learn `NearestNeighbors(n_jobs=-1).radius_neighbors` for the positives, and R@N over
 all queries (a query without positives is a miss). Writes JSON: R@N in percent and as a
 fraction, the predictions, the positives per query, the wall time and the peak memory.
@@ -21,11 +21,21 @@ import time
 import numpy as np
 
 
+def utms(path):
+    """Positions from a `.npy` file, or from a list of image paths named
+    path/@utm_east@utm_north@...@.jpg as test_dataset.py reads them."""
+    if path.endswith(".npy"):
+        return np.load(path)
+    with open(path) as f:
+        paths = f.read().splitlines()
+    return np.array([(p.split("@")[1], p.split("@")[2]) for p in paths]).astype(float)
+
+
 def positions(args):
     if args.positions:
         gt = np.load(args.positions)
         return gt["utmDb"], gt["utmQ"]
-    return np.load(args.db_positions), np.load(args.query_positions)
+    return utms(args.db_positions), utms(args.query_positions)
 
 
 def main():

@@ -317,23 +317,22 @@ pub struct VprEvalArgs {
     pub queries: Vec<PathBuf>,
     /// Ground truth: VPR-Bench CSV (query,matching_references) or a boolean .npy in the
     /// matrix's layout; with --slam, the ground-truth trajectory (any evaluate format).
-    #[arg(long, value_name = "PATH", required_unless_present_any = ["positions", "db_positions"])]
-    pub gt: Option<PathBuf>,
-    /// Benchmark ground truth: an .npz with the positions of both sets, utmDb and utmQ
-    /// (and posDistThr), as Patch-NetVLAD's dataset_gt_files.
-    #[arg(long, value_name = "PATH", conflicts_with_all = ["gt", "db_positions"])]
-    pub positions: Option<PathBuf>,
-    /// Benchmark ground truth: the database images' positions (.npy or text N x 2|3, or a
-    /// list of image paths named path/@utm_east@utm_north@...).
     #[arg(
         long,
         value_name = "PATH",
-        requires = "query_positions",
-        conflicts_with = "gt"
+        required_unless_present_any = ["positions", "db_positions", "query_positions"]
     )]
+    pub gt: Option<PathBuf>,
+    /// Benchmark ground truth: an .npz with the positions of both sets, utmDb and utmQ
+    /// (and posDistThr), as Patch-NetVLAD's dataset_gt_files.
+    #[arg(long, value_name = "PATH")]
+    pub positions: Option<PathBuf>,
+    /// Benchmark ground truth: the database images' positions (.npy or text N x 2|3, or a
+    /// list of image paths named path/@utm_east@utm_north@...).
+    #[arg(long, value_name = "PATH")]
     pub db_positions: Option<PathBuf>,
     /// Benchmark ground truth: the queries' positions (as --db-positions).
-    #[arg(long, value_name = "PATH", requires = "db_positions")]
+    #[arg(long, value_name = "PATH")]
     pub query_positions: Option<PathBuf>,
     /// Benchmark: a database image within this distance of a query is a positive
     /// (inclusive; default 25, or posDistThr of --positions).

@@ -311,7 +311,14 @@ impl Pass<'_> {
             for i in 0..tile.rows() {
                 let q = t * CHUNK + i;
                 let values = &mut w.tile[i * BLOCK..i * BLOCK + rows.len()];
-                self.visit(q, rows.start, values, &w.block.norms, &mut w.sums, &mut w.falses);
+                self.visit(
+                    q,
+                    rows.start,
+                    values,
+                    &w.block.norms,
+                    &mut w.sums,
+                    &mut w.falses,
+                );
             }
             self.falses(&w.falses, &mut w.sums);
         }
