@@ -431,7 +431,12 @@ impl DenseMatrix {
             let starts: Vec<usize> = (0..v.len()).step_by(CHUNK).collect();
             starts.into_par_iter().find_map_first(|k| {
                 let c = v.get(k..(k + CHUNK).min(v.len()));
-                c.iter().position(|x| !x.finite()).map(|p| k + p)
+                // a branch-free test first (vectorised), the position only in a bad chunk
+                let all = c.iter().fold(true, |ok, x| ok & x.finite());
+                match all {
+                    true => None,
+                    false => c.iter().position(|x| !x.finite()).map(|p| k + p),
+                }
             })
         }
         let pos = match &self.storage {

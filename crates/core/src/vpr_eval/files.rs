@@ -20,7 +20,7 @@ use crate::input::descriptors::{DescriptorFile, read_descriptor_file};
 use crate::input::ground_truth::GtFormat;
 use crate::input::npy::read_matrix;
 use crate::input::positions::{Positions, read_positions, read_positions_npz};
-use crate::progress::{Progress, Warnings};
+use crate::progress::{Progress, Warnings, timed};
 use crate::run::{LoadedRun, RunFiles, RunInputs};
 
 /// Where the inputs of `vpr-eval` are: any of the three forms, all judged against `gt`.
@@ -284,8 +284,9 @@ impl VprEvalInputs {
             ));
         }
         for ((name, db), queries) in files.database.iter().zip(&files.queries) {
-            let d = read_descriptor_file(db)?;
-            let q = read_descriptor_file(queries)?;
+            let (d, q) = timed(progress, "read descriptors", || {
+                Ok::<_, Error>((read_descriptor_file(db)?, read_descriptor_file(queries)?))
+            })?;
             inputs.descriptor_pairs.push((name.clone(), d, q));
         }
         let has_matrices = !inputs.similarity.is_empty() || !inputs.descriptor_pairs.is_empty();
@@ -398,7 +399,7 @@ fn benchmark(
     progress: &dyn Progress,
     report: &mut VprEvalReport,
 ) -> Result<()> {
-    let positives = positions.positives(options)?;
+    let positives = timed(progress, "positives (k-d tree)", || positions.positives(options))?;
     let mut warnings = Warnings::new(progress);
     if positives.queries_without() > 0 {
         warnings.extend([format!(

@@ -39,7 +39,7 @@ use crate::distances::fixed_order::pair_products8;
 use crate::error::{Error, Result};
 use crate::geometry::RadiusIndex;
 use crate::input::positions::Positions;
-use crate::progress::{Progress, check_cancelled};
+use crate::progress::{Progress, check_cancelled, timed};
 
 /// The positives of every query: the database images within the radius of its position.
 #[derive(Debug, Clone, PartialEq)]
@@ -164,7 +164,9 @@ pub fn evaluate_benchmark(
     check_sizes(db, queries, positives)?;
     let metric = options.metric;
     let loaded = Queries::new(queries, metric);
-    let values = positive_values(db, metric, &loaded, positives);
+    let values = timed(progress, "similarities of the positives", || {
+        positive_values(db, metric, &loaded, positives)
+    });
     let best_positive: Vec<Option<Candidate>> = values
         .iter()
         .zip(&positives.of)
@@ -188,7 +190,7 @@ pub fn evaluate_benchmark(
             Sink::Nothing
         },
     };
-    let sums = pass.run(progress);
+    let sums = timed(progress, "database x queries", || pass.run(progress));
     check_cancelled(progress)?;
     let (curve, at_threshold) = match options.mode {
         Mode::Single => single_curve(&sums, positives, options),
