@@ -231,7 +231,7 @@ fn the_thread_count_changes_no_byte_and_the_table_gives_percent() {
     assert_eq!(shape, [150, 20]);
     assert!(predictions.iter().all(|&d| (0.0..700.0).contains(&d)));
     let (_, ranks) = npz_member(&npz, "first_positive_rank");
-    let hits = ranks.iter().filter(|&&r| r >= 1.0 && r <= 1.0).count();
+    let hits = ranks.iter().filter(|&&r| r == 1.0).count();
     assert_eq!(hits as f64 / 150.0, r1);
 }
 
@@ -460,4 +460,31 @@ fn bad_input_gets_one_line_and_writes_nothing() {
         .path("--predictions", &b.path("p.npz"))
         .path("--json", &json)
         .fails_with("--predictions", &json);
+
+    // latitude and longitude with a radius in metres: a warning, and the document is written
+    let degrees: Vec<[f64; 2]> = b
+        .db_pos
+        .iter()
+        .map(|p| [37.7 + p[0] * 1e-5, -122.4 + p[1] * 1e-5])
+        .collect();
+    let qdeg: Vec<[f64; 2]> = b
+        .q_pos
+        .iter()
+        .map(|p| [37.7 + p[0] * 1e-5, -122.4 + p[1] * 1e-5])
+        .collect();
+    let (dd, qd) = (
+        b.write_npy("deg_db.npy", &degrees, false),
+        b.write_npy("deg_q.npy", &qdeg, false),
+    );
+    let c = b
+        .command(&["--db-positions", s(&dd), "--query-positions", s(&qd)])
+        .path("--json", &json);
+    let out = crate::util::run_ok_with_stderr(&c.args());
+    assert!(
+        out.1
+            .contains("30 of 30 queries have more than half of the database within 25"),
+        "{}",
+        out.1
+    );
+    assert!(json.exists());
 }

@@ -125,7 +125,7 @@ impl RadiusIndex {
             .unsorted()
             .execute()
             .into_iter()
-            .map(|n| n.item as u32)
+            .map(|n| n.item)
             .filter(|&i| within_radius(query, &self.points[i as usize], self.dims, r2))
             .collect();
         found.sort_unstable();

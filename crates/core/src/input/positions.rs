@@ -227,6 +227,9 @@ pub struct PositionsArchive {
     pub path: PathBuf,
 }
 
+/// An archive member: its shape, its values (row-major) and its label for messages.
+type Member = (Vec<usize>, Vec<f64>, String);
+
 /// Reads a [`PositionsArchive`].
 pub fn read_positions_npz(path: &Path) -> Result<PositionsArchive> {
     let file = std::fs::File::open(path).map_err(|e| Error::io(path, "read", e))?;
@@ -240,7 +243,7 @@ pub fn read_positions_npz(path: &Path) -> Result<PositionsArchive> {
         .file_names()
         .map(|n| n.trim_end_matches(".npy").to_string())
         .collect();
-    let mut array = |key: &str| -> Result<Option<(Vec<usize>, Vec<f64>, String)>> {
+    let mut array = |key: &str| -> Result<Option<Member>> {
         if !names.iter().any(|n| n == key) {
             return Ok(None);
         }
@@ -280,7 +283,7 @@ pub fn read_positions_npz(path: &Path) -> Result<PositionsArchive> {
         }
         None => None,
     };
-    let set = |(shape, values, label): (Vec<usize>, Vec<f64>, String)| {
+    let set = |(shape, values, label): Member| {
         let (shape, values) = transposed_if_columns(&shape, &values);
         from_array(&shape, &values, &label)
     };

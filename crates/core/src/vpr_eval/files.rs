@@ -399,8 +399,22 @@ fn benchmark(
     progress: &dyn Progress,
     report: &mut VprEvalReport,
 ) -> Result<()> {
-    let positives = timed(progress, "positives (k-d tree)", || positions.positives(options))?;
+    let positives = timed(progress, "positives (k-d tree)", || {
+        positions.positives(options)
+    })?;
     let mut warnings = Warnings::new(progress);
+    let crowded = positives
+        .of
+        .iter()
+        .filter(|p| 2 * p.len() > positives.database)
+        .count();
+    if 2 * crowded > positives.of.len() {
+        warnings.extend([format!(
+            "{crowded} of {} queries have more than half of the database within {} of their position: expected positions in metres (UTM east, north); latitude and longitude in degrees make nearly every image a positive",
+            positives.of.len(),
+            positives.radius
+        )]);
+    }
     if positives.queries_without() > 0 {
         warnings.extend([format!(
             "{} of {} queries have no database image within {} of their position: they count as misses in R@N (as VPR-methods-evaluation counts them)",
