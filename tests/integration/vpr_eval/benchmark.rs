@@ -372,4 +372,25 @@ fn bad_sizes_and_no_positives_are_refused() {
             Positives::search(&positions(&case.db_pos), &positions(&case.q_pos), r).unwrap_err();
         assert!(e.to_string().contains("`radius`"), "{e}");
     }
+    // raw values too large for single-precision products under the Euclidean metric
+    let times = |rows: &[Vec<f32>], f: f32| -> DenseMatrix {
+        matrix(
+            &rows
+                .iter()
+                .map(|r| r.iter().map(|x| x * f).collect())
+                .collect::<Vec<_>>(),
+        )
+    };
+    let (huge_db, huge_q) = (times(&case.db, 1e20), times(&case.queries, 1e20));
+    let mut euclidean = o.clone();
+    euclidean.metric = Metric::Euclidean;
+    let e = evaluate_benchmark(&huge_db, &huge_q, &positives, &euclidean, &NoProgress).unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("too large for single-precision products"),
+        "{e}"
+    );
+    // one side large is no overflow; the cosine metric normalises both
+    assert!(evaluate_benchmark(&huge_db, &q, &positives, &euclidean, &NoProgress).is_ok());
+    assert!(evaluate_benchmark(&huge_db, &huge_q, &positives, &o, &NoProgress).is_ok());
 }

@@ -439,6 +439,19 @@ fn bad_input_gets_one_line_and_writes_nothing() {
         .path("--query-positions", &qp)
         .path("--json", &json)
         .fails_with("8 dimensions, the queries 9", &json);
+    // three coordinates for the database, two for the queries
+    let three = write(
+        &b.dir,
+        "three.txt",
+        &b.db_pos
+            .iter()
+            .map(|p| format!("{} {} 0\n", p[0], p[1]))
+            .collect::<String>(),
+    );
+    fails(
+        &["--db-positions", s(&three), "--query-positions", s(&qp)],
+        "have 3 coordinates, the query positions",
+    );
     // positions far from every query: no positive, a line that says what to check
     let far: Vec<[f64; 2]> = b.q_pos.iter().map(|p| [p[0] + 1e4, p[1]]).collect();
     let far = b.write_npy("far.npy", &far, false);

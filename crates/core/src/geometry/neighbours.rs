@@ -91,24 +91,20 @@ fn point(p: &Pose) -> [f64; 3] {
 /// in double precision, `d = 0; d += (q_k - p_k)^2`, compared with `radius * radius`
 /// ([`within_radius`]). The tree only proposes candidates (within a slightly larger radius);
 /// each is decided by that rule.
-pub struct RadiusIndex {
-    points: Vec<[f64; 3]>,
+pub struct RadiusIndex<'a> {
+    points: &'a [[f64; 3]],
     dims: usize,
     /// `None` for an empty set.
     tree: Option<ImmutableKdTree<f64, 3>>,
 }
 
-impl RadiusIndex {
+impl<'a> RadiusIndex<'a> {
     /// The index of `points` (finite; `dims` coordinates used, the others 0).
-    pub fn new(points: &[[f64; 3]], dims: usize) -> Self {
+    pub fn new(points: &'a [[f64; 3]], dims: usize) -> Self {
         let tree = (!points.is_empty()).then(|| {
             ImmutableKdTree::new_from_slice(points).expect("k-d tree over finite positions")
         });
-        RadiusIndex {
-            points: points.to_vec(),
-            dims,
-            tree,
-        }
+        RadiusIndex { points, dims, tree }
     }
 
     /// The indexed positions within `radius` of `query` ([`within_radius`]), ascending.

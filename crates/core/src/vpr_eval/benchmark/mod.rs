@@ -54,7 +54,7 @@ pub struct Positives {
 
 /// More positives than this in all are refused: positions in degrees with a radius in
 /// metres make every database image a positive of every query.
-pub const MAX_POSITIVES: usize = 1 << 29;
+pub const MAX_POSITIVES: usize = 1 << 27;
 
 impl Positives {
     /// The positives of `queries` among `database` within `radius` (k-d tree search).
@@ -192,6 +192,7 @@ pub fn evaluate_benchmark(
     };
     let sums = timed(progress, "database x queries", || pass.run(progress));
     check_cancelled(progress)?;
+    check_magnitudes(sums.max_norm, loaded.loaded.max_norm)?;
     let (curve, at_threshold) = match options.mode {
         Mode::Single => single_curve(&sums, positives, options),
         Mode::Multi => multi_curve(&pass, &sums, &truth, options, progress)?,
@@ -250,6 +251,26 @@ fn check_sizes(db: &DenseMatrix, queries: &DenseMatrix, positives: &Positives) -
         )));
     }
     Ok(())
+}
+
+/// The largest `|x| |y|` for which no single-precision chain can overflow: every partial
+/// sum of a chain is at most `sum |x_i y_i| <= |x| |y|` (Cauchy-Schwarz), and single
+/// precision reaches about 2^128.
+const LARGEST_PRODUCT: f64 = 8.5e37;
+
+/// Fails when rows are so large (the Euclidean metric on raw values beyond about 1e19) that
+/// their single-precision products could overflow; `db` and `queries` are the largest
+/// squared norms. (Under the cosine metric rows are unit vectors.)
+fn check_magnitudes(db: f64, queries: f64) -> Result<()> {
+    let largest = (db * queries).sqrt();
+    match largest <= LARGEST_PRODUCT {
+        true => Ok(()),
+        false => Err(Error::Invalid(format!(
+            "descriptor values too large for single-precision products: norms up to {:.3e} (database) and {:.3e} (queries), whose product must stay below {LARGEST_PRODUCT:e}: scale the descriptors, or use the cosine metric",
+            db.sqrt(),
+            queries.sqrt()
+        ))),
+    }
 }
 
 /// The similarity of every query with each of its positives, in the order of the positives

@@ -36,6 +36,8 @@ pub struct Loaded {
     pub norms: Vec<f64>,
     /// Rows of the last load whose norm is 0.
     pub zero_rows: usize,
+    /// The largest squared norm of the rows loaded so far.
+    pub max_norm: f64,
     buf: Vec<f64>,
 }
 
@@ -53,6 +55,7 @@ impl Loaded {
             let (norm, zero) = load_row(m, metric, r, &mut self.buf, out);
             self.norms.push(norm);
             self.zero_rows += usize::from(zero);
+            self.max_norm = self.max_norm.max(norm);
         }
     }
 }
@@ -194,6 +197,8 @@ pub struct Sums {
     pub false_min: f64,
     /// Database rows whose norm is 0.
     pub zero_rows: usize,
+    /// The largest squared norm of the database rows as loaded.
+    pub max_norm: f64,
 }
 
 impl Sums {
@@ -212,6 +217,7 @@ impl Sums {
             at: 0,
             false_min: f64::INFINITY,
             zero_rows: 0,
+            max_norm: 0.0,
         }
     }
 
@@ -231,6 +237,7 @@ impl Sums {
         self.at += o.at;
         self.false_min = self.false_min.min(o.false_min);
         self.zero_rows += o.zero_rows;
+        self.max_norm = self.max_norm.max(o.max_norm);
         self
     }
 }
@@ -304,6 +311,7 @@ impl Pass<'_> {
     fn block(&self, rows: Range<usize>, w: &mut Worker) {
         w.block.load(self.db, self.metric, rows.clone());
         w.sums.zero_rows += w.block.zero_rows;
+        w.sums.max_norm = w.sums.max_norm.max(w.block.max_norm);
         w.packed.pack(&w.block.rows, rows.len(), self.db.dim(), NR);
         for (t, tile) in self.queries.tiles.iter().enumerate() {
             tile_products(tile, &w.packed, &mut w.tile, BLOCK);
