@@ -82,6 +82,8 @@ fn push_top(top: &mut TopK, c: (f64, usize), k: usize) {
 #[derive(Debug, Clone)]
 struct Acc {
     bins: FalseBins,
+    /// The false values of the current tile pair, before they are binned.
+    falses: Vec<f64>,
     neg_at: u64,
     max: f64,
     min: f64,
@@ -97,6 +99,7 @@ impl Acc {
         let n = has_true.len();
         Acc {
             bins: FalseBins::new(groups),
+            falses: Vec::with_capacity(TILE * TILE),
             neg_at: 0,
             max: f64::NEG_INFINITY,
             min: f64::INFINITY,
@@ -115,11 +118,10 @@ impl Acc {
     }
 
     /// Adds decision `(i, j, v, truth)` (frames `i < j`, similarity `v`): to both frames'
-    /// best and K best, and a false one to the bins of `groups` and the count at `at`.
+    /// best and K best, and a false one to the count at `at` and the values to bin.
     fn add(
         &mut self,
         (i, j, v, truth): (usize, usize, f64, bool),
-        groups: &TrueValues,
         has_true: &[bool],
         kmax: usize,
         at: Option<f64>,
@@ -141,7 +143,15 @@ impl Acc {
         if at.is_some_and(|t| v >= t) {
             self.neg_at += 1;
         }
-        self.bins.add(v, groups.index.place(&groups.truth.u, v));
+        self.falses.push(v);
+    }
+
+    /// Bins the false values of the tile pair just visited (in one batch: see
+    /// [`FalseBins::add_all`]).
+    fn flush(&mut self, groups: &TrueValues) {
+        self.bins
+            .add_all(&groups.index, &groups.truth.u, &self.falses);
+        self.falses.clear();
     }
 
     /// The sums of `self` and `o` (`k` best kept of each query).
@@ -461,8 +471,9 @@ impl<'a, S: TileScores> Pass<'a, S> {
                         break;
                     }
                     self.decisions_of(ab, &mut |i, j, v, truth| {
-                        acc.add((i, j, v, truth), groups, has_true, kmax, at);
+                        acc.add((i, j, v, truth), has_true, kmax, at);
                     });
+                    acc.flush(groups);
                     progress.advance(1);
                 }
                 acc
