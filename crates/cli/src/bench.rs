@@ -467,6 +467,13 @@ fn print_table(rows: &[Row], ceilings: &[(Kernel, f64)], threads: usize, half: b
     for (k, c) in ceilings {
         println!("- {k}: {c:.1} GFLOP/s");
     }
+    if let Some(d) = rows.first().map(|r| r.dim) {
+        let c = submerge_core::distances::fixed_order::throughput(d, 1.0);
+        println!(
+            "- fixed-order f32 ({}; vpr-eval with positions, 96 x 128 tiles): {c:.1} GFLOP/s",
+            submerge_core::distances::fixed_order::kernel_name()
+        );
+    }
     if let Some(b) = rows.iter().find_map(|r| r.baseline.as_ref()) {
         println!(
             "NumPy's X @ X.T (its BLAS, same threads): {:.1} GFLOP/s",

@@ -215,6 +215,46 @@ pub fn kernel_name() -> &'static str {
     }
 }
 
+/// The throughput (GFLOP/s, on every thread of the current pool) of [`tile_products`] on
+/// random rows of `dim` values, in the tiles `vpr-eval`'s benchmark pass uses (96 queries x
+/// 128 database rows, packed beforehand, no visit of the products): the ceiling of that
+/// pass. Repeats for at least `seconds`.
+pub fn throughput(dim: usize, seconds: f64) -> f64 {
+    use rand::{Rng, SeedableRng};
+    use rayon::prelude::*;
+    const LEFT: usize = 96;
+    const RIGHT: usize = 128;
+    const TILES: usize = 16;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    let mut packed = |rows: usize, width: usize| -> Packed {
+        let values: Vec<f32> = (0..rows * dim).map(|_| rng.gen_range(-1.0..1.0)).collect();
+        let mut p = Packed::default();
+        p.pack(&values, rows, dim, width);
+        p
+    };
+    let left: Vec<Packed> = (0..TILES).map(|_| packed(LEFT, MR)).collect();
+    let right: Vec<Packed> = (0..TILES).map(|_| packed(RIGHT, NR)).collect();
+    let once = || {
+        (0..TILES).into_par_iter().for_each_init(
+            || vec![0.0; LEFT * RIGHT],
+            |out, j| {
+                for l in &left {
+                    tile_products(l, &right[j], out, RIGHT);
+                }
+            },
+        );
+    };
+    once();
+    let start = std::time::Instant::now();
+    let mut rounds = 0u64;
+    while rounds == 0 || start.elapsed().as_secs_f64() < seconds {
+        once();
+        rounds += 1;
+    }
+    let flop = 2.0 * (TILES * LEFT * TILES * RIGHT * dim) as f64 * rounds as f64;
+    flop / start.elapsed().as_secs_f64() / 1e9
+}
+
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
     use super::{MR, NR};
