@@ -501,3 +501,48 @@ fn bad_input_gets_one_line_and_writes_nothing() {
     );
     assert!(json.exists());
 }
+
+#[test]
+fn corridor_with_positions_equals_its_ground_truth_matrix() {
+    // Corridor's ground truth (query i matches references i-2..i+2) is positions along the
+    // corridor with a radius of 2 frames, as Nordland's 10 frames are: the benchmark form
+    // on ORB-HDC descriptors of the real images gives the dense matrix form's numbers.
+    let Some((query, refs, gt)) = crate::util::corridor() else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (q, r) = (d.join("q.npz"), d.join("r.npz"));
+    for (images, out) in [(&query, &q), (&refs, &r)] {
+        Cli::new("describe hdc")
+            .path("--images", images)
+            .path("--out", out)
+            .arg("-q")
+            .ok();
+    }
+    let frames: String = (0..111).map(|i| format!("{i}\n")).collect();
+    let positions = write(d, "frames.txt", &frames);
+    let (dense, bench) = (d.join("dense.json"), d.join("bench.json"));
+    let database = format!("hdc={}", s(&r));
+    let base = Cli::new("vpr-eval")
+        .flag("--database", &database)
+        .path("--queries", &q);
+    base.clone().path("--gt", &gt).path("--json", &dense).ok();
+    base.path("--db-positions", &positions)
+        .path("--query-positions", &positions)
+        .flag("--radius", 2)
+        .path("--json", &bench)
+        .ok();
+    let read = |p: &Path| -> serde_json::Value {
+        serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap()
+    };
+    let (a, b) = (read(&dense), read(&bench));
+    for key in ["auc", "r_at_100p", "recall_at_k"] {
+        assert_eq!(a[key], b[key], "{key}");
+    }
+    // every Corridor query has a match, so R@N over all queries is the tutorial's Recall@K
+    assert_eq!(b["queries_without_positive"], 0);
+    for k in ["1", "5", "10"] {
+        assert_eq!(b["recall_at_n"][k], a["recall_at_k"][k], "R@{k}");
+    }
+}
