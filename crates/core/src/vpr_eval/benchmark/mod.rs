@@ -52,13 +52,24 @@ pub struct Positives {
     pub database: usize,
 }
 
-/// More positives than this in all are refused: positions in degrees with a radius in
-/// metres make every database image a positive of every query.
-pub const MAX_POSITIVES: usize = 1 << 27;
+/// More positives than this in all are refused (about 33 million, a hundred times those of
+/// Nordland, the benchmark with the most): they are held in memory, and positions in
+/// degrees with a radius in metres make every database image a positive of every query.
+pub const MAX_POSITIVES: usize = 1 << 25;
 
 impl Positives {
     /// The positives of `queries` among `database` within `radius` (k-d tree search).
     pub fn search(database: &Positions, queries: &Positions, radius: f64) -> Result<Positives> {
+        Positives::search_at_most(database, queries, radius, MAX_POSITIVES)
+    }
+
+    /// [`Positives::search`], refusing more than `limit` positives in all.
+    fn search_at_most(
+        database: &Positions,
+        queries: &Positions,
+        radius: f64,
+        limit: usize,
+    ) -> Result<Positives> {
         if !(radius.is_finite() && radius > 0.0) {
             return Err(Error::parameter(
                 "radius",
@@ -77,7 +88,7 @@ impl Positives {
             .points
             .par_iter()
             .map(|q| {
-                if found.load(std::sync::atomic::Ordering::Relaxed) > MAX_POSITIVES {
+                if found.load(std::sync::atomic::Ordering::Relaxed) > limit {
                     return Vec::new();
                 }
                 let p = index.within(q, radius);
@@ -86,9 +97,9 @@ impl Positives {
             })
             .collect();
         let total = found.into_inner();
-        if total > MAX_POSITIVES {
+        if total > limit {
             return Err(Error::Invalid(format!(
-                "more than {MAX_POSITIVES} database images lie within {radius} of a query: expected positions in metres (UTM east, north) and a radius in metres; positions in degrees make every image a positive"
+                "more than {limit} (query, database image) pairs lie within {radius} of each other: expected positions in metres (UTM east, north) and a radius in metres; positions in degrees make every image a positive"
             )));
         }
         Ok(Positives {
@@ -459,5 +470,29 @@ fn benchmark_recall(
             first_positive_rank: ranks,
         },
         zero_rows: (sums.zero_rows, 0),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn too_many_positives_are_refused_with_a_hint() {
+        // latitude and longitude with a radius of 25 "metres": everything is a positive
+        let rows: Vec<Vec<f64>> = (0..40)
+            .map(|i| vec![37.7 + 1e-4 * f64::from(i), -122.4])
+            .collect();
+        let p = Positions::from_rows(&rows, "degrees").unwrap();
+        let e = Positives::search_at_most(&p, &p, 25.0, 1000)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("more than 1000 (query, database image) pairs") && e.contains("degrees"),
+            "{e}"
+        );
+        let ok = Positives::search_at_most(&p, &p, 25.0, 1600).unwrap();
+        assert_eq!(ok.count(), 1600);
+        assert_eq!(ok.queries_without(), 0);
     }
 }
