@@ -456,7 +456,10 @@ def _positions(value: Any, what: str) -> Any:
     """A path as ``str``; anything array-like as an N x D float64 array (a vector as N x 1)."""
     if value is None or isinstance(value, (str, os.PathLike)):
         return _optional_path(value)
-    a = np.asarray(value, dtype=np.float64)
+    try:
+        a = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as e:
+        raise SubmergeError(f"`{what}`: expected a path or an N x 2 array of positions ({e})") from None
     if a.ndim == 1:
         a = a[:, None]
     return np.ascontiguousarray(a)

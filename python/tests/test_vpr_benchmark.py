@@ -4,6 +4,7 @@ faiss' IndexFlatL2 with scikit-learn's radius_neighbors, and bad input is refuse
 
 from __future__ import annotations
 
+import importlib
 import json
 import os
 
@@ -16,7 +17,7 @@ import submerge
 def oracle(module: str):
     """Imports an outside implementation; in CI (SUBMERGE_REQUIRE_ORACLES) it must exist."""
     if os.environ.get("SUBMERGE_REQUIRE_ORACLES"):
-        return __import__(module)
+        return importlib.import_module(module)
     return pytest.importorskip(module)
 
 

@@ -2,6 +2,7 @@
 //! JSON and the precision-recall figure.
 
 use anyhow::Result;
+use submerge_core::atomic::Outputs;
 use submerge_core::distances::Kernel;
 use submerge_core::report::vpr_eval::check_plot_path;
 use submerge_core::vpr_eval::{VprEvalFiles, VprEvalOptions, vpr_eval_files};
@@ -55,15 +56,18 @@ pub fn run(a: &VprEvalArgs) -> Result<()> {
     let report = vpr_eval_files(&files, &options, &bar)?;
     bar.print_warnings();
     print!("{}", report.table());
+    // every output complete before any lands: a failing one leaves none
+    let mut out = Outputs::new();
     if let Some(path) = &a.json {
-        report.write_json(path)?;
+        report.stage_json(&mut out, path)?;
     }
     if let Some(path) = &a.plot {
-        report.write_plot(path, a.figures.dpi)?;
+        report.stage_plot(&mut out, path, a.figures.dpi)?;
     }
     if let Some(path) = &a.predictions {
-        report.write_predictions(path)?;
+        report.stage_predictions(&mut out, path)?;
     }
+    out.commit()?;
     if let Some(path) = &a.compute.timings {
         // (vpr-eval's products are f64 whatever --screening says; with positions f32 in
         // one fixed order)

@@ -8,7 +8,7 @@ use numpy::ndarray::Array2;
 use pyo3::prelude::*;
 use pyo3::types::PyList;
 use submerge_core::ground_truth::AdjacencyParams;
-use submerge_core::input::positions::{Positions, from_array, read_positions, read_positions_npz};
+use submerge_core::input::positions::{Positions, from_array, read_positions};
 use submerge_core::vpr_eval::{
     BenchmarkPositions, Layout, MatrixGroundTruth, VprEvalInputs, VprEvalOptions, VprEvalReport,
     check_database_queries, read_similarity, similarity_of, vpr_eval_inputs,
@@ -143,27 +143,13 @@ fn benchmark_positions(
     db_positions: Option<&Bound<'_, PyAny>>,
     query_positions: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<Option<BenchmarkPositions>> {
-    match (positions, db_positions, query_positions) {
-        (None, None, None) => Ok(None),
-        (Some(npz), None, None) => {
-            let a = read_positions_npz(&npz).map_err(to_py)?;
-            let mut p = BenchmarkPositions::default();
-            (p.database, p.queries, p.radius) = (a.database, a.queries, a.radius);
-            Ok(Some(p))
-        }
-        (None, Some(db), Some(q)) => {
-            let mut p = BenchmarkPositions::default();
-            p.database = positions_of("db_positions", db)?;
-            p.queries = positions_of("query_positions", q)?;
-            Ok(Some(p))
-        }
-        (Some(_), _, _) => Err(crate::error::invalid(
-            "give `positions` (an .npz with utmDb and utmQ) or `db_positions` and `query_positions`, not both".to_string(),
-        )),
-        _ => Err(crate::error::invalid(
-            "`db_positions` and `query_positions` go together: give both".to_string(),
-        )),
-    }
+    let db = db_positions
+        .map(|v| positions_of("db_positions", v))
+        .transpose()?;
+    let queries = query_positions
+        .map(|v| positions_of("query_positions", v))
+        .transpose()?;
+    BenchmarkPositions::from_parts(positions.as_deref(), db, queries).map_err(to_py)
 }
 
 /// The keywords of the sequence form.

@@ -173,6 +173,23 @@ fn every_layout_of_the_positions_gives_the_same_document() {
     ]);
     std::fs::write(&npz, archive.unwrap()).unwrap();
     assert_eq!(run(&["--positions", s(&npz)]), npy);
+    // positions as columns (2 x N, as MATLAB keeps them) read as their transposes
+    let columns = |points: &[[f64; 2]]| {
+        let data: Vec<u8> = (0..2)
+            .flat_map(|k| points.iter().map(move |p| p[k]))
+            .flat_map(|v| v.to_le_bytes())
+            .collect();
+        npy_bytes("<f8", false, &format!("(2, {})", points.len()), &data)
+    };
+    let thr = npy_bytes("<i8", false, "()", &5i64.to_le_bytes());
+    let transposed = npz_bytes(&[
+        ("utmDb", columns(&b.db_pos)),
+        ("utmQ", columns(&b.q_pos)),
+        ("posDistThr", thr),
+    ]);
+    let npz_t = b.path("gt_columns.npz");
+    std::fs::write(&npz_t, transposed.unwrap()).unwrap();
+    assert_eq!(run(&["--positions", s(&npz_t)]), npy);
     let wider = run(&["--positions", s(&npz), "--radius", "8"]);
     let doc: serde_json::Value = serde_json::from_slice(&wider).unwrap();
     assert_eq!(doc["radius"], 8.0);
@@ -195,6 +212,18 @@ fn the_thread_count_changes_no_byte_and_the_table_gives_percent() {
     let (json, npz) = (b.path("out.json"), b.path("pred.npz"));
     let (dbp, qp) = (b.path("db_pos.npy"), b.path("q_pos.npy"));
     let flags = ["--db-positions", s(&dbp), "--query-positions", s(&qp)];
+    for mode in [["--mode", "single"], ["--thresholds", "9"]] {
+        let c = b
+            .command(&flags)
+            .arg(mode[0])
+            .arg(mode[1])
+            .path("--json", &json);
+        let docs = output_on_threads(&c.args(), &json, &["1", "3"]);
+        assert_eq!(
+            docs[0], docs[1],
+            "{mode:?}: the JSON depends on the threads"
+        );
+    }
     let c = b
         .command(&flags)
         .path("--json", &json)
@@ -417,18 +446,39 @@ fn bad_input_gets_one_line_and_writes_nothing() {
         "missing.npy: cannot read",
     );
     let gt = write(&b.dir, "gt.csv", "query,matching_references\n0,0\n");
-    fails(
-        &[
-            "--db-positions",
-            s(&dbp),
-            "--query-positions",
-            s(&qp),
-            "--gt",
-            s(&gt),
-        ],
-        "not both",
-    );
+    let pos = ["--db-positions", s(&dbp), "--query-positions", s(&qp)];
+    for other in [
+        ["--gt", s(&gt)],
+        ["--gt-soft", s(&gt)],
+        ["--slam", "no/such/run.txt"],
+    ] {
+        // named before any file is read: the missing trajectory is not what fails
+        fails(
+            &[&pos[..], &other[..]].concat(),
+            "alone: give them without --gt, --gt-soft",
+        );
+    }
     fails(&["--db-positions", s(&dbp)], "--query-positions");
+    // a failing output leaves none of the others behind (the JSON is written first)
+    let nowhere = b.path("no/such/folder/p.npz");
+    b.command(&pos)
+        .path("--json", &json)
+        .path("--predictions", &nowhere)
+        .fails_with("p.npz: cannot write", &json);
+    // the radius belongs to positions
+    let sim = b.path("s3.npy");
+    ndarray_npy::write_npy(&sim, &Array2::<f64>::eye(3)).unwrap();
+    let gt3 = write(
+        &b.dir,
+        "gt3.csv",
+        "query,matching_references\n0,0\n1,1\n2,2\n",
+    );
+    Cli::new("vpr-eval")
+        .flag("--similarity", format!("s={}", s(&sim)))
+        .path("--gt", &gt3)
+        .flag("--radius", 5)
+        .path("--json", &json)
+        .fails_with("--radius", &json);
     // database and queries of different dimensions
     let wide = Array2::<f32>::ones((30, 9));
     ndarray_npy::write_npy(b.path("wide.npy"), &wide).unwrap();

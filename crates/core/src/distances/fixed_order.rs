@@ -53,6 +53,28 @@ pub fn pair_product(x: &[f32], y: &[f32]) -> f64 {
 /// eight independent chains, so the processor overlaps them (as fast as one chain per row
 /// is slow). The same bits as [`pair_product`].
 pub fn pair_products8(x: &[f32], ys: [&[f32]; 8]) -> [f64; 8] {
+    #[cfg(target_arch = "x86_64")]
+    if has_avx2_fma() {
+        // SAFETY: the CPU has FMA (`has_avx2_fma`).
+        return unsafe { pair_products8_fma(x, ys) };
+    }
+    chains8(x, ys)
+}
+
+/// [`pair_products8`] compiled for FMA: `f32::mul_add` is then one instruction instead of
+/// a call to the C library's `fmaf` (the same rounding).
+///
+/// # Safety
+/// The CPU has FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "fma")]
+unsafe fn pair_products8_fma(x: &[f32], ys: [&[f32]; 8]) -> [f64; 8] {
+    chains8(x, ys)
+}
+
+/// The eight chains of [`pair_products8`].
+#[inline(always)]
+fn chains8(x: &[f32], ys: [&[f32]; 8]) -> [f64; 8] {
     let mut total = [0.0f64; 8];
     let d = x.len();
     for s in (0..d).step_by(CHAIN) {
@@ -144,7 +166,7 @@ pub fn tile_products(left: &Packed, right: &Packed, out: &mut [f64], ldc: usize)
     for row in out[..rows * ldc].chunks_exact_mut(ldc) {
         row[..right.padded_rows()].fill(0.0);
     }
-    let avx2 = has_avx2_fma();
+    let kernel = MicroKernel::detected();
     for s in (0..left.dim).step_by(CHAIN) {
         let len = CHAIN.min(left.dim - s);
         for i in 0..left.panels() {
@@ -153,24 +175,45 @@ pub fn tile_products(left: &Packed, right: &Packed, out: &mut [f64], ldc: usize)
                 let b = right.block(s, j);
                 let c = &mut out[i * MR * ldc + j * NR..];
                 assert!(c.len() >= (MR - 1) * ldc + NR, "product block");
-                micro_kernel(avx2, a, b, len, c, ldc);
+                micro_kernel(kernel, a, b, len, c, ldc);
             }
         }
     }
 }
 
+/// Which micro-kernel runs. Made only by [`MicroKernel::detected`] (AVX2 + FMA where the
+/// CPU has them) or [`MicroKernel::portable`], so the AVX2 one never runs on a CPU without.
+#[derive(Debug, Clone, Copy)]
+struct MicroKernel {
+    avx2: bool,
+}
+
+impl MicroKernel {
+    /// The fastest this CPU runs.
+    fn detected() -> Self {
+        MicroKernel {
+            avx2: has_avx2_fma(),
+        }
+    }
+
+    /// The portable one (the tests compare it with the detected one).
+    #[cfg(test)]
+    fn portable() -> Self {
+        MicroKernel { avx2: false }
+    }
+}
+
 /// Adds the `MR x NR` block of chains of `a` and `b` (`len` dimensions each, packed) to
 /// `c` (rows `ldc` apart).
-fn micro_kernel(avx2: bool, a: &[f32], b: &[f32], len: usize, c: &mut [f64], ldc: usize) {
+fn micro_kernel(kernel: MicroKernel, a: &[f32], b: &[f32], len: usize, c: &mut [f64], ldc: usize) {
     #[cfg(target_arch = "x86_64")]
-    if avx2 {
-        // SAFETY: the CPU has AVX2 and FMA (`has_avx2_fma`); `a` holds `MR * len` values,
-        // `b` `NR * len`, and `c` reaches `(MR - 1) * ldc + NR` values (asserted by the
-        // caller, and by the slices' bounds).
+    if kernel.avx2 {
+        // SAFETY: `kernel.avx2` is true only when `has_avx2_fma` found AVX2 and FMA
+        // (`MicroKernel::detected`); `avx2::micro_kernel` asserts the lengths it reads.
         unsafe { avx2::micro_kernel(a, b, len, c, ldc) };
         return;
     }
-    let _ = avx2;
+    let _ = kernel;
     portable_micro_kernel(a, b, len, c, ldc);
 }
 
@@ -313,7 +356,14 @@ mod tests {
     }
 
     /// The tile products of `left` x `right` rows with the given kernel.
-    fn tile(left: &[f32], nl: usize, right: &[f32], nr: usize, dim: usize, avx2: bool) -> Vec<f64> {
+    fn tile(
+        left: &[f32],
+        nl: usize,
+        right: &[f32],
+        nr: usize,
+        dim: usize,
+        kernel: MicroKernel,
+    ) -> Vec<f64> {
         let (mut a, mut b) = (Packed::default(), Packed::default());
         a.pack(left, nl, dim, MR);
         b.pack(right, nr, dim, NR);
@@ -327,13 +377,13 @@ mod tests {
             for i in 0..a.panels() {
                 for j in 0..b.panels() {
                     let c = &mut out[i * MR * ldc + j * NR..];
-                    micro_kernel(avx2, a.block(s, i), b.block(s, j), len, c, ldc);
+                    micro_kernel(kernel, a.block(s, i), b.block(s, j), len, c, ldc);
                 }
             }
         }
         let mut with_dispatch = vec![0.0; a.padded_rows() * ldc];
         tile_products(&a, &b, &mut with_dispatch, ldc);
-        if avx2 == has_avx2_fma() {
+        if kernel.avx2 == has_avx2_fma() {
             for (r, (x, y)) in out.chunks(ldc).zip(with_dispatch.chunks(ldc)).enumerate() {
                 let n = b.padded_rows();
                 assert_eq!(x[..n], y[..n], "row {r}");
@@ -373,8 +423,8 @@ mod tests {
         ] {
             let left = random_rows(&mut rng, nl, dim);
             let right = random_rows(&mut rng, nr, dim);
-            for avx2 in [false, has_avx2_fma()] {
-                let got = tile(&left, nl, &right, nr, dim, avx2);
+            for kernel in [MicroKernel::portable(), MicroKernel::detected()] {
+                let got = tile(&left, nl, &right, nr, dim, kernel);
                 assert_same_bits(&got, &left, &right, nr, dim);
             }
         }
@@ -405,8 +455,8 @@ mod tests {
                 .collect()
         };
         let (left, right) = (pick(9), pick(19));
-        for avx2 in [false, has_avx2_fma()] {
-            let got = tile(&left, 9, &right, 19, dim, avx2);
+        for kernel in [MicroKernel::portable(), MicroKernel::detected()] {
+            let got = tile(&left, 9, &right, 19, dim, kernel);
             assert_same_bits(&got, &left, &right, 19, dim);
         }
     }
@@ -437,9 +487,11 @@ mod tests {
             let x = random_rows(&mut rng, 1, dim);
             let ys = random_rows(&mut rng, 8, dim);
             let rows: Vec<&[f32]> = ys.chunks(dim).collect();
-            let got = pair_products8(&x, rows.clone().try_into().unwrap());
-            for (g, y) in got.iter().zip(rows) {
+            let ys: [&[f32]; 8] = rows.clone().try_into().unwrap();
+            let (got, portable) = (pair_products8(&x, ys), chains8(&x, ys));
+            for ((g, p), y) in got.iter().zip(portable).zip(rows) {
                 assert_eq!(g.to_bits(), pair_product(&x, y).to_bits());
+                assert_eq!(g.to_bits(), p.to_bits());
             }
         }
     }

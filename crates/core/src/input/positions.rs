@@ -2,8 +2,8 @@
 //! east and north in metres, optionally a third coordinate), in the layouts the benchmarks
 //! ship them.
 //!
-//! - `.npy`: an `N x 2` or `N x 3` array (`N x 1` or a vector for positions along a line),
-//!   any float or integer type;
+//! - `.npy`: an `N x 2` or `N x 3` array (`N x 1` or a vector for positions along a line;
+//!   `2 x N` and `3 x N` are read as their transposes), any float or integer type;
 //! - text: one position per line, fields split on commas or whitespace, `#` comments and a
 //!   header line skipped;
 //! - a list of image paths in VPR-methods-evaluation's naming,
@@ -124,7 +124,8 @@ pub fn read_positions(path: &Path) -> Result<Positions> {
 /// Positions from an array of shape `shape` (row-major values): `N x 1`, `N x 2` or
 /// `N x 3`, or a vector; `source` names it in messages.
 pub fn from_array(shape: &[usize], values: &[f64], source: &str) -> Result<Positions> {
-    let (rows, cols) = match *shape {
+    let (shape, values) = transposed_if_columns(shape, values);
+    let (rows, cols) = match *shape.as_slice() {
         [n] => (n, 1),
         [n, c] if (1..=3).contains(&c) => (n, c),
         _ => {
@@ -154,7 +155,7 @@ fn from_table(path: &Path, text: &str) -> Result<Positions> {
             path,
             r.line,
             format!(
-                "expected a position (UTM east, north[, up]: 2 or 3 numbers), found {} fields",
+                "expected a position (UTM east, north[, up]: 1 to 3 numbers), found {} fields",
                 r.fields.len()
             ),
         ));
@@ -176,13 +177,13 @@ fn from_table(path: &Path, text: &str) -> Result<Positions> {
 }
 
 /// Positions from a list of image paths named `path/@utm_east@utm_north@...`: the first
-/// two `@` fields of each line, as VPR-methods-evaluation reads them (blank lines are
-/// skipped).
+/// two `@` fields of each line, as VPR-methods-evaluation reads them (blank lines and `#`
+/// comments are skipped).
 fn from_image_paths(path: &Path, text: &str) -> Result<Positions> {
     let mut points = Vec::new();
     for (i, raw) in text.lines().enumerate() {
         let line = raw.trim_end_matches('\r');
-        if line.trim().is_empty() {
+        if line.trim().is_empty() || line.starts_with('#') {
             continue;
         }
         points.push(utm_of_path(line).ok_or_else(|| {
@@ -239,20 +240,23 @@ pub fn read_positions_npz(path: &Path) -> Result<PositionsArchive> {
             format!("expected a NumPy .npz archive with arrays utmDb and utmQ, found no zip archive ({e})"),
         )
     })?;
-    let names: Vec<String> = archive
+    // (member name, array name): np.savez stores array `utmDb` as `utmDb.npy`
+    let members: Vec<(String, String)> = archive
         .file_names()
-        .map(|n| n.trim_end_matches(".npy").to_string())
+        .map(|n| {
+            (
+                n.to_string(),
+                n.strip_suffix(".npy").unwrap_or(n).to_string(),
+            )
+        })
         .collect();
+    let names: Vec<&str> = members.iter().map(|m| m.1.as_str()).collect();
     let mut array = |key: &str| -> Result<Option<Member>> {
-        if !names.iter().any(|n| n == key) {
+        let Some((member, _)) = members.iter().find(|m| m.1 == key) else {
             return Ok(None);
-        }
-        let member = match archive.index_for_name(&format!("{key}.npy")) {
-            Some(i) => i,
-            None => archive.index_for_name(key).expect("a listed member"),
         };
         let mut entry = archive
-            .by_index(member)
+            .by_name(member)
             .map_err(|e| Error::file(path, format!("cannot open {key}: {e}")))?;
         let label = format!("{}[{key}]", path.display());
         let (shape, values) = read_array_f64(&mut entry, &label)?;
@@ -283,10 +287,7 @@ pub fn read_positions_npz(path: &Path) -> Result<PositionsArchive> {
         }
         None => None,
     };
-    let set = |(shape, values, label): Member| {
-        let (shape, values) = transposed_if_columns(&shape, &values);
-        from_array(&shape, &values, &label)
-    };
+    let set = |(shape, values, label): Member| from_array(&shape, &values, &label);
     Ok(PositionsArchive {
         database: set(db)?,
         queries: set(q)?,
@@ -296,7 +297,7 @@ pub fn read_positions_npz(path: &Path) -> Result<PositionsArchive> {
 }
 
 /// An array of shape `2 x N` or `3 x N` (N > 3: positions as columns, as MATLAB stores
-/// them) as `N x 2` or `N x 3`; any other shape as it is.
+/// them and some `.npz` files keep them) as `N x 2` or `N x 3`; any other shape as it is.
 fn transposed_if_columns(shape: &[usize], values: &[f64]) -> (Vec<usize>, Vec<f64>) {
     match *shape {
         [c, n] if (2..=3).contains(&c) && n > 3 => {
@@ -372,11 +373,50 @@ mod tests {
     fn arrays_in_rows_or_columns() {
         let pos = from_array(&[2, 3], &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0], "x").unwrap();
         assert_eq!(pos.points, vec![[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]]);
-        assert!(from_array(&[2, 4], &[0.0; 8], "x").is_err());
+        assert_eq!(from_array(&[2, 4], &[0.0; 8], "x").unwrap().len(), 4);
+        assert!(from_array(&[4, 4], &[0.0; 16], "x").is_err());
         let (shape, t) = transposed_if_columns(&[2, 4], &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0]);
         assert_eq!(shape, vec![4, 2]);
         assert_eq!(t, vec![1.0, 5.0, 2.0, 6.0, 3.0, 7.0, 4.0, 8.0]);
         let e = from_array(&[2, 2], &[1.0, f64::NAN, 0.0, 0.0], "y.npy").unwrap_err();
         assert!(e.to_string().contains("y.npy: row 0"), "{e}");
+    }
+
+    #[test]
+    fn archives_by_member_name_even_with_a_doubled_suffix() {
+        use crate::input::npy::{npy_bytes, npz_bytes};
+        let dir = tempfile::tempdir().unwrap();
+        let two = |v: [f64; 4]| {
+            npy_bytes(
+                "<f8",
+                false,
+                "(2, 2)",
+                &v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>(),
+            )
+        };
+        // np.savez(path, **{"utmDb.npy": a}) stores "utmDb.npy.npy": not utmDb, no panic
+        let odd = npz_bytes(&[("utmDb.npy", two([0.0; 4])), ("utmQ", two([0.0; 4]))]).unwrap();
+        let p = write(dir.path(), "odd.npz", &odd);
+        let e = read_positions_npz(&p).unwrap_err().to_string();
+        assert!(
+            e.contains("expected arrays utmDb and utmQ") && e.contains("utmDb.npy"),
+            "{e}"
+        );
+        let good = npz_bytes(&[
+            ("utmQ", two([1.0, 2.0, 3.0, 4.0])),
+            ("utmDb", two([5.0, 6.0, 7.0, 8.0])),
+        ])
+        .unwrap();
+        let a = read_positions_npz(&write(dir.path(), "good.npz", &good)).unwrap();
+        assert_eq!(a.database.points[1], [7.0, 8.0, 0.0]);
+        assert_eq!(a.queries.points[0], [1.0, 2.0, 0.0]);
+        assert_eq!(a.radius, None);
+    }
+
+    #[test]
+    fn comments_in_image_path_lists_are_skipped() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = write(dir.path(), "l.txt", b"# database of run 3\n@1@2@.jpg\n");
+        assert_eq!(read_positions(&p).unwrap().points, vec![[1.0, 2.0, 0.0]]);
     }
 }

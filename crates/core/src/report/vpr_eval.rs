@@ -4,7 +4,7 @@ use std::path::Path;
 
 use super::plot::curves::{PrLine, pr_figure};
 use super::plot::{Dpi, FORMATS};
-use super::write_atomic;
+use crate::atomic::Outputs;
 use crate::error::{Error, Result};
 use crate::vpr_eval::{VprEvalReport, thin};
 
@@ -27,6 +27,13 @@ impl VprEvalReport {
     /// Draws the precision-recall curves into `path`, an SVG, PNG (at `dpi`) or PDF by its
     /// extension.
     pub fn write_plot(&self, path: &Path, dpi: Dpi) -> Result<()> {
+        let mut out = Outputs::new();
+        self.stage_plot(&mut out, path, dpi)?;
+        out.commit()
+    }
+
+    /// [`VprEvalReport::write_plot`] as one of the outputs of a run.
+    pub fn stage_plot(&self, out: &mut Outputs, path: &Path, dpi: Dpi) -> Result<()> {
         let format = check_plot_path(path)?;
         let methods: Vec<PrLine> = self
             .methods
@@ -35,6 +42,7 @@ impl VprEvalReport {
             .collect();
         let title = format!("precision-recall ({} mode)", self.options.mode);
         let fig = pr_figure(&title, &methods)?;
-        write_atomic(path, &fig.bytes(format, dpi)?)
+        let bytes = fig.bytes(format, dpi)?;
+        out.stage(path, |w| w.write_all(&bytes))
     }
 }

@@ -13,9 +13,9 @@
 //! the curve over every distinct threshold.
 //!
 //! [`CellIndex`] finds the bin of a value in a few instructions: a table of cells of equal
-//! width over `[u_{T-1}, u_0]`, 8 to 16 per true value, each holding the number of true
-//! values in the cells above it; only a value in a cell that holds true values itself is
-//! compared with them.
+//! width over `[u_{T-1}, u_0]`, about 8 per true value (at most 2^21), each holding the
+//! number of true values in the cells above it; only a value in a cell that holds true
+//! values itself is compared with them, by binary search.
 
 use super::pr::PrPoint;
 
@@ -132,13 +132,17 @@ impl CellIndex {
     #[inline]
     fn place_in(&self, c: usize, u: &[f64], v: f64) -> Place {
         let e = self.cells[c];
-        let mut r = (e & !HOLDS) as usize;
+        let above = (e & !HOLDS) as usize;
         if e & HOLDS == 0 {
-            return Place::Inside(r);
+            return Place::Inside(above);
         }
-        while r < u.len() && u[r] > v {
-            r += 1;
-        }
+        // the cell's own true values: up to those of the cell below (all, for cell 0),
+        // searched by halves (an outlier can crowd most true values into a few cells)
+        let end = match c {
+            0 => u.len(),
+            _ => (self.cells[c - 1] & !HOLDS) as usize,
+        };
+        let r = above + u[above..end].partition_point(|&x| x > v);
         match u.get(r) {
             Some(&x) if x == v => Place::Equal(r),
             _ => Place::Inside(r),
@@ -277,6 +281,31 @@ impl FalseBins {
     }
 }
 
+/// The bin of `v` among descending thresholds `ts`: bin `k` holds the values below
+/// `ts[k - 1]` and at or above `ts[k]` (the last, those below every threshold).
+pub fn linear_bin(ts: &[f64], v: f64) -> usize {
+    ts.partition_point(|&t| t > v)
+}
+
+/// The curve at descending thresholds `ts` (the tutorial's N linearly spaced ones) from
+/// the false values binned at them ([`linear_bin`]; `counts` has `ts.len() + 1` bins) and
+/// the true values.
+pub fn linear_curve(
+    ts: &[f64],
+    counts: &[u64],
+    truth: &TrueValues,
+    positives: u64,
+) -> Vec<PrPoint> {
+    let mut fp = 0;
+    ts.iter()
+        .zip(counts)
+        .map(|(&t, &n)| {
+            fp += n;
+            pr_point(t, truth.at_least(t), fp, positives)
+        })
+        .collect()
+}
+
 /// Asks the processor to fetch the cache line of `x` (a hint: it changes no result).
 #[inline(always)]
 fn prefetch<T>(x: &T) {
@@ -313,14 +342,19 @@ mod tests {
     #[test]
     fn places_equal_a_binary_search() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
-        for t in [1usize, 2, 7, 500, 5000] {
+        for t in [1usize, 2, 7, 500, 5000, 300_000] {
             // values on a coarse grid, so that ties with the true values are frequent
             let grid =
                 |rng: &mut rand_chacha::ChaCha8Rng| (rng.gen_range(-400..400) as f64) / 997.0;
-            let truth = TrueValues::new((0..t).map(|_| grid(&mut rng)).collect());
+            let mut values: Vec<f64> = (0..t).map(|_| grid(&mut rng)).collect();
+            if t > 2 {
+                // an outlier crowds the others into a few cells
+                values[0] = 1e5;
+            }
+            let truth = TrueValues::new(values);
             let u = &truth.u;
             let index = CellIndex::new(u);
-            for _ in 0..20_000 {
+            for _ in 0..5_000 {
                 let v = if rng.gen_bool(0.5) {
                     grid(&mut rng)
                 } else {

@@ -199,7 +199,19 @@ pub struct BenchmarkPositions {
 impl BenchmarkPositions {
     /// Reads `positions` (both sets in one `.npz`) or `db_positions` and `query_positions`.
     pub fn read(files: &VprEvalFiles) -> Result<Option<BenchmarkPositions>> {
-        match (&files.positions, &files.db_positions, &files.query_positions) {
+        let read = |p: &Option<PathBuf>| p.as_deref().map(read_positions).transpose();
+        let (db, queries) = (read(&files.db_positions)?, read(&files.query_positions)?);
+        BenchmarkPositions::from_parts(files.positions.as_deref(), db, queries)
+    }
+
+    /// The positions of an archive (`positions`, both sets in one `.npz`), or of the two sets
+    /// read already; any other combination is refused.
+    pub fn from_parts(
+        archive: Option<&Path>,
+        database: Option<Positions>,
+        queries: Option<Positions>,
+    ) -> Result<Option<BenchmarkPositions>> {
+        match (archive, database, queries) {
             (None, None, None) => Ok(None),
             (Some(npz), None, None) => {
                 let a = read_positions_npz(npz)?;
@@ -209,9 +221,9 @@ impl BenchmarkPositions {
                     radius: a.radius,
                 }))
             }
-            (None, Some(db), Some(q)) => Ok(Some(BenchmarkPositions {
-                database: read_positions(db)?,
-                queries: read_positions(q)?,
+            (None, Some(database), Some(queries)) => Ok(Some(BenchmarkPositions {
+                database,
+                queries,
                 radius: None,
             })),
             (Some(_), _, _) => Err(Error::Invalid(
@@ -269,19 +281,25 @@ impl VprEvalInputs {
     /// Reads every file of `files`.
     pub fn read(files: &VprEvalFiles, progress: &dyn Progress) -> Result<VprEvalInputs> {
         let mut inputs = VprEvalInputs::default();
+        check_database_queries(files.database.len(), files.queries.len())?;
+        // the form first, so that a wrong combination is named before any file is read
+        let with_positions = files.positions.is_some()
+            || files.db_positions.is_some()
+            || files.query_positions.is_some();
+        if with_positions {
+            let others = !files.gt.as_os_str().is_empty()
+                || files.gt_soft.is_some()
+                || files.slam.is_some()
+                || !files.similarity.is_empty();
+            check_positions_form(files.database.is_empty(), others)?;
+        }
+        inputs.positions = BenchmarkPositions::read(files)?;
         if let Some(slam) = &files.slam {
             inputs.sequence = Some(read_sequences(files, slam, progress)?);
         }
         for (name, path) in &files.similarity {
             let s = read_similarity(path, files.layout, files.distance)?;
             inputs.similarity.push((name.clone(), s));
-        }
-        check_database_queries(files.database.len(), files.queries.len())?;
-        inputs.positions = BenchmarkPositions::read(files)?;
-        if inputs.positions.is_some() && !files.gt.as_os_str().is_empty() {
-            return Err(Error::Invalid(
-                "give the ground truth as `gt` (a matrix, or with `slam` a trajectory) or as positions, not both".into(),
-            ));
         }
         for ((name, db), queries) in files.database.iter().zip(&files.queries) {
             let (d, q) = timed(progress, "read descriptors", || {
@@ -298,6 +316,20 @@ impl VprEvalInputs {
             .clone()
             .map(|p| MatrixGroundTruth::File(p, files.layout));
         Ok(inputs)
+    }
+}
+
+/// Fails unless positions come with database and query descriptors (`no_pairs` false) and
+/// no other ground truth or form (`others` false).
+fn check_positions_form(no_pairs: bool, others: bool) -> Result<()> {
+    match (no_pairs, others) {
+        (false, false) => Ok(()),
+        (true, false) => Err(Error::Invalid(
+            "positions need `database` NAME=PATH and `queries` PATH".into(),
+        )),
+        (_, true) => Err(Error::Invalid(
+            "positions are the ground truth of `database` NAME=PATH and `queries` PATH alone: give them without `gt`, `gt_soft`, `similarity` or `slam`".into(),
+        )),
     }
 }
 
@@ -339,15 +371,11 @@ pub fn vpr_eval_inputs(
         warnings: Vec::new(),
     };
     if let Some(positions) = &inputs.positions {
-        if inputs.descriptor_pairs.is_empty()
-            || !inputs.similarity.is_empty()
+        let others = !inputs.similarity.is_empty()
             || inputs.sequence.is_some()
             || inputs.gt.is_some()
-        {
-            return Err(Error::Invalid(
-                "positions are the ground truth of `database` NAME=PATH and `queries` PATH alone (not of `similarity`, `slam` or `gt`)".into(),
-            ));
-        }
+            || inputs.gt_soft.is_some();
+        check_positions_form(inputs.descriptor_pairs.is_empty(), others)?;
         benchmark(
             positions,
             &inputs.descriptor_pairs,
@@ -356,6 +384,12 @@ pub fn vpr_eval_inputs(
             &mut report,
         )?;
         return Ok(report);
+    }
+    if options.radius.is_some() {
+        return Err(Error::parameter(
+            "radius",
+            "the radius of a positive is for database and queries with positions (`positions`, or `db_positions` and `query_positions`)",
+        ));
     }
     if let Some((run, queries)) = inputs.sequence {
         sequences(run, queries, options, progress, &mut report)?;

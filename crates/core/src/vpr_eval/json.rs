@@ -10,7 +10,7 @@ use serde::Serialize;
 use super::benchmark::BenchmarkRecall;
 use super::files::VprEvalReport;
 use super::{PrPoint, VprResult};
-use crate::atomic::write_atomic_with;
+use crate::atomic::Outputs;
 use crate::error::Result;
 
 /// A curve serialised point by point, without a copy.
@@ -138,7 +138,14 @@ impl VprEvalReport {
     /// Writes the `--json` document to `path` (atomically), streamed: curves of millions
     /// of points are not held as text.
     pub fn write_json(&self, path: &Path) -> Result<()> {
-        write_atomic_with(path, |w| {
+        let mut out = Outputs::new();
+        self.stage_json(&mut out, path)?;
+        out.commit()
+    }
+
+    /// [`VprEvalReport::write_json`] as one of the outputs of a run.
+    pub fn stage_json(&self, out: &mut Outputs, path: &Path) -> Result<()> {
+        out.stage(path, |w| {
             serde_json::to_writer_pretty(&mut *w, &self.doc()).map_err(std::io::Error::other)?;
             w.write_all(b"\n")
         })

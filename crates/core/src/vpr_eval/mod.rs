@@ -23,6 +23,7 @@ pub mod ground_truth;
 pub mod json;
 pub mod pr;
 pub mod predictions;
+pub mod ranking;
 pub mod recall_at_k;
 pub mod sequence;
 

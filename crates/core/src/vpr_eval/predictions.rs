@@ -2,8 +2,9 @@
 //! (`np.load`), to look at the failures of a benchmark run.
 //!
 //! Arrays, one row per query: `predictions` (`queries x K` int64 database indices, best
-//! first, K = the largest N of R@N), `distances` (`queries x K` float64: L2 distances under
-//! the Euclidean metric, cosine distances `1 - similarity` under the cosine one),
+//! first, K = the largest N of R@N), `distances` (`queries x K` float64: L2 distances, not
+//! squared, under the Euclidean metric, cosine distances `1 - similarity` under the cosine
+//! one),
 //! `positives` (int64, the number of database images within the radius) and
 //! `first_positive_rank` (int64, the rank from 1 of the best-ranked positive among all
 //! database images, 0 for a query without any). With several methods every name is
@@ -13,7 +14,8 @@ use std::path::Path;
 
 use super::benchmark::Predictions;
 use super::files::VprEvalReport;
-use crate::atomic::write_atomic;
+
+use crate::atomic::Outputs;
 use crate::error::{Error, Result};
 use crate::input::npy::{npy_bytes, npy_vector, npz_bytes};
 
@@ -55,6 +57,13 @@ impl VprEvalReport {
     /// Writes every method's predictions to `path` (atomically); fails unless the report is
     /// of the benchmark form.
     pub fn write_predictions(&self, path: &Path) -> Result<()> {
+        let mut out = Outputs::new();
+        self.stage_predictions(&mut out, path)?;
+        out.commit()
+    }
+
+    /// [`VprEvalReport::write_predictions`] as one of the outputs of a run.
+    pub fn stage_predictions(&self, out: &mut Outputs, path: &Path) -> Result<()> {
         let several = self.methods.len() > 1;
         let mut members = Vec::new();
         for (name, r) in &self.methods {
@@ -74,6 +83,6 @@ impl VprEvalReport {
         let (names, arrays): (Vec<String>, Vec<Vec<u8>>) = members.into_iter().unzip();
         let named: Vec<(&str, Vec<u8>)> = names.iter().map(String::as_str).zip(arrays).collect();
         let bytes = npz_bytes(&named).map_err(|e| Error::io(path, "write", e))?;
-        write_atomic(path, &bytes)
+        out.stage(path, |w| w.write_all(&bytes))
     }
 }

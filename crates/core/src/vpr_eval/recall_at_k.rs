@@ -18,7 +18,13 @@ pub fn recall_at_k(s: &Array2<f64>, gt: &Array2<bool>, k: usize) -> Option<f64> 
         let col = s.column(q);
         order.clear();
         order.extend(0..s.nrows());
-        order.sort_by(|&a, &b| col[b].total_cmp(&col[a]).then(b.cmp(&a)));
+        // values compare as numbers (-0.0 == 0.0, as NumPy's sort compares them)
+        order.sort_by(|&a, &b| {
+            let by_value = col[b]
+                .partial_cmp(&col[a])
+                .unwrap_or(std::cmp::Ordering::Equal);
+            by_value.then(b.cmp(&a))
+        });
         if order.iter().take(k).any(|&d| g[d]) {
             hits += 1;
         }

@@ -22,8 +22,11 @@
 
 use rayon::prelude::*;
 
-use super::binned::{CellIndex, FalseBins, TrueValues as Truth, pr_point};
+use super::binned::{
+    CellIndex, FalseBins, TrueValues as Truth, linear_bin, linear_curve, pr_point,
+};
 use super::pr::{Decisions, PrPoint, auc, linspace, r_at_100p};
+use super::ranking::{Best, Candidate, Ties, before};
 use super::{Mode, Thresholds, VprEvalOptions, VprResult, snap};
 use std::ops::Range;
 
@@ -51,33 +54,6 @@ fn exclusion_window(options: &VprEvalOptions) -> Result<Nanos> {
         })
 }
 
-/// Candidates of one query, best first: (similarity, database frame).
-type TopK = Vec<(f64, usize)>;
-
-/// The Recall@K order: higher similarity first, then the later frame (a stable ascending
-/// sort read from its end).
-fn rank_order(a: &(f64, usize), b: &(f64, usize)) -> std::cmp::Ordering {
-    b.0.total_cmp(&a.0).then(b.1.cmp(&a.1))
-}
-
-/// The single-mode order: higher similarity first, then the earlier frame (numpy's argmax).
-fn best_order(a: &(f64, usize), b: &(f64, usize)) -> std::cmp::Ordering {
-    b.0.total_cmp(&a.0).then(a.1.cmp(&b.1))
-}
-
-fn push_top(top: &mut TopK, c: (f64, usize), k: usize) {
-    if top.len() == k
-        && top
-            .last()
-            .is_some_and(|w| rank_order(&c, w) != std::cmp::Ordering::Less)
-    {
-        return;
-    }
-    let at = top.partition_point(|x| rank_order(x, &c) == std::cmp::Ordering::Less);
-    top.insert(at, c);
-    top.truncate(k);
-}
-
 /// Per-worker sums of the pass over the tiles.
 #[derive(Debug, Clone)]
 struct Acc {
@@ -87,8 +63,10 @@ struct Acc {
     neg_at: u64,
     max: f64,
     min: f64,
-    best: Vec<Option<(f64, usize)>>,
-    top: Vec<TopK>,
+    /// Each frame's best match (single mode).
+    best: Vec<Option<Candidate>>,
+    /// Each frame's K best (Recall@K), for the frames with a true match.
+    top: Vec<Best>,
 }
 
 impl Acc {
@@ -106,12 +84,9 @@ impl Acc {
             best: vec![None; n],
             top: has_true
                 .iter()
-                .map(|&t| {
-                    if t {
-                        Vec::with_capacity(k + 1)
-                    } else {
-                        Vec::new()
-                    }
+                .map(|&t| match t {
+                    true => Best::with_capacity(k),
+                    false => Best::default(),
                 })
                 .collect(),
         }
@@ -129,12 +104,12 @@ impl Acc {
         self.max = self.max.max(v);
         self.min = self.min.min(v);
         for (q, d) in [(j, i), (i, j)] {
-            let c = (v, d);
-            if self.best[q].is_none_or(|x| best_order(&c, &x).is_lt()) {
+            let c = (v, d as u32);
+            if self.best[q].is_none_or(|x| before(c, x, Ties::LowerIndex)) {
                 self.best[q] = Some(c);
             }
             if has_true[q] {
-                push_top(&mut self.top[q], c, kmax);
+                self.top[q].offer(c, kmax, Ties::HigherIndex);
             }
         }
         if truth {
@@ -148,7 +123,7 @@ impl Acc {
 
     /// Bins the false values of the tile pair just visited (in one batch: see
     /// [`FalseBins::add_all`]).
-    fn flush(&mut self, groups: &TrueValues) {
+    fn flush(&mut self, groups: &TrueIndex) {
         self.bins
             .add_all(&groups.index, &groups.truth.u, &self.falses);
         self.falses.clear();
@@ -161,16 +136,15 @@ impl Acc {
         self.max = self.max.max(o.max);
         self.min = self.min.min(o.min);
         for (q, b) in o.best.into_iter().enumerate() {
-            if let Some(b) = b {
-                let keep = self.best[q].is_some_and(|a| best_order(&a, &b).is_le());
-                if !keep {
-                    self.best[q] = Some(b);
-                }
+            if let Some(b) = b
+                && self.best[q].is_none_or(|a| before(b, a, Ties::LowerIndex))
+            {
+                self.best[q] = Some(b);
             }
         }
-        for (q, t) in o.top.into_iter().enumerate() {
-            for c in t {
-                push_top(&mut self.top[q], c, k);
+        for (q, t) in o.top.iter().enumerate() {
+            for &c in t.items() {
+                self.top[q].offer(c, k, Ties::HigherIndex);
             }
         }
         self
@@ -239,7 +213,7 @@ fn evaluate_scored<S: TileScores>(
     }
     let pass = Pass::new(scores, sequence, &truth);
     // 2. the similarities of the true pairs, from the tiles that hold them
-    let groups = TrueValues::new(pass.true_values());
+    let groups = TrueIndex::new(pass.true_values());
     // 3. every pair: bins of the false ones, each query's best and K best
     let kmax = options.k.iter().copied().max().unwrap_or(1);
     let acc = pass.accumulate(&groups, kmax, options.at, progress);
@@ -454,7 +428,7 @@ impl<'a, S: TileScores> Pass<'a, S> {
     /// query's best and `kmax` best, the false pairs at or above `at`.
     fn accumulate(
         &self,
-        groups: &TrueValues,
+        groups: &TrueIndex,
         kmax: usize,
         at: Option<f64>,
         progress: &dyn Progress,
@@ -495,7 +469,7 @@ impl<'a, S: TileScores> Pass<'a, S> {
                 for &ab in pairs {
                     self.decisions_of(ab, &mut |_, _, v, truth| {
                         if !truth {
-                            h[ts.partition_point(|&t| t > v)] += 1;
+                            h[linear_bin(ts, v)] += 1;
                         }
                     });
                 }
@@ -513,16 +487,16 @@ impl<'a, S: TileScores> Pass<'a, S> {
 
 /// The distinct similarities of the true pairs, with the index that places other values
 /// among them.
-struct TrueValues {
+struct TrueIndex {
     truth: Truth,
     index: CellIndex,
 }
 
-impl TrueValues {
+impl TrueIndex {
     fn new(true_values: Vec<f64>) -> Self {
         let truth = Truth::new(true_values);
         let index = CellIndex::new(&truth.u);
-        TrueValues { truth, index }
+        TrueIndex { truth, index }
     }
 }
 
@@ -531,7 +505,10 @@ fn recall_at_k(acc: &Acc, truth: &TruePairs, ks: &[usize]) -> Vec<(usize, Option
     let queries = truth.queries();
     ks.iter()
         .map(|&k| {
-            let hit = |q: usize| acc.top[q].iter().take(k).any(|&(_, d)| truth.is_true(q, d));
+            let hit = |q: usize| {
+                let top = acc.top[q].items().iter().take(k);
+                top.into_iter().any(|&(_, d)| truth.is_true(q, d as usize))
+            };
             let hits = (0..truth.has.len())
                 .filter(|&q| truth.has[q] && hit(q))
                 .count();
@@ -551,7 +528,7 @@ fn single_curve(
         .best
         .iter()
         .enumerate()
-        .filter_map(|(q, b)| b.map(|(v, d)| (v, truth.is_true(q, d))))
+        .filter_map(|(q, b)| b.map(|(v, d)| (v, truth.is_true(q, d as usize))))
         .collect();
     let dec = Decisions::from_items(items, positives);
     let curve = match options.thresholds {
@@ -564,7 +541,7 @@ fn single_curve(
 /// The multi-mode curve (every pair) and its point at `options.at`.
 fn multi_curve<S: TileScores>(
     pass: &Pass<S>,
-    groups: &TrueValues,
+    groups: &TrueIndex,
     acc: &Acc,
     positives: usize,
     options: &VprEvalOptions,
@@ -574,14 +551,7 @@ fn multi_curve<S: TileScores>(
         Thresholds::Linear(count) => {
             let ts = linspace(acc.max, acc.min, count);
             let bins = pass.false_bins(&ts);
-            let mut fp = 0;
-            ts.iter()
-                .enumerate()
-                .map(|(k, &t)| {
-                    fp += bins[k];
-                    pr_point(t, groups.truth.at_least(t), fp, positives as u64)
-                })
-                .collect()
+            linear_curve(&ts, &bins, &groups.truth, positives as u64)
         }
     };
     let at = |t: f64| pr_point(t, groups.truth.at_least(t), acc.neg_at, positives as u64);

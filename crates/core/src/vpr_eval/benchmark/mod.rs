@@ -25,14 +25,13 @@
 //! (memory-mapped) file ([`pass`]); no database x query matrix is ever held.
 
 pub mod pass;
-pub mod ranking;
 
 use rayon::prelude::*;
 
 use self::pass::{Pass, Queries, Sink, Sums, load_row, similarity};
-use self::ranking::{Candidate, Ties, before};
-use super::binned::{CellIndex, FalseBins, TrueValues, pr_point};
+use super::binned::{CellIndex, FalseBins, TrueValues, linear_curve, pr_point};
 use super::pr::{Decisions, PrPoint, auc, linspace, r_at_100p};
+use super::ranking::{Candidate, Ties, before};
 use super::{Mode, Thresholds, VprEvalOptions, VprResult};
 use crate::descriptors::{DenseMatrix, Metric};
 use crate::distances::fixed_order::pair_products8;
@@ -150,8 +149,8 @@ pub struct Predictions {
     pub k: usize,
     /// Database indices, best first (-1 past the end of a database of fewer than `k`).
     pub indices: Vec<i64>,
-    /// Their distances: the L2 distance (Euclidean metric) or the cosine distance
-    /// `1 - similarity` (cosine metric); infinite past the end.
+    /// Their distances: the L2 distance (Euclidean metric; not squared, as faiss' `D` is)
+    /// or the cosine distance `1 - similarity` (cosine metric); infinite past the end.
     pub distances: Vec<f64>,
     /// Each query's number of positives.
     pub positives: Vec<i64>,
@@ -185,7 +184,6 @@ pub fn evaluate_benchmark(
         .collect();
     let truth = TrueValues::new(values.concat());
     let index = CellIndex::new(&truth.u);
-    let exact_multi = options.mode == Mode::Multi && options.thresholds == Thresholds::Exact;
     let pass = Pass {
         db,
         metric,
@@ -195,10 +193,11 @@ pub fn evaluate_benchmark(
         k_benchmark: options.recall_values.iter().copied().max().unwrap_or(1),
         k_tutorial: options.k.iter().copied().max().unwrap_or(1),
         at: options.at.filter(|_| options.mode == Mode::Multi),
-        sink: if exact_multi {
-            Sink::Exact(&truth, &index)
-        } else {
-            Sink::Nothing
+        rank: true,
+        sink: match (options.mode, options.thresholds) {
+            (Mode::Multi, Thresholds::Exact) => Sink::Exact(&truth, &index),
+            (Mode::Multi, Thresholds::Linear(_)) => Sink::Extremes,
+            (Mode::Single, _) => Sink::Nothing,
         },
     };
     let sums = timed(progress, "database x queries", || pass.run(progress));
@@ -214,10 +213,13 @@ pub fn evaluate_benchmark(
         recall_at_k: recall_at_k(&sums, positives, &options.k),
         curve,
         at_threshold,
-        benchmark: Some(BenchmarkRecall {
-            zero_rows: (sums.zero_rows, loaded.loaded.zero_rows),
-            ..benchmark_recall(&sums, positives, options, metric)
-        }),
+        benchmark: Some(benchmark_recall(
+            &sums,
+            positives,
+            options,
+            metric,
+            loaded.loaded.zero_rows,
+        )),
     })
 }
 
@@ -381,18 +383,12 @@ fn multi_curve(
             let second = Pass {
                 sink: Sink::Linear(&ts),
                 at: None,
+                rank: false,
                 ..*pass
             };
             let counts = second.run(progress).linear;
             check_cancelled(progress)?;
-            let mut fp = 0;
-            ts.iter()
-                .enumerate()
-                .map(|(k, &t)| {
-                    fp += counts[k];
-                    pr_point(t, truth.at_least(t), fp, positives)
-                })
-                .collect()
+            linear_curve(&ts, &counts, truth, positives)
         }
     };
     Ok((curve, at))
@@ -415,12 +411,13 @@ fn recall_at_k(sums: &Sums, positives: &Positives, ks: &[usize]) -> Vec<(usize, 
         .collect()
 }
 
-/// R@N over all queries, and each query's predictions.
+/// R@N over all queries, each query's predictions, and the all-zero rows counted.
 fn benchmark_recall(
     sums: &Sums,
     positives: &Positives,
     options: &VprEvalOptions,
     metric: Metric,
+    zero_query_rows: usize,
 ) -> BenchmarkRecall {
     let queries = positives.of.len();
     let rank = |q: usize| match positives.of[q].is_empty() {
@@ -469,7 +466,7 @@ fn benchmark_recall(
             positives: positives.of.iter().map(|p| p.len() as i64).collect(),
             first_positive_rank: ranks,
         },
-        zero_rows: (sums.zero_rows, 0),
+        zero_rows: (sums.zero_rows, zero_query_rows),
     }
 }
 

@@ -12,14 +12,14 @@ use std::ops::Range;
 
 use rayon::prelude::*;
 
-use super::ranking::{Candidate, Rankings};
 use crate::descriptors::metric::squared_norm;
 use crate::descriptors::tiles::unit_scale;
 use crate::descriptors::{DenseMatrix, Metric};
 use crate::distances::fixed_order::{MR, NR, Packed, tile_products};
 use crate::progress::Progress;
 use crate::scratch::PerWorker;
-use crate::vpr_eval::binned::{CellIndex, FalseBins, TrueValues};
+use crate::vpr_eval::binned::{CellIndex, FalseBins, TrueValues, linear_bin};
+use crate::vpr_eval::ranking::{Candidate, Rankings};
 
 /// Database rows per task.
 pub const BLOCK: usize = 128;
@@ -60,11 +60,12 @@ impl Loaded {
     }
 }
 
-/// Loads row `r` of `m` into `out` as the products read it: each value converted to double
-/// precision, times `1 / |x|` under the cosine metric (0 for an all-zero row) or 1 under
-/// the Euclidean one, rounded once to single precision. Returns the squared norm of the
-/// loaded row (in double precision, in `metric::squared_norm`'s order) and whether the row
-/// is all zeros; `buf` holds `dim` values.
+/// Loads row `r` of `m` into `out` as the products read it: scaled for the metric by
+/// [`DenseMatrix::row_into_f32`] (each value converted to double precision, times `1 / |x|`
+/// under the cosine metric, 0 for an all-zero row, or 1 under the Euclidean one, rounded
+/// once to single precision), as the tile loader of `S_vpr` loads rows. Returns the squared
+/// norm of the loaded row (in double precision, in `metric::squared_norm`'s order) and
+/// whether the row is all zeros; `buf` holds `dim` values.
 pub fn load_row(
     m: &DenseMatrix,
     metric: Metric,
@@ -74,10 +75,7 @@ pub fn load_row(
 ) -> (f64, bool) {
     m.row_into(r, buf);
     let norm = squared_norm(buf).sqrt();
-    let scale = unit_scale(metric, norm);
-    for (o, &x) in out.iter_mut().zip(buf.iter()) {
-        *o = (x * scale) as f32;
-    }
+    m.row_into_f32(r, unit_scale(metric, norm), out);
     for (b, &o) in buf.iter_mut().zip(out.iter()) {
         *b = f64::from(o);
     }
@@ -173,6 +171,9 @@ fn ranked_before(best: Candidate, start: usize, values: &[f64]) -> u64 {
 pub enum Sink<'a> {
     /// Nowhere (single mode: only each query's best match counts).
     Nothing,
+    /// Only the smallest false value and the count at `at` (multi mode's first pass, before
+    /// N linear thresholds are known).
+    Extremes,
     /// The bins of the exact curve against the true values.
     Exact(&'a TrueValues, &'a CellIndex),
     /// The bins of the descending thresholds `ts`: entry `k` counts the values below
@@ -270,6 +271,8 @@ pub struct Pass<'a> {
     pub k_tutorial: usize,
     /// Count the false values at or above this threshold.
     pub at: Option<f64>,
+    /// Rank the database images of each query (the first pass; a second one only bins).
+    pub rank: bool,
     /// Where the false values go.
     pub sink: Sink<'a>,
 }
@@ -350,9 +353,14 @@ impl Pass<'_> {
                 *v = similarity(Metric::Euclidean, *v, nq, nd);
             }
         }
-        offer_all(&mut sums.rankings, q, start, values);
-        if let Some(best) = self.best_positive[q] {
-            sums.above[q] += ranked_before(best, start, values);
+        if self.rank {
+            offer_all(&mut sums.rankings, q, start, values);
+            if let Some(best) = self.best_positive[q] {
+                sums.above[q] += ranked_before(best, start, values);
+            }
+        }
+        if matches!(self.sink, Sink::Nothing) {
+            return;
         }
         // the false values: the runs between this block's positives of q
         let p = &self.positives[q];
@@ -375,14 +383,14 @@ impl Pass<'_> {
             sums.at += values.iter().filter(|&&s| s >= t).count() as u64;
         }
         match self.sink {
-            Sink::Nothing => {}
+            Sink::Nothing | Sink::Extremes => {}
             Sink::Exact(truth, index) => {
                 let bins = sums.bins.as_mut().expect("bins of the exact sink");
                 bins.add_all(index, &truth.u, values);
             }
             Sink::Linear(ts) => {
                 for &s in values {
-                    sums.linear[ts.partition_point(|&t| t > s)] += 1;
+                    sums.linear[linear_bin(ts, s)] += 1;
                 }
             }
         }

@@ -1,7 +1,8 @@
 //! Each query's best database images, in the two orders `vpr-eval` reports: the
-//! benchmark's (higher similarity first, then the lower database index, as faiss' flat
-//! index and NumPy's argmax give them) and the tutorial's Recall@K order (then the higher
-//! index, as a stable ascending sort read from its end).
+//! benchmark's and single mode's (higher similarity first, then the lower database index,
+//! as faiss' flat index and NumPy's argmax give them) and the tutorial's Recall@K order
+//! (then the higher index, as a stable ascending sort read from its end). Similarities
+//! compare as numbers (`-0.0 == 0.0`), as NumPy compares them.
 
 /// Which of two database images of equal similarity ranks first.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
