@@ -465,7 +465,7 @@ fn bad_input_gets_one_line_and_writes_nothing() {
         .path("--json", &json)
         .path("--predictions", &nowhere)
         .fails_with("p.npz: cannot write", &json);
-    // the radius belongs to positions
+    // the radius and the predictions belong to positions
     let sim = b.path("s3.npy");
     ndarray_npy::write_npy(&sim, &Array2::<f64>::eye(3)).unwrap();
     let gt3 = write(
@@ -473,12 +473,17 @@ fn bad_input_gets_one_line_and_writes_nothing() {
         "gt3.csv",
         "query,matching_references\n0,0\n1,1\n2,2\n",
     );
-    Cli::new("vpr-eval")
+    let matrices = Cli::new("vpr-eval")
         .flag("--similarity", format!("s={}", s(&sim)))
         .path("--gt", &gt3)
+        .path("--json", &json);
+    matrices
+        .clone()
         .flag("--radius", 5)
-        .path("--json", &json)
         .fails_with("--radius", &json);
+    matrices
+        .path("--predictions", &b.path("p.npz"))
+        .fails_with("--predictions", &json);
     // database and queries of different dimensions
     let wide = Array2::<f32>::ones((30, 9));
     ndarray_npy::write_npy(b.path("wide.npy"), &wide).unwrap();
@@ -509,20 +514,6 @@ fn bad_input_gets_one_line_and_writes_nothing() {
         &["--db-positions", s(&dbp), "--query-positions", s(&far)],
         "no query has a database image within 25",
     );
-    // --predictions is for the benchmark form
-    let sim = b.path("s.npy");
-    ndarray_npy::write_npy(&sim, &Array2::<f64>::eye(3)).unwrap();
-    let gt3 = write(
-        &b.dir,
-        "gt3.csv",
-        "query,matching_references\n0,0\n1,1\n2,2\n",
-    );
-    Cli::new("vpr-eval")
-        .flag("--similarity", format!("s={}", s(&sim)))
-        .path("--gt", &gt3)
-        .path("--predictions", &b.path("p.npz"))
-        .path("--json", &json)
-        .fails_with("--predictions", &json);
 
     // latitude and longitude with a radius in metres: a warning, and the document is written
     let degrees: Vec<[f64; 2]> = b

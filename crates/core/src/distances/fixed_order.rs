@@ -287,15 +287,8 @@ pub fn throughput(dim: usize, seconds: f64) -> f64 {
             },
         );
     };
-    once();
-    let start = std::time::Instant::now();
-    let mut rounds = 0u64;
-    while rounds == 0 || start.elapsed().as_secs_f64() < seconds {
-        once();
-        rounds += 1;
-    }
-    let flop = 2.0 * (TILES * LEFT * TILES * RIGHT * dim) as f64 * rounds as f64;
-    flop / start.elapsed().as_secs_f64() / 1e9
+    let flop = 2.0 * (TILES * LEFT * TILES * RIGHT * dim) as f64;
+    super::tiles::gflops(flop, seconds, once)
 }
 
 #[cfg(target_arch = "x86_64")]

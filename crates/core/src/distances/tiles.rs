@@ -228,6 +228,12 @@ pub fn kernel_throughput(kernel: Kernel, dim: usize, seconds: f64) -> f64 {
             },
         );
     };
+    gflops(2.0 * (ROWS * ROWS * dim) as f64, seconds, once)
+}
+
+/// The rate (GFLOP/s) of `once`, which does `flop` floating-point operations: run once to
+/// warm up, then repeated for at least `seconds`.
+pub(crate) fn gflops(flop: f64, seconds: f64, once: impl Fn()) -> f64 {
     once();
     let start = std::time::Instant::now();
     let mut reps = 0u32;
@@ -235,8 +241,7 @@ pub fn kernel_throughput(kernel: Kernel, dim: usize, seconds: f64) -> f64 {
         once();
         reps += 1;
     }
-    let flop = 2.0 * (ROWS * ROWS * dim) as f64 * f64::from(reps);
-    flop / start.elapsed().as_secs_f64() / 1e9
+    flop * f64::from(reps) / start.elapsed().as_secs_f64() / 1e9
 }
 
 #[cfg(test)]
