@@ -494,6 +494,16 @@ fn bad_input_gets_one_line_and_writes_nothing() {
         .path("--query-positions", &qp)
         .path("--json", &json)
         .fails_with("8 dimensions, the queries 9", &json);
+    // an empty database: named, with its positions just as empty
+    ndarray_npy::write_npy(b.path("empty.npy"), &Array2::<f32>::zeros((0, 8))).unwrap();
+    let none = b.write_npy("none.npy", &[], false);
+    Cli::new("vpr-eval")
+        .flag("--database", format!("m={}", s(&b.path("empty.npy"))))
+        .path("--queries", &b.path("queries.npy"))
+        .path("--db-positions", &none)
+        .path("--query-positions", &qp)
+        .path("--json", &json)
+        .fails_with("empty.npy: expected descriptor rows, found none", &json);
     // three coordinates for the database, two for the queries
     let three = write(
         &b.dir,

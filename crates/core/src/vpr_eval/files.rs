@@ -487,7 +487,10 @@ fn dense(f: &DescriptorFile) -> Result<&DenseMatrix> {
 /// Fails unless `file` has rows, one per position.
 fn check_positions(file: &DescriptorFile, positions: &Positions) -> Result<()> {
     if file.matrix.rows() == 0 {
-        return Err(Error::file(&file.path, "expected descriptor rows, found none"));
+        return Err(Error::file(
+            &file.path,
+            "expected descriptor rows, found none",
+        ));
     }
     match file.matrix.rows() == positions.len() {
         true => Ok(()),
