@@ -22,7 +22,7 @@ from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
-from . import _native
+from . import _native, _shards
 from ._native import SubmergeError
 
 __version__: str = _native.__version__
@@ -352,6 +352,9 @@ def evaluate(
     progress: bool = True,
     slam_merges: Union[PathLike, Mapping[int, int], None] = None,
     slam_log: Optional[PathLike] = None,
+    executor: Any = None,
+    shards: Optional[int] = None,
+    scratch_dir: Optional[PathLike] = None,
 ) -> Evaluation:
     """Evaluates joining a multimap SLAM run by the Time, VPR and combined rules
     (``submerge evaluate``).
@@ -378,7 +381,24 @@ def evaluate(
     ``slam_log``: ORB-SLAM3's console output, counted into ``Evaluation.slam_log``.
     Arrays are read in place while the call runs: do not write to them from another
     thread meanwhile.
+
+    ``executor``: any ``concurrent.futures.Executor`` (a ``dask.distributed.Client``,
+    ``submitit.AutoExecutor``, a ``ProcessPoolExecutor``) that computes ``S_vpr`` in
+    ``shards`` tasks (default: its workers x 4), merged here into the same result byte for
+    byte. Paths go to the workers as they are (made absolute: the files must be on a
+    filesystem the workers share); descriptor arrays are written once to ``scratch_dir``
+    (default: a temporary folder under the current directory). ``slam`` and ``gt`` are paths
+    then.
     """
+    if executor is not None:
+        return _evaluate_sharded(
+            executor, shards, scratch_dir, slam=slam, gt=gt, descriptors=descriptors,
+            rules=rules, metric=metric, eps_dist=eps_dist, eps_rot=eps_rot,
+            gt_format=gt_format, gt_times=gt_times, t_max_diff=t_max_diff,
+            gt_max_gap=gt_max_gap, frame_times=frame_times, slam_time_unit=slam_time_unit,
+            screening=screening, threads=threads, progress=progress,
+            slam_merges=slam_merges, slam_log=slam_log,
+        )
     native = _native.evaluate(
         _source(slam, "slam"),
         _source(gt, "gt"),
@@ -399,6 +419,47 @@ def evaluate(
         _merges(slam_merges),
         _optional_path(slam_log),
     )
+    _warn(native.warnings())
+    return Evaluation(native)
+
+
+def _file(value: Any, what: str, scratch: Any) -> Optional[str]:
+    """A path (absolute) or an array (written to the scratch folder) for a shard's request."""
+    if value is not None and not isinstance(value, (str, os.PathLike, np.ndarray)):
+        raise SubmergeError(
+            f"`{what}`: with `executor`, expected a path or a NumPy array, found {type(value).__name__}"
+        )
+    return _shards.as_path(value, scratch, what)
+
+
+def _evaluate_sharded(executor: Any, shards: Optional[int], scratch_dir: Any, **kw: Any) -> Evaluation:
+    """:func:`evaluate` with ``S_vpr`` in shards on ``executor``."""
+    for what in ("slam", "gt"):
+        if not isinstance(kw[what], (str, os.PathLike)):
+            raise SubmergeError(f"`{what}`: with `executor`, expected a path (the workers read the file)")
+    if kw["slam_merges"] is not None and not isinstance(kw["slam_merges"], (str, os.PathLike)):
+        raise SubmergeError("`slam_merges`: with `executor`, expected a path")
+    scratch = _shards.Scratch(scratch_dir)
+    try:
+        items = [] if kw["descriptors"] is None else list(dict(kw["descriptors"]).items())
+        descriptors = [(str(n), _file(v, f"descriptors {n}", scratch)) for n, v in items]
+        rules = kw["rules"]
+        request = _native.evaluate_request(
+            _file(kw["slam"], "slam", scratch), _file(kw["gt"], "gt", scratch), descriptors,
+            None if rules is None else [rules] if isinstance(rules, str) else list(rules),
+            kw["metric"], float(kw["eps_dist"]), float(kw["eps_rot"]), kw["gt_format"],
+            _file(kw["gt_times"], "gt_times", scratch), float(kw["t_max_diff"]),
+            float(kw["gt_max_gap"]), _file(kw["frame_times"], "frame_times", scratch),
+            kw["slam_time_unit"], kw["screening"], _file(kw["slam_merges"], "slam_merges", scratch),
+            _file(kw["slam_log"], "slam_log", scratch),
+        )
+        threads, show = _threads(kw["threads"]), _show(kw["progress"])
+        native = _shards.run(
+            executor, request, shards, scratch, threads,
+            lambda parts: _native.merge_evaluate(parts, threads, show),
+        )
+    finally:
+        scratch.close()
     _warn(native.warnings())
     return Evaluation(native)
 
@@ -497,6 +558,9 @@ def vpr_eval(
     metric: str = "cosine",
     threads: Optional[int] = None,
     progress: bool = True,
+    executor: Any = None,
+    shards: Optional[int] = None,
+    scratch_dir: Optional[PathLike] = None,
 ) -> VprEvaluation:
     """Frame-level precision-recall of VPR (``submerge vpr-eval``), in one of three forms:
 
@@ -522,7 +586,29 @@ def vpr_eval(
     ``mode``: ``multi`` (every entry a decision) or ``single`` (each query's best).
     ``thresholds``: ``"exact"`` or N linearly spaced. ``k``: the K of Recall@K. ``at``:
     precision and recall at this threshold too. Returns the ``--json`` document.
+
+    ``executor`` (the benchmark form): any ``concurrent.futures.Executor`` (a
+    ``dask.distributed.Client``, ``submitit.AutoExecutor``, a ``ProcessPoolExecutor``) that
+    runs the pass over the database in ``shards`` tasks of database rows (default: its
+    workers x 4), merged here into the same document byte for byte. Paths go to the workers
+    (made absolute: on a filesystem they share); arrays are written once to
+    ``scratch_dir`` (default: a temporary folder under the current directory).
     """
+    if executor is not None:
+        others = [n for n, v in (("similarity", similarity), ("gt", gt), ("gt_soft", gt_soft),
+                                 ("slam", slam), ("descriptors", descriptors)) if v is not None]
+        if others or (positions is None and db_positions is None):
+            raise SubmergeError(
+                "`executor`: shards split the benchmark form (database and queries with "
+                "positions or db_positions and query_positions)"
+                + (f"; give it without {', '.join(others)}" if others else "")
+            )
+        return _vpr_eval_sharded(
+            executor, shards, scratch_dir, database=database, queries=queries,
+            positions=positions, db_positions=db_positions, query_positions=query_positions,
+            radius=radius, recall_values=recall_values, mode=mode, thresholds=thresholds,
+            k=k, at=at, metric=metric, threads=threads, progress=progress,
+        )
     if queries is None:
         query_list: List[Any] = []
     elif isinstance(queries, (list, tuple)):
@@ -563,6 +649,36 @@ def vpr_eval(
         _threads(threads),
         _show(progress),
     )
+    _warn(native.warnings())
+    return VprEvaluation(native)
+
+
+def _vpr_eval_sharded(executor: Any, shards: Optional[int], scratch_dir: Any, **kw: Any) -> VprEvaluation:
+    """:func:`vpr_eval`'s benchmark form with the pass over the database in shards."""
+    scratch = _shards.Scratch(scratch_dir)
+    try:
+        database = kw["database"]
+        items = list(database.items()) if isinstance(database, Mapping) else [("database", database)]
+        queries = kw["queries"]
+        qs = list(queries) if isinstance(queries, (list, tuple)) else [queries]
+        request = _native.vpr_eval_request(
+            [(str(n), _file(v, f"database {n}", scratch)) for n, v in items],
+            [_file(q, "queries", scratch) for q in qs],
+            _file(kw["positions"], "positions", scratch),
+            _file(kw["db_positions"], "db_positions", scratch),
+            _file(kw["query_positions"], "query_positions", scratch),
+            None if kw["radius"] is None else float(kw["radius"]),
+            [_count(x, "recall_values", 1) for x in kw["recall_values"]],
+            kw["mode"], str(kw["thresholds"]), [_count(x, "k", 1) for x in kw["k"]],
+            None if kw["at"] is None else float(kw["at"]), kw["metric"],
+        )
+        threads, show = _threads(kw["threads"]), _show(kw["progress"])
+        native = _shards.run(
+            executor, request, shards, scratch, threads,
+            lambda parts: _native.merge_vpr_eval(parts, threads, show),
+        )
+    finally:
+        scratch.close()
     _warn(native.warnings())
     return VprEvaluation(native)
 

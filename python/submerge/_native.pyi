@@ -122,6 +122,41 @@ def vpr_eval(
     threads: Optional[int],
     progress: bool,
 ) -> NativeVprEval: ...
+def vpr_eval_request(
+    database: List[Tuple[str, Optional[str]]],
+    queries: List[Optional[str]],
+    positions: Optional[str],
+    db_positions: Optional[str],
+    query_positions: Optional[str],
+    radius: Optional[float],
+    recall_values: Sequence[int],
+    mode: str,
+    thresholds: str,
+    k: Sequence[int],
+    at: Optional[float],
+    metric: str,
+) -> str: ...
+def evaluate_request(
+    slam: Optional[str],
+    gt: Optional[str],
+    descriptors: List[Tuple[str, Optional[str]]],
+    rules: Optional[List[str]],
+    metric: str,
+    eps_dist: float,
+    eps_rot: float,
+    gt_format: Optional[str],
+    gt_times: Optional[str],
+    t_max_diff: float,
+    gt_max_gap: float,
+    frame_times: Optional[str],
+    slam_time_unit: Optional[str],
+    screening: str,
+    slam_merges: Optional[str],
+    slam_log: Optional[str],
+) -> str: ...
+def run_shard(request: str, index: int, count: int, partial: str, threads: Optional[int]) -> None: ...
+def merge_vpr_eval(partials: List[str], threads: Optional[int], progress: bool) -> NativeVprEval: ...
+def merge_evaluate(partials: List[str], threads: Optional[int], progress: bool) -> NativeEvaluation: ...
 def orb_bow(
     images: Any, vocabulary: str, features: int, threads: Optional[int], progress: bool
 ) -> Tuple[np.ndarray, np.ndarray, np.ndarray, int, Optional[np.ndarray]]: ...

@@ -15,6 +15,7 @@ mod orb;
 mod properties;
 mod random_cases;
 mod real_data;
+mod shards;
 mod simulate_report;
 mod slam_system;
 mod timestamps;

@@ -10,6 +10,7 @@ use submerge_core::input::ground_truth::GtFormat;
 use submerge_core::join::RelativePose;
 use submerge_core::report::plot::Dpi;
 use submerge_core::rules::Rule;
+use submerge_core::shards::Shard;
 use submerge_core::vpr_eval::{Layout, Mode, Thresholds};
 
 /// How much of a multimap SLAM run could place recognition join, and how much of it correctly?
@@ -225,13 +226,16 @@ pub enum Command {
     /// The whole pipeline on the built-in simulated campus dataset.
     Demo(DemoArgs),
     /// Frame-level precision-recall of VPR methods (the VPR tutorial's metrics).
-    VprEval(VprEvalArgs),
+    VprEval(Box<VprEvalArgs>),
     /// Join the submaps with a rule at a threshold: joined trajectories, ATE, figures.
     Join(JoinArgs),
     /// Train a bag-of-words vocabulary on images.
     Vocabulary(VocabularyArgs),
     /// Compute descriptors of images: ORB-BOW, HDC of local features, an ONNX model.
     Describe(DescribeArgs),
+    /// Merge the partial results of every shard (--shard I/N --partial FILE) into what the
+    /// unsharded command writes.
+    Merge(MergeArgs),
     /// Time evaluate (or vpr-eval, join) on generated inputs of any size, with its peak
     /// memory on 1 and 2 threads (and the NumPy baseline with --numpy).
     Bench(BenchArgs),
@@ -424,6 +428,9 @@ pub struct VprEvalArgs {
     /// whatever it says.
     #[command(flatten)]
     pub compute: ComputeArgs,
+    /// One shard of the run (the benchmark form: a range of database rows).
+    #[command(flatten)]
+    pub shard: ShardArgs,
 }
 
 /// `submerge simulate`.
@@ -543,6 +550,53 @@ pub struct EvaluateArgs {
     /// How the frame pairs are screened, and where the timings go.
     #[command(flatten)]
     pub compute: ComputeArgs,
+    /// One shard of the run.
+    #[command(flatten)]
+    pub shard: ShardArgs,
+}
+
+/// The flags of one shard of a run split over processes or machines (a Slurm job array):
+/// shared by evaluate and vpr-eval.
+#[derive(Debug, Args)]
+pub struct ShardArgs {
+    /// Compute only shard I of N (0 <= I < N, e.g. $SLURM_ARRAY_TASK_ID/$SLURM_ARRAY_TASK_COUNT)
+    /// and write its partial result to --partial; `submerge merge` writes the whole output.
+    #[arg(long, value_name = "I/N", value_parser = shard, requires = "partial")]
+    pub shard: Option<Shard>,
+    /// Where the shard's partial result goes.
+    #[arg(long, value_name = "FILE", requires = "shard")]
+    pub partial: Option<PathBuf>,
+}
+
+fn shard(s: &str) -> Result<Shard, String> {
+    Shard::parse(s).map_err(|e| e.to_string().trim_start_matches("`shard`: ").to_string())
+}
+
+/// `submerge merge`.
+#[derive(Debug, Args)]
+pub struct MergeArgs {
+    /// The partial files of every shard (any order), as `--shard I/N --partial FILE` wrote
+    /// them.
+    #[arg(value_name = "PARTIAL", required = true, num_args = 1..)]
+    pub partials: Vec<PathBuf>,
+    /// Write the results as JSON (what the unsharded command's --json writes).
+    #[arg(long, value_name = "PATH")]
+    pub json: Option<PathBuf>,
+    /// evaluate: write results.json and one CSV per curve into this folder.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// vpr-eval: draw the PR curves of all methods (.png, .svg or .pdf).
+    #[arg(long, value_name = "PATH")]
+    pub plot: Option<PathBuf>,
+    /// vpr-eval: write each query's predictions to this .npz.
+    #[arg(long, value_name = "PATH")]
+    pub predictions: Option<PathBuf>,
+    /// The PNG's resolution.
+    #[command(flatten)]
+    pub figures: FigureArgs,
+    /// Write the seconds of every step and the peak memory as JSON to this file.
+    #[arg(long, value_name = "PATH")]
+    pub timings: Option<PathBuf>,
 }
 
 /// The flags of the screening products and the timings, shared by evaluate, join and

@@ -1,10 +1,13 @@
 //! `submerge evaluate`: read the inputs, run the pipeline, write JSON, CSV and the table.
 
 use anyhow::Result;
-use submerge_core::evaluate::{EvaluateOptions, default_rules, evaluate_files};
+use std::path::Path;
+
+use submerge_core::evaluate::{EvaluateOptions, FileEvaluation, default_rules, evaluate_files};
 use submerge_core::ground_truth::{AdjacencyParams, AssociationParams};
 use submerge_core::report::write_atomic;
 use submerge_core::run::RunFiles;
+use submerge_core::shards::{Request, Shard, run_shard};
 
 use super::args::{EvaluateArgs, GroundTruthArgs, pairs};
 use super::progress::Bar;
@@ -38,19 +41,61 @@ pub fn run(a: &EvaluateArgs) -> Result<()> {
     files.descriptors = pairs(&a.descriptors);
     let started = std::time::Instant::now();
     let bar = Bar::new();
+    if let (Some(shard), Some(partial)) = (a.shard.shard, &a.shard.partial) {
+        let request = Request::Evaluate { files, options };
+        return write_shard(
+            request,
+            shard,
+            partial,
+            &bar,
+            (a.compute.timings.as_deref(), started),
+        );
+    }
     let result = evaluate_files(&files, &options, &bar)?;
     bar.print_warnings();
     let writing = std::time::Instant::now();
-    let json = result.json();
-    if let Some(dir) = &a.out {
-        result.write_dir_with(dir, &json)?;
-    }
-    if let Some(path) = &a.json {
-        write_atomic(path, json.as_bytes())?;
-    }
-    print!("{}", result.table());
+    write_evaluation(&result, a.json.as_deref(), a.out.as_deref())?;
     if let Some(path) = &a.compute.timings {
         bar.timed("write outputs", writing.elapsed().as_secs_f64());
+        bar.write_timings(path, started, None)?;
+    }
+    Ok(())
+}
+
+/// Writes an evaluation's JSON, folder and table (as `evaluate` and `merge` write them).
+pub fn write_evaluation(
+    result: &FileEvaluation,
+    json: Option<&Path>,
+    out: Option<&Path>,
+) -> Result<()> {
+    let document = result.json();
+    if let Some(dir) = out {
+        result.write_dir_with(dir, &document)?;
+    }
+    if let Some(path) = json {
+        write_atomic(path, document.as_bytes())?;
+    }
+    print!("{}", result.table());
+    Ok(())
+}
+
+/// Runs shard `shard` of `request` and writes its partial to `partial` (and the timings).
+pub fn write_shard(
+    request: Request,
+    shard: Shard,
+    partial: &Path,
+    bar: &Bar,
+    (timings, started): (Option<&Path>, std::time::Instant),
+) -> Result<()> {
+    let p = run_shard(request, shard, bar)?;
+    bar.print_warnings();
+    p.write(partial)?;
+    eprintln!(
+        "shard {shard} written to {} (merge all {} with `submerge merge`)",
+        partial.display(),
+        shard.count
+    );
+    if let Some(path) = timings {
         bar.write_timings(path, started, None)?;
     }
     Ok(())

@@ -8,6 +8,7 @@ mod bench;
 mod describe;
 mod evaluate;
 mod join;
+mod merge;
 mod progress;
 mod report;
 mod simulate;
@@ -66,6 +67,7 @@ pub fn main() -> std::process::ExitCode {
         Command::Join(a) => join::run(a),
         Command::Vocabulary(a) => describe::vocabulary(a),
         Command::Describe(a) => describe::describe(a),
+        Command::Merge(a) => merge::run(a),
         Command::Bench(a) => bench::run(a),
     };
     match result {

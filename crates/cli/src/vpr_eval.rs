@@ -2,10 +2,16 @@
 //! JSON and the precision-recall figure.
 
 use anyhow::Result;
+use std::path::Path;
 use submerge_core::atomic::Outputs;
 use submerge_core::distances::Kernel;
 use submerge_core::report::vpr_eval::check_plot_path;
-use submerge_core::vpr_eval::{VprEvalFiles, VprEvalOptions, vpr_eval_files};
+
+use submerge_core::report::plot::Dpi;
+use submerge_core::shards::Request;
+use submerge_core::vpr_eval::{VprEvalFiles, VprEvalOptions, VprEvalReport, vpr_eval_files};
+
+use super::evaluate::write_shard;
 
 use super::args::VprEvalArgs;
 use super::args::pairs;
@@ -53,21 +59,20 @@ pub fn run(a: &VprEvalArgs) -> Result<()> {
     files.query_descriptors = a.query_descriptors.clone();
     let started = std::time::Instant::now();
     let bar = Bar::new();
+    if let (Some(shard), Some(partial)) = (a.shard.shard, &a.shard.partial) {
+        let files = Box::new(files);
+        let request = Request::VprEval { files, options };
+        let timings = (a.compute.timings.as_deref(), started);
+        return write_shard(request, shard, partial, &bar, timings);
+    }
     let report = vpr_eval_files(&files, &options, &bar)?;
     bar.print_warnings();
-    print!("{}", report.table());
-    // every output complete before any lands: a failing one leaves none
-    let mut out = Outputs::new();
-    if let Some(path) = &a.json {
-        report.stage_json(&mut out, path)?;
-    }
-    if let Some(path) = &a.plot {
-        report.stage_plot(&mut out, path, a.figures.dpi)?;
-    }
-    if let Some(path) = &a.predictions {
-        report.stage_predictions(&mut out, path)?;
-    }
-    out.commit()?;
+    let outputs = (
+        a.json.as_deref(),
+        a.plot.as_deref(),
+        a.predictions.as_deref(),
+    );
+    write_report(&report, outputs, a.figures.dpi)?;
     if let Some(path) = &a.compute.timings {
         // (vpr-eval's products are f64 whatever --screening says; with positions f32 in
         // one fixed order)
@@ -81,5 +86,27 @@ pub fn run(a: &VprEvalArgs) -> Result<()> {
         };
         bar.write_timings(path, started, Some(kernel))?;
     }
+    Ok(())
+}
+
+/// Writes a report's table, JSON, figure and predictions (as `vpr-eval` and `merge` write
+/// them): every output complete before any lands, so that a failing one leaves none.
+pub fn write_report(
+    report: &VprEvalReport,
+    (json, plot, predictions): (Option<&Path>, Option<&Path>, Option<&Path>),
+    dpi: Dpi,
+) -> Result<()> {
+    print!("{}", report.table());
+    let mut out = Outputs::new();
+    if let Some(path) = json {
+        report.stage_json(&mut out, path)?;
+    }
+    if let Some(path) = plot {
+        report.stage_plot(&mut out, path, dpi)?;
+    }
+    if let Some(path) = predictions {
+        report.stage_predictions(&mut out, path)?;
+    }
+    out.commit()?;
     Ok(())
 }

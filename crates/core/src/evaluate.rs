@@ -4,12 +4,16 @@
 use ndarray::Array2;
 
 use crate::descriptors::Metric;
-use crate::distances::{Screening, VprDistances, time_distances, vpr_distances_with};
+use crate::distances::{
+    PartialDistances, Screening, VprDistances, time_distances, vpr_distances_part,
+    vpr_distances_with,
+};
 use crate::error::{Error, Result};
 use crate::ground_truth::{AdjacencyParams, AssociationParams, gt_adjacency};
 use crate::progress::{Progress, timed};
 use crate::rules::{DEFAULT_RULES, Rule};
 use crate::run::{LoadedRun, RunFiles, RunInputs, too_few_submaps};
+use crate::shards::Plan;
 use crate::submaps::Submaps;
 use crate::sweep::curve::Edge;
 use crate::sweep::{Curve, SlamMerging, components, slam_merging, sweep};
@@ -20,7 +24,7 @@ const NEEDS_DESCRIPTORS: &str =
     "the rules vpr and comb need descriptors: give `descriptors` NAME=PATH";
 
 /// The parameters of an evaluation; `Default` gives the paper's.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[non_exhaustive]
 pub struct EvaluateOptions {
     /// The rules to evaluate, in output order.
@@ -165,6 +169,19 @@ pub fn evaluate_run(
     options: &EvaluateOptions,
     progress: &dyn Progress,
 ) -> Result<Evaluation> {
+    let evaluation = evaluate_run_planned(run, options, &mut Plan::Whole, progress)?;
+    Ok(evaluation.expect("a whole evaluation"))
+}
+
+/// [`evaluate_run`] by `plan`: whole; one shard of `S_vpr` (the partial distances of each
+/// descriptor go to the plan, and there is no evaluation: `None`); or with the merged
+/// distances of every shard.
+pub fn evaluate_run_planned(
+    run: &LoadedRun,
+    options: &EvaluateOptions,
+    plan: &mut Plan<PartialDistances>,
+    progress: &dyn Progress,
+) -> Result<Option<Evaluation>> {
     options.validate()?;
     run.check()?;
     let gt_poses = run.require_gt("evaluating joining")?;
@@ -184,17 +201,13 @@ pub fn evaluate_run(
     let mut s_vpr = Vec::with_capacity(descriptors.len());
     for d in descriptors {
         let v = timed(progress, &format!("S_vpr {}", d.name), || {
-            vpr_distances_with(
-                &d.matrix,
-                &d.rows,
-                &submaps,
-                options.metric,
-                options.screening,
-                progress,
-            )
+            planned_distances(d, &submaps, options, plan, progress)
         })
         .map_err(|e| e.context(format!("descriptors {}", d.name)))?;
-        s_vpr.push((d.name.clone(), v));
+        s_vpr.extend(v.map(|v| (d.name.clone(), v)));
+    }
+    if plan.is_shard() {
+        return Ok(None);
     }
     let sweep_start = std::time::Instant::now();
     let mut results = Vec::new();
@@ -223,7 +236,7 @@ pub fn evaluate_run(
         .slam_merges
         .as_ref()
         .map(|m| slam_merging(&submaps, &gt_class, m));
-    Ok(Evaluation {
+    Ok(Some(Evaluation {
         submaps,
         s_time,
         s_vpr,
@@ -231,7 +244,31 @@ pub fn evaluate_run(
         gt_class,
         results,
         slam_merging,
-    })
+    }))
+}
+
+/// `S_vpr` of descriptors `d` by `plan` (`None` for a shard, whose part goes to the plan).
+fn planned_distances(
+    d: &crate::run::NamedDescriptors,
+    submaps: &Submaps,
+    options: &EvaluateOptions,
+    plan: &mut Plan<PartialDistances>,
+    progress: &dyn Progress,
+) -> Result<Option<VprDistances>> {
+    let (metric, screening) = (options.metric, options.screening);
+    match plan {
+        Plan::Whole => {
+            vpr_distances_with(&d.matrix, &d.rows, submaps, metric, screening, progress).map(Some)
+        }
+        Plan::Shard(shard, parts) => {
+            let part = vpr_distances_part(
+                &d.matrix, &d.rows, submaps, metric, screening, *shard, progress,
+            )?;
+            parts.push(part);
+            Ok(None)
+        }
+        Plan::Merged(_) => plan.next_merged()?.into_distances().map(Some),
+    }
 }
 
 /// The evaluation of a run read from files, with what was read.
@@ -251,11 +288,22 @@ pub fn evaluate_files(
     options: &EvaluateOptions,
     progress: &dyn Progress,
 ) -> Result<FileEvaluation> {
+    let evaluation = evaluate_files_planned(files, options, &mut Plan::Whole, progress)?;
+    Ok(evaluation.expect("a whole evaluation"))
+}
+
+/// [`evaluate_files`] by `plan` (see [`evaluate_run_planned`]).
+pub fn evaluate_files_planned(
+    files: &RunFiles,
+    options: &EvaluateOptions,
+    plan: &mut Plan<PartialDistances>,
+    progress: &dyn Progress,
+) -> Result<Option<FileEvaluation>> {
     options.validate()?;
     if files.gt.is_none() {
         return Err(needs_gt());
     }
-    evaluate_inputs(RunInputs::read(files, progress)?, options, progress)
+    evaluate_inputs_planned(RunInputs::read(files, progress)?, options, plan, progress)
 }
 
 /// Evaluates a run whose inputs were read or given in memory (it needs ground truth).
@@ -264,6 +312,17 @@ pub fn evaluate_inputs(
     options: &EvaluateOptions,
     progress: &dyn Progress,
 ) -> Result<FileEvaluation> {
+    let evaluation = evaluate_inputs_planned(inputs, options, &mut Plan::Whole, progress)?;
+    Ok(evaluation.expect("a whole evaluation"))
+}
+
+/// [`evaluate_inputs`] by `plan` (see [`evaluate_run_planned`]).
+pub fn evaluate_inputs_planned(
+    inputs: RunInputs,
+    options: &EvaluateOptions,
+    plan: &mut Plan<PartialDistances>,
+    progress: &dyn Progress,
+) -> Result<Option<FileEvaluation>> {
     options.validate()?;
     if inputs.gt.is_none() {
         return Err(needs_gt());
@@ -271,12 +330,12 @@ pub fn evaluate_inputs(
     let slam = inputs.slam.0.clone();
     let run = LoadedRun::from_inputs(inputs, &options.association, progress)?;
     run.check_submaps(&slam)?;
-    let evaluation = evaluate_run(&run, options, progress)?;
-    Ok(FileEvaluation {
+    let evaluation = evaluate_run_planned(&run, options, plan, progress)?;
+    Ok(evaluation.map(|evaluation| FileEvaluation {
         evaluation,
         run,
         options: options.clone(),
-    })
+    }))
 }
 
 fn needs_gt() -> Error {

@@ -81,6 +81,7 @@ pub mod report;
 pub mod rules;
 pub mod run;
 pub mod scratch;
+pub mod shards;
 #[cfg(feature = "simulate")]
 pub mod simulate;
 pub mod submaps;

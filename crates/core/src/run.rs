@@ -25,7 +25,7 @@ use crate::progress::{Progress, Warnings, timed};
 use crate::timestamp::{Nanos, span};
 
 /// Where the inputs of one run are, as the command line and `experiments.toml` name them.
-#[derive(Debug, Clone, Default, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 #[non_exhaustive]
 pub struct RunFiles {
     /// The multimap trajectory (file or folder).

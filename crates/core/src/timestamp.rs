@@ -149,7 +149,7 @@ fn signed_within_limit(negative: bool, magnitude: u128, limit: i64) -> Option<i6
 }
 
 /// The unit of the timestamps of a file.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum TimeUnit {
     /// Seconds.
     Seconds,

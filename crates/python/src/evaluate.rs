@@ -215,6 +215,33 @@ impl NativeEvaluation {
     }
 }
 
+/// The options of `evaluate` from its keywords (`rules`, `metric`, `screening`), checked.
+pub fn evaluate_options(
+    (rules, metric, screening): (Option<Vec<String>>, &str, &str),
+    keywords: &GtKeywords,
+    with_descriptors: bool,
+) -> PyResult<EvaluateOptions> {
+    let mut options = EvaluateOptions::default();
+    options.rules = match rules {
+        Some(r) => Rule::parse_list(&r.join(",")).map_err(|e| invalid(format!("`rules`: {e}")))?,
+        None => default_rules(with_descriptors),
+    };
+    options.metric = parse("metric", metric)?;
+    options.screening = parse("screening", screening)?;
+    (options.adjacency, options.association) = keywords.params();
+    options.validate().map_err(to_py)?;
+    Ok(options)
+}
+
+impl NativeEvaluation {
+    /// The Python view of an evaluation (its descriptors let go: the results need none).
+    pub fn from_result(mut result: FileEvaluation) -> Self {
+        result.run.descriptors.clear();
+        let json = result.json();
+        NativeEvaluation { result, json }
+    }
+}
+
 /// `evaluate` on paths or arrays (see `submerge.evaluate`).
 #[pyfunction]
 #[pyo3(signature = (slam, gt, descriptors, rules, metric, eps_dist, eps_rot, gt_format,
@@ -243,23 +270,14 @@ pub fn evaluate(
     slam_log: Option<std::path::PathBuf>,
 ) -> PyResult<NativeEvaluation> {
     call::guard(|| {
-        let mut options = EvaluateOptions::default();
-        options.rules = match rules {
-            Some(r) => {
-                Rule::parse_list(&r.join(",")).map_err(|e| invalid(format!("`rules`: {e}")))?
-            }
-            None => default_rules(!descriptors.is_empty()),
-        };
-        options.metric = parse("metric", metric)?;
-        options.screening = parse("screening", screening)?;
         let keywords = GtKeywords {
             eps_dist,
             eps_rot,
             t_max_diff,
             gt_max_gap,
         };
-        (options.adjacency, options.association) = keywords.params();
-        options.validate().map_err(to_py)?;
+        let choices = (rules, metric, screening);
+        let options = evaluate_options(choices, &keywords, !descriptors.is_empty())?;
         let mut inputs = run_inputs(
             slam,
             Some(gt),
@@ -277,10 +295,6 @@ pub fn evaluate(
         let result = call::run(py, threads, progress, move |p| {
             evaluate_inputs(inputs, &options, p)
         })?;
-        let mut result = result;
-        // The results need no descriptors: let the arrays (or their copies) go now.
-        result.run.descriptors.clear();
-        let json = result.json();
-        Ok(NativeEvaluation { result, json })
+        Ok(NativeEvaluation::from_result(result))
     })
 }

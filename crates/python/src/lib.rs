@@ -8,6 +8,7 @@ mod describe;
 mod error;
 mod evaluate;
 mod join;
+mod shards;
 mod vpr_eval;
 
 use pyo3::prelude::*;
@@ -25,6 +26,11 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(join::join, m)?)?;
     m.add_function(wrap_pyfunction!(join::transferred_threshold, m)?)?;
     m.add_function(wrap_pyfunction!(vpr_eval::vpr_eval, m)?)?;
+    m.add_function(wrap_pyfunction!(shards::vpr_eval_request, m)?)?;
+    m.add_function(wrap_pyfunction!(shards::evaluate_request, m)?)?;
+    m.add_function(wrap_pyfunction!(shards::run_shard, m)?)?;
+    m.add_function(wrap_pyfunction!(shards::merge_vpr_eval, m)?)?;
+    m.add_function(wrap_pyfunction!(shards::merge_evaluate, m)?)?;
     m.add_function(wrap_pyfunction!(describe::orb_bow, m)?)?;
     m.add_function(wrap_pyfunction!(describe::hdc, m)?)?;
     #[cfg(feature = "onnx")]

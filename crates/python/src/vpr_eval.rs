@@ -211,6 +211,34 @@ fn sequence(
     Ok(Some((run, Some(queries))))
 }
 
+/// The options of `vpr_eval` from its keywords, checked.
+pub fn vpr_options(
+    (mode, thresholds, metric): (&str, &str, &str),
+    (k, recall_values, at, radius): (Vec<usize>, Vec<usize>, Option<f64>, Option<f64>),
+    (exclude_window, eps_dist, eps_rot): (f64, f64, f64),
+) -> PyResult<VprEvalOptions> {
+    let mut options = VprEvalOptions::default();
+    options.mode = parse("mode", mode)?;
+    options.thresholds = parse("thresholds", thresholds)?;
+    options.k = k;
+    options.at = at;
+    options.exclude_window = exclude_window;
+    options.adjacency = AdjacencyParams::new(eps_dist, eps_rot);
+    options.metric = parse("metric", metric)?;
+    options.radius = radius;
+    options.recall_values = recall_values;
+    options.validate().map_err(to_py)?;
+    Ok(options)
+}
+
+impl NativeVprEval {
+    /// The Python view of a report.
+    pub fn from_report(report: VprEvalReport) -> Self {
+        let json = report.json();
+        NativeVprEval { report, json }
+    }
+}
+
 /// `vpr-eval` on paths or arrays (see `submerge.vpr_eval`).
 #[pyfunction]
 #[pyo3(signature = (similarity, gt, gt_soft, layout, distance, database, queries, slam,
@@ -253,17 +281,11 @@ pub fn vpr_eval(
 ) -> PyResult<NativeVprEval> {
     call::guard(|| {
         let layout: Layout = parse("layout", layout)?;
-        let mut options = VprEvalOptions::default();
-        options.mode = parse("mode", mode)?;
-        options.thresholds = parse("thresholds", thresholds)?;
-        options.k = k;
-        options.at = at;
-        options.exclude_window = exclude_window;
-        options.adjacency = AdjacencyParams::new(eps_dist, eps_rot);
-        options.metric = parse("metric", metric)?;
-        options.radius = radius;
-        options.recall_values = recall_values;
-        options.validate().map_err(to_py)?;
+        let options = vpr_options(
+            (mode, thresholds, metric),
+            (k, recall_values, at, radius),
+            (exclude_window, eps_dist, eps_rot),
+        )?;
         let keywords = SequenceKeywords {
             slam,
             descriptors,
@@ -303,7 +325,6 @@ pub fn vpr_eval(
         let report = call::run(py, threads, progress, move |p| {
             vpr_eval_inputs(inputs, &options, p)
         })?;
-        let json = report.json();
-        Ok(NativeVprEval { report, json })
+        Ok(NativeVprEval::from_report(report))
     })
 }

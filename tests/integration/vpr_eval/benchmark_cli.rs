@@ -13,7 +13,7 @@ use submerge_core::input::npy::{npy_bytes, npz_bytes};
 use crate::util::{Cli, output_on_threads, python_imports, s, write};
 
 /// A benchmark on disk: `db.npy`, `queries.npy` (float32) and the positions as `.npy`.
-struct Bench {
+pub(crate) struct Bench {
     dir: PathBuf,
     db_pos: Vec<[f64; 2]>,
     q_pos: Vec<[f64; 2]>,
@@ -22,7 +22,14 @@ struct Bench {
 impl Bench {
     /// Random unit descriptors of `dim` values; positions on integer metres of a 60 x 60
     /// m square (`integer`) or anywhere in it.
-    fn new(dir: &Path, n_db: usize, n_q: usize, dim: usize, integer: bool, seed: u64) -> Bench {
+    pub(crate) fn new(
+        dir: &Path,
+        n_db: usize,
+        n_q: usize,
+        dim: usize,
+        integer: bool,
+        seed: u64,
+    ) -> Bench {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let mut rows = |n: usize| -> Array2<f32> {
             let mut a = Array2::from_shape_fn((n, dim), |_| rng.gen_range(-1.0f32..1.0));
@@ -55,7 +62,7 @@ impl Bench {
         b
     }
 
-    fn path(&self, name: &str) -> PathBuf {
+    pub(crate) fn path(&self, name: &str) -> PathBuf {
         self.dir.join(name)
     }
 
@@ -79,7 +86,7 @@ impl Bench {
     }
 
     /// `vpr-eval --database m=db.npy --queries queries.npy` with the positions flags.
-    fn command(&self, positions: &[&str]) -> Cli {
+    pub(crate) fn command(&self, positions: &[&str]) -> Cli {
         let mut c = Cli::new("vpr-eval")
             .flag("--database", format!("m={}", s(&self.path("db.npy"))))
             .path("--queries", &self.path("queries.npy"));

@@ -3,7 +3,7 @@
 //! (`benchmark`), and the command line (`cli`).
 
 mod benchmark;
-mod benchmark_cli;
+pub(crate) mod benchmark_cli;
 mod cli;
 mod matrix;
 mod sequence;

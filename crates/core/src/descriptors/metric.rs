@@ -4,7 +4,7 @@ use std::fmt;
 use std::str::FromStr;
 
 /// How two descriptors are compared.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub enum Metric {
     /// `1 - <a, b> / (|a| |b|)`, in `[0, 2]`; the default. Computed as
     /// `|a/|a| - b/|b||^2 / 2`, equal in exact arithmetic and free of cancellation: identical

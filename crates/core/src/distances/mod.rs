@@ -14,4 +14,7 @@ pub(crate) mod window;
 
 pub use screening::{Kernel, Screening, ScreeningStats};
 pub use time::time_distances;
-pub use vpr::{FramePair, VprDistances, vpr_distances, vpr_distances_with};
+pub use vpr::{
+    FramePair, Minimum, PartialDistances, VprDistances, vpr_distances, vpr_distances_part,
+    vpr_distances_with,
+};

@@ -27,7 +27,7 @@ use super::amx;
 /// The precision of the matrix products that screen the frame pairs. The result is the
 /// same whatever the choice: every frame pair within its rounding bound of the best is
 /// measured exactly.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub enum Screening {
     /// The fastest the CPU has: bf16 on Intel AMX, else f32 (the default).
     #[default]

@@ -39,6 +39,7 @@ use crate::descriptors::{DenseMatrix, DescriptorMatrix, Metric};
 use crate::error::{Error, Result};
 use crate::progress::{Progress, check_cancelled};
 use crate::scratch::PerWorker;
+use crate::shards::Shard;
 use crate::submaps::Submaps;
 
 /// Rows per tile of the blocked distance computation.
@@ -141,17 +142,71 @@ pub fn vpr_distances_with(
     screening: Screening,
     progress: &dyn Progress,
 ) -> Result<VprDistances> {
+    let input = (descriptors, rows, submaps, metric, screening);
+    let d = match descriptors {
+        DescriptorMatrix::Bow(b) => super::bow::bow_distances(b.vectors(), rows, submaps, progress),
+        DescriptorMatrix::Dense(_) => {
+            let minima = dense_minima(input, None, progress)?;
+            VprDistances::from_minima(submaps.len(), minima)
+        }
+    };
+    check_cancelled(progress).map(|()| d)
+}
+
+/// [`vpr_distances_with`] over the tasks of one `shard` of the screening: the exact
+/// smallest distance (and its frame pair) of every submap pair those tasks touch. The
+/// minimum of the shards' minima (earliest frame pair on ties) is [`vpr_distances_with`]'s
+/// result, whatever the number of shards ([`PartialDistances::merge`]). Bags of words are
+/// computed whole by shard 0.
+pub fn vpr_distances_part(
+    descriptors: &DescriptorMatrix,
+    rows: &[usize],
+    submaps: &Submaps,
+    metric: Metric,
+    screening: Screening,
+    shard: Shard,
+    progress: &dyn Progress,
+) -> Result<PartialDistances> {
+    let input = (descriptors, rows, submaps, metric, screening);
+    let minima = match descriptors {
+        DescriptorMatrix::Bow(_) if shard.index > 0 => Vec::new(),
+        DescriptorMatrix::Bow(b) => {
+            let d = super::bow::bow_distances(b.vectors(), rows, submaps, progress);
+            d.minima()
+        }
+        DescriptorMatrix::Dense(_) => dense_minima(input, Some(shard), progress)?,
+    };
+    check_cancelled(progress)?;
+    Ok(PartialDistances {
+        submaps: submaps.len(),
+        minima,
+    })
+}
+
+/// What `S_vpr` is computed from: descriptors, the row of each frame, the submaps, the
+/// metric and the screening.
+type VprInput<'a> = (
+    &'a DescriptorMatrix,
+    &'a [usize],
+    &'a Submaps,
+    Metric,
+    Screening,
+);
+
+/// The exact minima of the submap pairs touched by the screening's tasks of `shard` (all
+/// of them: `None`), dense descriptors.
+fn dense_minima(
+    (descriptors, rows, submaps, metric, screening): VprInput,
+    shard: Option<Shard>,
+    progress: &dyn Progress,
+) -> Result<Vec<Minimum>> {
     assert_eq!(
         rows.len(),
         submaps.frame_count(),
         "one descriptor row per frame"
     );
-    let descriptors = match descriptors {
-        DescriptorMatrix::Bow(b) => {
-            let d = super::bow::bow_distances(b.vectors(), rows, submaps, progress);
-            return check_cancelled(progress).map(|()| d);
-        }
-        DescriptorMatrix::Dense(d) => d,
+    let DescriptorMatrix::Dense(descriptors) = descriptors else {
+        unreachable!("dense descriptors")
     };
     if descriptors.dim() == 0 {
         return Err(Error::Invalid("descriptors have 0 dimensions".to_string()));
@@ -173,10 +228,10 @@ pub fn vpr_distances_with(
     }
     let frames = Frames::new(descriptors, squared, rows, submaps, metric, screening);
     let ctx = Reduction::new(&frames, frames.kernel);
-    let windows = screen(&ctx, progress);
+    let windows = screen(&ctx, shard, progress);
     check_cancelled(progress)?;
     let refine_start = std::time::Instant::now();
-    let (exact, stats) = refine(&ctx, windows, submaps.len());
+    let (minima, stats) = refine(&ctx, windows, submaps.len(), shard.is_some());
     progress.timed(
         &format!(
             "exact distances of {} candidate pairs ({} submap pairs screened again)",
@@ -185,7 +240,84 @@ pub fn vpr_distances_with(
         refine_start.elapsed().as_secs_f64(),
     );
     progress.screened(&stats);
-    Ok(exact)
+    Ok(minima)
+}
+
+/// The smallest distance of submaps `i < j` and the frames that attain it:
+/// `(i, j, distance, frame of i, frame of j)`.
+pub type Minimum = (u32, u32, f64, u64, u64);
+
+impl VprDistances {
+    /// `S_vpr` of `m` submaps from the minimum of every pair `i < j`.
+    fn from_minima(m: usize, minima: Vec<Minimum>) -> VprDistances {
+        let mut distances = Array2::zeros((m, m));
+        for &(i, j, d, _, _) in &minima {
+            distances[[i as usize, j as usize]] = d;
+            distances[[j as usize, i as usize]] = d;
+        }
+        let pairs = symmetric_pairs(
+            m,
+            minima
+                .into_iter()
+                .map(|(i, j, _, a, b)| ((i as usize, j as usize), (a as usize, b as usize).into())),
+        );
+        VprDistances { distances, pairs }
+    }
+
+    /// The minimum of every pair `i < j`, ascending.
+    fn minima(&self) -> Vec<Minimum> {
+        let m = self.distances.nrows();
+        (0..m)
+            .flat_map(|i| (i + 1..m).map(move |j| (i, j)))
+            .filter_map(|(i, j)| {
+                let p = self.pairs[[i, j]]?;
+                let d = self.distances[[i, j]];
+                Some((i as u32, j as u32, d, p.first as u64, p.second as u64))
+            })
+            .collect()
+    }
+}
+
+/// The minima of the submap pairs one shard of `S_vpr` touched ([`vpr_distances_part`]).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PartialDistances {
+    /// The number of submaps.
+    pub submaps: usize,
+    /// The minimum of each submap pair touched, ascending by pair.
+    pub minima: Vec<Minimum>,
+}
+
+impl PartialDistances {
+    /// The minima of `self` and `other` (the smaller distance, the earlier frame pair on
+    /// ties: the order of one process).
+    pub fn merge(self, other: PartialDistances) -> PartialDistances {
+        let mut all = self.minima;
+        all.extend(other.minima);
+        all.sort_by(|a, b| {
+            (a.0, a.1)
+                .cmp(&(b.0, b.1))
+                .then(a.2.total_cmp(&b.2))
+                .then((a.3, a.4).cmp(&(b.3, b.4)))
+        });
+        all.dedup_by(|later, first| (later.0, later.1) == (first.0, first.1));
+        PartialDistances {
+            submaps: self.submaps.max(other.submaps),
+            minima: all,
+        }
+    }
+
+    /// `S_vpr` once every submap pair has its minimum; an error names a pair without one.
+    pub fn into_distances(self) -> Result<VprDistances> {
+        let m = self.submaps;
+        let expected = m * m.saturating_sub(1) / 2;
+        if self.minima.len() != expected {
+            return Err(Error::Invalid(format!(
+                "the partials of S_vpr hold {} of the {expected} submap pairs: merge every shard",
+                self.minima.len()
+            )));
+        }
+        Ok(VprDistances::from_minima(m, self.minima))
+    }
 }
 
 /// The frames in the grouped order (by submap) and their descriptors, as the kernels load
@@ -364,13 +496,19 @@ pub(crate) fn kernel_for(screening: Screening, metric: Metric, max_squared: f64)
     if overflows { Kernel::F64 } else { kernel }
 }
 
-/// The screening: every task's windows, merged in task order into one window per submap
-/// pair (`i * m + j`, `i < j`).
-fn screen(ctx: &Reduction, progress: &dyn Progress) -> Vec<Window> {
+/// The screening: every task's windows (of `shard`'s tasks only, if given), merged in task
+/// order into one window per submap pair (`i * m + j`, `i < j`).
+fn screen(ctx: &Reduction, shard: Option<Shard>, progress: &dyn Progress) -> Vec<Window> {
     let frames = ctx.frames;
     let (n, dim, m) = (frames.sub_at.len(), frames.dim, frames.span.len());
     let useful = |a: usize, b: usize| frames.useful(a, b);
-    let (tasks, tile_pairs) = plan_tasks(frames);
+    let (mut tasks, mut tile_pairs) = plan_tasks(frames);
+    if let Some(shard) = shard {
+        let weights: Vec<u64> = tasks.iter().map(|t| task_tile_pairs(frames, t)).collect();
+        let mine = shard.part_by_weight(&weights);
+        tile_pairs = weights[mine.clone()].iter().sum();
+        tasks = tasks[mine].to_vec();
+    }
     progress.start("S_vpr", tile_pairs);
     let workers: PerWorker<Worker> = PerWorker::new();
     tasks
@@ -432,6 +570,15 @@ fn plan_tasks(frames: &Frames) -> (Vec<Task>, u64) {
     (tasks, tile_pairs)
 }
 
+/// The useful tile pairs of `task`.
+fn task_tile_pairs(frames: &Frames, (band, columns): &Task) -> u64 {
+    let pairs = band
+        .clone()
+        .flat_map(|a| columns.clone().map(move |b| (a, b)))
+        .filter(|&(a, b)| a <= b && frames.useful(a, b));
+    pairs.count() as u64
+}
+
 /// What a worker of the screening keeps from task to task: its tiles, the windows of the
 /// current task, and the windows of all its tasks.
 struct Worker {
@@ -480,14 +627,22 @@ impl Default for Refine {
 /// not).
 type PairResult = (Candidate, (usize, usize), Option<Kernel>);
 
-/// The exact `S_vpr` from the screened windows (`m` submaps), with what the screening
-/// found.
-fn refine(ctx: &Reduction, windows: Vec<Window>, m: usize) -> (VprDistances, ScreeningStats) {
+/// The exact minima of the screened windows (`m` submaps; only of the windows that hold
+/// a frame pair when `touched`, a shard's), with what the screening found.
+fn refine(
+    ctx: &Reduction,
+    windows: Vec<Window>,
+    m: usize,
+    touched: bool,
+) -> (Vec<Minimum>, ScreeningStats) {
     let frames = ctx.frames;
+    let finished: Vec<Finished> = windows.into_iter().map(|w| w.finish()).collect();
+    let seen =
+        |f: &Finished| f.zero.is_some() || f.candidates.as_ref().is_none_or(|c| !c.is_empty());
     let upper: Vec<(usize, usize)> = (0..m)
         .flat_map(|i| (i + 1..m).map(move |j| (i, j)))
+        .filter(|&(i, j)| !touched || seen(&finished[i * m + j]))
         .collect();
-    let finished: Vec<Finished> = windows.into_iter().map(|w| w.finish()).collect();
     let workers: PerWorker<Refine> = PerWorker::new();
     let exact: Vec<PairResult> = upper
         .par_iter()
@@ -522,17 +677,10 @@ fn refine(ctx: &Reduction, windows: Vec<Window>, m: usize) -> (VprDistances, Scr
         rescreened: exact.iter().filter(|e| e.2.is_some()).count(),
         rescreened_f64: exact.iter().filter(|e| e.2 == Some(Kernel::F64)).count(),
     };
-    let mut distances = Array2::zeros((m, m));
-    for (&(i, j), &((d, _, _), _, _)) in upper.iter().zip(&exact) {
-        distances[[i, j]] = d;
-        distances[[j, i]] = d;
-    }
-    let best = upper.iter().zip(&exact);
-    let pairs = symmetric_pairs(
-        m,
-        best.map(|(&ij, &((_, fa, fb), _, _))| (ij, (fa, fb).into())),
-    );
-    (VprDistances { distances, pairs }, stats)
+    let minima = upper.iter().zip(&exact);
+    let minima =
+        minima.map(|(&(i, j), &((d, fa, fb), _, _))| (i as u32, j as u32, d, fa as u64, fb as u64));
+    (minima.collect(), stats)
 }
 
 /// The screening key of a frame pair from the dot product of its (scaled) descriptors:

@@ -11,7 +11,7 @@ use crate::geometry::{PlaceIndex, Pose, SamePlace};
 use crate::submaps::Submaps;
 
 /// The place thresholds of the ground truth.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[non_exhaustive]
 pub struct AdjacencyParams {
     /// Largest distance (exclusive) between frames at the same place, metres (default 10).

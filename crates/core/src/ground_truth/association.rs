@@ -11,7 +11,7 @@ use crate::timestamp::{Nanos, nearest};
 
 /// Tolerances of the association, in seconds (compared, to the nearest nanosecond, with
 /// the integer timestamps).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[non_exhaustive]
 pub struct AssociationParams {
     /// Interpolate when both bracketing samples lie within this of the frame (default 0.1 s).

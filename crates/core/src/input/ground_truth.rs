@@ -21,7 +21,7 @@ use crate::geometry::Pose;
 use crate::timestamp::{Decimal, NANOSECOND_THRESHOLD_POW10, Nanos, TimeUnit};
 
 /// A ground-truth file layout.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum GtFormat {
     /// TUM RGB-D: `timestamp tx ty tz qx qy qz qw` in seconds.
     Tum,

@@ -18,7 +18,8 @@ use ndarray::Array2;
 use crate::timestamp::{Decimal, Factor, Nanos, TimeUnit};
 
 /// A joining rule.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(into = "String", try_from = "String")]
 pub enum Rule {
     /// Join submaps whose time intervals are closer than `tau` seconds.
     Time,
@@ -301,6 +302,19 @@ impl fmt::Display for Rule {
             }) => f.write_str(name),
             Rule::Combined(c) => write!(f, "comb:{},{},{}", c.tau_time, c.f_time, c.f_vpr),
         }
+    }
+}
+
+impl From<Rule> for String {
+    fn from(r: Rule) -> String {
+        r.to_string()
+    }
+}
+
+impl TryFrom<String> for Rule {
+    type Error = String;
+    fn try_from(s: String) -> Result<Self, String> {
+        s.parse()
     }
 }
 

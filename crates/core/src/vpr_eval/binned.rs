@@ -151,7 +151,7 @@ impl CellIndex {
 }
 
 /// One bin of false values: how many, and the smallest.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, serde::Serialize, serde::Deserialize)]
 struct Bin {
     n: u64,
     min: f64,
@@ -159,7 +159,7 @@ struct Bin {
 
 /// False values binned against the true values (see the module documentation); one per
 /// worker, merged.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct FalseBins {
     bins: Vec<Bin>,
     ties: Vec<u64>,

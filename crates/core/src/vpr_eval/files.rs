@@ -8,7 +8,8 @@ use std::path::{Path, PathBuf};
 
 use ndarray::Array2;
 
-use super::benchmark::{Positives, evaluate_benchmark};
+use super::benchmark::pass::Sums;
+use super::benchmark::{Positives, Prepared};
 use super::ground_truth::read_vpr_ground_truth;
 use super::sequence::{evaluate_sequence, similarity_matrix, two_sequences};
 use super::{Layout, Mode, Thresholds, VprResult, evaluate_matrix};
@@ -22,9 +23,10 @@ use crate::input::npy::read_matrix;
 use crate::input::positions::{Positions, read_positions, read_positions_npz};
 use crate::progress::{Progress, Warnings, timed};
 use crate::run::{LoadedRun, RunFiles, RunInputs};
+use crate::shards::Plan;
 
 /// Where the inputs of `vpr-eval` are: any of the three forms, all judged against `gt`.
-#[derive(Debug, Clone, Default, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 #[non_exhaustive]
 pub struct VprEvalFiles {
     /// The ground truth: a matrix for the first two forms, a trajectory's for the third.
@@ -67,7 +69,7 @@ pub struct VprEvalFiles {
 }
 
 /// The parameters of `vpr-eval`; `Default` gives the command line's.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[non_exhaustive]
 pub struct VprEvalOptions {
     /// Every entry a decision (`multi`) or each query's best (`single`).
@@ -349,12 +351,25 @@ pub fn vpr_eval_files(
     options: &VprEvalOptions,
     progress: &dyn Progress,
 ) -> Result<VprEvalReport> {
+    vpr_eval_files_planned(files, options, &mut Plan::Whole, progress)
+}
+
+/// [`vpr_eval_files`] by `plan`: whole, one shard of the pass over the database (the
+/// benchmark form; the sums of each method go to the plan, and the report has no
+/// methods), or with the merged sums of every shard.
+pub fn vpr_eval_files_planned(
+    files: &VprEvalFiles,
+    options: &VprEvalOptions,
+    plan: &mut Plan<Sums>,
+    progress: &dyn Progress,
+) -> Result<VprEvalReport> {
     options.validate()?;
     if files.slam.is_some() {
         // The place thresholds judge sequence frames only.
         options.adjacency.validate()?;
     }
-    vpr_eval_inputs(VprEvalInputs::read(files, progress)?, options, progress)
+    let inputs = VprEvalInputs::read(files, progress)?;
+    vpr_eval_inputs_planned(inputs, options, plan, progress)
 }
 
 /// Evaluates every method of inputs read or given in memory: sequences, similarity
@@ -362,6 +377,16 @@ pub fn vpr_eval_files(
 pub fn vpr_eval_inputs(
     inputs: VprEvalInputs,
     options: &VprEvalOptions,
+    progress: &dyn Progress,
+) -> Result<VprEvalReport> {
+    vpr_eval_inputs_planned(inputs, options, &mut Plan::Whole, progress)
+}
+
+/// [`vpr_eval_inputs`] by `plan` (see [`vpr_eval_files_planned`]).
+pub fn vpr_eval_inputs_planned(
+    inputs: VprEvalInputs,
+    options: &VprEvalOptions,
+    plan: &mut Plan<Sums>,
     progress: &dyn Progress,
 ) -> Result<VprEvalReport> {
     options.validate()?;
@@ -380,10 +405,16 @@ pub fn vpr_eval_inputs(
             positions,
             &inputs.descriptor_pairs,
             options,
-            progress,
+            (plan, progress),
             &mut report,
         )?;
         return Ok(report);
+    }
+    if !matches!(plan, Plan::Whole) {
+        return Err(Error::parameter(
+            "shard",
+            "shards split the benchmark form of vpr-eval (database and queries with positions); the matrix and sequence forms run in one process",
+        ));
     }
     if options.radius.is_some() {
         return Err(Error::parameter(
@@ -430,7 +461,7 @@ fn benchmark(
     positions: &BenchmarkPositions,
     pairs: &[(String, DescriptorFile, DescriptorFile)],
     options: &VprEvalOptions,
-    progress: &dyn Progress,
+    (plan, progress): (&mut Plan<Sums>, &dyn Progress),
     report: &mut VprEvalReport,
 ) -> Result<()> {
     let positives = timed(progress, "positives (k-d tree)", || {
@@ -460,8 +491,18 @@ fn benchmark(
     for (name, db, queries) in pairs {
         check_positions(db, &positions.database)?;
         check_positions(queries, &positions.queries)?;
-        let r = evaluate_benchmark(dense(db)?, dense(queries)?, &positives, options, progress)
-            .context(|| name.clone())?;
+        let r = match benchmark_planned(
+            dense(db)?,
+            dense(queries)?,
+            &positives,
+            options,
+            (plan, progress),
+        )
+        .context(|| name.clone())?
+        {
+            Some(r) => r,
+            None => continue,
+        };
         if options.metric == Metric::Cosine
             && let Some(b) = &r.benchmark
         {
@@ -472,6 +513,26 @@ fn benchmark(
     }
     report.warnings.extend(warnings.into_list());
     Ok(())
+}
+
+/// [`super::benchmark::evaluate_benchmark`] by `plan`: `None` for a shard, whose sums go to the plan.
+fn benchmark_planned(
+    db: &DenseMatrix,
+    queries: &DenseMatrix,
+    positives: &Positives,
+    options: &VprEvalOptions,
+    (plan, progress): (&mut Plan<Sums>, &dyn Progress),
+) -> Result<Option<VprResult>> {
+    let prepared = Prepared::new(db, queries, positives, options, progress)?;
+    let sums = match plan {
+        Plan::Whole => prepared.sums(0..db.rows(), progress)?,
+        Plan::Shard(shard, parts) => {
+            parts.push(prepared.sums(shard.part(db.rows()), progress)?);
+            return Ok(None);
+        }
+        Plan::Merged(_) => plan.next_merged()?,
+    };
+    prepared.finish(sums, progress).map(Some)
 }
 
 /// The dense rows of a descriptor file of the benchmark form.

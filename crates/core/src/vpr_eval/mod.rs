@@ -36,7 +36,7 @@ use crate::error::{Error, Result};
 pub use files::{
     BenchmarkPositions, MatrixGroundTruth, VprEvalFiles, VprEvalInputs, VprEvalOptions,
     VprEvalReport, check_database_queries, read_similarity, similarity_of, vpr_eval_files,
-    vpr_eval_inputs,
+    vpr_eval_files_planned, vpr_eval_inputs, vpr_eval_inputs_planned,
 };
 pub use pr::{Decisions, PrPoint, thin};
 
@@ -69,7 +69,7 @@ pub fn snap(v: f64) -> f64 {
 }
 
 /// How a matrix file is laid out.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub enum Layout {
     /// Rows are queries, columns database images (VPR-Bench's layout); the default.
     #[default]
@@ -92,7 +92,7 @@ impl FromStr for Layout {
 }
 
 /// Which decisions are counted.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub enum Mode {
     /// Every (database, query) entry.
     #[default]
@@ -122,7 +122,7 @@ impl fmt::Display for Mode {
 }
 
 /// The thresholds of the curve.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub enum Thresholds {
     /// Every distinct similarity value.
     #[default]

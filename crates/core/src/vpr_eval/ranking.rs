@@ -28,7 +28,7 @@ pub fn before(a: Candidate, b: Candidate, ties: Ties) -> bool {
 }
 
 /// The best `k` candidates of one query under one order, best first.
-#[derive(Debug, Clone, Default, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Best {
     items: Vec<Candidate>,
 }
@@ -67,7 +67,7 @@ impl Best {
 }
 
 /// Every query's best candidates in both orders, for one worker's share of the database.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Rankings {
     benchmark: Vec<Best>,
     tutorial: Vec<Best>,

@@ -170,57 +170,112 @@ pub fn evaluate_benchmark(
     options: &VprEvalOptions,
     progress: &dyn Progress,
 ) -> Result<VprResult> {
-    options.validate()?;
-    check_sizes(db, queries, positives)?;
-    let metric = options.metric;
-    let loaded = Queries::new(queries, metric);
-    let values = timed(progress, "similarities of the positives", || {
-        positive_values(db, metric, &loaded, positives)
-    });
-    let best_positive: Vec<Option<Candidate>> = values
-        .iter()
-        .zip(&positives.of)
-        .map(|(v, p)| best_of(v, p))
-        .collect();
-    let truth = TrueValues::new(values.concat());
-    let index = CellIndex::new(&truth.u);
-    let pass = Pass {
-        db,
-        metric,
-        queries: &loaded,
-        positives: &positives.of,
-        best_positive: &best_positive,
-        k_benchmark: options.recall_values.iter().copied().max().unwrap_or(1),
-        k_tutorial: options.k.iter().copied().max().unwrap_or(1),
-        at: options.at.filter(|_| options.mode == Mode::Multi),
-        rank: true,
-        sink: match (options.mode, options.thresholds) {
-            (Mode::Multi, Thresholds::Exact) => Sink::Exact(&truth, &index),
-            (Mode::Multi, Thresholds::Linear(_)) => Sink::Extremes,
-            (Mode::Single, _) => Sink::Nothing,
-        },
-    };
-    let sums = timed(progress, "database x queries", || pass.run(progress));
-    check_cancelled(progress)?;
-    check_magnitudes(sums.max_norm, loaded.loaded.max_norm)?;
-    let (curve, at_threshold) = match options.mode {
-        Mode::Single => single_curve(&sums, positives, options),
-        Mode::Multi => multi_curve(&pass, &sums, &truth, options, progress)?,
-    };
-    Ok(VprResult {
-        auc: auc(&curve),
-        r_at_100p: r_at_100p(&curve),
-        recall_at_k: recall_at_k(&sums, positives, &options.k),
-        curve,
-        at_threshold,
-        benchmark: Some(benchmark_recall(
-            &sums,
+    let prepared = Prepared::new(db, queries, positives, options, progress)?;
+    let sums = prepared.sums(0..db.rows(), progress)?;
+    prepared.finish(sums, progress)
+}
+
+/// A benchmark evaluation before its pass over the database: the queries loaded, the
+/// similarities of the positives and their bins. [`Prepared::sums`] of the shards of the
+/// database rows, merged ([`Sums::merge`]), give [`Prepared::finish`] the result of the
+/// whole pass.
+pub struct Prepared<'a> {
+    db: &'a DenseMatrix,
+    positives: &'a Positives,
+    options: &'a VprEvalOptions,
+    loaded: Queries,
+    best_positive: Vec<Option<Candidate>>,
+    truth: TrueValues,
+    index: CellIndex,
+}
+
+impl<'a> Prepared<'a> {
+    /// Checks the inputs and computes what every part of the pass needs.
+    pub fn new(
+        db: &'a DenseMatrix,
+        queries: &DenseMatrix,
+        positives: &'a Positives,
+        options: &'a VprEvalOptions,
+        progress: &dyn Progress,
+    ) -> Result<Self> {
+        options.validate()?;
+        check_sizes(db, queries, positives)?;
+        let loaded = Queries::new(queries, options.metric);
+        let values = timed(progress, "similarities of the positives", || {
+            positive_values(db, options.metric, &loaded, positives)
+        });
+        let best_positive = values
+            .iter()
+            .zip(&positives.of)
+            .map(|(v, p)| best_of(v, p))
+            .collect();
+        let truth = TrueValues::new(values.concat());
+        let index = CellIndex::new(&truth.u);
+        Ok(Prepared {
+            db,
             positives,
             options,
-            metric,
-            loaded.loaded.zero_rows,
-        )),
-    })
+            loaded,
+            best_positive,
+            truth,
+            index,
+        })
+    }
+
+    /// The pass, as the options ask for it.
+    fn pass(&self) -> Pass<'_> {
+        let options = self.options;
+        Pass {
+            db: self.db,
+            metric: options.metric,
+            queries: &self.loaded,
+            positives: &self.positives.of,
+            best_positive: &self.best_positive,
+            k_benchmark: options.recall_values.iter().copied().max().unwrap_or(1),
+            k_tutorial: options.k.iter().copied().max().unwrap_or(1),
+            at: options.at.filter(|_| options.mode == Mode::Multi),
+            rank: true,
+            sink: match (options.mode, options.thresholds) {
+                (Mode::Multi, Thresholds::Exact) => Sink::Exact(&self.truth, &self.index),
+                (Mode::Multi, Thresholds::Linear(_)) => Sink::Extremes,
+                (Mode::Single, _) => Sink::Nothing,
+            },
+        }
+    }
+
+    /// The sums of the pass over database `rows`.
+    pub fn sums(&self, rows: std::ops::Range<usize>, progress: &dyn Progress) -> Result<Sums> {
+        let sums = timed(progress, "database x queries", || {
+            self.pass().run(rows, progress)
+        });
+        check_cancelled(progress)?;
+        Ok(sums)
+    }
+
+    /// The result from the sums of the pass over every database row (with N linear
+    /// thresholds in multi mode, after a second pass that bins the false values at them).
+    pub fn finish(&self, sums: Sums, progress: &dyn Progress) -> Result<VprResult> {
+        let (positives, options) = (self.positives, self.options);
+        check_magnitudes(sums.max_norm, self.loaded.loaded.max_norm)?;
+        let (curve, at_threshold) = match options.mode {
+            Mode::Single => single_curve(&sums, positives, options),
+            Mode::Multi => multi_curve(&self.pass(), &sums, &self.truth, options, progress)?,
+        };
+        Ok(VprResult {
+            auc: auc(&curve),
+            r_at_100p: r_at_100p(&curve),
+            recall_at_k: recall_at_k(&sums, positives, &options.k),
+            curve,
+            at_threshold,
+            benchmark: Some(benchmark_recall(
+                &sums,
+                positives,
+                options,
+                options.metric,
+                self.loaded.loaded.zero_rows,
+            )),
+        })
+    }
 }
 
 /// Fails unless the descriptors and the positives fit together.
@@ -386,7 +441,7 @@ fn multi_curve(
                 rank: false,
                 ..*pass
             };
-            let counts = second.run(progress).linear;
+            let counts = second.run(0..pass.db.rows(), progress).linear;
             check_cancelled(progress)?;
             linear_curve(&ts, &counts, truth, positives)
         }

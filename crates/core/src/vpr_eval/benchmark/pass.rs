@@ -181,8 +181,9 @@ pub enum Sink<'a> {
     Linear(&'a [f64]),
 }
 
-/// The sums of one worker's share of the database (and, merged, of all of it).
-#[derive(Debug, Clone)]
+/// The sums of one worker's share of the database (and, merged, of all of it; the partial
+/// result of a shard of the database).
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Sums {
     /// Each query's best database images.
     pub rankings: Rankings,
@@ -222,7 +223,8 @@ impl Sums {
         }
     }
 
-    fn merge(mut self, o: &Sums) -> Sums {
+    /// The sums of `self` and `o`: exact, in any order.
+    pub fn merge(mut self, o: &Sums) -> Sums {
         self.rankings.merge(&o.rankings);
         self.above
             .iter_mut()
@@ -278,18 +280,18 @@ pub struct Pass<'a> {
 }
 
 impl Pass<'_> {
-    /// Runs the pass over every block of the database, in parallel; stops early (with
-    /// partial sums) when `progress` is cancelled.
-    pub fn run(&self, progress: &dyn Progress) -> Sums {
-        let n = self.db.rows();
-        let blocks = n.div_ceil(BLOCK);
+    /// Runs the pass over the blocks of database `rows` (all of them, or a shard's), in
+    /// parallel; stops early (with partial sums) when `progress` is cancelled.
+    pub fn run(&self, rows: Range<usize>, progress: &dyn Progress) -> Sums {
+        let (first, n) = (rows.start, rows.end);
+        let blocks = rows.len().div_ceil(BLOCK);
         let workers: PerWorker<Worker> = PerWorker::new();
-        progress.start("database images", n as u64);
+        progress.start("database images", rows.len() as u64);
         (0..blocks).into_par_iter().for_each(|b| {
             if progress.cancelled() {
                 return;
             }
-            let rows = b * BLOCK..((b + 1) * BLOCK).min(n);
+            let rows = first + b * BLOCK..(first + (b + 1) * BLOCK).min(n);
             let len = rows.len() as u64;
             workers.with(|| self.worker(), |w| self.block(rows, w));
             progress.advance(len);

@@ -1,0 +1,183 @@
+//! One run split over processes or machines (Slurm job arrays, Dask, Ray, submitit): the
+//! heavy stage of a command cut into [`Shard`]s whose exact partial results are written to
+//! files ([`partial`]) and merged into the document that one process writes, byte for byte.
+//!
+//! - `vpr-eval`, the benchmark form (database and queries with positions): a shard is a
+//!   range of database rows; its partial holds each query's rankings, the count of its
+//!   database images before its best positive, and the false pairs binned against the true
+//!   pairs' similarities (every shard computes those from the positions);
+//! - `evaluate`: a shard is a range of the tasks of `S_vpr`'s screening (bands of tiles of
+//!   frame pairs); its partial holds, for each submap pair it touched, the smallest exact
+//!   distance and its frame pair;
+//! - `report`: a shard is a set of datasets, each with its `S_vpr` partials.
+//!
+//! The merge reads the cheap inputs again (their fingerprints must not have changed), takes
+//! the merged heavy stage in place of its own, and writes what the unsharded command
+//! writes. Merging is exact: rankings and minima keep the one-process tie-breaks, counts
+//! are sums, so the order and the number of shards change nothing.
+
+pub mod fingerprint;
+pub mod partial;
+pub mod run;
+
+pub use partial::{Fingerprint, Partial, Request};
+pub use run::{Merged, merge, run_shard};
+
+use std::ops::Range;
+
+use crate::error::{Error, Result};
+
+/// Shard `index` of `count` (`0 <= index < count`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Shard {
+    /// Which shard, from 0.
+    pub index: usize,
+    /// How many shards in all.
+    pub count: usize,
+}
+
+impl Shard {
+    /// Shard `index` of `count`, checked.
+    pub fn new(index: usize, count: usize) -> Result<Shard> {
+        match count > 0 && index < count {
+            true => Ok(Shard { index, count }),
+            false => Err(Error::parameter(
+                "shard",
+                format!("expected I/N with 0 <= I < N, found {index}/{count}"),
+            )),
+        }
+    }
+
+    /// Parses `I/N` (Slurm's `$SLURM_ARRAY_TASK_ID/$SLURM_ARRAY_TASK_COUNT`).
+    pub fn parse(s: &str) -> Result<Shard> {
+        let bad = || {
+            Error::parameter(
+                "shard",
+                format!("expected I/N with 0 <= I < N (e.g. 3/100), found {s:?}"),
+            )
+        };
+        let (i, n) = s.split_once('/').ok_or_else(bad)?;
+        let (i, n) = (
+            i.trim().parse().map_err(|_| bad())?,
+            n.trim().parse().map_err(|_| bad())?,
+        );
+        Shard::new(i, n)
+    }
+
+    /// This shard's part of `0..n`: consecutive, as equal as integers allow, in shard order.
+    pub fn part(&self, n: usize) -> Range<usize> {
+        let at = |k: usize| (n as u128 * k as u128 / self.count as u128) as usize;
+        at(self.index)..at(self.index + 1)
+    }
+
+    /// This shard's items of `weights` (consecutive, in order): those whose cumulative
+    /// weight before them falls in this shard's part of the total, so that shards get
+    /// about equal work.
+    pub fn part_by_weight(&self, weights: &[u64]) -> Range<usize> {
+        let mut before = Vec::with_capacity(weights.len());
+        let mut total = 0u64;
+        for &w in weights {
+            before.push(total);
+            total += w;
+        }
+        let bounds = self.part(total as usize);
+        let first_at = |b: usize| before.partition_point(|&x| (x as usize) < b);
+        let end = match self.index + 1 == self.count {
+            true => weights.len(),
+            false => first_at(bounds.end),
+        };
+        first_at(bounds.start).min(end)..end
+    }
+}
+
+impl std::fmt::Display for Shard {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}/{}", self.index, self.count)
+    }
+}
+
+/// What a call computes of its heavy stage: all of it (one process), one shard of it (the
+/// parts are collected), or nothing (the merged parts are given, in order).
+#[derive(Debug)]
+pub enum Plan<T> {
+    /// One process computes everything.
+    Whole,
+    /// Compute this shard's parts; the rest of the call is skipped.
+    Shard(Shard, Vec<T>),
+    /// Take these merged parts instead of computing them, first to last.
+    Merged(std::collections::VecDeque<T>),
+}
+
+impl<T> Plan<T> {
+    /// Whether this is a shard (whose call stops after its heavy stage).
+    pub fn is_shard(&self) -> bool {
+        matches!(self, Plan::Shard(..))
+    }
+
+    /// The next merged part; an error when the partials hold fewer than the call needs.
+    pub fn next_merged(&mut self) -> Result<T> {
+        match self {
+            Plan::Merged(parts) => parts.pop_front().ok_or_else(|| {
+                Error::Invalid("the partials hold fewer results than the run needs".into())
+            }),
+            _ => Err(Error::Invalid("no merged parts in this plan".into())),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parts_cover_every_item_once_in_order() {
+        for n in [0, 1, 7, 100, 101] {
+            for count in [1, 2, 3, 7, 150] {
+                let mut next = 0;
+                for index in 0..count {
+                    let r = Shard::new(index, count).unwrap().part(n);
+                    assert_eq!(r.start, next);
+                    next = r.end;
+                }
+                assert_eq!(next, n);
+            }
+        }
+    }
+
+    #[test]
+    fn weighted_parts_cover_every_item_once_and_balance() {
+        let weights: Vec<u64> = (0..50).map(|k| (k * 7 % 11) as u64).collect();
+        for count in [1, 2, 3, 7, 60] {
+            let mut next = 0;
+            for index in 0..count {
+                let r = Shard::new(index, count).unwrap().part_by_weight(&weights);
+                assert_eq!(r.start, next, "{index}/{count}");
+                next = r.end;
+            }
+            assert_eq!(next, weights.len());
+        }
+        let halves: Vec<u64> = (0..2)
+            .map(|i| {
+                let r = Shard::new(i, 2).unwrap().part_by_weight(&weights);
+                weights[r].iter().sum()
+            })
+            .collect();
+        let total: u64 = weights.iter().sum();
+        assert!(halves[0].abs_diff(total / 2) <= 10, "{halves:?}");
+    }
+
+    #[test]
+    fn shards_parse_as_slurm_gives_them() {
+        assert_eq!(
+            Shard::parse("3/100").unwrap(),
+            Shard {
+                index: 3,
+                count: 100
+            }
+        );
+        for bad in ["3", "100/100", "-1/3", "1/0", "a/b", "1/2/3"] {
+            let e = Shard::parse(bad).unwrap_err().to_string();
+            assert!(e.contains("expected I/N"), "{bad}: {e}");
+        }
+    }
+}

@@ -1,0 +1,261 @@
+//! Partial results as files: what a shard computed, with the [`Fingerprint`] of what it was
+//! computed from, and the checks that a set of partials is one whole run.
+
+use std::path::{Path, PathBuf};
+
+use super::Shard;
+use super::fingerprint::{Digest, digests, first_difference, inputs_difference};
+use crate::distances::PartialDistances;
+use crate::error::{Error, Result};
+use crate::evaluate::EvaluateOptions;
+use crate::run::RunFiles;
+use crate::vpr_eval::benchmark::pass::Sums;
+use crate::vpr_eval::{VprEvalFiles, VprEvalOptions};
+
+/// The version of submerge that writes partials; a merge takes only its own.
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");
+
+/// The first line of every partial file.
+fn magic() -> String {
+    format!("submerge partial {VERSION}\n")
+}
+
+/// A command with its files and options, as a shard runs it and a merge runs it again.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub enum Request {
+    /// `vpr-eval`.
+    VprEval {
+        /// Its files.
+        files: Box<VprEvalFiles>,
+        /// Its options.
+        options: VprEvalOptions,
+    },
+    /// `evaluate`.
+    Evaluate {
+        /// Its files.
+        files: RunFiles,
+        /// Its options.
+        options: EvaluateOptions,
+    },
+}
+
+impl Request {
+    /// The command's name.
+    pub fn command(&self) -> &'static str {
+        match self {
+            Request::VprEval { .. } => "vpr-eval",
+            Request::Evaluate { .. } => "evaluate",
+        }
+    }
+
+    /// Every input file (or folder) the command reads, in a fixed order.
+    pub fn inputs(&self) -> Vec<&Path> {
+        match self {
+            Request::VprEval { files: f, .. } => {
+                let mut p: Vec<&Path> = Vec::new();
+                p.extend((!f.gt.as_os_str().is_empty()).then_some(f.gt.as_path()));
+                p.extend(f.gt_soft.as_deref());
+                p.extend(f.similarity.iter().map(|(_, x)| x.as_path()));
+                p.extend(f.database.iter().map(|(_, x)| x.as_path()));
+                p.extend(f.queries.iter().map(PathBuf::as_path));
+                p.extend(f.slam.as_deref());
+                p.extend(f.descriptors.iter().map(|(_, x)| x.as_path()));
+                p.extend(f.gt_times.as_deref());
+                p.extend(f.query_slam.as_deref());
+                p.extend(f.query_gt.as_deref());
+                p.extend(f.query_descriptors.iter().map(PathBuf::as_path));
+                p.extend(f.positions.as_deref());
+                p.extend(f.db_positions.as_deref());
+                p.extend(f.query_positions.as_deref());
+                p
+            }
+            Request::Evaluate { files: f, .. } => {
+                let mut p: Vec<&Path> = vec![f.slam.as_path()];
+                p.extend(f.gt.as_deref());
+                p.extend(f.gt_times.as_deref());
+                p.extend(f.descriptors.iter().map(|(_, x)| x.as_path()));
+                p.extend(f.frame_times.as_deref());
+                p.extend(f.slam_merges.as_deref());
+                p.extend(f.slam_log.as_deref());
+                p
+            }
+        }
+    }
+}
+
+/// What a partial was computed from.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Fingerprint {
+    /// The version of submerge that computed it.
+    pub version: String,
+    /// The command, its files and options.
+    pub request: Request,
+    /// Every input file as it was read.
+    pub inputs: Vec<Digest>,
+}
+
+impl Fingerprint {
+    /// The fingerprint of `request`: its input files hashed now.
+    pub fn of(request: Request) -> Result<Fingerprint> {
+        let inputs = digests(request.inputs())?;
+        Ok(Fingerprint {
+            version: VERSION.to_string(),
+            request,
+            inputs,
+        })
+    }
+
+    /// Where `self` and `other` differ, in words (`None` when they agree).
+    pub fn difference(&self, other: &Fingerprint) -> Option<String> {
+        if self.version != other.version {
+            return Some(format!(
+                "version {} against {}",
+                self.version, other.version
+            ));
+        }
+        if self.request != other.request {
+            // (the request's fields, without the enum's tag around them)
+            let json = |r: &Request| match serde_json::to_value(r).unwrap_or_default() {
+                serde_json::Value::Object(m) if m.len() == 1 => {
+                    m.into_iter().next().map(|(_, v)| v).unwrap_or_default()
+                }
+                v => v,
+            };
+            let d = first_difference(&json(&self.request), &json(&other.request), "");
+            return Some(d.unwrap_or_else(|| "the requests differ".into()));
+        }
+        inputs_difference(&self.inputs, &other.inputs)
+    }
+}
+
+/// The heavy stage of one shard.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub enum Body {
+    /// `vpr-eval`'s benchmark form: the pass's sums over the shard's database rows, per
+    /// method.
+    VprEval(Vec<Sums>),
+    /// `evaluate`: the smallest distances of the submap pairs the shard touched, per
+    /// descriptor.
+    Evaluate(Vec<PartialDistances>),
+}
+
+/// A shard's partial result.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct Partial {
+    /// What it was computed from.
+    pub fingerprint: Fingerprint,
+    /// Which shard it is.
+    pub shard: Shard,
+    /// What it computed.
+    pub body: Body,
+}
+
+impl Partial {
+    /// The partial as the bytes of its file.
+    pub fn to_bytes(&self) -> Result<Vec<u8>> {
+        let mut bytes = magic().into_bytes();
+        postcard::to_io(self, &mut bytes)
+            .map_err(|e| Error::Invalid(format!("cannot encode the partial: {e}")))?;
+        Ok(bytes)
+    }
+
+    /// Writes the partial to `path` (through a temporary file).
+    pub fn write(&self, path: &Path) -> Result<()> {
+        crate::atomic::write_atomic(path, &self.to_bytes()?)
+    }
+
+    /// Reads the partial of `path`.
+    pub fn read(path: &Path) -> Result<Partial> {
+        let bytes = std::fs::read(path).map_err(|e| Error::io(path, "read", e))?;
+        Partial::from_bytes(path, &bytes)
+    }
+
+    /// The partial of file `path` whose bytes are `bytes`.
+    pub fn from_bytes(path: &Path, bytes: &[u8]) -> Result<Partial> {
+        let magic = magic();
+        if !bytes.starts_with(magic.as_bytes()) {
+            let first = bytes.split(|&b| b == b'\n').next().unwrap_or_default();
+            let message = match first.strip_prefix(b"submerge partial ") {
+                Some(v) => format!(
+                    "a partial of submerge {}, not of this submerge {VERSION}: merge it with the version that computed it",
+                    String::from_utf8_lossy(v)
+                ),
+                None => "expected a partial result written by `--shard I/N --partial FILE`".into(),
+            };
+            return Err(Error::file(path, message));
+        }
+        postcard::from_bytes(&bytes[magic.len()..]).map_err(|e| {
+            Error::file(
+                path,
+                format!("a truncated or damaged partial ({e}): compute this shard again"),
+            )
+        })
+    }
+}
+
+/// The partials of `files` as one whole run, in shard order: refused unless they share one
+/// fingerprint and one shard count, and hold every shard exactly once.
+pub fn check_set(partials: Vec<(PathBuf, Partial)>) -> Result<Vec<Partial>> {
+    let Some((first_path, first)) = partials.first() else {
+        return Err(Error::Invalid("no partials to merge".into()));
+    };
+    let count = first.shard.count;
+    let mut holder: Vec<Option<&Path>> = vec![None; count];
+    for (path, p) in &partials {
+        if let Some(d) = first.fingerprint.difference(&p.fingerprint) {
+            return Err(Error::Invalid(format!(
+                "{} and {} are partials of different runs: {d}",
+                first_path.display(),
+                path.display()
+            )));
+        }
+        if p.shard.count != count {
+            return Err(Error::Invalid(format!(
+                "{} is shard {} but {} is shard {}: expected the shards of one split",
+                first_path.display(),
+                first.shard,
+                path.display(),
+                p.shard
+            )));
+        }
+        if let Some(before) = holder[p.shard.index].replace(path) {
+            return Err(Error::Invalid(format!(
+                "shard {} is given twice: {} and {}",
+                p.shard,
+                before.display(),
+                path.display()
+            )));
+        }
+    }
+    let missing: Vec<String> = (0..count)
+        .filter(|&i| holder[i].is_none())
+        .map(|i| i.to_string())
+        .collect();
+    if !missing.is_empty() {
+        let shown = missing
+            .iter()
+            .take(20)
+            .cloned()
+            .collect::<Vec<_>>()
+            .join(", ");
+        let more = if missing.len() > 20 { ", ..." } else { "" };
+        return Err(Error::Invalid(format!(
+            "{} of {count} shards are missing: {shown}{more}",
+            missing.len()
+        )));
+    }
+    let mut sorted: Vec<Partial> = partials.into_iter().map(|(_, p)| p).collect();
+    sorted.sort_by_key(|p| p.shard.index);
+    Ok(sorted)
+}
+
+/// Fails unless the request's input files are still those the shards read.
+pub fn check_unchanged(fingerprint: &Fingerprint) -> Result<()> {
+    let now = digests(fingerprint.request.inputs())?;
+    match inputs_difference(&fingerprint.inputs, &now) {
+        None => Ok(()),
+        Some(d) => Err(Error::Invalid(format!(
+            "an input changed since the shards read it: {d}"
+        ))),
+    }
+}

@@ -1,0 +1,131 @@
+//! A shard of a request run to its partial ([`run_shard`]), and partials merged into the
+//! request's whole result ([`merge`]).
+
+use std::path::PathBuf;
+
+use super::partial::{Body, Fingerprint, Partial, Request, check_set, check_unchanged};
+use super::{Plan, Shard};
+use crate::error::{Error, Result};
+use crate::evaluate::{FileEvaluation, evaluate_files_planned};
+use crate::progress::{Progress, timed};
+use crate::vpr_eval::{VprEvalReport, vpr_eval_files_planned};
+
+/// Computes shard `shard` of `request`: the partial result of its heavy stage, with the
+/// fingerprint of its inputs.
+pub fn run_shard(request: Request, shard: Shard, progress: &dyn Progress) -> Result<Partial> {
+    let fingerprint = timed(progress, "fingerprint of the inputs", || {
+        Fingerprint::of(request.clone())
+    })?;
+    let body = match &request {
+        Request::VprEval { files, options } => {
+            let mut plan = Plan::Shard(shard, Vec::new());
+            vpr_eval_files_planned(files, options, &mut plan, progress)?;
+            Body::VprEval(plan.into_parts())
+        }
+        Request::Evaluate { files, options } => {
+            let mut plan = Plan::Shard(shard, Vec::new());
+            evaluate_files_planned(files, options, &mut plan, progress)?;
+            Body::Evaluate(plan.into_parts())
+        }
+    };
+    Ok(Partial {
+        fingerprint,
+        shard,
+        body,
+    })
+}
+
+/// The whole result of a request, from the partials of all its shards.
+#[derive(Debug)]
+pub enum Merged {
+    /// `vpr-eval`'s report.
+    VprEval(VprEvalReport),
+    /// `evaluate`'s evaluation.
+    Evaluate(Box<FileEvaluation>),
+}
+
+/// Reads the partial files `paths` (every shard of one request, in any order), checks that
+/// they are one whole run and that its inputs are unchanged, and computes the request's
+/// result with their merged heavy stage: the document of one process, byte for byte.
+pub fn merge(paths: &[PathBuf], progress: &dyn Progress) -> Result<Merged> {
+    let partials = timed(progress, "read the partials", || {
+        paths
+            .iter()
+            .map(|p| Ok((p.clone(), Partial::read(p)?)))
+            .collect::<Result<Vec<_>>>()
+    })?;
+    let partials = check_set(partials)?;
+    let fingerprint = partials[0].fingerprint.clone();
+    timed(progress, "fingerprint of the inputs", || {
+        check_unchanged(&fingerprint)
+    })?;
+    let bodies = partials.into_iter().map(|p| p.body);
+    match fingerprint.request {
+        Request::VprEval { files, options } => {
+            let parts = merged_parts(bodies, |b| match b {
+                Body::VprEval(s) => Some(s),
+                _ => None,
+            })?;
+            let parts = parts.into_iter().map(|shards| {
+                let mut all = shards.into_iter();
+                let first = all.next().expect("one shard at least");
+                all.fold(first, |a, b| a.merge(&b))
+            });
+            let mut plan = Plan::Merged(parts.collect());
+            let report = vpr_eval_files_planned(&files, &options, &mut plan, progress)?;
+            Ok(Merged::VprEval(report))
+        }
+        Request::Evaluate { files, options } => {
+            let parts = merged_parts(bodies, |b| match b {
+                Body::Evaluate(d) => Some(d),
+                _ => None,
+            })?;
+            let parts = parts.into_iter().map(|shards| {
+                let mut all = shards.into_iter();
+                let first = all.next().expect("one shard at least");
+                all.fold(first, |a, b| a.merge(b))
+            });
+            let mut plan = Plan::Merged(parts.collect());
+            let evaluation = evaluate_files_planned(&files, &options, &mut plan, progress)?;
+            Ok(Merged::Evaluate(Box::new(
+                evaluation.expect("a merged evaluation"),
+            )))
+        }
+    }
+}
+
+/// The parts of every shard's body (`take` picks them out), regrouped: for each part (a
+/// method, a descriptor), its value in every shard, in shard order.
+fn merged_parts<T>(
+    bodies: impl Iterator<Item = Body>,
+    take: impl Fn(Body) -> Option<Vec<T>>,
+) -> Result<Vec<Vec<T>>> {
+    let mut parts: Vec<Vec<T>> = Vec::new();
+    for body in bodies {
+        let mine = take(body).ok_or_else(|| {
+            Error::Invalid("partials of one request hold different kinds of results".into())
+        })?;
+        if parts.is_empty() {
+            parts = mine.into_iter().map(|p| vec![p]).collect();
+            continue;
+        }
+        if mine.len() != parts.len() {
+            return Err(Error::Invalid(
+                "partials of one request hold different numbers of results".into(),
+            ));
+        }
+        parts.iter_mut().zip(mine).for_each(|(all, p)| all.push(p));
+    }
+    Ok(parts)
+}
+
+impl<T> Plan<T> {
+    /// The parts a shard collected.
+    pub fn into_parts(self) -> Vec<T> {
+        match self {
+            Plan::Shard(_, parts) => parts,
+            Plan::Merged(parts) => Vec::from(parts),
+            Plan::Whole => Vec::new(),
+        }
+    }
+}

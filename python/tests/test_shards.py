@@ -1,0 +1,140 @@
+"""Shards on the engines users have: `executor=` with a ProcessPoolExecutor and with a real
+Dask LocalCluster (2 worker processes on loopback), whose merged result is the unsharded
+document byte for byte for 1, 2 and 7 shards, also when a worker is killed mid-run."""
+
+from __future__ import annotations
+
+import importlib
+import multiprocessing
+import os
+import signal
+import threading
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+import pytest
+
+import submerge
+from conftest import random_run
+
+
+def oracle(module: str):
+    """Imports an engine; in CI (SUBMERGE_REQUIRE_ORACLES) it must exist."""
+    if os.environ.get("SUBMERGE_REQUIRE_ORACLES"):
+        return importlib.import_module(module)
+    return pytest.importorskip(module, reason=f"{module} is not installed (pip install .[dask])")
+
+
+def benchmark(tmp_path, n_db=3001, n_q=80, dim=32, seed=0):
+    """Unit float32 descriptors and positions in a 60 m square, as arrays and files."""
+    rng = np.random.default_rng(seed)
+
+    def rows(n):
+        x = rng.standard_normal((n, dim)).astype(np.float32)
+        return x / np.linalg.norm(x, axis=1, keepdims=True)
+
+    arrays = {"db": rows(n_db), "q": rows(n_q), "db_pos": rng.uniform(0, 60, (n_db, 2)), "q_pos": rng.uniform(0, 60, (n_q, 2))}
+    paths = {}
+    for name, a in arrays.items():
+        paths[name] = tmp_path / f"{name}.npy"
+        np.save(paths[name], a)
+    return arrays, paths
+
+
+def vpr(inputs, **kw):
+    return submerge.vpr_eval(
+        database={"m": inputs["db"]}, queries=inputs["q"], db_positions=inputs["db_pos"],
+        query_positions=inputs["q_pos"], radius=6, progress=False, **kw
+    )
+
+
+@pytest.fixture(scope="module")
+def pool():
+    with ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn")) as p:
+        yield p
+
+
+def test_vpr_eval_on_a_process_pool_is_the_unsharded_document(pool, tmp_path):
+    arrays, paths = benchmark(tmp_path)
+    for kw in ({}, {"mode": "single"}, {"metric": "euclidean", "recall_values": (1, 3, 50)}):
+        whole = vpr(paths, **kw)
+        for shards in (1, 2, 7):
+            for inputs in (paths, arrays):
+                sharded = vpr(inputs, executor=pool, shards=shards, **kw)
+                assert sharded._native.json() == whole._native.json(), (kw, shards)
+                for name, p in whole.predictions["m"].items():
+                    assert np.array_equal(sharded.predictions["m"][name], p)
+    assert not [p for p in os.listdir(".") if p.startswith(".submerge-shards-")]
+
+
+def test_evaluate_on_a_process_pool_is_the_unsharded_document(pool, tmp_path):
+    run = random_run(3, frames=2500, submaps=9, dim=24)
+    files = run.write(tmp_path)
+    whole = submerge.evaluate(files["slam"], files["gt"], {"net": files["desc"]}, progress=False)
+    for shards in (1, 2, 7):
+        for desc in (files["desc"], run.descriptors):
+            sharded = submerge.evaluate(
+                files["slam"], files["gt"], {"net": desc}, executor=pool, shards=shards,
+                scratch_dir=tmp_path / "scratch", progress=False,
+            )
+            assert sharded.to_json() == whole.to_json(), shards
+
+
+def test_sharded_calls_refuse_what_they_cannot_split(pool, tmp_path):
+    arrays, paths = benchmark(tmp_path, n_db=50, n_q=5)
+    with pytest.raises(submerge.SubmergeError, match="shards split the benchmark form"):
+        submerge.vpr_eval(np.eye(3), np.eye(3, dtype=bool), executor=pool)
+    with pytest.raises(submerge.SubmergeError, match="`shards`: expected a positive number"):
+        vpr(paths, executor=pool, shards=0)
+    run = random_run(4)
+    with pytest.raises(submerge.SubmergeError, match="`slam`: with `executor`, expected a path"):
+        submerge.evaluate(run.trajectory(), run.gt(), {"net": run.descriptors}, executor=pool)
+
+
+@pytest.fixture(scope="module")
+def dask_client():
+    distributed = oracle("distributed")
+    cluster = distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+        dashboard_address=None, silence_logs=50,
+    )
+    client = distributed.Client(cluster)
+    yield client
+    client.close()
+    cluster.close()
+
+
+def test_vpr_eval_and_evaluate_on_a_dask_cluster(dask_client, tmp_path):
+    _, paths = benchmark(tmp_path)
+    whole = vpr(paths)
+    for shards in (1, 2, 7):
+        assert vpr(paths, executor=dask_client, shards=shards, threads=1)._native.json() == whole._native.json()
+    assert vpr(paths, executor=dask_client)._native.json() == whole._native.json()  # workers x 4
+    run = random_run(5, frames=2000, submaps=8, dim=16)
+    files = run.write(tmp_path / "run")
+    whole = submerge.evaluate(files["slam"], files["gt"], {"net": files["desc"]}, progress=False)
+    sharded = submerge.evaluate(files["slam"], files["gt"], {"net": run.descriptors}, executor=dask_client, shards=7, progress=False)
+    assert sharded.to_json() == whole.to_json()
+
+
+def test_a_dask_worker_killed_mid_run_still_gives_the_document(dask_client, tmp_path):
+    _, paths = benchmark(tmp_path, n_db=60_000, n_q=300, dim=64)
+    whole = vpr(paths)
+    scratch = tmp_path / "scratch"
+    result = {}
+    call = threading.Thread(
+        target=lambda: result.update(r=vpr(paths, executor=dask_client, shards=24, threads=1, scratch_dir=scratch))
+    )
+    call.start()
+    deadline = time.time() + 120
+    while time.time() < deadline and not (scratch.exists() and any(p.suffix == ".part" for p in scratch.iterdir())):
+        time.sleep(0.02)
+    pids = dask_client.run(os.getpid)
+    victim = sorted(pids.values())[0]
+    assert call.is_alive(), "the run ended before the worker could be killed: make it longer"
+    os.kill(victim, signal.SIGKILL)  # the nanny starts a new worker; Dask runs its tasks again
+    call.join(300)
+    assert "r" in result, "the sharded call did not finish"
+    assert result["r"]._native.json() == whole._native.json()
+    assert dask_client.run(os.getpid) != pids  # a worker was replaced

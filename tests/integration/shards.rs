@@ -1,0 +1,264 @@
+//! Shards and their merge (`--shard I/N --partial FILE`, `submerge merge`): the merged
+//! document equals the unsharded one byte for byte for any number of shards, and partials
+//! that do not make one whole run are refused in one line.
+
+use std::path::{Path, PathBuf};
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::util::{Cli, RunOnDisk, s};
+use crate::vpr_eval::benchmark_cli::Bench;
+
+/// Runs `cli` as `count` shards into `dir`, returning the partial files (in reverse order,
+/// as a shell glob need not give them in order).
+fn shards(cli: &Cli, count: usize, dir: &Path) -> Vec<PathBuf> {
+    std::fs::create_dir_all(dir).unwrap();
+    let mut parts: Vec<PathBuf> = (0..count)
+        .map(|i| {
+            let p = dir.join(format!("{i}.part"));
+            cli.clone()
+                .flag("--shard", format!("{i}/{count}"))
+                .path("--partial", &p)
+                .ok();
+            p
+        })
+        .collect();
+    parts.reverse();
+    parts
+}
+
+/// `submerge merge PARTS...`.
+fn merge_of<P: AsRef<Path>>(parts: &[P]) -> Cli {
+    parts
+        .iter()
+        .fold(Cli::new("merge"), |c, p| c.arg(p.as_ref().display()))
+}
+
+/// `submerge merge PARTS... OUTPUTS...`; returns stdout (the table).
+fn merge(parts: &[PathBuf], outputs: &[&str]) -> String {
+    outputs.iter().fold(merge_of(parts), |c, a| c.arg(a)).ok()
+}
+
+/// `vpr-eval` of `b` with its positions as `.npy` files and a radius of 6.
+fn bench_cli(b: &Bench) -> Cli {
+    let (db, q) = (b.path("db_pos.npy"), b.path("q_pos.npy"));
+    b.command(&[
+        "--db-positions",
+        s(&db),
+        "--query-positions",
+        s(&q),
+        "--radius",
+        "6",
+    ])
+}
+
+/// The bytes of every file under `dir` (by relative path), or of the file `dir`.
+fn contents(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
+    if dir.is_file() {
+        return vec![(PathBuf::new(), std::fs::read(dir).unwrap())];
+    }
+    let mut all: Vec<(PathBuf, Vec<u8>)> = std::fs::read_dir(dir)
+        .unwrap()
+        .flat_map(|e| {
+            let p = e.unwrap().path();
+            let name = PathBuf::from(p.file_name().unwrap());
+            contents(&p)
+                .into_iter()
+                .map(move |(q, b)| (name.join(q), b))
+        })
+        .collect();
+    all.sort();
+    all
+}
+
+/// A run of `n` frames in submaps of uneven length (some straddle the tiles and tasks of
+/// the screening), at positions along a loop; descriptors: random, near-duplicates (many
+/// frame pairs within the rounding bound: screened again), and with blank rows.
+fn run(dir: &Path, n: usize) -> RunOnDisk {
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let mut submaps = Vec::with_capacity(n);
+    let (mut id, mut left) = (0i64, 0usize);
+    for _ in 0..n {
+        if left == 0 {
+            id += 1;
+            left = rng.gen_range(40..700);
+        }
+        submaps.push(id);
+        left -= 1;
+    }
+    let times: Vec<f64> = (0..n).map(|i| i as f64 * 0.1).collect();
+    let x: Vec<f64> = (0..n).map(|i| 300.0 * (i as f64 * 0.003).sin()).collect();
+    let dim = 24;
+    let random: Vec<Vec<f64>> = (0..n)
+        .map(|_| (0..dim).map(|_| rng.gen_range(-1.0..1.0)).collect())
+        .collect();
+    let base: Vec<f64> = (0..dim).map(|_| rng.gen_range(-1.0..1.0)).collect();
+    let near: Vec<Vec<f64>> = (0..n)
+        .map(|i| {
+            let mut r = base.clone();
+            r[i % dim] += 1e-7 * (i % 13) as f64;
+            r
+        })
+        .collect();
+    let blank: Vec<Vec<f64>> = random
+        .iter()
+        .enumerate()
+        .map(|(i, r)| {
+            if i % 97 < 40 {
+                vec![0.0; dim]
+            } else {
+                r.clone()
+            }
+        })
+        .collect();
+    RunOnDisk::new(dir, &times, &submaps, &x)
+        .with_descriptors("random", &random)
+        .with_descriptors("near", &near)
+        .with_descriptors("blank", &blank)
+}
+
+#[test]
+fn evaluate_shards_merge_into_the_whole_document() {
+    let dir = tempfile::tempdir().unwrap();
+    let r = run(dir.path(), 6000);
+    for metric in ["cosine", "euclidean"] {
+        let cli = r.command("evaluate").flag("--metric", metric);
+        let (json, out) = (dir.path().join("whole.json"), dir.path().join("whole"));
+        let table = cli.clone().path("--json", &json).path("--out", &out).ok();
+        let (json, out) = (contents(&json), contents(&out));
+        for count in [1, 2, 7] {
+            let parts = shards(&cli, count, &dir.path().join(format!("{metric}{count}")));
+            let (mj, mo) = (
+                dir.path().join(format!("m{metric}{count}.json")),
+                dir.path().join(format!("m{metric}{count}")),
+            );
+            let merged = merge(&parts, &["--json", s(&mj), "--out", s(&mo)]);
+            assert_eq!(merged, table, "{metric}, {count} shards: the table");
+            assert!(contents(&mj) == json, "{metric}, {count} shards: the JSON");
+            assert!(contents(&mo) == out, "{metric}, {count} shards: the folder");
+        }
+    }
+}
+
+#[test]
+fn vpr_eval_benchmark_shards_merge_into_the_whole_document() {
+    let dir = tempfile::tempdir().unwrap();
+    // 3001 database rows: shards that end inside the blocks of the pass
+    let b = Bench::new(dir.path(), 3001, 150, 32, false, 11);
+    let forms: [&[&str]; 4] = [
+        &[],
+        &["--mode", "single"],
+        &["--thresholds", "25", "--at", "0.1"],
+        &["--metric", "euclidean", "--recall-values", "1,3,50"],
+    ];
+    for (f, form) in forms.iter().enumerate() {
+        let cli = form.iter().fold(bench_cli(&b), |c, a| c.arg(a));
+        let (json, pred) = (b.path("whole.json"), b.path("whole.npz"));
+        let table = cli
+            .clone()
+            .path("--json", &json)
+            .path("--predictions", &pred)
+            .ok();
+        let (json, pred) = (contents(&json), contents(&pred));
+        for count in [1, 2, 7] {
+            let parts = shards(&cli, count, &b.path(&format!("p{f}-{count}")));
+            let (mj, mp) = (b.path("merged.json"), b.path("merged.npz"));
+            let merged = merge(&parts, &["--json", s(&mj), "--predictions", s(&mp)]);
+            assert_eq!(merged, table, "{form:?}, {count} shards: the table");
+            assert!(contents(&mj) == json, "{form:?}, {count} shards: the JSON");
+            assert!(
+                contents(&mp) == pred,
+                "{form:?}, {count} shards: the predictions"
+            );
+        }
+    }
+}
+
+#[test]
+fn partials_that_are_not_one_whole_run_are_refused_in_one_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let b = Bench::new(dir.path(), 500, 40, 16, false, 3);
+    let cli = bench_cli(&b);
+    let parts = shards(&cli, 3, &b.path("good"));
+    let out = b.path("out.json");
+    let refuse = |parts: &[&Path], expected: &str| {
+        merge_of(parts)
+            .path("--json", &out)
+            .fails_with(expected, &out);
+    };
+    let [p2, p1, p0] = [&parts[0], &parts[1], &parts[2]].map(PathBuf::as_path);
+    refuse(&[p0, p1, p1, p2], "shard 1/3 is given twice");
+    refuse(&[p0, p2], "1 of 3 shards are missing: 1");
+    // another option
+    let other = b.path("other.part");
+    cli.clone()
+        .flag("--mode", "single")
+        .flag("--shard", "1/3")
+        .path("--partial", &other)
+        .ok();
+    refuse(&[p0, &other, p2], "are partials of different runs: ");
+    refuse(
+        &[p0, &other, p2],
+        "options.mode: \"Multi\" against \"Single\"",
+    );
+    // another split
+    let half = b.path("half.part");
+    cli.clone()
+        .flag("--shard", "1/2")
+        .path("--partial", &half)
+        .ok();
+    refuse(&[p0, &half, p2], "is shard 0/3 but");
+    // not a partial, a truncated one
+    refuse(
+        &[p0, &b.path("db.npy"), p2],
+        "expected a partial result written by `--shard I/N --partial FILE`",
+    );
+    let bytes = std::fs::read(p1).unwrap();
+    let cut = b.path("cut.part");
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+    refuse(&[p0, &cut, p2], "cut.part: a truncated or damaged partial");
+    refuse(
+        &[p0, &b.path("missing.part"), p2],
+        "missing.part: cannot read",
+    );
+    // another input: a query file changed after shard 0 read it
+    let queries = b.path("queries.npy");
+    let original = std::fs::read(&queries).unwrap();
+    let mut changed = original.clone();
+    let last = changed.len() - 1;
+    changed[last] ^= 1;
+    std::fs::write(&queries, &changed).unwrap();
+    let later = b.path("later.part");
+    cli.clone()
+        .flag("--shard", "1/3")
+        .path("--partial", &later)
+        .ok();
+    refuse(&[p0, &later, p2], "queries.npy differs (");
+    // and every partial of the old file, merged against the new one
+    refuse(&[p0, p1, p2], "an input changed since the shards read it: ");
+    std::fs::write(&queries, &original).unwrap();
+    merge_of(&[p0, p1, p2]).path("--json", &out).ok();
+    assert!(out.exists());
+}
+
+#[test]
+fn shard_flags_are_checked() {
+    let dir = tempfile::tempdir().unwrap();
+    let b = Bench::new(dir.path(), 50, 10, 8, false, 2);
+    let part = b.path("x.part");
+    let cli = bench_cli(&b);
+    cli.clone()
+        .flag("--shard", "3/3")
+        .path("--partial", &part)
+        .fails_with("expected I/N with 0 <= I < N", &part);
+    // the matrix form holds its whole matrix: it is not split
+    let gt = crate::util::write(dir.path(), "gt.csv", "query,matching_references\n");
+    Cli::new("vpr-eval")
+        .flag("--database", format!("m={}", s(&b.path("db.npy"))))
+        .path("--queries", &b.path("queries.npy"))
+        .path("--gt", &gt)
+        .flag("--shard", "0/2")
+        .path("--partial", &part)
+        .fails_with("shards split the benchmark form of vpr-eval", &part);
+}
