@@ -39,6 +39,7 @@ __all__ = [
     "describe",
     "evaluate",
     "join",
+    "report",
     "transferred_threshold",
     "vpr_eval",
 ]
@@ -491,6 +492,10 @@ class VprEvaluation(dict):
         """The table ``vpr-eval`` prints."""
         return self._native.table()
 
+    def to_json(self) -> str:
+        """The document exactly as ``vpr-eval --json`` writes it."""
+        return self._native.json()
+
     def write_plot(self, path: PathLike, dpi: int = 300) -> None:
         """Writes the precision-recall figure (``.svg``, ``.png`` at ``dpi``, or ``.pdf``
         with its font embedded), as ``--plot``."""
@@ -703,6 +708,49 @@ class JoinResult(dict):
         """Writes ``joined_<k>.tum``, ``join.json``, ``tradeoff.csv`` and the figures (SVG,
         PDF, and PNG at ``dpi``) into ``out``, as ``join --out``."""
         self._native.write_dir(os.fspath(out), dpi)
+
+
+def report(
+    config: PathLike,
+    out: PathLike = "submerge-report",
+    *,
+    title: str = "submerge report",
+    dpi: int = 300,
+    threads: Optional[int] = None,
+    progress: bool = True,
+    executor: Any = None,
+    shards: Optional[int] = None,
+    scratch_dir: Optional[PathLike] = None,
+) -> Dict[str, Any]:
+    """Evaluates every dataset of an ``experiments.toml`` and writes the report into
+    ``out`` (``submerge report``): ``summary.json``, ``summary.md``, ``summary.csv``,
+    ``results/<dataset>.json``, the figures (SVG, PDF, PNG at ``dpi``) and ``report.html``.
+    Returns the ``summary.json`` document.
+
+    ``executor``: any ``concurrent.futures.Executor`` (a ``dask.distributed.Client``,
+    ``submitit.AutoExecutor``, a ``ProcessPoolExecutor``) that evaluates the datasets in
+    ``shards`` tasks (consecutive datasets each; default: its workers x 4), merged here
+    into the same folder byte for byte; the dataset files must be on a filesystem the
+    workers share. ``scratch_dir`` holds the partials (default: a temporary folder under the
+    current directory).
+    """
+    config, out = os.path.abspath(os.fspath(config)), os.fspath(out)
+    if executor is None:
+        messages = _native.report(config, out, title, int(dpi), _threads(threads), _show(progress))
+    else:
+        scratch = _shards.Scratch(scratch_dir)
+        try:
+            request = _native.report_request(config, title)
+            t, show = _threads(threads), _show(progress)
+            messages = _shards.run(
+                executor, request, shards, scratch, t,
+                lambda parts: _native.merge_report(parts, out, int(dpi), t, show),
+            )
+        finally:
+            scratch.close()
+    _warn(messages)
+    with open(os.path.join(out, "summary.json")) as f:
+        return json.load(f)
 
 
 def transferred_threshold(

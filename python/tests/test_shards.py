@@ -138,3 +138,76 @@ def test_a_dask_worker_killed_mid_run_still_gives_the_document(dask_client, tmp_
     assert "r" in result, "the sharded call did not finish"
     assert result["r"]._native.json() == whole._native.json()
     assert dask_client.run(os.getpid) != pids  # a worker was replaced
+
+
+EXAMPLES = os.path.join(os.path.dirname(__file__), "..", "..", "examples")
+
+
+def pitts_like(tmp_path):
+    """A benchmark in Patch-NetVLAD's layout: db.npy, queries.npy, positions.npz."""
+    arrays, _ = benchmark(tmp_path, n_db=2000, n_q=60)
+    data = tmp_path / "data"
+    data.mkdir()
+    np.save(data / "db.npy", arrays["db"])
+    np.save(data / "queries.npy", arrays["q"])
+    np.savez(data / "positions.npz", utmDb=arrays["db_pos"], utmQ=arrays["q_pos"], posDistThr=6.0)
+    return data
+
+
+def test_the_readme_slurm_array_gives_the_unsharded_document(cli, tmp_path):
+    import subprocess
+
+    data = pitts_like(tmp_path)
+    script = os.path.join(EXAMPLES, "slurm", "vpr_eval.sbatch")
+    binary = os.path.dirname(str(cli("--version").args[0]))
+    env = dict(os.environ, PATH=f"{binary}:{os.environ['PATH']}", DATA=str(data), SLURM_ARRAY_TASK_COUNT="5")
+    for task in range(5):  # as Slurm runs the array's tasks, in any order
+        subprocess.run(["bash", script], cwd=tmp_path, env=dict(env, SLURM_ARRAY_TASK_ID=str(4 - task)), check=True)
+    parts = sorted(str(p) for p in (tmp_path / "parts").iterdir())
+    cli("merge", *parts, "--json", tmp_path / "merged.json")
+    cli("vpr-eval", "--database", f"method={data}/db.npy", "--queries", data / "queries.npy",
+        "--positions", data / "positions.npz", "--json", tmp_path / "whole.json")
+    assert (tmp_path / "merged.json").read_bytes() == (tmp_path / "whole.json").read_bytes()
+
+
+def test_the_readme_dask_example_gives_the_unsharded_document(cli, tmp_path):
+    import subprocess
+    import sys
+
+    oracle("distributed")
+    data = pitts_like(tmp_path)
+    script = os.path.join(EXAMPLES, "dask_vpr_eval.py")
+    subprocess.run([sys.executable, script, str(data), str(tmp_path / "dask.json")], cwd=tmp_path, check=True, capture_output=True)
+    cli("vpr-eval", "--database", f"method={data}/db.npy", "--queries", data / "queries.npy",
+        "--positions", data / "positions.npz", "--json", tmp_path / "whole.json")
+    assert (tmp_path / "dask.json").read_bytes() == (tmp_path / "whole.json").read_bytes()
+
+
+def test_the_readme_shows_the_examples_as_they_are():
+    readme = open(os.path.join(EXAMPLES, "..", "README.md")).read()
+    for name in ("slurm/vpr_eval.sbatch", "dask_vpr_eval.py"):
+        body = open(os.path.join(EXAMPLES, name)).read()
+        assert body.strip() in readme, f"README.md does not show examples/{name} as it is"
+
+
+def folder(path):
+    """Every file under `path` by relative name, with its bytes."""
+    return {
+        os.path.relpath(os.path.join(d, f), path): open(os.path.join(d, f), "rb").read()
+        for d, _, files in os.walk(path)
+        for f in files
+    }
+
+
+def test_report_on_a_process_pool_and_on_dask_is_the_unsharded_folder(cli, pool, dask_client, tmp_path):
+    cli("simulate", "--out", tmp_path / "data", "--sessions", "3", "--fps", "1", "--min-minutes", "10", "--max-minutes", "12")
+    config = tmp_path / "data" / "experiments.toml"
+    whole = submerge.report(config, tmp_path / "whole", progress=False)
+    assert len(whole["datasets"]) == 3
+    cli("report", "--config", config, "--out", tmp_path / "cli")
+    expected = folder(tmp_path / "cli")
+    assert folder(tmp_path / "whole") == expected
+    for executor, shards in ((pool, 2), (pool, 7), (dask_client, 3)):
+        out = tmp_path / f"sharded-{shards}"
+        submerge.report(config, out, executor=executor, shards=shards, progress=False)
+        assert folder(out) == expected, shards

@@ -262,3 +262,27 @@ fn shard_flags_are_checked() {
         .path("--partial", &part)
         .fails_with("shards split the benchmark form of vpr-eval", &part);
 }
+
+#[test]
+fn report_shards_merge_into_the_whole_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    crate::util::simulated(dir.path(), 3, 4, 1.0, (10.0, 12.0));
+    let config = dir.path().join("experiments.toml");
+    let cli = Cli::new("report").path("--config", &config);
+    let whole = dir.path().join("whole");
+    cli.clone().path("--out", &whole).ok();
+    let whole = contents(&whole);
+    assert!(whole.iter().any(|(p, _)| p.ends_with("report.html")));
+    for count in [1, 2, 7] {
+        let parts = shards(&cli, count, &dir.path().join(format!("r{count}")));
+        let out = dir.path().join(format!("m{count}"));
+        merge(&parts, &["--out", s(&out)]);
+        assert!(contents(&out) == whole, "{count} shards: the report folder");
+    }
+    // a report's partials make no JSON document
+    let parts = shards(&cli, 2, &dir.path().join("again"));
+    let json = dir.path().join("x.json");
+    merge_of(&parts)
+        .path("--json", &json)
+        .fails_with("--out DIR: where the report goes", &json);
+}

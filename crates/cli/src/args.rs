@@ -483,6 +483,9 @@ pub struct ReportArgs {
     /// The PNGs' resolution.
     #[command(flatten)]
     pub figures: FigureArgs,
+    /// One shard of the datasets (consecutive; each evaluated whole).
+    #[command(flatten)]
+    pub shard: ShardArgs,
 }
 
 /// `submerge demo`.
@@ -556,7 +559,7 @@ pub struct EvaluateArgs {
 }
 
 /// The flags of one shard of a run split over processes or machines (a Slurm job array):
-/// shared by evaluate and vpr-eval.
+/// shared by evaluate, vpr-eval and report.
 #[derive(Debug, Args)]
 pub struct ShardArgs {
     /// Compute only shard I of N (0 <= I < N, e.g. $SLURM_ARRAY_TASK_ID/$SLURM_ARRAY_TASK_COUNT)
@@ -582,7 +585,8 @@ pub struct MergeArgs {
     /// Write the results as JSON (what the unsharded command's --json writes).
     #[arg(long, value_name = "PATH")]
     pub json: Option<PathBuf>,
-    /// evaluate: write results.json and one CSV per curve into this folder.
+    /// evaluate: write results.json and one CSV per curve into this folder; report: the
+    /// report's folder (needed).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// vpr-eval: draw the PR curves of all methods (.png, .svg or .pdf).

@@ -90,11 +90,10 @@ pub fn write_shard(
     let p = run_shard(request, shard, bar)?;
     bar.print_warnings();
     p.write(partial)?;
-    eprintln!(
-        "shard {shard} written to {} (merge all {} with `submerge merge`)",
-        partial.display(),
-        shard.count
-    );
+    if !super::progress::is_quiet() {
+        let (path, count) = (partial.display(), shard.count);
+        eprintln!("shard {shard} written to {path} (merge all {count} with `submerge merge`)");
+    }
     if let Some(path) = timings {
         bar.write_timings(path, started, None)?;
     }

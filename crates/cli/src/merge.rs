@@ -7,6 +7,7 @@ use submerge_core::shards::{Merged, merge};
 use super::args::MergeArgs;
 use super::evaluate::write_evaluation;
 use super::progress::Bar;
+use super::report::write_evaluated;
 use super::vpr_eval::write_report;
 
 /// Runs `merge`.
@@ -39,6 +40,15 @@ pub fn run(a: &MergeArgs) -> Result<()> {
                 a.predictions.as_deref(),
             );
             write_report(report, outputs, a.figures.dpi)?;
+        }
+        Merged::Report(report, title) => {
+            let Some(out) = &a.out else {
+                bail!("--out DIR: where the report goes (these are partials of report)");
+            };
+            if a.json.is_some() || a.plot.is_some() || a.predictions.is_some() {
+                bail!("--json, --plot and --predictions are not report's outputs: give --out DIR");
+            }
+            write_evaluated(report, title, out, a.figures.dpi, &bar)?;
         }
     }
     if let Some(path) = &a.timings {

@@ -5,7 +5,11 @@ use std::time::Instant;
 
 use anyhow::Result;
 use submerge_core::error::plural;
-use submerge_core::report::build::{ReportOptions, evaluate_report, report_files};
+use submerge_core::report::build::{EvaluatedReport, ReportOptions, evaluate_report, report_files};
+use submerge_core::report::plot::Dpi;
+use submerge_core::shards::Request;
+
+use super::evaluate::write_shard;
 use submerge_core::report::demo::{DEMO_RULE, DEMO_SESSION, demo_join};
 use submerge_core::report::experiments::read_experiments;
 use submerge_core::simulate::write::write_dataset;
@@ -26,15 +30,43 @@ fn report(config: &Path, out: &Path, options: &ReportOptions<'_>) -> Result<usiz
 
 /// Runs `report`.
 pub fn run(a: &ReportArgs) -> Result<()> {
+    if let (Some(shard), Some(partial)) = (a.shard.shard, &a.shard.partial) {
+        let request = Request::Report {
+            config: a.config.clone(),
+            title: a.title.clone(),
+        };
+        let bar = Bar::new();
+        return write_shard(request, shard, partial, &bar, (None, Instant::now()));
+    }
     let mut options = ReportOptions::new(&a.title);
     options.dpi = a.figures.dpi;
     let files = report(&a.config, &a.out, &options)?;
+    wrote(files, &a.out);
+    Ok(())
+}
+
+/// Writes a report evaluated already (by `merge`) into `out` and prints its tables.
+pub fn write_evaluated(
+    report: &EvaluatedReport,
+    title: &str,
+    out: &Path,
+    dpi: Dpi,
+    bar: &Bar,
+) -> Result<()> {
+    let mut options = ReportOptions::new(title);
+    options.dpi = dpi;
+    let output = report.write(out, &options, bar)?;
+    print!("{}", output.summary.markdown());
+    wrote(output.files.len(), out);
+    Ok(())
+}
+
+fn wrote(files: usize, out: &Path) {
     println!(
         "\nwrote {files} files into {}; open {}",
-        a.out.display(),
-        a.out.join("report.html").display()
+        out.display(),
+        out.join("report.html").display()
     );
-    Ok(())
 }
 
 /// The files under `dir`, counted through its subfolders.

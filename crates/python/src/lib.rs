@@ -31,6 +31,9 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(shards::run_shard, m)?)?;
     m.add_function(wrap_pyfunction!(shards::merge_vpr_eval, m)?)?;
     m.add_function(wrap_pyfunction!(shards::merge_evaluate, m)?)?;
+    m.add_function(wrap_pyfunction!(shards::report, m)?)?;
+    m.add_function(wrap_pyfunction!(shards::report_request, m)?)?;
+    m.add_function(wrap_pyfunction!(shards::merge_report, m)?)?;
     m.add_function(wrap_pyfunction!(describe::orb_bow, m)?)?;
     m.add_function(wrap_pyfunction!(describe::hdc, m)?)?;
     #[cfg(feature = "onnx")]

@@ -5,6 +5,8 @@
 use std::path::PathBuf;
 
 use pyo3::prelude::*;
+use submerge_core::report::build::{ReportOptions, report_files};
+use submerge_core::report::plot::Dpi;
 use submerge_core::run::RunFiles;
 use submerge_core::shards::{Merged, Request, Shard, merge, run_shard as shard_of};
 use submerge_core::vpr_eval::VprEvalFiles;
@@ -137,7 +139,7 @@ pub fn merge_vpr_eval(
 ) -> PyResult<NativeVprEval> {
     match call::run(py, threads, progress, move |p| merge(&partials, p))? {
         Merged::VprEval(report) => Ok(NativeVprEval::from_report(report)),
-        Merged::Evaluate(_) => Err(invalid("these are partials of evaluate, not of vpr_eval")),
+        _ => Err(invalid("these are not partials of vpr_eval")),
     }
 }
 
@@ -152,6 +154,59 @@ pub fn merge_evaluate(
 ) -> PyResult<NativeEvaluation> {
     match call::run(py, threads, progress, move |p| merge(&partials, p))? {
         Merged::Evaluate(result) => Ok(NativeEvaluation::from_result(*result)),
-        Merged::VprEval(_) => Err(invalid("these are partials of vpr_eval, not of evaluate")),
+        _ => Err(invalid("these are not partials of evaluate")),
     }
+}
+
+/// `report`: every dataset of `config` evaluated and written into `out`; returns the
+/// warnings.
+#[pyfunction]
+#[pyo3(signature = (config, out, title, dpi, threads, progress))]
+pub fn report(
+    py: Python<'_>,
+    config: PathBuf,
+    out: PathBuf,
+    title: String,
+    dpi: i64,
+    threads: Option<usize>,
+    progress: bool,
+) -> PyResult<Vec<String>> {
+    let dpi = Dpi::from_i64(dpi).map_err(to_py)?;
+    call::run(py, threads, progress, move |p| {
+        let mut options = ReportOptions::new(&title);
+        options.dpi = dpi;
+        Ok(report_files(&config, &out, &options, p)?.warnings)
+    })
+}
+
+/// The request of `report`, as JSON.
+#[pyfunction]
+pub fn report_request(config: PathBuf, title: String) -> PyResult<String> {
+    json(&Request::Report { config, title })
+}
+
+/// Merges the partial files of every shard of a `report` request into the folder `out`;
+/// returns the warnings.
+#[pyfunction]
+#[pyo3(signature = (partials, out, dpi, threads, progress))]
+pub fn merge_report(
+    py: Python<'_>,
+    partials: Vec<PathBuf>,
+    out: PathBuf,
+    dpi: i64,
+    threads: Option<usize>,
+    progress: bool,
+) -> PyResult<Vec<String>> {
+    let dpi = Dpi::from_i64(dpi).map_err(to_py)?;
+    call::run(py, threads, progress, move |p| match merge(&partials, p)? {
+        Merged::Report(report, title) => {
+            let mut options = ReportOptions::new(&title);
+            options.dpi = dpi;
+            report.write(&out, &options, p)?;
+            Ok(report.warnings.clone())
+        }
+        _ => Err(submerge_core::Error::Invalid(
+            "these are not partials of report".into(),
+        )),
+    })
 }

@@ -11,10 +11,12 @@ use super::html::{JoinSection, Page, page};
 use super::plot::{Dpi, FORMATS, Figure};
 use super::summary::{Summary, summarize};
 use super::write_atomic;
+use crate::distances::PartialDistances;
 use crate::error::{Error, Result};
-use crate::evaluate::{FileEvaluation, evaluate_files};
+use crate::evaluate::{FileEvaluation, evaluate_files_planned};
 use crate::join::JoinReport;
 use crate::progress::{Prefixed, Progress};
+use crate::shards::{Plan, Shard};
 
 /// What a report wrote.
 #[derive(Debug, Clone)]
@@ -68,20 +70,35 @@ pub fn report_files(
 /// A dataset's name and its evaluation.
 type Evaluated = (String, FileEvaluation);
 
-/// Evaluates every dataset of `experiments`, with the warnings of reading them.
+/// Evaluates every dataset of `experiments` by `plan`, with the warnings of reading them:
+/// all of them; a shard's datasets (a consecutive share of them), whose `S_vpr` of each
+/// descriptor goes to the plan whole; or with the merged `S_vpr` of every dataset.
 fn evaluate_all(
     experiments: &Experiments,
+    plan: &mut Plan<PartialDistances>,
     progress: &dyn Progress,
 ) -> Result<(Vec<Evaluated>, Vec<String>)> {
     let mut evaluated = Vec::new();
     let mut warnings = Vec::new();
-    for d in &experiments.datasets {
+    let count = experiments.datasets.len();
+    for (k, d) in experiments.datasets.iter().enumerate() {
         let named = Prefixed {
             inner: progress,
             prefix: format!("{}: ", d.name),
         };
-        let fe = evaluate_files(&d.files, &experiments.options, &named)
-            .map_err(|e| e.context(format!("dataset {:?}", d.name)))?;
+        let context = |e: Error| e.context(format!("dataset {:?}", d.name));
+        let options = &experiments.options;
+        if let Plan::Shard(shard, parts) = plan {
+            if shard.part(count).contains(&k) {
+                let mut whole = Plan::Shard(Shard::whole(), Vec::new());
+                evaluate_files_planned(&d.files, options, &mut whole, &named).map_err(context)?;
+                parts.extend(whole.into_parts());
+            }
+            continue;
+        }
+        let fe = evaluate_files_planned(&d.files, options, plan, &named)
+            .map_err(context)?
+            .expect("an evaluation of a whole or merged plan");
         warnings.extend(fe.run.warnings.iter().map(|w| format!("{}: {w}", d.name)));
         evaluated.push((d.name.clone(), fe));
     }
@@ -135,17 +152,30 @@ pub fn evaluate_report(
     experiments: &Experiments,
     progress: &dyn Progress,
 ) -> Result<EvaluatedReport> {
-    let (evaluated, warnings) = evaluate_all(experiments, progress)?;
+    let report = evaluate_report_planned(experiments, &mut Plan::Whole, progress)?;
+    Ok(report.expect("a whole report"))
+}
+
+/// [`evaluate_report`] by `plan` (see `evaluate_all`): `None` for a shard.
+pub fn evaluate_report_planned(
+    experiments: &Experiments,
+    plan: &mut Plan<PartialDistances>,
+    progress: &dyn Progress,
+) -> Result<Option<EvaluatedReport>> {
+    let (evaluated, warnings) = evaluate_all(experiments, plan, progress)?;
+    if plan.is_shard() {
+        return Ok(None);
+    }
     let refs: Vec<(String, &FileEvaluation)> =
         evaluated.iter().map(|(n, f)| (n.clone(), f)).collect();
     let summary = summarize(&refs, experiments.target_precision);
-    Ok(EvaluatedReport {
+    Ok(Some(EvaluatedReport {
         evaluated,
         summary,
         warnings,
         options: experiments.options.clone(),
         matrices: experiments.matrices.clone(),
-    })
+    }))
 }
 
 /// Evaluates every dataset and writes into `out`: `summary.json`, `summary.md`,

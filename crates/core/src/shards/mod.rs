@@ -48,6 +48,11 @@ impl Shard {
         }
     }
 
+    /// The one shard of a split into one: everything.
+    pub fn whole() -> Shard {
+        Shard { index: 0, count: 1 }
+    }
+
     /// Parses `I/N` (Slurm's `$SLURM_ARRAY_TASK_ID/$SLURM_ARRAY_TASK_COUNT`).
     pub fn parse(s: &str) -> Result<Shard> {
         let bad = || {
@@ -112,6 +117,17 @@ impl<T> Plan<T> {
     /// Whether this is a shard (whose call stops after its heavy stage).
     pub fn is_shard(&self) -> bool {
         matches!(self, Plan::Shard(..))
+    }
+
+    /// Fails when merged parts are left over: the partials hold more than the call used.
+    pub fn check_used(&self) -> Result<()> {
+        match self {
+            Plan::Merged(parts) if !parts.is_empty() => Err(Error::Invalid(format!(
+                "the partials hold {} more results than the run needs",
+                parts.len()
+            ))),
+            _ => Ok(()),
+        }
     }
 
     /// The next merged part; an error when the partials hold fewer than the call needs.

@@ -37,6 +37,14 @@ pub enum Request {
         /// Its options.
         options: EvaluateOptions,
     },
+    /// `report`.
+    #[cfg(feature = "report")]
+    Report {
+        /// Its `experiments.toml`.
+        config: PathBuf,
+        /// The title of its `report.html`.
+        title: String,
+    },
 }
 
 impl Request {
@@ -45,12 +53,16 @@ impl Request {
         match self {
             Request::VprEval { .. } => "vpr-eval",
             Request::Evaluate { .. } => "evaluate",
+            #[cfg(feature = "report")]
+            Request::Report { .. } => "report",
         }
     }
 
-    /// Every input file (or folder) the command reads, in a fixed order.
-    pub fn inputs(&self) -> Vec<&Path> {
-        match self {
+    /// Every input file (or folder) the command reads, in a fixed order (`report`: its
+    /// `experiments.toml` and every file that it names).
+    pub fn inputs(&self) -> Result<Vec<PathBuf>> {
+        let own = |p: &[&Path]| p.iter().map(|x| x.to_path_buf()).collect();
+        Ok(match self {
             Request::VprEval { files: f, .. } => {
                 let mut p: Vec<&Path> = Vec::new();
                 p.extend((!f.gt.as_os_str().is_empty()).then_some(f.gt.as_path()));
@@ -67,20 +79,32 @@ impl Request {
                 p.extend(f.positions.as_deref());
                 p.extend(f.db_positions.as_deref());
                 p.extend(f.query_positions.as_deref());
-                p
+                own(&p)
             }
-            Request::Evaluate { files: f, .. } => {
-                let mut p: Vec<&Path> = vec![f.slam.as_path()];
-                p.extend(f.gt.as_deref());
-                p.extend(f.gt_times.as_deref());
-                p.extend(f.descriptors.iter().map(|(_, x)| x.as_path()));
-                p.extend(f.frame_times.as_deref());
-                p.extend(f.slam_merges.as_deref());
-                p.extend(f.slam_log.as_deref());
-                p
+            Request::Evaluate { files, .. } => own(&run_inputs(files)),
+            #[cfg(feature = "report")]
+            Request::Report { config, .. } => {
+                let experiments = crate::report::experiments::read_experiments(config)?;
+                let mut all = vec![config.clone()];
+                for d in &experiments.datasets {
+                    all.extend(own(&run_inputs(&d.files)));
+                }
+                all
             }
-        }
+        })
     }
+}
+
+/// The input files of one run.
+fn run_inputs(f: &RunFiles) -> Vec<&Path> {
+    let mut p: Vec<&Path> = vec![f.slam.as_path()];
+    p.extend(f.gt.as_deref());
+    p.extend(f.gt_times.as_deref());
+    p.extend(f.descriptors.iter().map(|(_, x)| x.as_path()));
+    p.extend(f.frame_times.as_deref());
+    p.extend(f.slam_merges.as_deref());
+    p.extend(f.slam_log.as_deref());
+    p
 }
 
 /// What a partial was computed from.
@@ -97,7 +121,7 @@ pub struct Fingerprint {
 impl Fingerprint {
     /// The fingerprint of `request`: its input files hashed now.
     pub fn of(request: Request) -> Result<Fingerprint> {
-        let inputs = digests(request.inputs())?;
+        let inputs = digests(request.inputs()?.iter().map(PathBuf::as_path))?;
         Ok(Fingerprint {
             version: VERSION.to_string(),
             request,
@@ -137,6 +161,8 @@ pub enum Body {
     /// `evaluate`: the smallest distances of the submap pairs the shard touched, per
     /// descriptor.
     Evaluate(Vec<PartialDistances>),
+    /// `report`: `S_vpr` of every descriptor of the shard's datasets, in order.
+    Report(Vec<PartialDistances>),
 }
 
 /// A shard's partial result.
@@ -251,7 +277,8 @@ pub fn check_set(partials: Vec<(PathBuf, Partial)>) -> Result<Vec<Partial>> {
 
 /// Fails unless the request's input files are still those the shards read.
 pub fn check_unchanged(fingerprint: &Fingerprint) -> Result<()> {
-    let now = digests(fingerprint.request.inputs())?;
+    let inputs = fingerprint.request.inputs()?;
+    let now = digests(inputs.iter().map(PathBuf::as_path))?;
     match inputs_difference(&fingerprint.inputs, &now) {
         None => Ok(()),
         Some(d) => Err(Error::Invalid(format!(

@@ -27,6 +27,13 @@ pub fn run_shard(request: Request, shard: Shard, progress: &dyn Progress) -> Res
             evaluate_files_planned(files, options, &mut plan, progress)?;
             Body::Evaluate(plan.into_parts())
         }
+        #[cfg(feature = "report")]
+        Request::Report { config, .. } => {
+            let experiments = crate::report::experiments::read_experiments(config)?;
+            let mut plan = Plan::Shard(shard, Vec::new());
+            crate::report::build::evaluate_report_planned(&experiments, &mut plan, progress)?;
+            Body::Report(plan.into_parts())
+        }
     };
     Ok(Partial {
         fingerprint,
@@ -42,6 +49,9 @@ pub enum Merged {
     VprEval(VprEvalReport),
     /// `evaluate`'s evaluation.
     Evaluate(Box<FileEvaluation>),
+    /// `report`'s evaluations and summary, with the title of its page.
+    #[cfg(feature = "report")]
+    Report(Box<crate::report::build::EvaluatedReport>, String),
 }
 
 /// Reads the partial files `paths` (every shard of one request, in any order), checks that
@@ -73,6 +83,7 @@ pub fn merge(paths: &[PathBuf], progress: &dyn Progress) -> Result<Merged> {
             });
             let mut plan = Plan::Merged(parts.collect());
             let report = vpr_eval_files_planned(&files, &options, &mut plan, progress)?;
+            plan.check_used()?;
             Ok(Merged::VprEval(report))
         }
         Request::Evaluate { files, options } => {
@@ -87,11 +98,34 @@ pub fn merge(paths: &[PathBuf], progress: &dyn Progress) -> Result<Merged> {
             });
             let mut plan = Plan::Merged(parts.collect());
             let evaluation = evaluate_files_planned(&files, &options, &mut plan, progress)?;
+            plan.check_used()?;
             Ok(Merged::Evaluate(Box::new(
                 evaluation.expect("a merged evaluation"),
             )))
         }
+        #[cfg(feature = "report")]
+        Request::Report { config, title } => {
+            // each shard holds its own datasets' distances: in shard order, they are all
+            let mut all = Vec::new();
+            for body in bodies {
+                match body {
+                    Body::Report(parts) => all.extend(parts),
+                    _ => return Err(mixed()),
+                }
+            }
+            let experiments = crate::report::experiments::read_experiments(&config)?;
+            let mut plan = Plan::Merged(all.into());
+            let report =
+                crate::report::build::evaluate_report_planned(&experiments, &mut plan, progress)?;
+            plan.check_used()?;
+            let report = report.expect("a merged report");
+            Ok(Merged::Report(Box::new(report), title))
+        }
     }
+}
+
+fn mixed() -> Error {
+    Error::Invalid("partials of one request hold different kinds of results".into())
 }
 
 /// The parts of every shard's body (`take` picks them out), regrouped: for each part (a
@@ -102,9 +136,7 @@ fn merged_parts<T>(
 ) -> Result<Vec<Vec<T>>> {
     let mut parts: Vec<Vec<T>> = Vec::new();
     for body in bodies {
-        let mine = take(body).ok_or_else(|| {
-            Error::Invalid("partials of one request hold different kinds of results".into())
-        })?;
+        let mine = take(body).ok_or_else(mixed)?;
         if parts.is_empty() {
             parts = mine.into_iter().map(|p| vec![p]).collect();
             continue;
