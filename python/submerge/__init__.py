@@ -600,19 +600,26 @@ def vpr_eval(
     ``scratch_dir`` (default: a temporary folder under the current directory).
     """
     if executor is not None:
-        others = [n for n, v in (("similarity", similarity), ("gt", gt), ("gt_soft", gt_soft),
-                                 ("slam", slam), ("descriptors", descriptors)) if v is not None]
-        if others or (positions is None and db_positions is None):
+        others = [n for n, v in (("similarity", similarity), ("gt_soft", gt_soft),
+                                 ("query_slam", query_slam)) if v is not None]
+        benchmark = positions is not None or db_positions is not None
+        if others or not (benchmark or slam is not None):
             raise SubmergeError(
                 "`executor`: shards split the benchmark form (database and queries with "
-                "positions or db_positions and query_positions)"
-                + (f"; give it without {', '.join(others)}" if others else "")
+                "positions or db_positions and query_positions) and a sequence against itself "
+                "(slam, gt, descriptors)" + (f"; give it without {', '.join(others)}" if others else "")
             )
+        for what, v in (("slam", slam), ("gt", gt)):
+            if v is not None and not isinstance(v, (str, os.PathLike)):
+                raise SubmergeError(f"`{what}`: with `executor`, expected a path (the workers read the file)")
         return _vpr_eval_sharded(
             executor, shards, scratch_dir, database=database, queries=queries,
             positions=positions, db_positions=db_positions, query_positions=query_positions,
-            radius=radius, recall_values=recall_values, mode=mode, thresholds=thresholds,
-            k=k, at=at, metric=metric, threads=threads, progress=progress,
+            radius=radius, recall_values=recall_values, slam=slam, gt=gt,
+            descriptors=descriptors, gt_format=gt_format, gt_times=gt_times,
+            slam_time_unit=slam_time_unit, mode=mode, thresholds=thresholds, k=k, at=at,
+            exclude_window=exclude_window, eps_dist=eps_dist, eps_rot=eps_rot,
+            metric=metric, threads=threads, progress=progress,
         )
     if queries is None:
         query_list: List[Any] = []
@@ -659,13 +666,19 @@ def vpr_eval(
 
 
 def _vpr_eval_sharded(executor: Any, shards: Optional[int], scratch_dir: Any, **kw: Any) -> VprEvaluation:
-    """:func:`vpr_eval`'s benchmark form with the pass over the database in shards."""
+    """:func:`vpr_eval` with the pass over the database rows (benchmark form) or over the
+    tile pairs (a sequence against itself) in shards."""
     scratch = _shards.Scratch(scratch_dir)
+
+    def named(values: Any, default: str) -> List[Tuple[str, Any]]:
+        if values is None:
+            return []
+        return list(values.items()) if isinstance(values, Mapping) else [(default, values)]
+
     try:
-        database = kw["database"]
-        items = list(database.items()) if isinstance(database, Mapping) else [("database", database)]
+        items = named(kw["database"], "database")
         queries = kw["queries"]
-        qs = list(queries) if isinstance(queries, (list, tuple)) else [queries]
+        qs = [] if queries is None else list(queries) if isinstance(queries, (list, tuple)) else [queries]
         request = _native.vpr_eval_request(
             [(str(n), _file(v, f"database {n}", scratch)) for n, v in items],
             [_file(q, "queries", scratch) for q in qs],
@@ -674,8 +687,12 @@ def _vpr_eval_sharded(executor: Any, shards: Optional[int], scratch_dir: Any, **
             _file(kw["query_positions"], "query_positions", scratch),
             None if kw["radius"] is None else float(kw["radius"]),
             [_count(x, "recall_values", 1) for x in kw["recall_values"]],
+            _file(kw["slam"], "slam", scratch), _file(kw["gt"], "gt", scratch),
+            [(str(n), _file(v, f"descriptors {n}", scratch)) for n, v in named(kw["descriptors"], "descriptors")],
+            kw["gt_format"], _file(kw["gt_times"], "gt_times", scratch), kw["slam_time_unit"],
             kw["mode"], str(kw["thresholds"]), [_count(x, "k", 1) for x in kw["k"]],
-            None if kw["at"] is None else float(kw["at"]), kw["metric"],
+            None if kw["at"] is None else float(kw["at"]), float(kw["exclude_window"]),
+            float(kw["eps_dist"]), float(kw["eps_rot"]), kw["metric"],
         )
         threads, show = _threads(kw["threads"]), _show(kw["progress"])
         native = _shards.run(

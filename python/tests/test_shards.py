@@ -81,6 +81,17 @@ def test_evaluate_on_a_process_pool_is_the_unsharded_document(pool, tmp_path):
             assert sharded.to_json() == whole.to_json(), shards
 
 
+def test_vpr_eval_sequence_on_a_process_pool_is_the_unsharded_document(pool, tmp_path):
+    run = random_run(6, frames=1500, submaps=5, dim=16)
+    files = run.write(tmp_path)
+    kw = dict(slam=files["slam"], gt=files["gt"], exclude_window=5.0, progress=False)
+    whole = submerge.vpr_eval(descriptors={"net": files["desc"]}, **kw)
+    for shards in (1, 2, 7):
+        for desc in (files["desc"], run.descriptors):
+            sharded = submerge.vpr_eval(descriptors={"net": desc}, executor=pool, shards=shards, **kw)
+            assert sharded.to_json() == whole.to_json(), shards
+
+
 def test_sharded_calls_refuse_what_they_cannot_split(pool, tmp_path):
     arrays, paths = benchmark(tmp_path, n_db=50, n_q=5)
     with pytest.raises(submerge.SubmergeError, match="shards split the benchmark form"):

@@ -286,3 +286,31 @@ fn report_shards_merge_into_the_whole_folder() {
         .path("--json", &json)
         .fails_with("--out DIR: where the report goes", &json);
 }
+
+#[test]
+fn vpr_eval_sequence_shards_merge_into_the_whole_document() {
+    let dir = tempfile::tempdir().unwrap();
+    let r = run(dir.path(), 3000);
+    let forms: [&[&str]; 3] = [
+        &[],
+        &["--mode", "single"],
+        &["--thresholds", "30", "--at", "0.5"],
+    ];
+    for (f, form) in forms.iter().enumerate() {
+        let cli = form.iter().fold(r.command("vpr-eval"), |c, a| c.arg(a));
+        let cli = cli.flag("--exclude-window", "20").flag("--eps-rot", "180");
+        let json = dir.path().join("whole.json");
+        let table = cli.clone().path("--json", &json).ok();
+        let json = contents(&json);
+        for count in [1, 2, 7] {
+            let parts = shards(&cli, count, &dir.path().join(format!("s{f}-{count}")));
+            let mj = dir.path().join("merged.json");
+            assert_eq!(
+                merge(&parts, &["--json", s(&mj)]),
+                table,
+                "{form:?}, {count}"
+            );
+            assert!(contents(&mj) == json, "{form:?}, {count} shards: the JSON");
+        }
+    }
+}

@@ -16,10 +16,12 @@ use crate::error::{invalid, parse, to_py};
 use crate::evaluate::{GtKeywords, NativeEvaluation, evaluate_options};
 use crate::vpr_eval::{NativeVprEval, vpr_options};
 
-/// The request of `vpr_eval`'s benchmark form on files, as JSON.
+/// The request of `vpr_eval` on files, as JSON: the benchmark form (`database`, `queries`
+/// and positions) or a sequence against itself (`slam`, `gt`, `descriptors`).
 #[pyfunction]
 #[pyo3(signature = (database, queries, positions, db_positions, query_positions, radius,
-    recall_values, mode, thresholds, k, at, metric))]
+    recall_values, slam, gt, descriptors, gt_format, gt_times, slam_time_unit, mode,
+    thresholds, k, at, exclude_window, eps_dist, eps_rot, metric))]
 #[allow(clippy::too_many_arguments)]
 pub fn vpr_eval_request(
     database: Vec<(String, PathBuf)>,
@@ -29,22 +31,25 @@ pub fn vpr_eval_request(
     query_positions: Option<PathBuf>,
     radius: Option<f64>,
     recall_values: Vec<usize>,
+    slam: Option<PathBuf>,
+    gt: Option<PathBuf>,
+    descriptors: Vec<(String, PathBuf)>,
+    gt_format: Option<&str>,
+    gt_times: Option<PathBuf>,
+    slam_time_unit: Option<&str>,
     mode: &str,
     thresholds: &str,
     k: Vec<usize>,
     at: Option<f64>,
+    exclude_window: f64,
+    eps_dist: f64,
+    eps_rot: f64,
     metric: &str,
 ) -> PyResult<String> {
-    let defaults = submerge_core::vpr_eval::VprEvalOptions::default();
-    let ground = (
-        defaults.exclude_window,
-        defaults.adjacency.eps_dist,
-        defaults.adjacency.eps_rot_deg,
-    );
     let options = vpr_options(
         (mode, thresholds, metric),
         (k, recall_values, at, radius),
-        ground,
+        (exclude_window, eps_dist, eps_rot),
     )?;
     let mut files = VprEvalFiles::default();
     files.database = database;
@@ -52,6 +57,14 @@ pub fn vpr_eval_request(
     files.positions = positions;
     files.db_positions = db_positions;
     files.query_positions = query_positions;
+    files.slam = slam;
+    files.gt = gt.unwrap_or_default();
+    files.descriptors = descriptors;
+    files.gt_format = gt_format.map(|f| parse("gt_format", f)).transpose()?;
+    files.gt_times = gt_times;
+    files.slam_time_unit = slam_time_unit
+        .map(|u| parse("slam_time_unit", u))
+        .transpose()?;
     let files = Box::new(files);
     json(&Request::VprEval { files, options })
 }

@@ -130,6 +130,29 @@ impl<T> Plan<T> {
         }
     }
 
+    /// The plan of the same kind for a part of another type: the next merged part turned
+    /// into one by `take` (`None`: a part of another kind, refused).
+    pub fn narrow<U>(&mut self, take: impl FnOnce(T) -> Option<U>) -> Result<Plan<U>> {
+        Ok(match self {
+            Plan::Whole => Plan::Whole,
+            Plan::Shard(shard, _) => Plan::Shard(*shard, Vec::new()),
+            Plan::Merged(_) => {
+                let part = take(self.next_merged()?).ok_or_else(|| {
+                    Error::Invalid("the partials hold results of another kind".into())
+                })?;
+                Plan::Merged(std::collections::VecDeque::from([part]))
+            }
+        })
+    }
+
+    /// The parts of a shard's narrowed plan `sub` ([`Plan::narrow`]) added to this one's,
+    /// each turned into a part of this type by `wrap`.
+    pub fn widen<U>(&mut self, sub: Plan<U>, wrap: impl Fn(U) -> T) {
+        if let (Plan::Shard(_, parts), Plan::Shard(_, mine)) = (self, sub) {
+            parts.extend(mine.into_iter().map(wrap));
+        }
+    }
+
     /// The next merged part; an error when the partials hold fewer than the call needs.
     pub fn next_merged(&mut self) -> Result<T> {
         match self {

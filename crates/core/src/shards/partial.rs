@@ -9,8 +9,7 @@ use crate::distances::PartialDistances;
 use crate::error::{Error, Result};
 use crate::evaluate::EvaluateOptions;
 use crate::run::RunFiles;
-use crate::vpr_eval::benchmark::pass::Sums;
-use crate::vpr_eval::{VprEvalFiles, VprEvalOptions};
+use crate::vpr_eval::{VprEvalFiles, VprEvalOptions, VprEvalPart};
 
 /// The version of submerge that writes partials; a merge takes only its own.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
@@ -155,9 +154,9 @@ impl Fingerprint {
 /// The heavy stage of one shard.
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub enum Body {
-    /// `vpr-eval`'s benchmark form: the pass's sums over the shard's database rows, per
-    /// method.
-    VprEval(Vec<Sums>),
+    /// `vpr-eval`: per method, the sums of the shard's database rows (benchmark form) or
+    /// tile pairs (a sequence against itself).
+    VprEval(Vec<VprEvalPart>),
     /// `evaluate`: the smallest distances of the submap pairs the shard touched, per
     /// descriptor.
     Evaluate(Vec<PartialDistances>),

@@ -79,9 +79,9 @@ pub fn merge(paths: &[PathBuf], progress: &dyn Progress) -> Result<Merged> {
             let parts = parts.into_iter().map(|shards| {
                 let mut all = shards.into_iter();
                 let first = all.next().expect("one shard at least");
-                all.fold(first, |a, b| a.merge(&b))
+                all.try_fold(first, |a, b| a.merge(b, &options))
             });
-            let mut plan = Plan::Merged(parts.collect());
+            let mut plan = Plan::Merged(parts.collect::<Result<_>>()?);
             let report = vpr_eval_files_planned(&files, &options, &mut plan, progress)?;
             plan.check_used()?;
             Ok(Merged::VprEval(report))

@@ -11,7 +11,7 @@ use ndarray::Array2;
 use super::benchmark::pass::Sums;
 use super::benchmark::{Positives, Prepared};
 use super::ground_truth::read_vpr_ground_truth;
-use super::sequence::{evaluate_sequence, similarity_matrix, two_sequences};
+use super::sequence::{Acc, evaluate_sequence_planned, similarity_matrix, two_sequences};
 use super::{Layout, Mode, Thresholds, VprResult, evaluate_matrix};
 use crate::descriptors::{DenseMatrix, Metric, zero_rows_message, zero_rows_warning};
 use crate::error::{Error, Result, ResultExt};
@@ -360,7 +360,7 @@ pub fn vpr_eval_files(
 pub fn vpr_eval_files_planned(
     files: &VprEvalFiles,
     options: &VprEvalOptions,
-    plan: &mut Plan<Sums>,
+    plan: &mut Plan<VprEvalPart>,
     progress: &dyn Progress,
 ) -> Result<VprEvalReport> {
     options.validate()?;
@@ -386,7 +386,7 @@ pub fn vpr_eval_inputs(
 pub fn vpr_eval_inputs_planned(
     inputs: VprEvalInputs,
     options: &VprEvalOptions,
-    plan: &mut Plan<Sums>,
+    plan: &mut Plan<VprEvalPart>,
     progress: &dyn Progress,
 ) -> Result<VprEvalReport> {
     options.validate()?;
@@ -410,10 +410,12 @@ pub fn vpr_eval_inputs_planned(
         )?;
         return Ok(report);
     }
-    if !matches!(plan, Plan::Whole) {
+    let matrices = !inputs.similarity.is_empty() || !inputs.descriptor_pairs.is_empty();
+    let two_sequences = inputs.sequence.as_ref().is_some_and(|s| s.1.is_some());
+    if !matches!(plan, Plan::Whole) && (matrices || two_sequences) {
         return Err(Error::parameter(
             "shard",
-            "shards split the benchmark form of vpr-eval (database and queries with positions); the matrix and sequence forms run in one process",
+            "shards split the benchmark form of vpr-eval (database and queries with positions) and a sequence against itself (slam); the matrix forms and two sequences run in one process",
         ));
     }
     if options.radius.is_some() {
@@ -423,7 +425,10 @@ pub fn vpr_eval_inputs_planned(
         ));
     }
     if let Some((run, queries)) = inputs.sequence {
-        sequences(run, queries, options, progress, &mut report)?;
+        sequences(run, queries, options, (plan, progress), &mut report)?;
+        if plan.is_shard() {
+            return Ok(report);
+        }
     }
     let mut matrices = inputs.similarity;
     for (name, db, queries) in &inputs.descriptor_pairs {
@@ -461,7 +466,7 @@ fn benchmark(
     positions: &BenchmarkPositions,
     pairs: &[(String, DescriptorFile, DescriptorFile)],
     options: &VprEvalOptions,
-    (plan, progress): (&mut Plan<Sums>, &dyn Progress),
+    (plan, progress): (&mut Plan<VprEvalPart>, &dyn Progress),
     report: &mut VprEvalReport,
 ) -> Result<()> {
     let positives = timed(progress, "positives (k-d tree)", || {
@@ -521,18 +526,50 @@ fn benchmark_planned(
     queries: &DenseMatrix,
     positives: &Positives,
     options: &VprEvalOptions,
-    (plan, progress): (&mut Plan<Sums>, &dyn Progress),
+    (plan, progress): (&mut Plan<VprEvalPart>, &dyn Progress),
 ) -> Result<Option<VprResult>> {
     let prepared = Prepared::new(db, queries, positives, options, progress)?;
-    let sums = match plan {
+    let mut mine = plan.narrow(|p| match p {
+        VprEvalPart::Benchmark(s) => Some(s),
+        VprEvalPart::Sequence(_) => None,
+    })?;
+    let sums = match &mut mine {
         Plan::Whole => prepared.sums(0..db.rows(), progress)?,
         Plan::Shard(shard, parts) => {
             parts.push(prepared.sums(shard.part(db.rows()), progress)?);
+            plan.widen(mine, VprEvalPart::Benchmark);
             return Ok(None);
         }
-        Plan::Merged(_) => plan.next_merged()?,
+        Plan::Merged(_) => mine.next_merged()?,
     };
     prepared.finish(sums, progress).map(Some)
+}
+
+/// A shard's part of one method's evaluation.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub enum VprEvalPart {
+    /// The benchmark form's sums over the shard's database rows.
+    Benchmark(Sums),
+    /// The sequence form's sums over the shard's tile pairs.
+    Sequence(Acc),
+}
+
+impl VprEvalPart {
+    /// The part of `self` and `o` together (of one method, evaluated with `options`).
+    pub fn merge(self, o: VprEvalPart, options: &VprEvalOptions) -> Result<VprEvalPart> {
+        let k = options.k.iter().copied().max().unwrap_or(1);
+        match (self, o) {
+            (VprEvalPart::Benchmark(a), VprEvalPart::Benchmark(b)) => {
+                Ok(VprEvalPart::Benchmark(a.merge(&b)))
+            }
+            (VprEvalPart::Sequence(a), VprEvalPart::Sequence(b)) => {
+                Ok(VprEvalPart::Sequence(a.merge(b, k)))
+            }
+            _ => Err(Error::Invalid(
+                "the partials hold results of different forms".into(),
+            )),
+        }
+    }
 }
 
 /// The dense rows of a descriptor file of the benchmark form.
@@ -678,7 +715,7 @@ fn sequences(
     run: RunInputs,
     queries: Option<RunInputs>,
     options: &VprEvalOptions,
-    progress: &dyn Progress,
+    (plan, progress): (&mut Plan<VprEvalPart>, &dyn Progress),
     report: &mut VprEvalReport,
 ) -> Result<()> {
     if run.descriptors.is_empty() {
@@ -698,7 +735,7 @@ fn sequences(
     let run = LoadedRun::from_inputs(run, &association, progress)?;
     report.warnings.extend(run.warnings.iter().cloned());
     let Some(queries) = queries else {
-        return self_matches(&run, options, progress, report);
+        return self_matches(&run, options, (plan, progress), report);
     };
     if queries.gt.is_none() {
         return Err(Error::Invalid("`query_slam` needs `query_gt`".into()));
@@ -729,20 +766,20 @@ fn sequences(
 fn self_matches(
     run: &LoadedRun,
     options: &VprEvalOptions,
-    progress: &dyn Progress,
+    (plan, progress): (&mut Plan<VprEvalPart>, &dyn Progress),
     report: &mut VprEvalReport,
 ) -> Result<()> {
     for d in &run.descriptors {
-        let r = evaluate_sequence(
-            &run.timestamps,
-            run.require_gt("vpr-eval")?,
-            &d.matrix,
-            &d.rows,
-            options,
-            progress,
-        )
-        .context(|| d.name.clone())?;
-        report.methods.push((d.name.clone(), r));
+        let mut mine = plan.narrow(|p| match p {
+            VprEvalPart::Sequence(a) => Some(a),
+            VprEvalPart::Benchmark(_) => None,
+        })?;
+        let gt = run.require_gt("vpr-eval")?;
+        let frames = (&run.timestamps[..], gt, &*d.matrix, &d.rows[..]);
+        let r = evaluate_sequence_planned(frames, options, &mut mine, progress)
+            .context(|| d.name.clone())?;
+        plan.widen(mine, VprEvalPart::Sequence);
+        report.methods.extend(r.map(|r| (d.name.clone(), r)));
     }
     Ok(())
 }

@@ -35,8 +35,8 @@ use ndarray::Array2;
 use crate::error::{Error, Result};
 pub use files::{
     BenchmarkPositions, MatrixGroundTruth, VprEvalFiles, VprEvalInputs, VprEvalOptions,
-    VprEvalReport, check_database_queries, read_similarity, similarity_of, vpr_eval_files,
-    vpr_eval_files_planned, vpr_eval_inputs, vpr_eval_inputs_planned,
+    VprEvalPart, VprEvalReport, check_database_queries, read_similarity, similarity_of,
+    vpr_eval_files, vpr_eval_files_planned, vpr_eval_inputs, vpr_eval_inputs_planned,
 };
 pub use pr::{Decisions, PrPoint, thin};
 

@@ -40,6 +40,7 @@ use crate::geometry::{PlaceIndex, Pose};
 use crate::ground_truth::AdjacencyParams;
 use crate::progress::{Progress, check_cancelled};
 use crate::scratch::PerWorker;
+use crate::shards::Plan;
 use crate::timestamp::Nanos;
 
 /// The exclusion window of `options` in nanoseconds: a non-negative number of seconds.
@@ -54,11 +55,13 @@ fn exclusion_window(options: &VprEvalOptions) -> Result<Nanos> {
         })
 }
 
-/// Per-worker sums of the pass over the tiles.
-#[derive(Debug, Clone)]
-struct Acc {
+/// Per-worker sums of the pass over the tiles (and, merged, of all of them; the partial
+/// result of a shard of the tiles).
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct Acc {
     bins: FalseBins,
     /// The false values of the current tile pair, before they are binned.
+    #[serde(skip)]
     falses: Vec<f64>,
     neg_at: u64,
     max: f64,
@@ -129,8 +132,8 @@ impl Acc {
         self.falses.clear();
     }
 
-    /// The sums of `self` and `o` (`k` best kept of each query).
-    fn merge(mut self, o: Acc, k: usize) -> Acc {
+    /// The sums of `self` and `o` (`k` best kept of each query): exact, in any order.
+    pub fn merge(mut self, o: Acc, k: usize) -> Acc {
         self.bins.merge(&o.bins);
         self.neg_at += o.neg_at;
         self.max = self.max.max(o.max);
@@ -162,6 +165,22 @@ pub fn evaluate_sequence(
     options: &VprEvalOptions,
     progress: &dyn Progress,
 ) -> Result<VprResult> {
+    let frames = (times, poses, descriptors, rows);
+    let r = evaluate_sequence_planned(frames, options, &mut Plan::Whole, progress)?;
+    Ok(r.expect("a whole evaluation"))
+}
+
+/// The frames of a sequence: times, poses, descriptors and each frame's descriptor row.
+pub type Frames<'a> = (&'a [Nanos], &'a [Pose], &'a DescriptorMatrix, &'a [usize]);
+
+/// [`evaluate_sequence`] by `plan`: whole; one shard of the tile pairs (its sums go to the
+/// plan: `None`); or with the merged sums of every shard.
+pub fn evaluate_sequence_planned(
+    (times, poses, descriptors, rows): Frames,
+    options: &VprEvalOptions,
+    plan: &mut Plan<Acc>,
+    progress: &dyn Progress,
+) -> Result<Option<VprResult>> {
     options.validate()?;
     let sequence = Sequence {
         times,
@@ -172,11 +191,11 @@ pub fn evaluate_sequence(
     match descriptors {
         DescriptorMatrix::Dense(d) => {
             let scores = DenseScores::new(d, options.metric);
-            evaluate_scored(&scores, &sequence, options, progress)
+            evaluate_scored(&scores, &sequence, options, (plan, progress))
         }
         // Bags of words (ORB-BOW) are compared by DBoW2's L1 score, tile by tile through an
         // inverted index of the tile's columns.
-        DescriptorMatrix::Bow(b) => evaluate_scored(b, &sequence, options, progress),
+        DescriptorMatrix::Bow(b) => evaluate_scored(b, &sequence, options, (plan, progress)),
     }
 }
 
@@ -200,8 +219,8 @@ fn evaluate_scored<S: TileScores>(
     scores: &S,
     sequence: &Sequence,
     options: &VprEvalOptions,
-    progress: &dyn Progress,
-) -> Result<VprResult> {
+    (plan, progress): (&mut Plan<Acc>, &dyn Progress),
+) -> Result<Option<VprResult>> {
     // 1. the true pairs
     let truth = TruePairs::find(sequence, &options.adjacency);
     let positives = truth.positives(options.mode);
@@ -216,21 +235,30 @@ fn evaluate_scored<S: TileScores>(
     let groups = TrueIndex::new(pass.true_values());
     // 3. every pair: bins of the false ones, each query's best and K best
     let kmax = options.k.iter().copied().max().unwrap_or(1);
-    let acc = pass.accumulate(&groups, kmax, options.at, progress);
+    let all = 0..pass.tile_pairs.len();
+    let acc = match plan {
+        Plan::Whole => pass.accumulate(all, &groups, kmax, options.at, progress),
+        Plan::Shard(shard, parts) => {
+            let mine = shard.part(pass.tile_pairs.len());
+            parts.push(pass.accumulate(mine, &groups, kmax, options.at, progress));
+            return check_cancelled(progress).map(|()| None);
+        }
+        Plan::Merged(_) => plan.next_merged()?,
+    };
     check_cancelled(progress)?;
     let recall_at_k = recall_at_k(&acc, &truth, &options.k);
     let (curve, at_threshold) = match options.mode {
         Mode::Single => single_curve(&acc, &truth, positives, options),
         Mode::Multi => multi_curve(&pass, &groups, &acc, positives, options),
     };
-    Ok(VprResult {
+    Ok(Some(VprResult {
         auc: auc(&curve),
         r_at_100p: r_at_100p(&curve),
         recall_at_k,
         curve,
         at_threshold,
         benchmark: None,
-    })
+    }))
 }
 
 /// The true pairs of the sequence: for each frame, the later and earlier frames at least the
@@ -424,19 +452,20 @@ impl<'a, S: TileScores> Pass<'a, S> {
         parts.concat()
     }
 
-    /// The pass over every tile pair: bins of the false pairs against the true values, each
-    /// query's best and `kmax` best, the false pairs at or above `at`.
+    /// The pass over the tile pairs `range` (all, or a shard's): bins of the false pairs
+    /// against the true values, each query's best and `kmax` best, the false pairs at or
+    /// above `at`.
     fn accumulate(
         &self,
+        range: Range<usize>,
         groups: &TrueIndex,
         kmax: usize,
         at: Option<f64>,
         progress: &dyn Progress,
     ) -> Acc {
         let has_true = &self.truth.has;
-        progress.start("pairs", self.tile_pairs.len() as u64);
-        let accs: Vec<Acc> = self
-            .tile_pairs
+        progress.start("pairs", range.len() as u64);
+        let accs: Vec<Acc> = self.tile_pairs[range]
             .par_chunks(self.chunk)
             .map(|pairs| {
                 let mut acc = Acc::new(groups.truth.u.len(), has_true, kmax);
