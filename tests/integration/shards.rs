@@ -314,3 +314,22 @@ fn vpr_eval_sequence_shards_merge_into_the_whole_document() {
         }
     }
 }
+
+#[test]
+fn a_partial_of_another_build_is_named_as_such() {
+    let dir = tempfile::tempdir().unwrap();
+    let b = Bench::new(dir.path(), 40, 5, 8, false, 4);
+    let parts = shards(&bench_cli(&b), 1, &b.path("p"));
+    let bytes = std::fs::read(&parts[0]).unwrap();
+    let text = String::from_utf8_lossy(&bytes[..40]).into_owned();
+    let first = text.lines().next().unwrap().to_string();
+    let old = b.path("old.part");
+    let mut renamed = b"submerge partial 0.0.9 format 1".to_vec();
+    renamed.extend_from_slice(&bytes[first.len()..]);
+    std::fs::write(&old, renamed).unwrap();
+    let out = b.path("out.json");
+    merge_of(&[&old]).path("--json", &out).fails_with(
+        "old.part: a partial of submerge 0.0.9 format 1, not of this submerge",
+        &out,
+    );
+}

@@ -14,9 +14,14 @@ use crate::vpr_eval::{VprEvalFiles, VprEvalOptions, VprEvalPart};
 /// The version of submerge that writes partials; a merge takes only its own.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
 
+/// The layout of a partial's contents: raised whenever a type inside [`Partial`] changes,
+/// so that a partial of an older build of the same version is named as such rather than
+/// read wrongly.
+pub const FORMAT: u32 = 1;
+
 /// The first line of every partial file.
 fn magic() -> String {
-    format!("submerge partial {VERSION}\n")
+    format!("submerge partial {VERSION} format {FORMAT}\n")
 }
 
 /// A command with its files and options, as a shard runs it and a merge runs it again.
@@ -202,7 +207,7 @@ impl Partial {
             let first = bytes.split(|&b| b == b'\n').next().unwrap_or_default();
             let message = match first.strip_prefix(b"submerge partial ") {
                 Some(v) => format!(
-                    "a partial of submerge {}, not of this submerge {VERSION}: merge it with the version that computed it",
+                    "a partial of submerge {}, not of this submerge {VERSION} format {FORMAT}: merge it with the build that computed it, or compute it again",
                     String::from_utf8_lossy(v)
                 ),
                 None => "expected a partial result written by `--shard I/N --partial FILE`".into(),
