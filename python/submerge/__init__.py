@@ -433,6 +433,14 @@ def _file(value: Any, what: str, scratch: Any) -> Optional[str]:
     return _shards.as_path(value, scratch, what)
 
 
+def _files(values: Any, what: str, scratch: Any) -> List[Tuple[str, Optional[str]]]:
+    """Named descriptors (as :func:`_named` takes them) as paths for a shard's request."""
+    items = _named(values, what, what)
+    if any(not isinstance(v, (str, np.ndarray)) for _, v in items):
+        raise SubmergeError(f"`{what}`: with `executor`, expected dense descriptors (paths or arrays), not bags of words")
+    return [(n, _file(v, f"{what} {n}", scratch)) for n, v in items]
+
+
 def _evaluate_sharded(executor: Any, shards: Optional[int], scratch_dir: Any, **kw: Any) -> Evaluation:
     """:func:`evaluate` with ``S_vpr`` in shards on ``executor``."""
     for what in ("slam", "gt"):
@@ -442,8 +450,7 @@ def _evaluate_sharded(executor: Any, shards: Optional[int], scratch_dir: Any, **
         raise SubmergeError("`slam_merges`: with `executor`, expected a path")
     scratch = _shards.Scratch(scratch_dir)
     try:
-        items = [] if kw["descriptors"] is None else list(dict(kw["descriptors"]).items())
-        descriptors = [(str(n), _file(v, f"descriptors {n}", scratch)) for n, v in items]
+        descriptors = _files(kw["descriptors"], "descriptors", scratch)
         rules = kw["rules"]
         request = _native.evaluate_request(
             _file(kw["slam"], "slam", scratch), _file(kw["gt"], "gt", scratch), descriptors,
@@ -669,26 +676,19 @@ def _vpr_eval_sharded(executor: Any, shards: Optional[int], scratch_dir: Any, **
     """:func:`vpr_eval` with the pass over the database rows (benchmark form) or over the
     tile pairs (a sequence against itself) in shards."""
     scratch = _shards.Scratch(scratch_dir)
-
-    def named(values: Any, default: str) -> List[Tuple[str, Any]]:
-        if values is None:
-            return []
-        return list(values.items()) if isinstance(values, Mapping) else [(default, values)]
-
     try:
-        items = named(kw["database"], "database")
         queries = kw["queries"]
         qs = [] if queries is None else list(queries) if isinstance(queries, (list, tuple)) else [queries]
         request = _native.vpr_eval_request(
-            [(str(n), _file(v, f"database {n}", scratch)) for n, v in items],
-            [_file(q, "queries", scratch) for q in qs],
+            _files(kw["database"], "database", scratch),
+            [_file(_descriptor(q, "queries"), "queries", scratch) for q in qs],
             _file(kw["positions"], "positions", scratch),
-            _file(kw["db_positions"], "db_positions", scratch),
-            _file(kw["query_positions"], "query_positions", scratch),
+            _file(_positions(kw["db_positions"], "db_positions"), "db_positions", scratch),
+            _file(_positions(kw["query_positions"], "query_positions"), "query_positions", scratch),
             None if kw["radius"] is None else float(kw["radius"]),
             [_count(x, "recall_values", 1) for x in kw["recall_values"]],
             _file(kw["slam"], "slam", scratch), _file(kw["gt"], "gt", scratch),
-            [(str(n), _file(v, f"descriptors {n}", scratch)) for n, v in named(kw["descriptors"], "descriptors")],
+            _files(kw["descriptors"], "descriptors", scratch),
             kw["gt_format"], _file(kw["gt_times"], "gt_times", scratch), kw["slam_time_unit"],
             kw["mode"], str(kw["thresholds"]), [_count(x, "k", 1) for x in kw["k"]],
             None if kw["at"] is None else float(kw["at"]), float(kw["exclude_window"]),

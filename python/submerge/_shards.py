@@ -15,6 +15,7 @@ from __future__ import annotations
 import os
 import shutil
 import tempfile
+import uuid
 from typing import Any, Callable, List, Optional
 
 import numpy as np
@@ -47,7 +48,7 @@ def default_shards(executor: Any) -> int:
 
 def as_path(value: Any, scratch: "Scratch", name: str) -> Optional[str]:
     """A path as an absolute ``str`` (workers may run elsewhere); an array written to the
-    scratch folder as ``.npy`` (once); ``None`` as ``None``."""
+    scratch folder as ``.npy``; ``None`` as ``None``."""
     if value is None:
         return None
     if isinstance(value, (str, os.PathLike)):
@@ -56,17 +57,14 @@ def as_path(value: Any, scratch: "Scratch", name: str) -> Optional[str]:
 
 
 class Scratch:
-    """The folder of the arrays given in memory and of the partials: ``scratch_dir`` (kept),
-    or a new folder under the current directory (removed afterwards), which a cluster's
-    workers see when it is on their shared filesystem."""
+    """The folder of one call's arrays given in memory and partials: a new folder inside
+    ``scratch_dir``, or under the current directory (which a cluster's workers see when it
+    is on their shared filesystem); removed when the call ends."""
 
     def __init__(self, scratch_dir: Any = None):
-        self.keep = scratch_dir is not None
-        if self.keep:
-            self.dir = os.path.abspath(os.fspath(scratch_dir))
-            os.makedirs(self.dir, exist_ok=True)
-        else:
-            self.dir = tempfile.mkdtemp(prefix=".submerge-shards-", dir=os.getcwd())
+        parent = os.getcwd() if scratch_dir is None else os.path.abspath(os.fspath(scratch_dir))
+        os.makedirs(parent, exist_ok=True)
+        self.dir = tempfile.mkdtemp(prefix=".submerge-shards-", dir=parent)
         self.count = 0
 
     def save(self, array: np.ndarray, name: str) -> str:
@@ -77,8 +75,7 @@ class Scratch:
         return path
 
     def close(self) -> None:
-        if not self.keep:
-            shutil.rmtree(self.dir, ignore_errors=True)
+        shutil.rmtree(self.dir, ignore_errors=True)
 
 
 def run(executor: Any, request: str, shards: Optional[int], scratch: Scratch, threads: Optional[int], merge: Callable[[List[str]], Any]) -> Any:
@@ -86,13 +83,13 @@ def run(executor: Any, request: str, shards: Optional[int], scratch: Scratch, th
     count = default_shards(executor) if shards is None else int(shards)
     if count < 1:
         raise _native.SubmergeError(f"`shards`: expected a positive number of shards, found {shards}")
-    run_id = f"{os.getpid()}-{id(request):x}"
+    run_id = uuid.uuid4().hex[:12]
     paths = [os.path.join(scratch.dir, f"{run_id}-{i}.part") for i in range(count)]
     futures = [executor.submit(run_shard, request, i, count, p, threads) for i, p in enumerate(paths)]
-    done = [f.result() for f in futures]
     try:
-        return merge(done)
-    finally:
-        for p in done:
-            if not scratch.keep and os.path.exists(p):
-                os.remove(p)
+        done = [f.result() for f in futures]
+    except BaseException:
+        for f in futures:  # the first failure ends the call: the others need not run on
+            f.cancel()
+        raise
+    return merge(done)

@@ -79,6 +79,8 @@ def test_evaluate_on_a_process_pool_is_the_unsharded_document(pool, tmp_path):
                 scratch_dir=tmp_path / "scratch", progress=False,
             )
             assert sharded.to_json() == whole.to_json(), shards
+            # the frame pairs behind S_vpr, which the document does not show
+            assert np.array_equal(sharded.s_vpr_frames("net"), whole.s_vpr_frames("net"), equal_nan=True)
 
 
 def test_vpr_eval_sequence_on_a_process_pool_is_the_unsharded_document(pool, tmp_path):
@@ -90,6 +92,22 @@ def test_vpr_eval_sequence_on_a_process_pool_is_the_unsharded_document(pool, tmp
         for desc in (files["desc"], run.descriptors):
             sharded = submerge.vpr_eval(descriptors={"net": desc}, executor=pool, shards=shards, **kw)
             assert sharded.to_json() == whole.to_json(), shards
+
+
+def test_sharded_calls_take_their_keywords_as_the_unsharded_ones(pool, tmp_path):
+    arrays, paths = benchmark(tmp_path, n_db=300, n_q=20)
+    kw = dict(queries=paths["q"], db_positions=arrays["db_pos"].tolist(),
+              query_positions=paths["q_pos"], radius=6, progress=False)
+    whole = submerge.vpr_eval(database=str(paths["db"]), **kw)
+    assert whole.to_json() == submerge.vpr_eval(database=str(paths["db"]), executor=pool, shards=2, **kw).to_json()
+    run = random_run(8)
+    files = run.write(tmp_path / "run")
+    ints = np.rint(run.descriptors * 10).astype(np.int32)
+    whole = submerge.evaluate(files["slam"], files["gt"], [("a", files["desc"]), ("b", ints)], progress=False)
+    sharded = submerge.evaluate(files["slam"], files["gt"], [("a", files["desc"]), ("b", ints)],
+                                executor=pool, shards=3, scratch_dir=tmp_path / "s", progress=False)
+    assert sharded.to_json() == whole.to_json()
+    assert os.listdir(tmp_path / "s") == []  # the call's own folder is gone
 
 
 def test_sharded_calls_refuse_what_they_cannot_split(pool, tmp_path):
@@ -139,7 +157,7 @@ def test_a_dask_worker_killed_mid_run_still_gives_the_document(dask_client, tmp_
     )
     call.start()
     deadline = time.time() + 120
-    while time.time() < deadline and not (scratch.exists() and any(p.suffix == ".part" for p in scratch.iterdir())):
+    while time.time() < deadline and not (scratch.exists() and any(scratch.rglob("*.part"))):
         time.sleep(0.02)
     pids = dask_client.run(os.getpid)
     victim = sorted(pids.values())[0]

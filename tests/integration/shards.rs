@@ -333,3 +333,76 @@ fn a_partial_of_another_build_is_named_as_such() {
         &out,
     );
 }
+
+/// `S_vpr` from merged shards equals the unsharded one in every distance and frame pair
+/// (which the documents do not show), on frames with exact duplicates and blank rows, for
+/// both metrics, every screening and several splits.
+#[test]
+fn merged_s_vpr_has_the_same_distances_and_frame_pairs() {
+    use submerge_core::descriptors::{DescriptorMatrix, Metric};
+    use submerge_core::distances::{Screening, vpr_distances_part, vpr_distances_with};
+    use submerge_core::progress::NoProgress;
+    use submerge_core::shards::Shard;
+    use submerge_core::submaps::Submaps;
+    use submerge_core::timestamp::Nanos;
+    let mut rng = ChaCha8Rng::seed_from_u64(17);
+    let n = 5000;
+    let (mut labels, mut id, mut left) = (Vec::with_capacity(n), 0i64, 0usize);
+    for _ in 0..n {
+        if left == 0 {
+            id += 1;
+            left = rng.gen_range(30..600);
+        }
+        labels.push(id);
+        left -= 1;
+    }
+    let times: Vec<Nanos> = (0..n as i64).map(Nanos::from_seconds).collect();
+    let submaps = Submaps::new(&times, &labels);
+    let few: Vec<Vec<f64>> = (0..7)
+        .map(|_| (0..20).map(|_| rng.gen_range(-1.0..1.0)).collect())
+        .collect();
+    // rows drawn from 7 vectors (exact ties everywhere), every 50th blank
+    let rows: Vec<Vec<f64>> = (0..n)
+        .map(|i| match i % 50 {
+            0 => vec![0.0; 20],
+            _ => few[rng.gen_range(0..7)].clone(),
+        })
+        .collect();
+    let matrix = DescriptorMatrix::from_rows_f64(&rows).unwrap();
+    let order: Vec<usize> = (0..n).collect();
+    for metric in [Metric::Cosine, Metric::Euclidean] {
+        for screening in [Screening::F32, Screening::F64, Screening::Bf16] {
+            let whole =
+                vpr_distances_with(&matrix, &order, &submaps, metric, screening, &NoProgress)
+                    .unwrap();
+            for count in [2, 3, 11] {
+                let merged = (0..count)
+                    .map(|i| {
+                        let shard = Shard::new(i, count).unwrap();
+                        vpr_distances_part(
+                            &matrix,
+                            &order,
+                            &submaps,
+                            metric,
+                            screening,
+                            shard,
+                            &NoProgress,
+                        )
+                        .unwrap()
+                    })
+                    .reduce(|a, b| a.merge(b))
+                    .unwrap()
+                    .into_distances()
+                    .unwrap();
+                assert_eq!(
+                    merged.distances, whole.distances,
+                    "{metric:?} {screening:?} {count}"
+                );
+                assert_eq!(
+                    merged.pairs, whole.pairs,
+                    "{metric:?} {screening:?} {count}"
+                );
+            }
+        }
+    }
+}

@@ -42,6 +42,11 @@ pub fn run(a: &EvaluateArgs) -> Result<()> {
     let started = std::time::Instant::now();
     let bar = Bar::new();
     if let (Some(shard), Some(partial)) = (a.shard.shard, &a.shard.partial) {
+        if a.json.is_some() || a.out.is_some() {
+            anyhow::bail!(
+                "--json, --out: a shard writes only its --partial; give them to `submerge merge`"
+            );
+        }
         let request = Request::Evaluate { files, options };
         return write_shard(
             request,

@@ -60,6 +60,11 @@ pub fn run(a: &VprEvalArgs) -> Result<()> {
     let started = std::time::Instant::now();
     let bar = Bar::new();
     if let (Some(shard), Some(partial)) = (a.shard.shard, &a.shard.partial) {
+        if a.json.is_some() || a.plot.is_some() || a.predictions.is_some() {
+            anyhow::bail!(
+                "--json, --plot, --predictions: a shard writes only its --partial; give them to `submerge merge`"
+            );
+        }
         let files = Box::new(files);
         let request = Request::VprEval { files, options };
         let timings = (a.compute.timings.as_deref(), started);

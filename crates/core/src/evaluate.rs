@@ -267,7 +267,17 @@ fn planned_distances(
             parts.push(part);
             Ok(None)
         }
-        Plan::Merged(_) => plan.next_merged()?.into_distances().map(Some),
+        Plan::Merged(_) => {
+            let part = plan.next_merged()?;
+            if part.submaps != submaps.len() {
+                return Err(Error::Invalid(format!(
+                    "the partials of S_vpr hold {} submaps, the run {}: another input",
+                    part.submaps,
+                    submaps.len()
+                )));
+            }
+            part.into_distances().map(Some)
+        }
     }
 }
 

@@ -310,6 +310,12 @@ impl PartialDistances {
     pub fn into_distances(self) -> Result<VprDistances> {
         let m = self.submaps;
         let expected = m * m.saturating_sub(1) / 2;
+        let fits = |&(i, j, ..): &Minimum| i < j && (j as usize) < m;
+        if !self.minima.iter().all(fits) {
+            return Err(Error::Invalid(format!(
+                "the partials of S_vpr name submap pairs beyond the run's {m} submaps"
+            )));
+        }
         if self.minima.len() != expected {
             return Err(Error::Invalid(format!(
                 "the partials of S_vpr hold {} of the {expected} submap pairs: merge every shard",

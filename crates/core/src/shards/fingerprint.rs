@@ -82,9 +82,9 @@ pub fn inputs_difference(a: &[Digest], b: &[Digest]) -> Option<String> {
                     "{} differs ({} bytes, hash {} against {} bytes, hash {})",
                     x.path.display(),
                     x.size,
-                    &x.hash[..12],
+                    short(&x.hash),
                     y.size,
-                    &y.hash[..12]
+                    short(&y.hash)
                 ),
                 false => format!(
                     "the inputs differ ({} against {})",
@@ -95,6 +95,11 @@ pub fn inputs_difference(a: &[Digest], b: &[Digest]) -> Option<String> {
         }
     }
     (a.len() != b.len()).then(|| format!("{} input files against {}", a.len(), b.len()))
+}
+
+/// The first 12 digits of a hash.
+fn short(hash: &str) -> &str {
+    hash.get(..12).unwrap_or(hash)
 }
 
 /// The first field where two serialisable values differ (`None` when they agree), named

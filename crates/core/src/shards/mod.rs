@@ -27,8 +27,13 @@ use std::ops::Range;
 
 use crate::error::{Error, Result};
 
-/// Shard `index` of `count` (`0 <= index < count`).
+/// The most shards a run splits into.
+pub const MAX_SHARDS: usize = 1_000_000;
+
+/// Shard `index` of `count` (`0 <= index < count <= MAX_SHARDS`; checked when read back from
+/// a partial too).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(try_from = "(usize, usize)", into = "(usize, usize)")]
 pub struct Shard {
     /// Which shard, from 0.
     pub index: usize,
@@ -39,11 +44,11 @@ pub struct Shard {
 impl Shard {
     /// Shard `index` of `count`, checked.
     pub fn new(index: usize, count: usize) -> Result<Shard> {
-        match count > 0 && index < count {
+        match count > 0 && index < count && count <= MAX_SHARDS {
             true => Ok(Shard { index, count }),
             false => Err(Error::parameter(
                 "shard",
-                format!("expected I/N with 0 <= I < N, found {index}/{count}"),
+                format!("expected I/N with 0 <= I < N <= {MAX_SHARDS}, found {index}/{count}"),
             )),
         }
     }
@@ -92,6 +97,19 @@ impl Shard {
             false => first_at(bounds.end),
         };
         first_at(bounds.start).min(end)..end
+    }
+}
+
+impl TryFrom<(usize, usize)> for Shard {
+    type Error = Error;
+    fn try_from((index, count): (usize, usize)) -> Result<Shard> {
+        Shard::new(index, count)
+    }
+}
+
+impl From<Shard> for (usize, usize) {
+    fn from(s: Shard) -> (usize, usize) {
+        (s.index, s.count)
     }
 }
 
@@ -206,6 +224,17 @@ mod tests {
     }
 
     #[test]
+    fn a_shard_read_back_is_checked() {
+        let good = postcard::to_stdvec(&Shard::new(3, 7).unwrap()).unwrap();
+        assert_eq!(
+            postcard::from_bytes::<Shard>(&good).unwrap(),
+            Shard::new(3, 7).unwrap()
+        );
+        let bad = postcard::to_stdvec(&(5usize, 3usize)).unwrap();
+        assert!(postcard::from_bytes::<Shard>(&bad).is_err());
+    }
+
+    #[test]
     fn shards_parse_as_slurm_gives_them() {
         assert_eq!(
             Shard::parse("3/100").unwrap(),
@@ -214,7 +243,7 @@ mod tests {
                 count: 100
             }
         );
-        for bad in ["3", "100/100", "-1/3", "1/0", "a/b", "1/2/3"] {
+        for bad in ["3", "100/100", "-1/3", "1/0", "a/b", "1/2/3", "0/1000001"] {
             let e = Shard::parse(bad).unwrap_err().to_string();
             assert!(e.contains("expected I/N"), "{bad}: {e}");
         }

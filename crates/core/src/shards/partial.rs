@@ -3,6 +3,8 @@
 
 use std::path::{Path, PathBuf};
 
+use xxhash_rust::xxh3::xxh3_128;
+
 use super::Shard;
 use super::fingerprint::{Digest, digests, first_difference, inputs_difference};
 use crate::distances::PartialDistances;
@@ -17,7 +19,7 @@ pub const VERSION: &str = env!("CARGO_PKG_VERSION");
 /// The layout of a partial's contents: raised whenever a type inside [`Partial`] changes,
 /// so that a partial of an older build of the same version is named as such rather than
 /// read wrongly.
-pub const FORMAT: u32 = 1;
+pub const FORMAT: u32 = 2;
 
 /// The first line of every partial file.
 fn magic() -> String {
@@ -181,11 +183,14 @@ pub struct Partial {
 }
 
 impl Partial {
-    /// The partial as the bytes of its file.
+    /// The partial as the bytes of its file: the magic line, the XXH3-128 checksum of the
+    /// contents (16 bytes, little-endian), the contents.
     pub fn to_bytes(&self) -> Result<Vec<u8>> {
-        let mut bytes = magic().into_bytes();
-        postcard::to_io(self, &mut bytes)
+        let body = postcard::to_stdvec(self)
             .map_err(|e| Error::Invalid(format!("cannot encode the partial: {e}")))?;
+        let mut bytes = magic().into_bytes();
+        bytes.extend_from_slice(&xxh3_128(&body).to_le_bytes());
+        bytes.extend_from_slice(&body);
         Ok(bytes)
     }
 
@@ -214,12 +219,21 @@ impl Partial {
             };
             return Err(Error::file(path, message));
         }
-        postcard::from_bytes(&bytes[magic.len()..]).map_err(|e| {
+        let damaged = |why: String| {
             Error::file(
                 path,
-                format!("a truncated or damaged partial ({e}): compute this shard again"),
+                format!("a truncated or damaged partial ({why}): compute this shard again"),
             )
-        })
+        };
+        let rest = &bytes[magic.len()..];
+        let (sum, body) = rest
+            .split_at_checked(16)
+            .ok_or_else(|| damaged("no checksum".into()))?;
+        let expected = u128::from_le_bytes(sum.try_into().expect("16 bytes"));
+        if xxh3_128(body) != expected {
+            return Err(damaged("its checksum does not match its contents".into()));
+        }
+        postcard::from_bytes(body).map_err(|e| damaged(e.to_string()))
     }
 }
 
@@ -288,5 +302,45 @@ pub fn check_unchanged(fingerprint: &Fingerprint) -> Result<()> {
         Some(d) => Err(Error::Invalid(format!(
             "an input changed since the shards read it: {d}"
         ))),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_partial_round_trips_through_its_bytes() {
+        let request = Request::VprEval {
+            files: Box::default(),
+            options: VprEvalOptions::default(),
+        };
+        let p = Partial {
+            fingerprint: Fingerprint {
+                version: VERSION.into(),
+                request,
+                inputs: Vec::new(),
+            },
+            shard: Shard::new(1, 2).unwrap(),
+            body: Body::Evaluate(Vec::new()),
+        };
+        let bytes = p.to_bytes().unwrap();
+        let back = Partial::from_bytes(Path::new("x.part"), &bytes).unwrap();
+        assert_eq!(back.fingerprint, p.fingerprint);
+        assert_eq!(back.shard, p.shard);
+        // one byte changed anywhere after the magic line is caught
+        for at in [bytes.len() - 1, bytes.len() / 2, magic().len() + 3] {
+            let mut bad = bytes.clone();
+            bad[at] ^= 0x10;
+            let e = Partial::from_bytes(Path::new("x.part"), &bad)
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("x.part: a truncated or damaged partial ("),
+                "{e}"
+            );
+        }
+        let e = Partial::from_bytes(Path::new("x.part"), &bytes[..magic().len() + 5]);
+        assert!(e.unwrap_err().to_string().contains("no checksum"));
     }
 }

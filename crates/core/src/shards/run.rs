@@ -134,21 +134,21 @@ fn merged_parts<T>(
     bodies: impl Iterator<Item = Body>,
     take: impl Fn(Body) -> Option<Vec<T>>,
 ) -> Result<Vec<Vec<T>>> {
-    let mut parts: Vec<Vec<T>> = Vec::new();
+    let mut parts: Option<Vec<Vec<T>>> = None;
     for body in bodies {
         let mine = take(body).ok_or_else(mixed)?;
-        if parts.is_empty() {
-            parts = mine.into_iter().map(|p| vec![p]).collect();
+        let Some(all) = &mut parts else {
+            parts = Some(mine.into_iter().map(|p| vec![p]).collect());
             continue;
-        }
-        if mine.len() != parts.len() {
+        };
+        if mine.len() != all.len() {
             return Err(Error::Invalid(
                 "partials of one request hold different numbers of results".into(),
             ));
         }
-        parts.iter_mut().zip(mine).for_each(|(all, p)| all.push(p));
+        all.iter_mut().zip(mine).for_each(|(all, p)| all.push(p));
     }
-    Ok(parts)
+    Ok(parts.unwrap_or_default())
 }
 
 impl<T> Plan<T> {

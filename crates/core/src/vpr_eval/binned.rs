@@ -243,6 +243,16 @@ impl FalseBins {
         }
     }
 
+    /// The number of bins.
+    pub fn len(&self) -> usize {
+        self.bins.len()
+    }
+
+    /// Whether there are no bins.
+    pub fn is_empty(&self) -> bool {
+        self.bins.is_empty()
+    }
+
     /// Adds the values of `o`.
     pub fn merge(&mut self, o: &FalseBins) {
         for (a, b) in self.bins.iter_mut().zip(&o.bins) {

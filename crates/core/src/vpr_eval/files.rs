@@ -11,7 +11,9 @@ use ndarray::Array2;
 use super::benchmark::pass::Sums;
 use super::benchmark::{Positives, Prepared};
 use super::ground_truth::read_vpr_ground_truth;
-use super::sequence::{Acc, evaluate_sequence_planned, similarity_matrix, two_sequences};
+use super::sequence::{
+    Acc, check_shape, evaluate_sequence_planned, similarity_matrix, two_sequences,
+};
 use super::{Layout, Mode, Thresholds, VprResult, evaluate_matrix};
 use crate::descriptors::{DenseMatrix, Metric, zero_rows_message, zero_rows_warning};
 use crate::error::{Error, Result, ResultExt};
@@ -560,9 +562,11 @@ impl VprEvalPart {
         let k = options.k.iter().copied().max().unwrap_or(1);
         match (self, o) {
             (VprEvalPart::Benchmark(a), VprEvalPart::Benchmark(b)) => {
+                check_shape(a.shape() == b.shape())?;
                 Ok(VprEvalPart::Benchmark(a.merge(&b)))
             }
             (VprEvalPart::Sequence(a), VprEvalPart::Sequence(b)) => {
+                check_shape(a.shape() == b.shape())?;
                 Ok(VprEvalPart::Sequence(a.merge(b, k)))
             }
             _ => Err(Error::Invalid(

@@ -114,6 +114,12 @@ impl Rankings {
             .min(self.tutorial[q].bar(self.k_tutorial));
     }
 
+    /// Its size: queries of each order and candidates kept.
+    pub fn shape(&self) -> [usize; 4] {
+        let (b, t) = (self.benchmark.len(), self.tutorial.len());
+        [b, t, self.k_benchmark, self.k_tutorial]
+    }
+
     /// Adds the candidates of `o`, the rankings of another share of the database (each
     /// database image is in one share only).
     pub fn merge(&mut self, o: &Rankings) {

@@ -132,6 +132,11 @@ impl Acc {
         self.falses.clear();
     }
 
+    /// Its size, which sums of one evaluation share: frames, bins.
+    pub fn shape(&self) -> [usize; 3] {
+        [self.best.len(), self.top.len(), self.bins.len()]
+    }
+
     /// The sums of `self` and `o` (`k` best kept of each query): exact, in any order.
     pub fn merge(mut self, o: Acc, k: usize) -> Acc {
         self.bins.merge(&o.bins);
@@ -243,7 +248,12 @@ fn evaluate_scored<S: TileScores>(
             parts.push(pass.accumulate(mine, &groups, kmax, options.at, progress));
             return check_cancelled(progress).map(|()| None);
         }
-        Plan::Merged(_) => plan.next_merged()?,
+        Plan::Merged(_) => {
+            let acc: Acc = plan.next_merged()?;
+            let empty = Acc::new(groups.truth.u.len(), &truth.has, kmax);
+            check_shape(acc.shape() == empty.shape())?;
+            acc
+        }
     };
     check_cancelled(progress)?;
     let recall_at_k = recall_at_k(&acc, &truth, &options.k);
@@ -511,6 +521,17 @@ impl<'a, S: TileScores> Pass<'a, S> {
                     x
                 },
             )
+    }
+}
+
+/// Fails unless merged sums have the shape of this evaluation's (`fits`).
+pub fn check_shape(fits: bool) -> Result<()> {
+    match fits {
+        true => Ok(()),
+        false => Err(Error::Invalid(
+            "the partials hold sums of another size than this run's: another input or option"
+                .into(),
+        )),
     }
 }
 

@@ -256,6 +256,8 @@ impl<'a> Prepared<'a> {
     /// thresholds in multi mode, after a second pass that bins the false values at them).
     pub fn finish(&self, sums: Sums, progress: &dyn Progress) -> Result<VprResult> {
         let (positives, options) = (self.positives, self.options);
+        let fits = sums.shape() == Sums::new(&self.pass()).shape();
+        crate::vpr_eval::sequence::check_shape(fits)?;
         check_magnitudes(sums.max_norm, self.loaded.loaded.max_norm)?;
         let (curve, at_threshold) = match options.mode {
             Mode::Single => single_curve(&sums, positives, options),

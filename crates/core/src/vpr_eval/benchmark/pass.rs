@@ -204,7 +204,15 @@ pub struct Sums {
 }
 
 impl Sums {
-    fn new(pass: &Pass) -> Self {
+    /// Its size, which sums of one evaluation share: the rankings', the queries', the bins'.
+    pub fn shape(&self) -> [usize; 7] {
+        let [b, t, kb, kt] = self.rankings.shape();
+        let bins = self.bins.as_ref().map_or(0, |x| x.len() + 1);
+        [b, t, kb, kt, self.above.len(), bins, self.linear.len()]
+    }
+
+    /// Empty sums of `pass`.
+    pub fn new(pass: &Pass) -> Self {
         Sums {
             rankings: Rankings::new(pass.queries.count, pass.k_benchmark, pass.k_tutorial),
             above: vec![0; pass.queries.count],
