@@ -448,11 +448,11 @@ def _evaluate_sharded(executor: Any, shards: Optional[int], scratch_dir: Any, **
             raise SubmergeError(f"`{what}`: with `executor`, expected a path (the workers read the file)")
     if kw["slam_merges"] is not None and not isinstance(kw["slam_merges"], (str, os.PathLike)):
         raise SubmergeError("`slam_merges`: with `executor`, expected a path")
-    scratch = _shards.Scratch(scratch_dir)
-    try:
+
+    def request_of(scratch: Any) -> str:
         descriptors = _files(kw["descriptors"], "descriptors", scratch)
         rules = kw["rules"]
-        request = _native.evaluate_request(
+        return _native.evaluate_request(
             _file(kw["slam"], "slam", scratch), _file(kw["gt"], "gt", scratch), descriptors,
             None if rules is None else [rules] if isinstance(rules, str) else list(rules),
             kw["metric"], float(kw["eps_dist"]), float(kw["eps_rot"]), kw["gt_format"],
@@ -461,15 +461,26 @@ def _evaluate_sharded(executor: Any, shards: Optional[int], scratch_dir: Any, **
             kw["slam_time_unit"], kw["screening"], _file(kw["slam_merges"], "slam_merges", scratch),
             _file(kw["slam_log"], "slam_log", scratch),
         )
+
+    native = _on_executor((executor, shards, scratch_dir), kw, request_of, _native.merge_evaluate)
+    return Evaluation(native)
+
+
+def _on_executor(on: Tuple[Any, Optional[int], Any], kw: Mapping[str, Any], request_of: Any, merge: Any) -> Any:
+    """The request that ``request_of(scratch)`` builds, run in shards on the executor of
+    ``on`` (executor, shards, scratch_dir) and merged by ``merge``; its warnings shown."""
+    executor, shards, scratch_dir = on
+    scratch = _shards.Scratch(scratch_dir)
+    try:
         threads, show = _threads(kw["threads"]), _show(kw["progress"])
         native = _shards.run(
-            executor, request, shards, scratch, threads,
-            lambda parts: _native.merge_evaluate(parts, threads, show),
+            executor, request_of(scratch), shards, scratch, threads,
+            lambda parts: merge(parts, threads, show),
         )
     finally:
         scratch.close()
     _warn(native.warnings())
-    return Evaluation(native)
+    return native
 
 
 class VprEvaluation(dict):
@@ -675,11 +686,10 @@ def vpr_eval(
 def _vpr_eval_sharded(executor: Any, shards: Optional[int], scratch_dir: Any, **kw: Any) -> VprEvaluation:
     """:func:`vpr_eval` with the pass over the database rows (benchmark form) or over the
     tile pairs (a sequence against itself) in shards."""
-    scratch = _shards.Scratch(scratch_dir)
-    try:
+    def request_of(scratch: Any) -> str:
         queries = kw["queries"]
         qs = [] if queries is None else list(queries) if isinstance(queries, (list, tuple)) else [queries]
-        request = _native.vpr_eval_request(
+        return _native.vpr_eval_request(
             _files(kw["database"], "database", scratch),
             [_file(_descriptor(q, "queries"), "queries", scratch) for q in qs],
             _file(kw["positions"], "positions", scratch),
@@ -694,14 +704,8 @@ def _vpr_eval_sharded(executor: Any, shards: Optional[int], scratch_dir: Any, **
             None if kw["at"] is None else float(kw["at"]), float(kw["exclude_window"]),
             float(kw["eps_dist"]), float(kw["eps_rot"]), kw["metric"],
         )
-        threads, show = _threads(kw["threads"]), _show(kw["progress"])
-        native = _shards.run(
-            executor, request, shards, scratch, threads,
-            lambda parts: _native.merge_vpr_eval(parts, threads, show),
-        )
-    finally:
-        scratch.close()
-    _warn(native.warnings())
+
+    native = _on_executor((executor, shards, scratch_dir), kw, request_of, _native.merge_vpr_eval)
     return VprEvaluation(native)
 
 

@@ -76,12 +76,7 @@ pub fn merge(paths: &[PathBuf], progress: &dyn Progress) -> Result<Merged> {
                 Body::VprEval(s) => Some(s),
                 _ => None,
             })?;
-            let parts = parts.into_iter().map(|shards| {
-                let mut all = shards.into_iter();
-                let first = all.next().expect("one shard at least");
-                all.try_fold(first, |a, b| a.merge(b, &options))
-            });
-            let mut plan = Plan::Merged(parts.collect::<Result<_>>()?);
+            let mut plan = Plan::Merged(fold_each(parts, |a, b| a.merge(b, &options))?);
             let report = vpr_eval_files_planned(&files, &options, &mut plan, progress)?;
             plan.check_used()?;
             Ok(Merged::VprEval(report))
@@ -91,12 +86,7 @@ pub fn merge(paths: &[PathBuf], progress: &dyn Progress) -> Result<Merged> {
                 Body::Evaluate(d) => Some(d),
                 _ => None,
             })?;
-            let parts = parts.into_iter().map(|shards| {
-                let mut all = shards.into_iter();
-                let first = all.next().expect("one shard at least");
-                all.fold(first, |a, b| a.merge(b))
-            });
-            let mut plan = Plan::Merged(parts.collect());
+            let mut plan = Plan::Merged(fold_each(parts, |a, b| Ok(a.merge(b)))?);
             let evaluation = evaluate_files_planned(&files, &options, &mut plan, progress)?;
             plan.check_used()?;
             Ok(Merged::Evaluate(Box::new(
@@ -122,6 +112,22 @@ pub fn merge(paths: &[PathBuf], progress: &dyn Progress) -> Result<Merged> {
             Ok(Merged::Report(Box::new(report), title))
         }
     }
+}
+
+/// Each part's values in every shard (never none: every shard holds every part), merged
+/// in shard order by `merge`.
+fn fold_each<T>(
+    parts: Vec<Vec<T>>,
+    merge: impl Fn(T, T) -> Result<T>,
+) -> Result<std::collections::VecDeque<T>> {
+    parts
+        .into_iter()
+        .map(|shards| {
+            let mut all = shards.into_iter();
+            let first = all.next().ok_or_else(mixed)?;
+            all.try_fold(first, &merge)
+        })
+        .collect()
 }
 
 fn mixed() -> Error {
