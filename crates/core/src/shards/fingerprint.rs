@@ -63,7 +63,7 @@ fn file_digest(path: &Path, size: u64) -> Result<Digest> {
             // process is the one hazard of every memory map of input files.
             let map =
                 unsafe { memmap2::Mmap::map(&file) }.map_err(|e| Error::io(path, "map", e))?;
-            xxh3_128(&map)
+            chunked_hash(&map)
         }
     };
     Ok(Digest {
@@ -71,6 +71,21 @@ fn file_digest(path: &Path, size: u64) -> Result<Digest> {
         size,
         hash: format!("{hash:032x}"),
     })
+}
+
+/// Bytes per piece of a large file's hash.
+const PIECE: usize = 64 << 20;
+
+/// The hash of a large file: XXH3-128 of the XXH3-128 of each piece of [`PIECE`] bytes,
+/// the pieces hashed in parallel (the same value on any number of threads).
+fn chunked_hash(bytes: &[u8]) -> u128 {
+    use rayon::prelude::*;
+    let pieces: Vec<u8> = bytes
+        .par_chunks(PIECE)
+        .map(|p| xxh3_128(p).to_le_bytes())
+        .collect::<Vec<_>>()
+        .concat();
+    xxh3_128(&pieces)
 }
 
 /// Where two fingerprints' inputs differ, in words (`None` when they agree).
@@ -142,6 +157,22 @@ mod tests {
         assert_ne!(db[0].hash, db2[0].hash);
         let d = inputs_difference(&db, &db2).unwrap();
         assert!(d.contains("b.txt differs (6 bytes"), "{d}");
+        // a large file's hash is the same on any number of threads
+        let big = dir.path().join("big.bin");
+        let data: Vec<u8> = (0..(PIECE + 12345)).map(|i| (i * 7 % 251) as u8).collect();
+        std::fs::write(&big, &data).unwrap();
+        let one = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let h1 = one.install(|| digest(&big).unwrap());
+        let h2 = digest(&big).unwrap();
+        assert_eq!(h1, h2);
+        let mut other = data.clone();
+        other[PIECE + 5] ^= 1;
+        std::fs::write(&big, &other).unwrap();
+        assert_ne!(digest(&big).unwrap()[0].hash, h2[0].hash);
+        std::fs::remove_file(&big).unwrap();
         // a folder: its files in name order
         let all = digest(dir.path()).unwrap();
         assert_eq!(all.len(), 2);

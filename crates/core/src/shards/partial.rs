@@ -19,7 +19,7 @@ pub const VERSION: &str = env!("CARGO_PKG_VERSION");
 /// The layout of a partial's contents: raised whenever a type inside [`Partial`] changes,
 /// so that a partial of an older build of the same version is named as such rather than
 /// read wrongly.
-pub const FORMAT: u32 = 2;
+pub const FORMAT: u32 = 3;
 
 /// The first line of every partial file.
 fn magic() -> String {
