@@ -72,21 +72,26 @@ fn contents(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
     all
 }
 
+/// The submap labels of `n` frames: consecutive runs of a length drawn from `lengths`.
+fn uneven_labels(rng: &mut ChaCha8Rng, n: usize, lengths: std::ops::Range<usize>) -> Vec<i64> {
+    let (mut labels, mut id, mut left) = (Vec::with_capacity(n), 0i64, 0usize);
+    for _ in 0..n {
+        if left == 0 {
+            id += 1;
+            left = rng.gen_range(lengths.clone());
+        }
+        labels.push(id);
+        left -= 1;
+    }
+    labels
+}
+
 /// A run of `n` frames in submaps of uneven length (some straddle the tiles and tasks of
 /// the screening), at positions along a loop; descriptors: random, near-duplicates (many
 /// frame pairs within the rounding bound: screened again), and with blank rows.
 fn run(dir: &Path, n: usize) -> RunOnDisk {
     let mut rng = ChaCha8Rng::seed_from_u64(5);
-    let mut submaps = Vec::with_capacity(n);
-    let (mut id, mut left) = (0i64, 0usize);
-    for _ in 0..n {
-        if left == 0 {
-            id += 1;
-            left = rng.gen_range(40..700);
-        }
-        submaps.push(id);
-        left -= 1;
-    }
+    let submaps = uneven_labels(&mut rng, n, 40..700);
     let times: Vec<f64> = (0..n).map(|i| i as f64 * 0.1).collect();
     let x: Vec<f64> = (0..n).map(|i| 300.0 * (i as f64 * 0.003).sin()).collect();
     let dim = 24;
@@ -347,15 +352,7 @@ fn merged_s_vpr_has_the_same_distances_and_frame_pairs() {
     use submerge_core::timestamp::Nanos;
     let mut rng = ChaCha8Rng::seed_from_u64(17);
     let n = 5000;
-    let (mut labels, mut id, mut left) = (Vec::with_capacity(n), 0i64, 0usize);
-    for _ in 0..n {
-        if left == 0 {
-            id += 1;
-            left = rng.gen_range(30..600);
-        }
-        labels.push(id);
-        left -= 1;
-    }
+    let labels = uneven_labels(&mut rng, n, 30..600);
     let times: Vec<Nanos> = (0..n as i64).map(Nanos::from_seconds).collect();
     let submaps = Submaps::new(&times, &labels);
     let few: Vec<Vec<f64>> = (0..7)

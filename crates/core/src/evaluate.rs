@@ -193,22 +193,17 @@ pub fn evaluate_run_planned(
     if options.rules.iter().any(Rule::uses_descriptors) && descriptors.is_empty() {
         return Err(Error::Invalid(NEEDS_DESCRIPTORS.into()));
     }
+    if plan.is_shard() {
+        // a shard computes its part of S_vpr alone: the parts go to the plan
+        every_distances(descriptors, &submaps, options, (plan, progress))?;
+        return Ok(None);
+    }
     let s_time = timed(progress, "S_time", || time_distances(&submaps));
     let a_gt = timed(progress, "ground-truth adjacency", || {
         gt_adjacency(gt_poses, &submaps, &options.adjacency)
     });
     let gt_class = components(&a_gt);
-    let mut s_vpr = Vec::with_capacity(descriptors.len());
-    for d in descriptors {
-        let v = timed(progress, &format!("S_vpr {}", d.name), || {
-            planned_distances(d, &submaps, options, plan, progress)
-        })
-        .map_err(|e| e.context(format!("descriptors {}", d.name)))?;
-        s_vpr.extend(v.map(|v| (d.name.clone(), v)));
-    }
-    if plan.is_shard() {
-        return Ok(None);
-    }
+    let s_vpr = every_distances(descriptors, &submaps, options, (plan, progress))?;
     let sweep_start = std::time::Instant::now();
     let mut results = Vec::new();
     for rule in &options.rules {
@@ -245,6 +240,25 @@ pub fn evaluate_run_planned(
         results,
         slam_merging,
     }))
+}
+
+/// `S_vpr` of every descriptor set by `plan`, by name (none for a shard, whose parts go to
+/// the plan).
+fn every_distances(
+    descriptors: &[crate::run::NamedDescriptors],
+    submaps: &Submaps,
+    options: &EvaluateOptions,
+    (plan, progress): (&mut Plan<PartialDistances>, &dyn Progress),
+) -> Result<Vec<(String, VprDistances)>> {
+    let mut s_vpr = Vec::with_capacity(descriptors.len());
+    for d in descriptors {
+        let v = timed(progress, &format!("S_vpr {}", d.name), || {
+            planned_distances(d, submaps, options, plan, progress)
+        })
+        .map_err(|e| e.context(format!("descriptors {}", d.name)))?;
+        s_vpr.extend(v.map(|v| (d.name.clone(), v)));
+    }
+    Ok(s_vpr)
 }
 
 /// `S_vpr` of descriptors `d` by `plan` (`None` for a shard, whose part goes to the plan).
