@@ -610,30 +610,29 @@ def vpr_eval(
     ``thresholds``: ``"exact"`` or N linearly spaced. ``k``: the K of Recall@K. ``at``:
     precision and recall at this threshold too. Returns the ``--json`` document.
 
-    ``executor`` (the benchmark form): any ``concurrent.futures.Executor`` (a
-    ``dask.distributed.Client``, ``submitit.AutoExecutor``, a ``ProcessPoolExecutor``) that
-    runs the pass over the database in ``shards`` tasks of database rows (default: its
-    workers x 4), merged here into the same document byte for byte. Paths go to the workers
+    ``executor`` (``database`` and ``queries``, or ``slam`` against itself): any
+    ``concurrent.futures.Executor`` (a ``dask.distributed.Client``,
+    ``submitit.AutoExecutor``, a ``ProcessPoolExecutor``) that runs the heavy stage in
+    ``shards`` tasks (database rows, or tile pairs of the sequence; default: its workers x
+    4), merged here into the same document byte for byte. Paths go to the workers
     (made absolute: on a filesystem they share); arrays are written once to
     ``scratch_dir`` (default: a temporary folder under the current directory).
     """
     if executor is not None:
-        others = [n for n, v in (("similarity", similarity), ("gt_soft", gt_soft),
-                                 ("query_slam", query_slam)) if v is not None]
-        benchmark = positions is not None or db_positions is not None
-        if others or not (benchmark or slam is not None):
+        others = [n for n, v in (("similarity", similarity), ("query_slam", query_slam)) if v is not None]
+        if others or (database is None and slam is None):
             raise SubmergeError(
-                "`executor`: shards split the benchmark form (database and queries with "
-                "positions or db_positions and query_positions) and a sequence against itself "
-                "(slam, gt, descriptors)" + (f"; give it without {', '.join(others)}" if others else "")
+                "`executor`: shards split database and query descriptors (with positions, or "
+                "with a ground-truth matrix gt) and a sequence against itself (slam, gt, "
+                "descriptors)" + (f"; give it without {', '.join(others)}" if others else "")
             )
-        for what, v in (("slam", slam), ("gt", gt)):
+        for what, v in (("slam", slam), ("gt", gt if slam is not None else None)):
             if v is not None and not isinstance(v, (str, os.PathLike)):
                 raise SubmergeError(f"`{what}`: with `executor`, expected a path (the workers read the file)")
         return _vpr_eval_sharded(
             executor, shards, scratch_dir, database=database, queries=queries,
             positions=positions, db_positions=db_positions, query_positions=query_positions,
-            radius=radius, recall_values=recall_values, slam=slam, gt=gt,
+            radius=radius, recall_values=recall_values, slam=slam, gt=gt, gt_soft=gt_soft, layout=layout,
             descriptors=descriptors, gt_format=gt_format, gt_times=gt_times,
             slam_time_unit=slam_time_unit, mode=mode, thresholds=thresholds, k=k, at=at,
             exclude_window=exclude_window, eps_dist=eps_dist, eps_rot=eps_rot,
@@ -683,6 +682,13 @@ def vpr_eval(
     return VprEvaluation(native)
 
 
+def _gt_file(value: Any) -> Any:
+    """A ground truth for a shard's request: a path as it is, a matrix as a boolean array."""
+    if value is None or isinstance(value, (str, os.PathLike)):
+        return value
+    return _bool_or_path(value)
+
+
 def _vpr_eval_sharded(executor: Any, shards: Optional[int], scratch_dir: Any, **kw: Any) -> VprEvaluation:
     """:func:`vpr_eval` with the pass over the database rows (benchmark form) or over the
     tile pairs (a sequence against itself) in shards."""
@@ -697,7 +703,8 @@ def _vpr_eval_sharded(executor: Any, shards: Optional[int], scratch_dir: Any, **
             _file(_positions(kw["query_positions"], "query_positions"), "query_positions", scratch),
             None if kw["radius"] is None else float(kw["radius"]),
             [_count(x, "recall_values", 1) for x in kw["recall_values"]],
-            _file(kw["slam"], "slam", scratch), _file(kw["gt"], "gt", scratch),
+            _file(kw["slam"], "slam", scratch), _file(_gt_file(kw["gt"]), "gt", scratch),
+            _file(_gt_file(kw["gt_soft"]), "gt_soft", scratch), kw["layout"],
             _files(kw["descriptors"], "descriptors", scratch),
             kw["gt_format"], _file(kw["gt_times"], "gt_times", scratch), kw["slam_time_unit"],
             kw["mode"], str(kw["thresholds"]), [_count(x, "k", 1) for x in kw["k"]],

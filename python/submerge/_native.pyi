@@ -132,6 +132,8 @@ def vpr_eval_request(
     recall_values: Sequence[int],
     slam: Optional[str],
     gt: Optional[str],
+    gt_soft: Optional[str],
+    layout: str,
     descriptors: List[Tuple[str, Optional[str]]],
     gt_format: Optional[str],
     gt_times: Optional[str],

@@ -68,6 +68,19 @@ def test_vpr_eval_on_a_process_pool_is_the_unsharded_document(pool, tmp_path):
     assert not [p for p in os.listdir(".") if p.startswith(".submerge-shards-")]
 
 
+def test_vpr_eval_with_a_ground_truth_matrix_on_a_process_pool_is_the_unsharded_document(pool, tmp_path):
+    arrays, paths = benchmark(tmp_path, n_db=400, n_q=30)
+    rng = np.random.default_rng(3)
+    gt = rng.random((30, 400)) < 0.01  # queries x database, the default layout
+    soft = gt | (rng.random((30, 400)) < 0.02)
+    for kw in ({}, {"gt_soft": soft, "mode": "single"}):
+        whole = submerge.vpr_eval(database={"m": arrays["db"]}, queries=arrays["q"], gt=gt, progress=False, **kw)
+        for shards in (2, 7):
+            sharded = submerge.vpr_eval(database={"m": arrays["db"]}, queries=arrays["q"], gt=gt, progress=False,
+                                        executor=pool, shards=shards, scratch_dir=tmp_path, **kw)
+            assert sharded.to_json() == whole.to_json(), (kw.keys(), shards)
+
+
 def test_evaluate_on_a_process_pool_is_the_unsharded_document(pool, tmp_path):
     run = random_run(3, frames=2500, submaps=9, dim=24)
     files = run.write(tmp_path)
@@ -112,7 +125,7 @@ def test_sharded_calls_take_their_keywords_as_the_unsharded_ones(pool, tmp_path)
 
 def test_sharded_calls_refuse_what_they_cannot_split(pool, tmp_path):
     arrays, paths = benchmark(tmp_path, n_db=50, n_q=5)
-    with pytest.raises(submerge.SubmergeError, match="shards split the benchmark form"):
+    with pytest.raises(submerge.SubmergeError, match="give it without similarity"):
         submerge.vpr_eval(np.eye(3), np.eye(3, dtype=bool), executor=pool)
     with pytest.raises(submerge.SubmergeError, match="`shards`: expected a positive number"):
         vpr(paths, executor=pool, shards=0)
@@ -212,9 +225,34 @@ def test_the_readme_dask_example_gives_the_unsharded_document(cli, tmp_path):
     assert (tmp_path / "dask.json").read_bytes() == (tmp_path / "whole.json").read_bytes()
 
 
+def test_the_readme_ray_example_gives_the_unsharded_document(cli, tmp_path):
+    import subprocess
+    import sys
+
+    oracle("ray")
+    data = pitts_like(tmp_path)
+    script = os.path.join(EXAMPLES, "ray_vpr_eval.py")
+    subprocess.run([sys.executable, script, str(data), str(tmp_path / "ray.json")], cwd=tmp_path, check=True, capture_output=True)
+    cli("vpr-eval", "--database", f"method={data}/db.npy", "--queries", data / "queries.npy",
+        "--positions", data / "positions.npz", "--json", tmp_path / "whole.json")
+    assert (tmp_path / "ray.json").read_bytes() == (tmp_path / "whole.json").read_bytes()
+
+
+def test_submitit_jobs_give_the_unsharded_document(tmp_path):
+    # submitit's local executor runs each job as its own process, as Slurm would
+    submitit = oracle("submitit")
+    inputs, _ = benchmark(tmp_path, n_db=1500, n_q=40)
+    whole = vpr(inputs)
+    executor = submitit.AutoExecutor(folder=tmp_path / "jobs", cluster="local")
+    executor.update_parameters(timeout_min=10)
+    for shards in (1, 3):
+        sharded = vpr(inputs, executor=executor, shards=shards, scratch_dir=tmp_path)
+        assert sharded.to_json() == whole.to_json(), shards
+
+
 def test_the_readme_shows_the_examples_as_they_are():
     readme = open(os.path.join(EXAMPLES, "..", "README.md")).read()
-    for name in ("slurm/vpr_eval.sbatch", "dask_vpr_eval.py"):
+    for name in ("slurm/vpr_eval.sbatch", "dask_vpr_eval.py", "ray_vpr_eval.py"):
         body = open(os.path.join(EXAMPLES, name)).read()
         assert body.strip() in readme, f"README.md does not show examples/{name} as it is"
 

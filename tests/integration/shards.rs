@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::util::{Cli, RunOnDisk, s};
+use crate::util::{Cli, RunOnDisk, run_ok_with_stderr, s};
 use crate::vpr_eval::benchmark_cli::Bench;
 
 /// Runs `cli` as `count` shards into `dir`, returning the partial files (in reverse order,
@@ -180,6 +180,101 @@ fn vpr_eval_benchmark_shards_merge_into_the_whole_document() {
     }
 }
 
+/// The stages of a `--timings` file.
+fn stages(timings: &Path) -> Vec<String> {
+    let t: serde_json::Value = serde_json::from_slice(&std::fs::read(timings).unwrap()).unwrap();
+    t["stages"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x["stage"].as_str().unwrap().to_string())
+        .collect()
+}
+
+#[test]
+fn a_benchmark_merge_keeps_every_warning_and_reads_no_descriptors() {
+    let dir = tempfile::tempdir().unwrap();
+    let b = Bench::new(dir.path(), 400, 30, 16, false, 4);
+    // all-zero rows in both files, and a query without any positive
+    for (file, zero) in [("db.npy", [3usize, 250]), ("queries.npy", [2, 17])] {
+        let mut a: ndarray::Array2<f32> = ndarray_npy::read_npy(b.path(file)).unwrap();
+        zero.iter().for_each(|&r| a.row_mut(r).fill(0.0));
+        ndarray_npy::write_npy(b.path(file), &a).unwrap();
+    }
+    let mut far: ndarray::Array2<f64> = ndarray_npy::read_npy(b.path("q_pos.npy")).unwrap();
+    far.row_mut(5).fill(1000.0);
+    ndarray_npy::write_npy(b.path("q_pos.npy"), &far).unwrap();
+    for form in [&[][..], &["--mode", "single"], &["--thresholds", "9"]] {
+        let cli = form.iter().fold(bench_cli(&b), |c, a| c.arg(a));
+        let json = b.path("whole.json");
+        let (_, err) = run_ok_with_stderr(&cli.clone().path("--json", &json).args());
+        let warned = |err: &str| -> Vec<String> {
+            let lines = err.lines().filter(|l| l.starts_with("warning: "));
+            lines.map(str::to_string).collect()
+        };
+        let whole = (std::fs::read(&json).unwrap(), warned(&err));
+        for w in [
+            "db.npy: 2 descriptor rows are all zeros",
+            "queries.npy: 2 descriptor rows",
+            "1 of 30 queries have no database image within 6",
+        ] {
+            assert!(whole.1.iter().any(|l| l.contains(w)), "{form:?}: {w}");
+        }
+        let parts = shards(&cli, 3, &b.path(&format!("w{}", form.len())));
+        let (mj, t) = (b.path("merged.json"), b.path("timings.json"));
+        let merging = merge_of(&parts).path("--json", &mj).path("--timings", &t);
+        let (_, err) = run_ok_with_stderr(&merging.args());
+        assert!(
+            (std::fs::read(&mj).unwrap(), warned(&err)) == whole,
+            "{form:?}"
+        );
+        // the first shard's partial carries the positives and their similarities: the merge
+        // reads no descriptors, unless linear thresholds bin the false values in a second pass
+        let read = stages(&t).iter().any(|x| x == "read descriptors");
+        assert_eq!(
+            read,
+            form.contains(&"--thresholds"),
+            "{form:?}: {:?}",
+            stages(&t)
+        );
+    }
+}
+
+#[test]
+fn a_benchmark_shard_checks_the_database_rows_it_reads() {
+    let dir = tempfile::tempdir().unwrap();
+    let b = Bench::new(dir.path(), 500, 40, 16, false, 6);
+    let read = |f: &str| -> ndarray::Array2<f64> { ndarray_npy::read_npy(b.path(f)).unwrap() };
+    let (mut db_pos, mut q_pos) = (read("db_pos.npy"), read("q_pos.npy"));
+    // row 300 far from every query (a positive of none), row 450 where query 0 is
+    db_pos.row_mut(300).fill(1000.0);
+    q_pos.row_mut(0).assign(&db_pos.row(450));
+    ndarray_npy::write_npy(b.path("db_pos.npy"), &db_pos).unwrap();
+    ndarray_npy::write_npy(b.path("q_pos.npy"), &q_pos).unwrap();
+    let mut db: ndarray::Array2<f32> = ndarray_npy::read_npy(b.path("db.npy")).unwrap();
+    db[[300, 2]] = f32::NAN;
+    ndarray_npy::write_npy(b.path("db.npy"), &db).unwrap();
+    let cli = bench_cli(&b);
+    let part = b.path("x.part");
+    let shard = |i: usize| {
+        cli.clone()
+            .flag("--shard", format!("{i}/3"))
+            .path("--partial", &part)
+    };
+    let at_300 = "db.npy: row 300, column 2: expected finite descriptor values";
+    cli.clone()
+        .path("--json", &b.path("o.json"))
+        .fails_with(at_300, &b.path("o.json"));
+    // shard 0 reads rows 0..166 and the positives: not row 300; shard 1 reads it
+    shard(0).ok();
+    std::fs::remove_file(&part).unwrap();
+    shard(1).fails_with(at_300, &part);
+    // a positive's row is read by every shard
+    db[[450, 5]] = f32::INFINITY;
+    ndarray_npy::write_npy(b.path("db.npy"), &db).unwrap();
+    shard(0).fails_with("db.npy: row 450, column 5: expected finite", &part);
+}
+
 #[test]
 fn partials_that_are_not_one_whole_run_are_refused_in_one_line() {
     let dir = tempfile::tempdir().unwrap();
@@ -241,7 +336,10 @@ fn partials_that_are_not_one_whole_run_are_refused_in_one_line() {
         .ok();
     refuse(&[p0, &later, p2], "queries.npy differs (");
     // and every partial of the old file, merged against the new one
-    refuse(&[p0, p1, p2], "an input changed since the shards read it: ");
+    refuse(
+        &[p0, p1, p2],
+        "an input changed since the shards read it (shard ",
+    );
     std::fs::write(&queries, &original).unwrap();
     merge_of(&[p0, p1, p2]).path("--json", &out).ok();
     assert!(out.exists());
@@ -257,15 +355,81 @@ fn shard_flags_are_checked() {
         .flag("--shard", "3/3")
         .path("--partial", &part)
         .fails_with("expected I/N with 0 <= I < N", &part);
-    // the matrix form holds its whole matrix: it is not split
-    let gt = crate::util::write(dir.path(), "gt.csv", "query,matching_references\n");
+    // a similarity matrix given as a file is the whole input: it is not split
+    let gt = crate::util::write(dir.path(), "gt.csv", "query,matching_references\n0,1\n");
+    let sim = crate::util::write_npy_f64(dir.path(), "sim.npy", &[vec![0.5, 0.2], vec![0.1, 0.9]]);
     Cli::new("vpr-eval")
-        .flag("--database", format!("m={}", s(&b.path("db.npy"))))
-        .path("--queries", &b.path("queries.npy"))
+        .flag("--similarity", format!("m={}", s(&sim)))
         .path("--gt", &gt)
         .flag("--shard", "0/2")
         .path("--partial", &part)
-        .fails_with("shards split the benchmark form of vpr-eval", &part);
+        .fails_with(
+            "similarity matrices given as files and two sequences run in one process",
+            &part,
+        );
+}
+
+#[test]
+fn vpr_eval_matrix_shards_merge_into_the_whole_document() {
+    let dir = tempfile::tempdir().unwrap();
+    let b = Bench::new(dir.path(), 301, 40, 16, false, 8);
+    let mut db: ndarray::Array2<f32> = ndarray_npy::read_npy(b.path("db.npy")).unwrap();
+    db.row_mut(7).fill(0.0);
+    ndarray_npy::write_npy(b.path("db.npy"), &db).unwrap();
+    // a second method: the same rows in another order
+    let other = db.select(ndarray::Axis(0), &(0..301).rev().collect::<Vec<_>>());
+    ndarray_npy::write_npy(b.path("db2.npy"), &other).unwrap();
+    let lines = |extra: usize| -> String {
+        let rows = (0..40).map(|q| {
+            let refs: Vec<String> = (0..1 + extra)
+                .map(|k| ((7 * q + k) % 301).to_string())
+                .collect();
+            format!("{q},{}", refs.join(" "))
+        });
+        format!(
+            "query,matching_references\n{}\n",
+            rows.collect::<Vec<_>>().join("\n")
+        )
+    };
+    let gt = crate::util::write(dir.path(), "gt.csv", &lines(1));
+    let soft = crate::util::write(dir.path(), "soft.csv", &lines(3));
+    let base = b
+        .command(&[])
+        .flag("--database", format!("n={}", s(&b.path("db2.npy"))))
+        .path("--queries", &b.path("queries.npy"));
+    let (gt, soft) = (s(&gt), ["--gt", s(&gt), "--gt-soft", s(&soft)]);
+    // the ground truth as a boolean .npy matrix of database x queries
+    let mut by_db = ndarray::Array2::from_elem((301, 40), false);
+    (0..40).for_each(|q| by_db[[(3 * q + 1) % 301, q]] = true);
+    let npy = b.path("gt_db_by_query.npy");
+    ndarray_npy::write_npy(&npy, &by_db).unwrap();
+    let layout = ["--gt", s(&npy), "--layout", "db-by-query"];
+    let forms: [&[&str]; 4] = [
+        &["--gt", gt],
+        &["--gt", gt, "--mode", "single", "--thresholds", "9"],
+        &soft,
+        &layout,
+    ];
+    for (f, form) in forms.iter().enumerate() {
+        let cli = form.iter().fold(base.clone(), |c, a| c.arg(a));
+        let json = b.path("whole.json");
+        let (table, err) = run_ok_with_stderr(&cli.clone().path("--json", &json).args());
+        assert!(
+            err.contains("db.npy: 1 descriptor row is all zeros"),
+            "{err}"
+        );
+        let whole = (table, std::fs::read(&json).unwrap(), err);
+        // 400 shards of 301 rows: some hold none
+        let counts: &[usize] = if f == 0 { &[1, 2, 7, 400] } else { &[1, 2, 7] };
+        for &count in counts {
+            let parts = shards(&cli, count, &b.path(&format!("m{f}-{count}")));
+            let mj = b.path("merged.json");
+            let merging = merge_of(&parts).path("--json", &mj);
+            let (table, err) = run_ok_with_stderr(&merging.args());
+            let merged = (table, std::fs::read(&mj).unwrap(), err);
+            assert!(merged == whole, "{form:?}, {count} shards");
+        }
+    }
 }
 
 #[test]

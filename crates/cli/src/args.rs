@@ -428,7 +428,8 @@ pub struct VprEvalArgs {
     /// whatever it says.
     #[command(flatten)]
     pub compute: ComputeArgs,
-    /// One shard of the run (the benchmark form: a range of database rows).
+    /// One shard of the run (database and queries: a range of database rows; a sequence
+    /// against itself: a range of tile pairs).
     #[command(flatten)]
     pub shard: ShardArgs,
 }

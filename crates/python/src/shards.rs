@@ -16,11 +16,12 @@ use crate::error::{invalid, parse, to_py};
 use crate::evaluate::{GtKeywords, NativeEvaluation, evaluate_options};
 use crate::vpr_eval::{NativeVprEval, vpr_options};
 
-/// The request of `vpr_eval` on files, as JSON: the benchmark form (`database`, `queries`
-/// and positions) or a sequence against itself (`slam`, `gt`, `descriptors`).
+/// The request of `vpr_eval` on files, as JSON: database and queries (with positions, or
+/// a ground-truth matrix `gt` and `gt_soft` in `layout`), or a sequence against itself
+/// (`slam`, `gt`, `descriptors`).
 #[pyfunction]
 #[pyo3(signature = (database, queries, positions, db_positions, query_positions, radius,
-    recall_values, slam, gt, descriptors, gt_format, gt_times, slam_time_unit, mode,
+    recall_values, slam, gt, gt_soft, layout, descriptors, gt_format, gt_times, slam_time_unit, mode,
     thresholds, k, at, exclude_window, eps_dist, eps_rot, metric))]
 #[allow(clippy::too_many_arguments)]
 pub fn vpr_eval_request(
@@ -33,6 +34,8 @@ pub fn vpr_eval_request(
     recall_values: Vec<usize>,
     slam: Option<PathBuf>,
     gt: Option<PathBuf>,
+    gt_soft: Option<PathBuf>,
+    layout: &str,
     descriptors: Vec<(String, PathBuf)>,
     gt_format: Option<&str>,
     gt_times: Option<PathBuf>,
@@ -59,6 +62,8 @@ pub fn vpr_eval_request(
     files.query_positions = query_positions;
     files.slam = slam;
     files.gt = gt.unwrap_or_default();
+    files.gt_soft = gt_soft;
+    files.layout = parse("layout", layout)?;
     files.descriptors = descriptors;
     files.gt_format = gt_format.map(|f| parse("gt_format", f)).transpose()?;
     files.gt_times = gt_times;

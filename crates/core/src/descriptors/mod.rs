@@ -425,12 +425,18 @@ impl DenseMatrix {
 
     /// The first non-finite value, as (row, column), if any.
     pub fn first_non_finite(&self) -> Option<(usize, usize)> {
-        fn first<T: Element>(v: &Elements<T>) -> Option<usize> {
+        self.first_non_finite_in(0..self.rows)
+    }
+
+    /// The first non-finite value of `rows`, as (row, column), if any.
+    pub fn first_non_finite_in(&self, rows: std::ops::Range<usize>) -> Option<(usize, usize)> {
+        let values = rows.start * self.dim..rows.end * self.dim;
+        fn first<T: Element>(v: &Elements<T>, values: std::ops::Range<usize>) -> Option<usize> {
             // Chunks in parallel; the first chunk with a bad value gives the first position.
             const CHUNK: usize = 1 << 20;
-            let starts: Vec<usize> = (0..v.len()).step_by(CHUNK).collect();
+            let starts: Vec<usize> = values.clone().step_by(CHUNK).collect();
             starts.into_par_iter().find_map_first(|k| {
-                let c = v.get(k..(k + CHUNK).min(v.len()));
+                let c = v.get(k..(k + CHUNK).min(values.end));
                 // a branch-free test first (vectorised), the position only in a bad chunk
                 let all = c.iter().fold(true, |ok, x| ok & x.finite());
                 match all {
@@ -440,21 +446,52 @@ impl DenseMatrix {
             })
         }
         let pos = match &self.storage {
-            Storage::F16(v) => first(v),
-            Storage::F32(v) => first(v),
-            Storage::F64(v) => first(v),
+            Storage::F16(v) => first(v, values),
+            Storage::F32(v) => first(v, values),
+            Storage::F64(v) => first(v, values),
         }?;
         Some((pos / self.dim.max(1), pos % self.dim.max(1)))
+    }
+
+    /// The first non-finite value of the rows `rows` (in their order), as (row, column).
+    pub fn first_non_finite_of(&self, rows: &[u32]) -> Option<(usize, usize)> {
+        let dim = self.dim;
+        fn first<T: Element>(v: &Elements<T>, rows: &[u32], dim: usize) -> Option<(usize, usize)> {
+            rows.par_iter().find_map_first(|&r| {
+                let r = r as usize;
+                let row = v.get(r * dim..(r + 1) * dim);
+                row.iter().position(|x| !x.finite()).map(|c| (r, c))
+            })
+        }
+        match &self.storage {
+            Storage::F16(v) => first(v, rows, dim),
+            Storage::F32(v) => first(v, rows, dim),
+            Storage::F64(v) => first(v, rows, dim),
+        }
+    }
+
+    /// The first of the rows `rows` (in their order) whose squared norm overflows a double.
+    pub fn first_overflowing_of(&self, rows: &[u32]) -> Option<usize> {
+        if !matches!(self.storage, Storage::F64(_)) {
+            return None;
+        }
+        rows.par_iter()
+            .map(|&r| r as usize)
+            .find_first(|&r| !self.row_squared_norm(r).is_finite())
     }
 
     /// The first row whose squared norm overflows a double (values beyond about 1e154, which
     /// only float64 descriptors can hold), if any.
     pub fn first_overflowing_row(&self) -> Option<usize> {
+        self.first_overflowing_row_in(0..self.rows)
+    }
+
+    /// The first row of `rows` whose squared norm overflows a double, if any.
+    pub fn first_overflowing_row_in(&self, rows: std::ops::Range<usize>) -> Option<usize> {
         if !matches!(self.storage, Storage::F64(_)) {
             return None;
         }
-        (0..self.rows)
-            .into_par_iter()
+        rows.into_par_iter()
             .find_first(|&r| !self.row_squared_norm(r).is_finite())
     }
 

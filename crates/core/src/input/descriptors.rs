@@ -22,12 +22,25 @@ pub struct DescriptorFile {
     pub matrix: DescriptorMatrix,
     /// The timestamp of each row (`.npz` only).
     pub timestamps: Option<Vec<Nanos>>,
+    /// Whether every value has been checked ([`DescriptorFile::check_rows`]).
+    values_checked: bool,
 }
 
 impl DescriptorFile {
     /// The descriptors of `path` (a file, or the label of an array given in memory), checked:
     /// at least one dimension, every value finite, every squared norm representable.
     pub fn checked(
+        path: &Path,
+        matrix: DescriptorMatrix,
+        timestamps: Option<Vec<Nanos>>,
+    ) -> Result<DescriptorFile> {
+        DescriptorFile::unchecked(path, matrix, timestamps)?.into_checked()
+    }
+
+    /// The descriptors of `path` with their shape checked (at least one dimension) but not
+    /// yet their values: for a reader of only some rows, who checks those
+    /// ([`DescriptorFile::check_rows`]).
+    pub fn unchecked(
         path: &Path,
         matrix: DescriptorMatrix,
         timestamps: Option<Vec<Nanos>>,
@@ -41,34 +54,77 @@ impl DescriptorFile {
                 ),
             ));
         }
-        if let Some((r, c)) = matrix.first_non_finite() {
+        Ok(DescriptorFile {
+            path: path.to_path_buf(),
+            matrix,
+            timestamps,
+            values_checked: false,
+        })
+    }
+
+    /// The file with every value checked ([`DescriptorFile::check_rows`] of every row).
+    fn into_checked(mut self) -> Result<DescriptorFile> {
+        self.check_rows(0..self.matrix.rows())?;
+        self.values_checked = true;
+        Ok(self)
+    }
+
+    /// Fails unless every value of `rows` is finite and every squared norm representable
+    /// (at once when every value was checked before).
+    pub fn check_rows(&self, rows: std::ops::Range<usize>) -> Result<()> {
+        let Some(m) = self.matrix.as_dense().filter(|_| !self.values_checked) else {
+            return Ok(());
+        };
+        self.check_found(
+            m.first_non_finite_in(rows.clone()),
+            m.first_overflowing_row_in(rows),
+        )
+    }
+
+    /// [`DescriptorFile::check_rows`] of the rows `rows` (any order).
+    pub fn check_row_list(&self, rows: &[u32]) -> Result<()> {
+        let Some(m) = self.matrix.as_dense().filter(|_| !self.values_checked) else {
+            return Ok(());
+        };
+        self.check_found(m.first_non_finite_of(rows), m.first_overflowing_of(rows))
+    }
+
+    /// Fails at a non-finite value (row, column) or a row whose squared norm overflows.
+    fn check_found(
+        &self,
+        non_finite: Option<(usize, usize)>,
+        overflow: Option<usize>,
+    ) -> Result<()> {
+        if let Some((r, c)) = non_finite {
             return Err(Error::file(
-                path,
+                &self.path,
                 format!(
                     "row {r}, column {c}: expected finite descriptor values, found NaN or infinity"
                 ),
             ));
         }
-        if let Some(r) = matrix.first_overflowing_row() {
+        if let Some(r) = overflow {
             return Err(Error::file(
-                path,
+                &self.path,
                 format!(
                     "row {r}: expected descriptor values whose squared norm fits a double (below about 1e154), \
                      found larger ones: scale the descriptors"
                 ),
             ));
         }
-        Ok(DescriptorFile {
-            path: path.to_path_buf(),
-            matrix,
-            timestamps,
-        })
+        Ok(())
     }
 }
 
 /// Reads a `.npy`, `.npz` or hloc global-feature `.h5` descriptor file and checks that
 /// every value is finite.
 pub fn read_descriptor_file(path: &Path) -> Result<DescriptorFile> {
+    read_descriptor_file_unchecked(path)?.into_checked()
+}
+
+/// [`read_descriptor_file`] without the check of the values of a `.npy` or `.npz` file,
+/// for a reader of only some rows, who checks those ([`DescriptorFile::check_rows`]).
+pub fn read_descriptor_file_unchecked(path: &Path) -> Result<DescriptorFile> {
     let file = File::open(path).map_err(|e| Error::io(path, "read", e))?;
     let mut reader = BufReader::new(file);
     let mut magic = [0u8; 4];
@@ -97,7 +153,7 @@ pub fn read_descriptor_file(path: &Path) -> Result<DescriptorFile> {
         drop(reader);
         (open_matrix(path)?.into(), None)
     };
-    DescriptorFile::checked(path, matrix, timestamps)
+    DescriptorFile::unchecked(path, matrix, timestamps)
 }
 
 fn read_npz(

@@ -210,6 +210,46 @@ pub fn open_matrix(path: &Path) -> Result<DenseMatrix> {
     open_matrix_at(path, 0, len, &path.display().to_string())
 }
 
+/// Where the rows of an `.npy` matrix lie in its file, when they are stored in place.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RowLayout {
+    /// The offset of the first row (the header's length).
+    pub data_start: u64,
+    /// The bytes of one row.
+    pub row_bytes: u64,
+    /// The number of rows.
+    pub rows: usize,
+}
+
+impl RowLayout {
+    /// The byte ranges that reading `rows` reads: the header and those rows.
+    pub fn reads(&self, rows: std::ops::Range<usize>) -> Vec<std::ops::Range<u64>> {
+        let at = |r: usize| self.data_start + r as u64 * self.row_bytes;
+        vec![0..self.data_start, at(rows.start)..at(rows.end)]
+    }
+}
+
+/// The [`RowLayout`] of the `.npy` matrix at `path`, when [`open_matrix`] maps its rows in
+/// place (little-endian, row-major, of the size its header gives); `None` for any other
+/// file, which a reader reads whole.
+pub fn row_layout(path: &Path) -> Option<RowLayout> {
+    let file = File::open(path).ok()?;
+    let size = file.metadata().ok()?.len();
+    let mut reader = BufReader::new(file);
+    let name = path.display().to_string();
+    let header = read_header(&mut reader, &name).ok()?;
+    let (rows, cols, dtype) = matrix_layout(&header, &name).ok()?;
+    let data_start = reader.stream_position().ok()?;
+    let row_bytes = (cols * dtype.size) as u64;
+    let in_place = !header.fortran || rows <= 1 || cols <= 1;
+    let whole = data_start.checked_add(row_bytes.checked_mul(rows as u64)?)? == size;
+    (in_place && !dtype.big_endian && whole).then_some(RowLayout {
+        data_start,
+        row_bytes,
+        rows,
+    })
+}
+
 /// Opens the `.npy` array stored in the `len` bytes at `start` of the file at `path` (a
 /// whole `.npy` file, or an uncompressed member of an `.npz` archive) as [`open_matrix`]
 /// does; `name` names it in error messages.
@@ -482,6 +522,34 @@ pub fn npy_vector<T: Copy>(descr: &str, values: &[T], to_le: impl Fn(T) -> Vec<u
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_rows_of_a_matrix_in_place_are_located_in_its_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let data: Vec<u8> = (0..12).flat_map(|v| (v as f32).to_le_bytes()).collect();
+        let write = |name: &str, descr: &str, fortran: bool, data: &[u8]| {
+            let path = dir.path().join(name);
+            std::fs::write(&path, npy_bytes(descr, fortran, "(4, 3)", data)).unwrap();
+            path
+        };
+        let c = write("c.npy", "<f4", false, &data);
+        let layout = row_layout(&c).unwrap();
+        let start = std::fs::read(&c).unwrap().len() as u64 - 48;
+        assert_eq!(
+            layout,
+            RowLayout {
+                data_start: start,
+                row_bytes: 12,
+                rows: 4
+            }
+        );
+        assert_eq!(layout.reads(1..3), vec![0..start, start + 12..start + 36]);
+        // rows that are not in place, a truncated file, something else: read whole
+        assert_eq!(row_layout(&write("f.npy", "<f4", true, &data)), None);
+        assert_eq!(row_layout(&write("b.npy", ">f4", false, &data)), None);
+        assert_eq!(row_layout(&write("t.npy", "<f4", false, &data[..40])), None);
+        assert_eq!(row_layout(&dir.path().join("missing.npy")), None);
+    }
 
     #[test]
     fn fortran_order_is_transposed() {

@@ -19,7 +19,7 @@ pub const VERSION: &str = env!("CARGO_PKG_VERSION");
 /// The layout of a partial's contents: raised whenever a type inside [`Partial`] changes,
 /// so that a partial of an older build of the same version is named as such rather than
 /// read wrongly.
-pub const FORMAT: u32 = 3;
+pub const FORMAT: u32 = 4;
 
 /// The first line of every partial file.
 fn magic() -> String {
@@ -101,6 +101,20 @@ impl Request {
     }
 }
 
+impl Request {
+    /// The files that `shard` reads only in part, with the byte ranges it reads: the
+    /// database `.npy` files of `vpr-eval`'s descriptor forms (its header and its rows;
+    /// the rows of the positives that every shard also reads are checked through the
+    /// positives' digest, see [`crate::vpr_eval::BenchmarkPart`]). Every other file is read
+    /// whole.
+    pub fn partial_reads(&self, shard: Shard) -> Vec<(PathBuf, Vec<std::ops::Range<u64>>)> {
+        match self {
+            Request::VprEval { files, .. } => crate::vpr_eval::database_reads(files, shard),
+            _ => Vec::new(),
+        }
+    }
+}
+
 /// The input files of one run.
 fn run_inputs(f: &RunFiles) -> Vec<&Path> {
     let mut p: Vec<&Path> = vec![f.slam.as_path()];
@@ -125,9 +139,11 @@ pub struct Fingerprint {
 }
 
 impl Fingerprint {
-    /// The fingerprint of `request`: its input files hashed now.
-    pub fn of(request: Request) -> Result<Fingerprint> {
-        let inputs = digests(request.inputs()?.iter().map(PathBuf::as_path))?;
+    /// The fingerprint of `request` as `shard` reads it: its input files hashed now (of a
+    /// file it reads only in part, the pieces that hold what it reads).
+    pub fn of(request: Request, shard: Shard) -> Result<Fingerprint> {
+        let reads = request.partial_reads(shard);
+        let inputs = digests(request.inputs()?.iter().map(PathBuf::as_path), &reads)?;
         Ok(Fingerprint {
             version: VERSION.to_string(),
             request,
@@ -161,8 +177,9 @@ impl Fingerprint {
 /// The heavy stage of one shard.
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub enum Body {
-    /// `vpr-eval`: per method, the sums of the shard's database rows (benchmark form) or
-    /// tile pairs (a sequence against itself).
+    /// `vpr-eval`: per method, the sums of the shard's database rows (benchmark form), their
+    /// rows of the similarity matrix (a ground-truth matrix) or the sums of its tile pairs
+    /// (a sequence against itself).
     VprEval(Vec<VprEvalPart>),
     /// `evaluate`: the smallest distances of the submap pairs the shard touched, per
     /// descriptor.
@@ -293,16 +310,24 @@ pub fn check_set(partials: Vec<(PathBuf, Partial)>) -> Result<Vec<Partial>> {
     Ok(sorted)
 }
 
-/// Fails unless the request's input files are still those the shards read.
-pub fn check_unchanged(fingerprint: &Fingerprint) -> Result<()> {
-    let inputs = fingerprint.request.inputs()?;
-    let now = digests(inputs.iter().map(PathBuf::as_path))?;
-    match inputs_difference(&fingerprint.inputs, &now) {
-        None => Ok(()),
-        Some(d) => Err(Error::Invalid(format!(
-            "an input changed since the shards read it: {d}"
-        ))),
+/// Fails unless the request's input files are still those the shards of `partials` (one
+/// whole run, in shard order) read: every piece of every file is hashed now and checked
+/// against the shard that hashed it.
+pub fn check_unchanged(partials: &[Partial]) -> Result<()> {
+    let Some(first) = partials.first() else {
+        return Ok(());
+    };
+    let inputs = first.fingerprint.request.inputs()?;
+    let now = digests(inputs.iter().map(PathBuf::as_path), &[])?;
+    for p in partials {
+        if let Some(d) = inputs_difference(&p.fingerprint.inputs, &now) {
+            return Err(Error::Invalid(format!(
+                "an input changed since the shards read it (shard {}): {d}",
+                p.shard
+            )));
+        }
     }
+    Ok(())
 }
 
 #[cfg(test)]

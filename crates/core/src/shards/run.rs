@@ -8,13 +8,13 @@ use super::{Plan, Shard};
 use crate::error::{Error, Result};
 use crate::evaluate::{FileEvaluation, evaluate_files_planned};
 use crate::progress::{Progress, timed};
-use crate::vpr_eval::{VprEvalReport, vpr_eval_files_planned};
+use crate::vpr_eval::{VprEvalReport, benchmark_from_parts, vpr_eval_files_planned};
 
 /// Computes shard `shard` of `request`: the partial result of its heavy stage, with the
 /// fingerprint of its inputs.
 pub fn run_shard(request: Request, shard: Shard, progress: &dyn Progress) -> Result<Partial> {
     let fingerprint = timed(progress, "fingerprint of the inputs", || {
-        Fingerprint::of(request.clone())
+        Fingerprint::of(request.clone(), shard)
     })?;
     let body = match &request {
         Request::VprEval { files, options } => {
@@ -67,7 +67,7 @@ pub fn merge(paths: &[PathBuf], progress: &dyn Progress) -> Result<Merged> {
     let partials = check_set(partials)?;
     let fingerprint = partials[0].fingerprint.clone();
     timed(progress, "fingerprint of the inputs", || {
-        check_unchanged(&fingerprint)
+        check_unchanged(&partials)
     })?;
     let bodies = partials.into_iter().map(|p| p.body);
     match fingerprint.request {
@@ -76,7 +76,11 @@ pub fn merge(paths: &[PathBuf], progress: &dyn Progress) -> Result<Merged> {
                 Body::VprEval(s) => Some(s),
                 _ => None,
             })?;
-            let mut plan = Plan::Merged(fold_each(parts, |a, b| a.merge(b, &options))?);
+            let mut merged = fold_each(parts, |a, b| a.merge(b, &options))?;
+            if let Some(r) = benchmark_from_parts(&files, &options, &mut merged, progress)? {
+                return Ok(Merged::VprEval(r));
+            }
+            let mut plan = Plan::Merged(merged);
             let report = vpr_eval_files_planned(&files, &options, &mut plan, progress)?;
             plan.check_used()?;
             Ok(Merged::VprEval(report))

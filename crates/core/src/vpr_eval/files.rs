@@ -4,12 +4,14 @@
 //! sequence. [`vpr_eval_files`] returns a [`VprEvalReport`] of every method, which writes
 //! its JSON document and table.
 
+use std::collections::VecDeque;
+use std::ops::Range;
 use std::path::{Path, PathBuf};
 
 use ndarray::Array2;
 
 use super::benchmark::pass::Sums;
-use super::benchmark::{Positives, Prepared};
+use super::benchmark::{Positives, Prepared, Truth};
 use super::ground_truth::read_vpr_ground_truth;
 use super::sequence::{
     Acc, check_shape, evaluate_sequence_planned, similarity_matrix, two_sequences,
@@ -19,13 +21,15 @@ use crate::descriptors::{DenseMatrix, Metric, zero_rows_message, zero_rows_warni
 use crate::error::{Error, Result, ResultExt};
 use crate::ground_truth::{AdjacencyParams, AssociationParams};
 use crate::input::TimeUnit;
-use crate::input::descriptors::{DescriptorFile, read_descriptor_file};
+use crate::input::descriptors::{
+    DescriptorFile, read_descriptor_file, read_descriptor_file_unchecked,
+};
 use crate::input::ground_truth::GtFormat;
-use crate::input::npy::read_matrix;
+use crate::input::npy::{read_matrix, row_layout};
 use crate::input::positions::{Positions, read_positions, read_positions_npz};
 use crate::progress::{Progress, Warnings, timed};
 use crate::run::{LoadedRun, RunFiles, RunInputs};
-use crate::shards::Plan;
+use crate::shards::{Plan, Shard};
 
 /// Where the inputs of `vpr-eval` are: any of the three forms, all judged against `gt`.
 #[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -306,8 +310,13 @@ impl VprEvalInputs {
             inputs.similarity.push((name.clone(), s));
         }
         for ((name, db), queries) in files.database.iter().zip(&files.queries) {
+            // the benchmark form checks the database rows it reads (a shard: its own)
+            let database = match with_positions {
+                true => read_descriptor_file_unchecked(db),
+                false => read_descriptor_file(db),
+            };
             let (d, q) = timed(progress, "read descriptors", || {
-                Ok::<_, Error>((read_descriptor_file(db)?, read_descriptor_file(queries)?))
+                Ok::<_, Error>((database?, read_descriptor_file(queries)?))
             })?;
             inputs.descriptor_pairs.push((name.clone(), d, q));
         }
@@ -356,9 +365,9 @@ pub fn vpr_eval_files(
     vpr_eval_files_planned(files, options, &mut Plan::Whole, progress)
 }
 
-/// [`vpr_eval_files`] by `plan`: whole, one shard of the pass over the database (the
-/// benchmark form; the sums of each method go to the plan, and the report has no
-/// methods), or with the merged sums of every shard.
+/// [`vpr_eval_files`] by `plan`: whole, one shard (of the database rows of database and
+/// queries, or of the tile pairs of a sequence against itself; each method's part goes to
+/// the plan, and the report has no methods), or with the merged parts of every shard.
 pub fn vpr_eval_files_planned(
     files: &VprEvalFiles,
     options: &VprEvalOptions,
@@ -412,12 +421,11 @@ pub fn vpr_eval_inputs_planned(
         )?;
         return Ok(report);
     }
-    let matrices = !inputs.similarity.is_empty() || !inputs.descriptor_pairs.is_empty();
     let two_sequences = inputs.sequence.as_ref().is_some_and(|s| s.1.is_some());
-    if !matches!(plan, Plan::Whole) && (matrices || two_sequences) {
+    if !matches!(plan, Plan::Whole) && (!inputs.similarity.is_empty() || two_sequences) {
         return Err(Error::parameter(
             "shard",
-            "shards split the benchmark form of vpr-eval (database and queries with positions) and a sequence against itself (slam); the matrix forms and two sequences run in one process",
+            "shards split database and query descriptors (with positions or a ground-truth matrix) and a sequence against itself (slam); similarity matrices given as files and two sequences run in one process",
         ));
     }
     if options.radius.is_some() {
@@ -426,41 +434,60 @@ pub fn vpr_eval_inputs_planned(
             "the radius of a positive is for database and queries with positions (`positions`, or `db_positions` and `query_positions`)",
         ));
     }
-    if let Some((run, queries)) = inputs.sequence {
-        sequences(run, queries, options, (plan, progress), &mut report)?;
-        if plan.is_shard() {
-            return Ok(report);
-        }
-    }
-    let mut matrices = inputs.similarity;
-    for (name, db, queries) in &inputs.descriptor_pairs {
-        let mut warnings = Warnings::new(progress);
-        let s = descriptor_similarity(db, queries, &mut warnings)?;
-        report.warnings.extend(warnings.into_list());
-        matrices.push((name.clone(), s));
-    }
-    if matrices.is_empty() && report.methods.is_empty() {
+    let pairs = &inputs.descriptor_pairs;
+    if inputs.similarity.is_empty() && pairs.is_empty() && inputs.sequence.is_none() {
         return Err(Error::Invalid(
             "give `similarity` NAME=PATH, `database` NAME=PATH `queries` PATH, or `slam` PATH `descriptors` NAME=PATH".into(),
         ));
     }
+    if let Some((run, queries)) = inputs.sequence {
+        sequences(run, queries, options, (plan, progress), &mut report)?;
+    }
+    let mut matrices = inputs.similarity;
+    for (name, db, queries) in pairs {
+        if plan.is_shard() {
+            // a shard checks the ground truth that its merge will need
+            ground_truths(
+                (&inputs.gt, &inputs.gt_soft),
+                db.matrix.rows(),
+                queries.matrix.rows(),
+            )?;
+        }
+        let mut warnings = Warnings::new(progress);
+        let s = descriptor_similarity_planned(db, queries, plan, &mut warnings)?;
+        report.warnings.extend(warnings.into_list());
+        matrices.extend(s.map(|s| (name.clone(), s)));
+    }
+    if plan.is_shard() {
+        return Ok(report);
+    }
     for (name, s) in &matrices {
         let (n_db, n_q) = s.dim();
-        let gt = inputs
-            .gt
-            .as_ref()
-            .ok_or_else(|| Error::parameter("gt", "the similarity matrices need a ground truth"))?
-            .for_matrix(n_db, n_q)?;
-        let soft = match &inputs.gt_soft {
-            Some(g) => Some(g.for_matrix(n_db, n_q)?),
-            None => None,
-        };
+        let (gt, soft) = ground_truths((&inputs.gt, &inputs.gt_soft), n_db, n_q)?;
         let r = options
             .matrix(s, &gt, soft.as_ref())
             .context(|| name.clone())?;
         report.methods.push((name.clone(), r));
     }
     Ok(report)
+}
+
+/// The ground truth and the soft one (`gts`) of a matrix of `n_db` x `n_q`, read.
+fn ground_truths(
+    gts: (&Option<MatrixGroundTruth>, &Option<MatrixGroundTruth>),
+    n_db: usize,
+    n_q: usize,
+) -> Result<(Array2<bool>, Option<Array2<bool>>)> {
+    let gt = gts
+        .0
+        .as_ref()
+        .ok_or_else(|| Error::parameter("gt", "the similarity matrices need a ground truth"))?
+        .for_matrix(n_db, n_q)?;
+    let soft = match gts.1 {
+        Some(g) => Some(g.for_matrix(n_db, n_q)?),
+        None => None,
+    };
+    Ok((gt, soft))
 }
 
 /// The benchmark form: every descriptor pair against the positives of the positions.
@@ -475,29 +502,15 @@ fn benchmark(
         positions.positives(options)
     })?;
     let mut warnings = Warnings::new(progress);
-    let crowded = positives
-        .of
-        .iter()
-        .filter(|p| 2 * p.len() > positives.database)
-        .count();
-    if 2 * crowded > positives.of.len() {
-        warnings.extend([format!(
-            "{crowded} of {} queries have more than half of the database within {} of their position: expected positions in metres (UTM east, north); latitude and longitude in degrees make nearly every image a positive",
-            positives.of.len(),
-            positives.radius
-        )]);
-    }
-    if positives.queries_without() > 0 {
-        warnings.extend([format!(
-            "{} of {} queries have no database image within {} of their position: they count as misses in R@N (as VPR-methods-evaluation counts them)",
-            positives.queries_without(),
-            positives.of.len(),
-            positives.radius
-        )]);
-    }
+    warnings.extend(positives_warnings(&positives));
+    let shard = match plan {
+        Plan::Shard(s, _) => Some(*s),
+        _ => None,
+    };
     for (name, db, queries) in pairs {
         check_positions(db, &positions.database)?;
         check_positions(queries, &positions.queries)?;
+        check_database_rows(db, shard, &positives)?;
         let r = match benchmark_planned(
             dense(db)?,
             dense(queries)?,
@@ -510,16 +523,135 @@ fn benchmark(
             Some(r) => r,
             None => continue,
         };
-        if options.metric == Metric::Cosine
-            && let Some(b) = &r.benchmark
-        {
-            warnings.extend(zero_rows_message(&db.path, b.zero_rows.0));
-            warnings.extend(zero_rows_message(&queries.path, b.zero_rows.1));
-        }
+        warnings.extend(zero_rows_warnings(options, (&db.path, &queries.path), &r));
         report.methods.push((name.clone(), r));
     }
     report.warnings.extend(warnings.into_list());
     Ok(())
+}
+
+/// Fails unless the database rows that a pass reads are finite: every row, or a shard's
+/// own and those of the positives (whose similarities every shard computes).
+fn check_database_rows(
+    db: &DescriptorFile,
+    shard: Option<Shard>,
+    positives: &Positives,
+) -> Result<()> {
+    let Some(shard) = shard else {
+        return db.check_rows(0..db.matrix.rows());
+    };
+    db.check_rows(shard.part(db.matrix.rows()))?;
+    let mut rows: Vec<u32> = positives.of.concat();
+    rows.sort_unstable();
+    rows.dedup();
+    db.check_row_list(&rows)
+}
+
+/// The database files that `shard` of `files` reads only in part, with the bytes it reads
+/// (see [`crate::shards::partial::Request::partial_reads`]): in the descriptor forms
+/// (positions or a ground-truth matrix), the header and the shard's rows of each database
+/// `.npy` file whose rows are read in place.
+pub fn database_reads(files: &VprEvalFiles, shard: Shard) -> Vec<(PathBuf, Vec<Range<u64>>)> {
+    if files.slam.is_some() || !files.similarity.is_empty() {
+        return Vec::new();
+    }
+    let layouts = files
+        .database
+        .iter()
+        .map(|(_, path)| (path, row_layout(path)));
+    layouts
+        .filter_map(|(path, layout)| {
+            let layout = layout?;
+            Some((path.clone(), layout.reads(shard.part(layout.rows))))
+        })
+        .collect()
+}
+
+/// What the positives of the benchmark form warn of: positions that are not in metres,
+/// queries without a positive.
+fn positives_warnings(positives: &Positives) -> Vec<String> {
+    let mut warnings = Vec::new();
+    let crowded = positives
+        .of
+        .iter()
+        .filter(|p| 2 * p.len() > positives.database)
+        .count();
+    if 2 * crowded > positives.of.len() {
+        warnings.push(format!(
+            "{crowded} of {} queries have more than half of the database within {} of their position: expected positions in metres (UTM east, north); latitude and longitude in degrees make nearly every image a positive",
+            positives.of.len(),
+            positives.radius
+        ));
+    }
+    if positives.queries_without() > 0 {
+        warnings.push(format!(
+            "{} of {} queries have no database image within {} of their position: they count as misses in R@N (as VPR-methods-evaluation counts them)",
+            positives.queries_without(),
+            positives.of.len(),
+            positives.radius
+        ));
+    }
+    warnings
+}
+
+/// The all-zero rows of a method's database and queries (`paths`), under the cosine metric.
+fn zero_rows_warnings(
+    options: &VprEvalOptions,
+    paths: (&Path, &Path),
+    r: &VprResult,
+) -> Vec<String> {
+    match (options.metric, &r.benchmark) {
+        (Metric::Cosine, Some(b)) => zero_rows_message(paths.0, b.zero_rows.0)
+            .into_iter()
+            .chain(zero_rows_message(paths.1, b.zero_rows.1))
+            .collect(),
+        _ => Vec::new(),
+    }
+}
+
+/// The benchmark form's report from the merged parts of its shards (one per method, the
+/// first shard's [`Truth`] in each), without reading a descriptor; `None` when the parts
+/// cannot give it (another form, or a second pass over the database that the options
+/// need), for [`vpr_eval_files_planned`] to merge them.
+pub fn benchmark_from_parts(
+    files: &VprEvalFiles,
+    options: &VprEvalOptions,
+    parts: &mut VecDeque<VprEvalPart>,
+    progress: &dyn Progress,
+) -> Result<Option<VprEvalReport>> {
+    let carried = parts
+        .iter()
+        .all(|p| matches!(p, VprEvalPart::Benchmark(b) if b.truth.is_some()));
+    let positions = files.positions.is_some() || files.db_positions.is_some();
+    let counts = !parts.is_empty() && parts.len() == files.database.len();
+    if !(carried && counts && positions) || Prepared::needs_rows(options) {
+        return Ok(None);
+    }
+    options.validate()?;
+    let mut report = VprEvalReport {
+        methods: Vec::new(),
+        options: options.clone(),
+        warnings: Vec::new(),
+    };
+    let mut warnings = Warnings::new(progress);
+    let methods = files.database.iter().zip(&files.queries);
+    for (k, ((name, db), queries)) in methods.enumerate() {
+        let Some(VprEvalPart::Benchmark(part)) = parts.pop_front() else {
+            unreachable!("checked above");
+        };
+        let BenchmarkPart { sums, truth, .. } = *part;
+        let truth = truth.expect("checked above");
+        if k == 0 {
+            warnings.extend(positives_warnings(&truth.positives));
+        }
+        let r = Prepared::from_truth(truth, options)?
+            .finish(sums, progress)
+            .context(|| name.clone())?;
+        warnings.extend(zero_rows_warnings(options, (db, queries), &r));
+        report.methods.push((name.clone(), r));
+    }
+    report.warnings.extend(warnings.into_list());
+    Ok(Some(report))
 }
 
 /// [`super::benchmark::evaluate_benchmark`] by `plan`: `None` for a shard, whose sums go to the plan.
@@ -533,16 +665,24 @@ fn benchmark_planned(
     let prepared = Prepared::new(db, queries, positives, options, progress)?;
     let mut mine = plan.narrow(|p| match p {
         VprEvalPart::Benchmark(s) => Some(s),
-        VprEvalPart::Sequence(_) => None,
+        _ => None,
     })?;
     let sums = match &mut mine {
         Plan::Whole => prepared.sums(0..db.rows(), progress)?,
         Plan::Shard(shard, parts) => {
-            parts.push(prepared.sums(shard.part(db.rows()), progress)?);
+            let sums = prepared.sums(shard.part(db.rows()), progress)?;
+            // the first shard carries the truth, for a merge that reads no descriptors
+            let truth = (shard.index == 0).then(|| prepared.truth().clone());
+            let truth_digest = prepared.truth().digest();
+            parts.push(Box::new(BenchmarkPart {
+                sums,
+                truth,
+                truth_digest,
+            }));
             plan.widen(mine, VprEvalPart::Benchmark);
             return Ok(None);
         }
-        Plan::Merged(_) => mine.next_merged()?,
+        Plan::Merged(_) => mine.next_merged()?.sums,
     };
     prepared.finish(sums, progress).map(Some)
 }
@@ -551,9 +691,22 @@ fn benchmark_planned(
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub enum VprEvalPart {
     /// The benchmark form's sums over the shard's database rows.
-    Benchmark(Sums),
+    Benchmark(Box<BenchmarkPart>),
     /// The sequence form's sums over the shard's tile pairs.
     Sequence(Acc),
+    /// Database and query descriptors with a ground-truth matrix: the similarity rows of
+    /// the shard's database rows.
+    Matrix(MatrixPart),
+}
+
+/// The rows of a similarity matrix `s[db, query]` that a shard computed (consecutive
+/// database rows; all queries).
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct MatrixPart {
+    /// The number of database rows.
+    pub rows: usize,
+    /// Their similarities, row-major (`rows` x queries).
+    pub values: Vec<f64>,
 }
 
 impl VprEvalPart {
@@ -562,18 +715,46 @@ impl VprEvalPart {
         let k = options.k.iter().copied().max().unwrap_or(1);
         match (self, o) {
             (VprEvalPart::Benchmark(a), VprEvalPart::Benchmark(b)) => {
-                check_shape(a.shape() == b.shape())?;
-                Ok(VprEvalPart::Benchmark(a.merge(&b)))
+                check_shape(a.sums.shape() == b.sums.shape())?;
+                if a.truth_digest != b.truth_digest {
+                    return Err(Error::Invalid(
+                        "the shards found different positives or similarities of them: an input changed between their runs; compute every shard again".into(),
+                    ));
+                }
+                Ok(VprEvalPart::Benchmark(Box::new(BenchmarkPart {
+                    sums: a.sums.merge(&b.sums),
+                    truth: a.truth.or(b.truth),
+                    truth_digest: a.truth_digest,
+                })))
             }
             (VprEvalPart::Sequence(a), VprEvalPart::Sequence(b)) => {
                 check_shape(a.shape() == b.shape())?;
                 Ok(VprEvalPart::Sequence(a.merge(b, k)))
+            }
+            (VprEvalPart::Matrix(mut a), VprEvalPart::Matrix(b)) => {
+                // (the rows of the later shard follow)
+                a.rows += b.rows;
+                a.values.extend(b.values);
+                Ok(VprEvalPart::Matrix(a))
             }
             _ => Err(Error::Invalid(
                 "the partials hold results of different forms".into(),
             )),
         }
     }
+}
+
+/// The benchmark form's part of one method: the sums of a shard's database rows, and in
+/// the first shard's part what every part needs beside them.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct BenchmarkPart {
+    /// The sums of the pass over the shard's rows.
+    pub sums: Sums,
+    /// The positives and their similarities (the first shard's part only).
+    pub truth: Option<Truth>,
+    /// The digest of the shard's [`Truth`] ([`Truth::digest`]): every shard reads the rows
+    /// of all positives, so the shards must agree on it.
+    pub truth_digest: u128,
 }
 
 /// The dense rows of a descriptor file of the benchmark form.
@@ -636,17 +817,43 @@ pub fn read_similarity(path: &Path, layout: Layout, distance: bool) -> Result<Ar
 }
 
 /// Cosine similarities `s[db, query]` of two descriptor files.
-fn descriptor_similarity(
+fn descriptor_similarity_planned(
     d: &DescriptorFile,
     q: &DescriptorFile,
+    plan: &mut Plan<VprEvalPart>,
     warnings: &mut Warnings<'_>,
-) -> Result<Array2<f64>> {
+) -> Result<Option<Array2<f64>>> {
     warnings.extend(zero_rows_warning(&d.path, &d.matrix));
     warnings.extend(zero_rows_warning(&q.path, &q.matrix));
-    let dr: Vec<usize> = (0..d.matrix.rows()).collect();
-    let qr: Vec<usize> = (0..q.matrix.rows()).collect();
-    similarity_matrix((&d.matrix, &dr), (&q.matrix, &qr), Metric::Cosine)
-        .context(|| format!("{} against {}", d.path.display(), q.path.display()))
+    let (n_db, n_q) = (d.matrix.rows(), q.matrix.rows());
+    let mut mine = plan.narrow(|p| match p {
+        VprEvalPart::Matrix(m) => Some(m),
+        _ => None,
+    })?;
+    let rows = match &mut mine {
+        Plan::Whole => 0..n_db,
+        Plan::Shard(shard, _) => shard.part(n_db),
+        Plan::Merged(_) => {
+            let part = mine.next_merged()?;
+            let cells = n_db.checked_mul(n_q);
+            check_shape(part.rows == n_db && Some(part.values.len()) == cells)?;
+            let s = Array2::from_shape_vec((n_db, n_q), part.values).expect("checked shape");
+            return Ok(Some(s));
+        }
+    };
+    let dr: Vec<usize> = rows.collect();
+    let qr: Vec<usize> = (0..n_q).collect();
+    let s = similarity_matrix((&d.matrix, &dr), (&q.matrix, &qr), Metric::Cosine)
+        .context(|| format!("{} against {}", d.path.display(), q.path.display()))?;
+    let Plan::Shard(_, parts) = &mut mine else {
+        return Ok(Some(s));
+    };
+    parts.push(MatrixPart {
+        rows: dr.len(),
+        values: s.iter().copied().collect(),
+    });
+    plan.widen(mine, VprEvalPart::Matrix);
+    Ok(None)
 }
 
 /// A trajectory with its ground truth and descriptor files, read.
@@ -776,7 +983,7 @@ fn self_matches(
     for d in &run.descriptors {
         let mut mine = plan.narrow(|p| match p {
             VprEvalPart::Sequence(a) => Some(a),
-            VprEvalPart::Benchmark(_) => None,
+            _ => None,
         })?;
         let gt = run.require_gt("vpr-eval")?;
         let frames = (&run.timestamps[..], gt, &*d.matrix, &d.rows[..]);
@@ -786,4 +993,24 @@ fn self_matches(
         report.methods.extend(r.map(|r| (d.name.clone(), r)));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn benchmark_parts_of_different_positives_are_refused() {
+        let part = |digest: u128| {
+            VprEvalPart::Benchmark(Box::new(BenchmarkPart {
+                sums: Sums::empty(3, 2, 2, Some(4)),
+                truth: None,
+                truth_digest: digest,
+            }))
+        };
+        let options = VprEvalOptions::default();
+        assert!(part(7).merge(part(7), &options).is_ok());
+        let e = part(7).merge(part(8), &options).unwrap_err().to_string();
+        assert!(e.contains("the shards found different positives"), "{e}");
+    }
 }

@@ -34,9 +34,10 @@ use ndarray::Array2;
 
 use crate::error::{Error, Result};
 pub use files::{
-    BenchmarkPositions, MatrixGroundTruth, VprEvalFiles, VprEvalInputs, VprEvalOptions,
-    VprEvalPart, VprEvalReport, check_database_queries, read_similarity, similarity_of,
-    vpr_eval_files, vpr_eval_files_planned, vpr_eval_inputs, vpr_eval_inputs_planned,
+    BenchmarkPart, BenchmarkPositions, MatrixGroundTruth, MatrixPart, VprEvalFiles, VprEvalInputs,
+    VprEvalOptions, VprEvalPart, VprEvalReport, benchmark_from_parts, check_database_queries,
+    database_reads, read_similarity, similarity_of, vpr_eval_files, vpr_eval_files_planned,
+    vpr_eval_inputs, vpr_eval_inputs_planned,
 };
 pub use pr::{Decisions, PrPoint, thin};
 

@@ -41,7 +41,7 @@ use crate::input::positions::Positions;
 use crate::progress::{Progress, check_cancelled, timed};
 
 /// The positives of every query: the database images within the radius of its position.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Positives {
     /// Per query, the database indices of its positives, ascending.
     pub of: Vec<Vec<u32>>,
@@ -175,17 +175,51 @@ pub fn evaluate_benchmark(
     prepared.finish(sums, progress)
 }
 
+/// What every part of a benchmark evaluation needs beside the pass: the positives, their
+/// similarities, and what loading the queries found. A merge takes it from the first
+/// shard's partial ([`Prepared::from_truth`]), so it reads no descriptors.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Truth {
+    /// The positives of every query.
+    pub positives: Positives,
+    /// Per query, the similarity of each of its positives, in their order.
+    pub values: Vec<Vec<f64>>,
+    /// All-zero query rows.
+    pub query_zero_rows: usize,
+    /// The largest squared norm of the query rows as loaded.
+    pub query_max_norm: f64,
+}
+
+impl Truth {
+    /// The XXH3-128 hash of everything it holds: equal in every shard of one run, unless an
+    /// input changed between their runs.
+    pub fn digest(&self) -> u128 {
+        let mut h = xxhash_rust::xxh3::Xxh3::new();
+        for (p, v) in self.positives.of.iter().zip(&self.values) {
+            h.update(&(p.len() as u64).to_le_bytes());
+            p.iter().for_each(|d| h.update(&d.to_le_bytes()));
+            v.iter().for_each(|x| h.update(&x.to_bits().to_le_bytes()));
+        }
+        let p = &self.positives;
+        h.update(&p.radius.to_bits().to_le_bytes());
+        h.update(&(p.database as u64).to_le_bytes());
+        h.update(&(self.query_zero_rows as u64).to_le_bytes());
+        h.update(&self.query_max_norm.to_bits().to_le_bytes());
+        h.digest128()
+    }
+}
+
 /// A benchmark evaluation before its pass over the database: the queries loaded, the
 /// similarities of the positives and their bins. [`Prepared::sums`] of the shards of the
 /// database rows, merged ([`Sums::merge`]), give [`Prepared::finish`] the result of the
 /// whole pass.
 pub struct Prepared<'a> {
-    db: &'a DenseMatrix,
-    positives: &'a Positives,
+    /// The database and the loaded queries (`None` when prepared from a [`Truth`]).
+    rows: Option<(&'a DenseMatrix, Queries)>,
     options: &'a VprEvalOptions,
-    loaded: Queries,
+    truth: Truth,
     best_positive: Vec<Option<Candidate>>,
-    truth: TrueValues,
+    true_values: TrueValues,
     index: CellIndex,
 }
 
@@ -194,7 +228,7 @@ impl<'a> Prepared<'a> {
     pub fn new(
         db: &'a DenseMatrix,
         queries: &DenseMatrix,
-        positives: &'a Positives,
+        positives: &Positives,
         options: &'a VprEvalOptions,
         progress: &dyn Progress,
     ) -> Result<Self> {
@@ -204,50 +238,102 @@ impl<'a> Prepared<'a> {
         let values = timed(progress, "similarities of the positives", || {
             positive_values(db, options.metric, &loaded, positives)
         });
-        let best_positive = values
-            .iter()
-            .zip(&positives.of)
-            .map(|(v, p)| best_of(v, p))
-            .collect();
-        let truth = TrueValues::new(values.concat());
-        let index = CellIndex::new(&truth.u);
-        Ok(Prepared {
-            db,
-            positives,
-            options,
-            loaded,
-            best_positive,
-            truth,
-            index,
-        })
+        let truth = Truth {
+            positives: positives.clone(),
+            values,
+            query_zero_rows: loaded.loaded.zero_rows,
+            query_max_norm: loaded.loaded.max_norm,
+        };
+        Ok(Prepared::with(truth, Some((db, loaded)), options))
     }
 
-    /// The pass, as the options ask for it.
-    fn pass(&self) -> Pass<'_> {
+    /// The evaluation of a [`Truth`] computed before, without its descriptors: it can
+    /// [`Prepared::finish`] merged sums unless the options need a second pass (multi mode
+    /// with linear thresholds, see [`Prepared::needs_rows`]).
+    pub fn from_truth(truth: Truth, options: &'a VprEvalOptions) -> Result<Self> {
+        options.validate()?;
+        Ok(Prepared::with(truth, None, options))
+    }
+
+    fn with(
+        truth: Truth,
+        rows: Option<(&'a DenseMatrix, Queries)>,
+        options: &'a VprEvalOptions,
+    ) -> Self {
+        let best_positive = truth
+            .values
+            .iter()
+            .zip(&truth.positives.of)
+            .map(|(v, p)| best_of(v, p))
+            .collect();
+        let true_values = TrueValues::new(truth.values.concat());
+        let index = CellIndex::new(&true_values.u);
+        Prepared {
+            rows,
+            options,
+            truth,
+            best_positive,
+            true_values,
+            index,
+        }
+    }
+
+    /// Whether [`Prepared::finish`] passes over the database again under `options` (multi
+    /// mode with linear thresholds: the false values are binned at them).
+    pub fn needs_rows(options: &VprEvalOptions) -> bool {
+        matches!(
+            (options.mode, options.thresholds),
+            (Mode::Multi, Thresholds::Linear(_))
+        )
+    }
+
+    /// What every part needs beside the pass.
+    pub fn truth(&self) -> &Truth {
+        &self.truth
+    }
+
+    /// The pass, as the options ask for it (`None` without the descriptors).
+    fn pass(&self) -> Option<Pass<'_>> {
         let options = self.options;
-        Pass {
-            db: self.db,
+        let (db, queries) = self.rows.as_ref()?;
+        Some(Pass {
+            db,
             metric: options.metric,
-            queries: &self.loaded,
-            positives: &self.positives.of,
+            queries,
+            positives: &self.truth.positives.of,
             best_positive: &self.best_positive,
             k_benchmark: options.recall_values.iter().copied().max().unwrap_or(1),
             k_tutorial: options.k.iter().copied().max().unwrap_or(1),
             at: options.at.filter(|_| options.mode == Mode::Multi),
             rank: true,
             sink: match (options.mode, options.thresholds) {
-                (Mode::Multi, Thresholds::Exact) => Sink::Exact(&self.truth, &self.index),
+                (Mode::Multi, Thresholds::Exact) => Sink::Exact(&self.true_values, &self.index),
                 (Mode::Multi, Thresholds::Linear(_)) => Sink::Extremes,
                 (Mode::Single, _) => Sink::Nothing,
             },
-        }
+        })
+    }
+
+    /// The shape of the sums of this evaluation's pass ([`Sums::shape`]).
+    fn shape(&self) -> [usize; 7] {
+        let options = self.options;
+        let bins = match (options.mode, options.thresholds) {
+            (Mode::Multi, Thresholds::Exact) => Some(self.true_values.u.len()),
+            _ => None,
+        };
+        Sums::empty(
+            self.truth.positives.of.len(),
+            options.recall_values.iter().copied().max().unwrap_or(1),
+            options.k.iter().copied().max().unwrap_or(1),
+            bins,
+        )
+        .shape()
     }
 
     /// The sums of the pass over database `rows`.
     pub fn sums(&self, rows: std::ops::Range<usize>, progress: &dyn Progress) -> Result<Sums> {
-        let sums = timed(progress, "database x queries", || {
-            self.pass().run(rows, progress)
-        });
+        let pass = self.pass().ok_or_else(without_rows)?;
+        let sums = timed(progress, "database x queries", || pass.run(rows, progress));
         check_cancelled(progress)?;
         Ok(sums)
     }
@@ -255,13 +341,16 @@ impl<'a> Prepared<'a> {
     /// The result from the sums of the pass over every database row (with N linear
     /// thresholds in multi mode, after a second pass that bins the false values at them).
     pub fn finish(&self, sums: Sums, progress: &dyn Progress) -> Result<VprResult> {
-        let (positives, options) = (self.positives, self.options);
-        let fits = sums.shape() == Sums::new(&self.pass()).shape();
-        crate::vpr_eval::sequence::check_shape(fits)?;
-        check_magnitudes(sums.max_norm, self.loaded.loaded.max_norm)?;
+        let (positives, options) = (&self.truth.positives, self.options);
+        crate::vpr_eval::sequence::check_shape(sums.shape() == self.shape())?;
+        check_magnitudes(sums.max_norm, self.truth.query_max_norm)?;
         let (curve, at_threshold) = match options.mode {
             Mode::Single => single_curve(&sums, positives, options),
-            Mode::Multi => multi_curve(&self.pass(), &sums, &self.truth, options, progress)?,
+            Mode::Multi => {
+                let pass = self.pass();
+                let truth = &self.true_values;
+                multi_curve(pass.as_ref(), &sums, truth, options, progress)?
+            }
         };
         Ok(VprResult {
             auc: auc(&curve),
@@ -274,10 +363,18 @@ impl<'a> Prepared<'a> {
                 positives,
                 options,
                 options.metric,
-                self.loaded.loaded.zero_rows,
+                self.truth.query_zero_rows,
             )),
         })
     }
+}
+
+/// A pass asked of an evaluation prepared without its descriptors.
+fn without_rows() -> Error {
+    Error::Invalid(
+        "internal: a pass over the database of an evaluation prepared without its descriptors"
+            .into(),
+    )
 }
 
 /// Fails unless the descriptors and the positives fit together.
@@ -414,7 +511,7 @@ fn single_curve(
 /// the exact bins, or with N linear thresholds from a second pass that bins the false
 /// values at them.
 fn multi_curve(
-    pass: &Pass,
+    pass: Option<&Pass>,
     sums: &Sums,
     truth: &TrueValues,
     options: &VprEvalOptions,
@@ -430,7 +527,8 @@ fn multi_curve(
             bins.exact_curve(truth, positives)
         }
         Thresholds::Linear(n) => {
-            let max = (0..pass.queries.count)
+            let pass = pass.ok_or_else(without_rows)?;
+            let max = (0..sums.above.len())
                 .filter_map(|q| sums.rankings.benchmark(q).first().map(|c| c.0))
                 .fold(f64::NEG_INFINITY, f64::max);
             let min = sums

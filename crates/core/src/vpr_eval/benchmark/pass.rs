@@ -213,17 +213,30 @@ impl Sums {
 
     /// Empty sums of `pass`.
     pub fn new(pass: &Pass) -> Self {
+        let bins = match pass.sink {
+            Sink::Exact(truth, _) => Some(truth.u.len()),
+            _ => None,
+        };
+        let mut sums = Sums::empty(pass.queries.count, pass.k_benchmark, pass.k_tutorial, bins);
+        if let Sink::Linear(ts) = pass.sink {
+            sums.linear = vec![0; ts.len() + 1];
+        }
+        sums
+    }
+
+    /// Empty sums of a pass over `queries` queries that keeps `k_benchmark` and `k_tutorial`
+    /// candidates of each, with the bins of `bins` true values (the exact sink).
+    pub fn empty(
+        queries: usize,
+        k_benchmark: usize,
+        k_tutorial: usize,
+        bins: Option<usize>,
+    ) -> Self {
         Sums {
-            rankings: Rankings::new(pass.queries.count, pass.k_benchmark, pass.k_tutorial),
-            above: vec![0; pass.queries.count],
-            bins: match pass.sink {
-                Sink::Exact(truth, _) => Some(FalseBins::new(truth.u.len())),
-                _ => None,
-            },
-            linear: match pass.sink {
-                Sink::Linear(ts) => vec![0; ts.len() + 1],
-                _ => Vec::new(),
-            },
+            rankings: Rankings::new(queries, k_benchmark, k_tutorial),
+            above: vec![0; queries],
+            bins: bins.map(FalseBins::new),
+            linear: Vec::new(),
             at: 0,
             false_min: f64::INFINITY,
             zero_rows: 0,
