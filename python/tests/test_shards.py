@@ -127,6 +127,8 @@ def test_sharded_calls_refuse_what_they_cannot_split(pool, tmp_path):
     arrays, paths = benchmark(tmp_path, n_db=50, n_q=5)
     with pytest.raises(submerge.SubmergeError, match="give it without similarity"):
         submerge.vpr_eval(np.eye(3), np.eye(3, dtype=bool), executor=pool)
+    with pytest.raises(submerge.SubmergeError, match="`gt`: the similarity matrices need a ground truth"):
+        submerge.vpr_eval(database={"m": arrays["db"]}, queries=arrays["q"], executor=pool)
     with pytest.raises(submerge.SubmergeError, match="`shards`: expected a positive number"):
         vpr(paths, executor=pool, shards=0)
     run = random_run(4)
@@ -212,30 +214,18 @@ def test_the_readme_slurm_array_gives_the_unsharded_document(cli, tmp_path):
     assert (tmp_path / "merged.json").read_bytes() == (tmp_path / "whole.json").read_bytes()
 
 
-def test_the_readme_dask_example_gives_the_unsharded_document(cli, tmp_path):
+@pytest.mark.parametrize("engine,script", [("distributed", "dask_vpr_eval.py"), ("ray", "ray_vpr_eval.py")])
+def test_the_readme_engine_examples_give_the_unsharded_document(cli, tmp_path, engine, script):
     import subprocess
     import sys
 
-    oracle("distributed")
+    oracle(engine)
     data = pitts_like(tmp_path)
-    script = os.path.join(EXAMPLES, "dask_vpr_eval.py")
-    subprocess.run([sys.executable, script, str(data), str(tmp_path / "dask.json")], cwd=tmp_path, check=True, capture_output=True)
+    out = tmp_path / "sharded.json"
+    subprocess.run([sys.executable, os.path.join(EXAMPLES, script), str(data), str(out)], cwd=tmp_path, check=True, capture_output=True)
     cli("vpr-eval", "--database", f"method={data}/db.npy", "--queries", data / "queries.npy",
         "--positions", data / "positions.npz", "--json", tmp_path / "whole.json")
-    assert (tmp_path / "dask.json").read_bytes() == (tmp_path / "whole.json").read_bytes()
-
-
-def test_the_readme_ray_example_gives_the_unsharded_document(cli, tmp_path):
-    import subprocess
-    import sys
-
-    oracle("ray")
-    data = pitts_like(tmp_path)
-    script = os.path.join(EXAMPLES, "ray_vpr_eval.py")
-    subprocess.run([sys.executable, script, str(data), str(tmp_path / "ray.json")], cwd=tmp_path, check=True, capture_output=True)
-    cli("vpr-eval", "--database", f"method={data}/db.npy", "--queries", data / "queries.npy",
-        "--positions", data / "positions.npz", "--json", tmp_path / "whole.json")
-    assert (tmp_path / "ray.json").read_bytes() == (tmp_path / "whole.json").read_bytes()
+    assert out.read_bytes() == (tmp_path / "whole.json").read_bytes()
 
 
 def test_submitit_jobs_give_the_unsharded_document(tmp_path):

@@ -321,7 +321,7 @@ impl VprEvalInputs {
             inputs.descriptor_pairs.push((name.clone(), d, q));
         }
         let has_matrices = !inputs.similarity.is_empty() || !inputs.descriptor_pairs.is_empty();
-        if has_matrices && inputs.positions.is_none() {
+        if has_matrices && inputs.positions.is_none() && !files.gt.as_os_str().is_empty() {
             inputs.gt = Some(MatrixGroundTruth::File(files.gt.clone(), files.layout));
         }
         inputs.gt_soft = files
