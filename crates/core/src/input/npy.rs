@@ -240,7 +240,7 @@ pub fn row_layout(path: &Path) -> Option<RowLayout> {
     let header = read_header(&mut reader, &name).ok()?;
     let (rows, cols, dtype) = matrix_layout(&header, &name).ok()?;
     let data_start = reader.stream_position().ok()?;
-    let row_bytes = (cols * dtype.size) as u64;
+    let row_bytes = (cols as u64).checked_mul(dtype.size as u64)?;
     let in_place = !header.fortran || rows <= 1 || cols <= 1;
     let whole = data_start.checked_add(row_bytes.checked_mul(rows as u64)?)? == size;
     (in_place && !dtype.big_endian && whole).then_some(RowLayout {

@@ -108,10 +108,14 @@ impl Request {
     /// positives' digest, see [`crate::vpr_eval::BenchmarkPart`]). Every other file is read
     /// whole.
     pub fn partial_reads(&self, shard: Shard) -> Vec<(PathBuf, Vec<std::ops::Range<u64>>)> {
-        match self {
+        let reads = match self {
             Request::VprEval { files, .. } => crate::vpr_eval::database_reads(files, shard),
             _ => Vec::new(),
-        }
+        };
+        // a file named twice (a database that is also the queries) is read whole
+        let inputs = self.inputs().unwrap_or_default();
+        let once = |p: &PathBuf| inputs.iter().filter(|&q| q == p).count() == 1;
+        reads.into_iter().filter(|(p, _)| once(p)).collect()
     }
 }
 
@@ -333,6 +337,35 @@ pub fn check_unchanged(partials: &[Partial]) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_shard_reads_a_database_in_part_unless_it_is_named_twice() {
+        let dir = tempfile::tempdir().unwrap();
+        let data: Vec<u8> = (0..40).flat_map(|v| (v as f32).to_le_bytes()).collect();
+        let bytes = crate::input::npy::npy_bytes("<f4", false, "(10, 4)", &data);
+        let (db, q) = (dir.path().join("db.npy"), dir.path().join("q.npy"));
+        std::fs::write(&db, &bytes).unwrap();
+        std::fs::write(&q, &bytes).unwrap();
+        let request = |queries: &Path| {
+            let files = VprEvalFiles {
+                database: vec![("m".into(), db.clone())],
+                queries: vec![queries.to_path_buf()],
+                ..Default::default()
+            };
+            Request::VprEval {
+                files: Box::new(files),
+                options: VprEvalOptions::default(),
+            }
+        };
+        let shard = Shard::new(1, 2).unwrap();
+        let start = bytes.len() as u64 - 160;
+        let reads = request(&q).partial_reads(shard);
+        assert_eq!(
+            reads,
+            vec![(db.clone(), vec![0..start, start + 80..start + 160])]
+        );
+        assert_eq!(request(&db).partial_reads(shard), Vec::new());
+    }
 
     #[test]
     fn a_partial_round_trips_through_its_bytes() {
