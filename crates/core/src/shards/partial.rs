@@ -105,15 +105,18 @@ impl Request {
     /// The files that `shard` reads only in part, with the byte ranges it reads: the
     /// database `.npy` files of `vpr-eval`'s descriptor forms (its header and its rows;
     /// the rows of the positives that every shard also reads are checked through the
-    /// positives' digest, see [`crate::vpr_eval::BenchmarkPart`]). Every other file is read
-    /// whole.
-    pub fn partial_reads(&self, shard: Shard) -> Vec<(PathBuf, Vec<std::ops::Range<u64>>)> {
+    /// positives' digest, see [`crate::vpr_eval::BenchmarkPart`]). Every other file of
+    /// `inputs` (the request's [`Request::inputs`]) is read whole.
+    pub fn partial_reads(
+        &self,
+        shard: Shard,
+        inputs: &[PathBuf],
+    ) -> Vec<(PathBuf, Vec<std::ops::Range<u64>>)> {
         let reads = match self {
             Request::VprEval { files, .. } => crate::vpr_eval::database_reads(files, shard),
             _ => Vec::new(),
         };
         // a file named twice (a database that is also the queries) is read whole
-        let inputs = self.inputs().unwrap_or_default();
         let once = |p: &PathBuf| inputs.iter().filter(|&q| q == p).count() == 1;
         reads.into_iter().filter(|(p, _)| once(p)).collect()
     }
@@ -146,8 +149,9 @@ impl Fingerprint {
     /// The fingerprint of `request` as `shard` reads it: its input files hashed now (of a
     /// file it reads only in part, the pieces that hold what it reads).
     pub fn of(request: Request, shard: Shard) -> Result<Fingerprint> {
-        let reads = request.partial_reads(shard);
-        let inputs = digests(request.inputs()?.iter().map(PathBuf::as_path), &reads)?;
+        let paths = request.inputs()?;
+        let reads = request.partial_reads(shard, &paths);
+        let inputs = digests(paths.iter().map(PathBuf::as_path), &reads)?;
         Ok(Fingerprint {
             version: VERSION.to_string(),
             request,
@@ -359,12 +363,17 @@ mod tests {
         };
         let shard = Shard::new(1, 2).unwrap();
         let start = bytes.len() as u64 - 160;
-        let reads = request(&q).partial_reads(shard);
+        let with_queries = request(&q);
+        let reads = with_queries.partial_reads(shard, &with_queries.inputs().unwrap());
         assert_eq!(
             reads,
             vec![(db.clone(), vec![0..start, start + 80..start + 160])]
         );
-        assert_eq!(request(&db).partial_reads(shard), Vec::new());
+        let twice = request(&db);
+        assert_eq!(
+            twice.partial_reads(shard, &twice.inputs().unwrap()),
+            Vec::new()
+        );
     }
 
     #[test]
