@@ -373,7 +373,8 @@ def evaluate(
     ``t_max_diff`` and ``gt_max_gap`` (s): how frames meet the ground truth.
     ``frame_times``: every image's timestamp (path or array), for the tracked fraction.
     ``slam_time_unit``: ``s`` or ``ns`` to override the detection. ``screening``:
-    ``auto`` (bf16 on Intel AMX, else f32), ``bf16``, ``f32`` or ``f64`` (the same
+    ``auto`` (bf16 on Intel AMX, else 16-bit integers where they are faster than f32 on
+    this CPU, else f32), ``bf16``, ``int8``, ``int16``, ``f32`` or ``f64`` (the same
     results). ``threads``: worker threads (default: all cores).
     ``progress``: draw a progress line on ``sys.stderr`` (in a terminal or a notebook).
     ``slam_merges``: the SLAM system's own merging, a file of ``SUBMAP MAP`` lines or a

@@ -98,6 +98,16 @@ def test_every_keyword_reaches_the_pipeline_as_the_flag_does(cli, tmp_path):
     assert [r.rule for r in ev.results] == ["time", "vpr", "comb:1.5,4,3"]
 
 
+def test_every_screening_gives_the_cli_document(cli, tmp_path):
+    run = random_run(3, submaps=6)
+    files = run.write(tmp_path)
+    _, text = cli_json(cli, "evaluate", "--slam", files["slam"], "--gt", files["gt"], "--descriptors",
+                       f"net={files['desc']}", "--screening", "f64")
+    for screening in ["auto", "bf16", "int8", "int16", "f32", "f64"]:
+        ev = submerge.evaluate(files["slam"], files["gt"], {"net": run.descriptors}, screening=screening, progress=False)
+        assert ev.to_json() == text, screening
+
+
 def test_without_descriptors_the_time_rule_alone_is_evaluated(cli, tmp_path):
     files = random_run(3).write(tmp_path)
     doc, _ = cli_json(cli, "evaluate", "--slam", files["slam"], "--gt", files["gt"])

@@ -171,7 +171,7 @@ fn evaluate_writes_the_time_of_every_step_and_the_peak_memory() {
         std::fs::read(path).unwrap()
     };
     let f64 = json("f64");
-    for screening in ["auto", "bf16", "f32"] {
+    for screening in ["auto", "bf16", "int8", "int16", "f32"] {
         assert!(json(screening) == f64, "--screening {screening}");
     }
 }

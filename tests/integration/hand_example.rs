@@ -344,6 +344,8 @@ fn a_blank_frame_is_at_cosine_distance_one_from_every_frame() {
         Screening::Bf16,
         Screening::F32,
         Screening::F64,
+        Screening::Int8,
+        Screening::Int16,
     ] {
         let d = vpr_distances_with(
             &matrix,

@@ -787,6 +787,8 @@ fn matched_pairs_with_blank_frames_equal_the_dense_rule() {
         Screening::Bf16,
         Screening::F32,
         Screening::F64,
+        Screening::Int8,
+        Screening::Int16,
     ];
     let cases = screenings
         .iter()

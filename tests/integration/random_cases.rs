@@ -260,6 +260,8 @@ fn every_screening_is_the_minimum(
         Screening::Bf16,
         Screening::F32,
         Screening::F64,
+        Screening::Int8,
+        Screening::Int16,
     ];
     let seen = Screenings::default();
     let runs: Vec<_> = screenings
@@ -376,6 +378,36 @@ fn f32_dot_products_that_overflow_do_not_narrow() {
     let submaps = Submaps::new(&times, &labels);
     let stats = every_screening_is_the_minimum(&rows, &submaps, Metric::Cosine);
     assert!(stats[1].screened > 1, "{stats:?}");
+}
+
+#[test]
+fn integer_screenings_are_exact_for_any_dimension() {
+    // Dimensions that are no multiple of an integer step (4 values of 8 bits, 2 of 16) nor
+    // of a block of steps (256), near-duplicates and a value far above the others in
+    // each row (which sets an 8-bit row's scale): every screening gives the minimum.
+    for (seed, dim) in [
+        (1u64, 1usize),
+        (2, 3),
+        (3, 5),
+        (4, 257),
+        (5, 1027),
+        (6, 2051),
+    ] {
+        let n = 120;
+        let mut rows = near_duplicates(seed, n, 1e-3);
+        for row in &mut rows {
+            row.resize(dim, 0.25);
+            row[seed as usize % dim] = 40.0;
+        }
+        let times: Vec<Nanos> = (0..n).map(|k| Nanos::from_seconds(k as i64)).collect();
+        let labels: Vec<i64> = (0..n).map(|k| (k / 17) as i64).collect();
+        let submaps = Submaps::new(&times, &labels);
+        for metric in [Metric::Cosine, Metric::Euclidean] {
+            let stats = every_screening_is_the_minimum(&rows, &submaps, metric);
+            assert!(stats[4].kernel.starts_with("int8"), "{:?}", stats[4]);
+            assert!(stats[5].kernel.starts_with("int16"), "{:?}", stats[5]);
+        }
+    }
 }
 
 #[test]
@@ -501,9 +533,14 @@ fn all_zero_rows_equal_literal_under_every_screening() {
         let (single, double) = (run(Screening::F32), run(Screening::F64));
         assert_eq!(single.distances, double.distances, "seed {seed}");
         assert_eq!(single.pairs, double.pairs, "seed {seed}");
-        let bf16 = run(Screening::Bf16);
-        assert_eq!(bf16.distances, double.distances, "seed {seed}");
-        assert_eq!(bf16.pairs, double.pairs, "seed {seed}");
+        for screening in [Screening::Bf16, Screening::Int8, Screening::Int16] {
+            let coarse = run(screening);
+            assert_eq!(
+                coarse.distances, double.distances,
+                "{screening} seed {seed}"
+            );
+            assert_eq!(coarse.pairs, double.pairs, "{screening} seed {seed}");
+        }
         let slow = brute_force_minima(&case.descriptors, &rows, &submaps, Metric::Cosine);
         for (i, j, d, fa, fb) in slow {
             let (li, lj) = (lit_index(submaps.ids[i]), lit_index(submaps.ids[j]));

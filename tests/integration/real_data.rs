@@ -225,7 +225,13 @@ fn kitti_00_through_the_command_line_with_per_submap_files() {
     assert_eq!(v["frames_without_gt"], 0);
     // Every screening gives the same bytes, and the timings say which kernel ran.
     let bytes = std::fs::read(&json).unwrap();
-    for (screening, kernel) in [("bf16", "bf16"), ("f32", "f32"), ("f64", "f64")] {
+    for (screening, kernel) in [
+        ("bf16", "bf16"),
+        ("int8", "int8"),
+        ("int16", "int16"),
+        ("f32", "f32"),
+        ("f64", "f64"),
+    ] {
         let (other, timings) = (dir.path().join("other.json"), dir.path().join("t.json"));
         evaluate(
             &other,

@@ -532,7 +532,13 @@ fn merged_s_vpr_has_the_same_distances_and_frame_pairs() {
     let matrix = DescriptorMatrix::from_rows_f64(&rows).unwrap();
     let order: Vec<usize> = (0..n).collect();
     for metric in [Metric::Cosine, Metric::Euclidean] {
-        for screening in [Screening::F32, Screening::F64, Screening::Bf16] {
+        for screening in [
+            Screening::F32,
+            Screening::F64,
+            Screening::Bf16,
+            Screening::Int8,
+            Screening::Int16,
+        ] {
             let whole =
                 vpr_distances_with(&matrix, &order, &submaps, metric, screening, &NoProgress)
                     .unwrap();

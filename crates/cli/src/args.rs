@@ -297,7 +297,7 @@ pub struct BenchArgs {
     #[arg(
         long,
         default_value = "auto",
-        value_name = "auto|bf16|f32|f64,...",
+        value_name = "auto|bf16|int8|int16|f32|f64,...",
         value_delimiter = ','
     )]
     pub screening: Vec<Screening>,
@@ -609,8 +609,13 @@ pub struct MergeArgs {
 #[derive(Debug, Args)]
 pub struct ComputeArgs {
     /// Precision of the products that screen frame pairs: auto (bf16 on Intel AMX, else
-    /// f32), bf16, f32 or f64. Every result is exact, so all four give the same output.
-    #[arg(long, default_value = "auto", value_name = "auto|bf16|f32|f64")]
+    /// 16-bit integers where they are faster than f32 on this CPU, else f32), bf16, int8,
+    /// int16, f32 or f64. Every result is exact, so all give the same output.
+    #[arg(
+        long,
+        default_value = "auto",
+        value_name = "auto|bf16|int8|int16|f32|f64"
+    )]
     pub screening: Screening,
     /// Write the seconds of every step, the peak memory and the screening kernel that ran
     /// as JSON to this file.

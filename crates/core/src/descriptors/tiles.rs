@@ -79,9 +79,15 @@ impl<'a> TileLoader<'a> {
         out.clear();
         out.resize(count * dim, 0.0);
         for (row, (r, scale)) in out.chunks_exact_mut(dim.max(1)).zip(rows) {
-            self.matrix.row_into(r, row);
-            row.iter_mut().for_each(|x| *x *= scale);
+            self.row_scaled_f64(r, scale, row);
         }
+    }
+
+    /// Writes row `r` times `scale` into `out` (`dim` values, f64): the values of
+    /// [`TileLoader::load_f64`].
+    pub fn row_scaled_f64(&self, r: usize, scale: f64, out: &mut [f64]) {
+        self.matrix.row_into(r, out);
+        out.iter_mut().for_each(|x| *x *= scale);
     }
 
     /// Writes `rows` into `out` as `f64`; with `unit`, each divided by its Euclidean norm

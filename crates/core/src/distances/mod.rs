@@ -5,6 +5,7 @@ pub mod amx;
 pub mod bf16;
 pub mod bow;
 pub mod fixed_order;
+pub mod integer;
 pub mod kernel;
 pub mod screening;
 pub mod tiles;

@@ -16,25 +16,39 @@
 //! its own bound, never a guess. bf16 rounds to 8 significant bits (residuals about 1e-3
 //! of the norm), f32 to 24, f64 not at all.
 //!
+//! Integer screenings ([`super::integer`]) round each row once, to 8 or 16 bits with a
+//! scale of its own, and multiply the integers exactly: their bound has the residual terms
+//! only (γ covers the two roundings of `s_a s_b Σ q_a q_b` in double precision).
+//!
 //! [`Screening`] is what the user asks for; [`Kernel`] is what runs: `auto` is bf16 on Intel
-//! AMX where the CPU and the kernel allow it ([`super::amx`]), single precision otherwise.
+//! AMX where the CPU and the kernel allow it ([`super::amx`]), else 16-bit integer products
+//! where they are measured faster than f32 ones on this CPU ([`integer_pays`]), else single
+//! precision.
 
 use std::fmt;
 use std::str::FromStr;
+use std::sync::OnceLock;
 
 use super::amx;
+use super::integer::{Bits, Isa};
 
 /// The precision of the matrix products that screen the frame pairs. The result is the
 /// same whatever the choice: every frame pair within its rounding bound of the best is
 /// measured exactly.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub enum Screening {
-    /// The fastest the CPU has: bf16 on Intel AMX, else f32 (the default).
+    /// The fastest the CPU has: bf16 on Intel AMX, else 16-bit integers where they are
+    /// measured faster than f32, else f32 (the default).
     #[default]
     Auto,
     /// bf16 products: on AMX tiles where the CPU has them, else emulated (as slow as f32,
     /// for tests and comparisons).
     Bf16,
+    /// 8-bit integer products (AVX-512 VNNI, AVX-VNNI, AVX2 or portable); crowded submap
+    /// pairs are screened again with 16-bit ones.
+    Int8,
+    /// 16-bit integer products (AVX-512 VNNI, AVX-VNNI, AVX2 or portable).
+    Int16,
     /// Single-precision products.
     F32,
     /// Double-precision products.
@@ -47,10 +61,12 @@ impl FromStr for Screening {
         match s {
             "auto" => Ok(Screening::Auto),
             "bf16" => Ok(Screening::Bf16),
+            "int8" => Ok(Screening::Int8),
+            "int16" => Ok(Screening::Int16),
             "f32" => Ok(Screening::F32),
             "f64" => Ok(Screening::F64),
             _ => Err(format!(
-                "unknown screening precision {s:?}: expected auto, bf16, f32 or f64"
+                "unknown screening precision {s:?}: expected auto, bf16, int8, int16, f32 or f64"
             )),
         }
     }
@@ -61,6 +77,8 @@ impl fmt::Display for Screening {
         f.write_str(match self {
             Screening::Auto => "auto",
             Screening::Bf16 => "bf16",
+            Screening::Int8 => "int8",
+            Screening::Int16 => "int16",
             Screening::F32 => "f32",
             Screening::F64 => "f64",
         })
@@ -69,19 +87,37 @@ impl fmt::Display for Screening {
 
 impl Screening {
     /// The kernel that runs for this choice on this machine (only `auto` and `bf16` look
-    /// for AMX).
+    /// for AMX; the integer kernels run the best instructions the CPU has).
     pub fn kernel(self) -> Kernel {
         match self {
             Screening::Auto if amx::available() => Kernel::Bf16Amx,
+            Screening::Auto if integer_pays() => Kernel::Int16(Isa::detected()),
             Screening::Auto | Screening::F32 => Kernel::F32,
             Screening::Bf16 if amx::available() => Kernel::Bf16Amx,
             Screening::Bf16 => Kernel::Bf16,
+            Screening::Int8 => Kernel::Int8(Isa::detected()),
+            Screening::Int16 => Kernel::Int16(Isa::detected()),
             Screening::F64 => Kernel::F64,
         }
     }
 }
 
-/// The products that run: a precision and, for bf16, where.
+/// Whether 16-bit integer products run at least 1.2 times as fast as f32 ones on this CPU:
+/// measured once per process on one thread (best of 3 products of two 256 x 1024 tiles
+/// each, about 10 ms), as `auto` decides. `SUBMERGE_AUTO_INTEGER=0` or `1` decides instead.
+pub fn integer_pays() -> bool {
+    static PAYS: OnceLock<bool> = OnceLock::new();
+    *PAYS.get_or_init(|| match std::env::var("SUBMERGE_AUTO_INTEGER").as_deref() {
+        Ok("0") => false,
+        Ok("1") => true,
+        _ => {
+            let int = super::tiles::single_thread_rate(Kernel::Int16(Isa::detected()));
+            int >= 1.2 * super::tiles::single_thread_rate(Kernel::F32)
+        }
+    })
+}
+
+/// The products that run: a precision and, for bf16 and integers, where.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Kernel {
     /// bf16 rows, products on Intel AMX tiles (`tdpbf16ps`, accumulated in f32).
@@ -89,6 +125,10 @@ pub enum Kernel {
     /// bf16 rows, products in f32 by `matrixmultiply` over blocks of 256 dimensions
     /// summed in f64 (AMX's inputs at f32 speed, for CPUs without it).
     Bf16,
+    /// Rows quantised to 8-bit integers, exact integer products ([`super::integer`]).
+    Int8(Isa),
+    /// Rows quantised to 16-bit integers, exact integer products.
+    Int16(Isa),
     /// f32 rows and products, blocks of 256 dimensions summed in f64.
     F32,
     /// f64 rows and products.
@@ -96,21 +136,52 @@ pub enum Kernel {
 }
 
 impl Kernel {
-    /// The name `--timings` records (`bf16-amx`, `bf16-emulated`, `f32`, `f64`).
+    /// The name `--timings` records (`bf16-amx`, `bf16-emulated`, `int8-avx512-vnni`,
+    /// `int16-avx2`, ..., `f32`, `f64`).
     pub fn name(self) -> &'static str {
         match self {
             Kernel::Bf16Amx => "bf16-amx",
             Kernel::Bf16 => "bf16-emulated",
+            Kernel::Int8(isa) => match isa {
+                Isa::Avx512Vnni => "int8-avx512-vnni",
+                Isa::AvxVnni => "int8-avx-vnni",
+                Isa::Avx2 => "int8-avx2",
+                Isa::Portable => "int8-portable",
+            },
+            Kernel::Int16(isa) => match isa {
+                Isa::Avx512Vnni => "int16-avx512-vnni",
+                Isa::AvxVnni => "int16-avx-vnni",
+                Isa::Avx2 => "int16-avx2",
+                Isa::Portable => "int16-portable",
+            },
             Kernel::F32 => "f32",
             Kernel::F64 => "f64",
         }
     }
 
-    /// The kernel a crowded submap pair is screened with next (f32 after bf16, f64 after
-    /// f32), or `None` after f64, whose windows are never cut.
+    /// The bits and instructions of an integer kernel.
+    pub fn integer(self) -> Option<(Bits, Isa)> {
+        match self {
+            Kernel::Int8(isa) => Some((Bits::Eight, isa)),
+            Kernel::Int16(isa) => Some((Bits::Sixteen, isa)),
+            _ => None,
+        }
+    }
+
+    /// Whether the kernel rounds rows to fewer bits than f32 (bf16, integers): its
+    /// candidates are narrowed by f32 dot products of the stored rows before they are
+    /// measured.
+    pub fn is_coarse(self) -> bool {
+        !matches!(self, Kernel::F32 | Kernel::F64)
+    }
+
+    /// The kernel a crowded submap pair is screened with next (16-bit integers after 8-bit
+    /// ones, f32 after bf16 and 16-bit integers, f64 after f32), or `None` after f64, whose
+    /// windows are never cut.
     pub fn next(self) -> Option<Kernel> {
         match self {
-            Kernel::Bf16Amx | Kernel::Bf16 => Some(Kernel::F32),
+            Kernel::Int8(isa) => Some(Kernel::Int16(isa)),
+            Kernel::Bf16Amx | Kernel::Bf16 | Kernel::Int16(_) => Some(Kernel::F32),
             Kernel::F32 => Some(Kernel::F64),
             Kernel::F64 => None,
         }
@@ -120,8 +191,10 @@ impl Kernel {
     /// `|ã·b̃ − fl(ã·b̃)| / (‖ã‖ ‖b̃‖)`.
     pub fn gamma(self, dim: usize) -> f64 {
         // Products of two bf16 values are exact in f32; AMX sums all `dim` of them in f32,
-        // the other f32 kernels blocks of 256 (whose f64 sum adds an f64 γ).
+        // the other f32 kernels blocks of 256 (whose f64 sum adds an f64 γ). Integer
+        // products are exact: only `s_a s_b Σ q_a q_b` rounds, twice.
         let (k, u) = match self {
+            Kernel::Int8(_) | Kernel::Int16(_) => return gamma(2, U64),
             Kernel::Bf16Amx => (dim, U32),
             Kernel::Bf16 | Kernel::F32 => (dim.min(super::kernel::BLOCK), U32),
             Kernel::F64 => (dim, U64),
@@ -260,7 +333,7 @@ fn underflow(kernel: Kernel, dim: usize) -> f64 {
     let per_dimension = match kernel {
         Kernel::Bf16Amx => 2f64.powi(-124),
         Kernel::Bf16 | Kernel::F32 => 2f64.powi(-148),
-        Kernel::F64 => 2f64.powi(-1073),
+        Kernel::F64 | Kernel::Int8(_) | Kernel::Int16(_) => 2f64.powi(-1073),
     };
     dim as f64 * per_dimension
 }
@@ -293,19 +366,29 @@ mod tests {
 
     #[test]
     fn names_parse_and_print() {
-        for s in ["auto", "bf16", "f32", "f64"] {
+        for s in ["auto", "bf16", "int8", "int16", "f32", "f64"] {
             assert_eq!(s.parse::<Screening>().unwrap().to_string(), s);
         }
         let e = "fp16".parse::<Screening>().unwrap_err();
-        assert!(e.contains("expected auto, bf16, f32 or f64"), "{e}");
+        assert!(
+            e.contains("expected auto, bf16, int8, int16, f32 or f64"),
+            "{e}"
+        );
         assert_eq!(Screening::default(), Screening::Auto);
     }
 
     #[test]
-    fn auto_is_amx_or_f32_and_f64_is_f64() {
+    fn auto_is_amx_int16_or_f32_and_f64_is_f64() {
         let k = Screening::Auto.kernel();
         assert_eq!(k == Kernel::Bf16Amx, amx::available());
-        assert!(matches!(k, Kernel::Bf16Amx | Kernel::F32));
+        let int16 = Kernel::Int16(Isa::detected());
+        assert!(k == Kernel::Bf16Amx || k == int16 || k == Kernel::F32);
+        assert_eq!(k == int16, !amx::available() && integer_pays());
+        assert_eq!(
+            Kernel::Int8(Isa::Avx2).next(),
+            Some(Kernel::Int16(Isa::Avx2))
+        );
+        assert_eq!(Kernel::Int16(Isa::Avx2).next(), Some(Kernel::F32));
         assert_eq!(Screening::F64.kernel(), Kernel::F64);
         assert_eq!(Screening::F32.kernel(), Kernel::F32);
         assert_eq!(Kernel::Bf16.next(), Some(Kernel::F32));

@@ -6,9 +6,12 @@
 //! scaled only. `row_bounds` measures the residual of bf16 rows by repeating that
 //! rounding, so the bound of a row is that of the values in its tile; f32 rows, rounded
 //! once, are within the unit roundoff of every value ([`RowBound::rounded`]), f64 rows
-//! are what the exact reference is made of.
+//! are what the exact reference is made of. Integer rows are quantised from the scaled f64
+//! rows by [`integer::quantise`], and their bounds measured from the same integers and
+//! scale.
 
 use super::bf16::{pack_pairs, pad_rows, padded_dim, round_bf16};
+use super::integer::{self, Bits, IntRows};
 use super::kernel::{tile_dots_into, tile_products_blocked};
 use super::screening::{Kernel, RowBound};
 use crate::descriptors::DenseMatrix;
@@ -25,8 +28,10 @@ fn row_bound(
 ) -> RowBound {
     let dim = matrix.dim();
     tmp.resize(dim, 0.0);
-    matrix.row_into(r, tmp);
-    tmp.iter_mut().for_each(|x| *x *= scale);
+    TileLoader::new(matrix).row_scaled_f64(r, scale, tmp);
+    if let Some((bits, _)) = kernel.integer() {
+        return integer_row_bound(tmp, bits);
+    }
     tmp32.resize(dim, 0.0);
     matrix.row_into_f32(r, scale, tmp32);
     let bf16 = matches!(kernel, Kernel::Bf16 | Kernel::Bf16Amx);
@@ -36,9 +41,16 @@ fn row_bound(
     RowBound::measure(tmp, rounded)
 }
 
+/// The bound of the scaled row `exact` quantised to `bits` ([`integer::quantise`]).
+fn integer_row_bound(exact: &[f64], bits: Bits) -> RowBound {
+    let mut q = vec![0i32; exact.len()];
+    let s = integer::quantise(exact, bits, &mut q);
+    RowBound::measure(exact, q.iter().map(|&v| f64::from(v) * s))
+}
+
 /// The bounds of `rows` (`(row, scale, norm)`: `norm` the Euclidean norm of the scaled
-/// row) as `kernel` screens them, in order: measured for bf16 ([`row_bound`]), from the
-/// rounding's bound for f32, none for f64.
+/// row) as `kernel` screens them, in order: measured for bf16 and integers
+/// ([`row_bound`]), from the rounding's bound for f32, none for f64.
 pub(crate) fn row_bounds(
     matrix: &DenseMatrix,
     rows: impl Iterator<Item = (usize, f64, f64)>,
@@ -49,7 +61,7 @@ pub(crate) fn row_bounds(
     rows.map(|(r, scale, norm)| match kernel {
         Kernel::F64 => RowBound::rounded(norm, 0.0, dim),
         Kernel::F32 => RowBound::rounded(norm, super::screening::U32, dim),
-        Kernel::Bf16 | Kernel::Bf16Amx => {
+        Kernel::Bf16 | Kernel::Bf16Amx | Kernel::Int8(_) | Kernel::Int16(_) => {
             row_bound(matrix, (r, scale), kernel, &mut tmp, &mut tmp32)
         }
     })
@@ -64,6 +76,8 @@ struct Side {
     /// bf16 rows padded for AMX (and, on the right, packed).
     bf16: Vec<u16>,
     packed: Vec<u16>,
+    /// Integer rows (packed on the right).
+    int: IntRows,
 }
 
 impl Side {
@@ -93,6 +107,16 @@ impl Side {
                     pack_pairs(&self.bf16, kp, &mut self.packed);
                 }
             }
+            Kernel::Int8(isa) | Kernel::Int16(isa) => {
+                let bits = kernel.integer().expect("an integer kernel").0;
+                let mut rows = rows.into_iter();
+                let fill = |_, row: &mut [f64]| {
+                    let (r, scale) = rows.next().expect("`count` rows");
+                    loader.row_scaled_f64(r, scale, row);
+                };
+                self.int
+                    .load_with(count, loader.dim(), (bits, isa), right, fill);
+            }
         }
     }
 }
@@ -104,8 +128,15 @@ pub(crate) struct ScreenTiles {
     kernel: Kernel,
     left: Side,
     right: Side,
-    scratch: Vec<f32>,
+    scratch: Scratch,
     out: Vec<f64>,
+}
+
+/// The products of a kernel before they are widened to f64.
+#[derive(Default)]
+struct Scratch {
+    f32: Vec<f32>,
+    i32: Vec<i32>,
 }
 
 impl ScreenTiles {
@@ -115,7 +146,7 @@ impl ScreenTiles {
             kernel,
             left: Side::default(),
             right: Side::default(),
-            scratch: Vec::new(),
+            scratch: Scratch::default(),
             out: Vec::new(),
         }
     }
@@ -161,24 +192,52 @@ impl ScreenTiles {
 }
 
 /// The products of the first `ma` rows of `left` and the `mb` rows of `right` by `kernel`
-/// into `out` (f64, row-major), through `scratch` (f32).
+/// into `out` (f64, row-major), through `scratch`.
 fn side_products(
     kernel: Kernel,
     (l, r): (&Side, &Side),
     (ma, mb, dim): (usize, usize, usize),
-    scratch: &mut Vec<f32>,
+    scratch: &mut Scratch,
     out: &mut Vec<f64>,
 ) {
     match kernel {
         Kernel::F32 | Kernel::Bf16 => {
-            tile_products_blocked(&l.f32, &r.f32, ma, mb, dim, scratch, out);
+            tile_products_blocked(&l.f32, &r.f32, ma, mb, dim, &mut scratch.f32, out);
         }
         Kernel::F64 => tile_dots_into(&l.f64, &r.f64, ma, mb, dim, out),
         Kernel::Bf16Amx => {
             let kp = padded_dim(dim);
-            super::amx::products(&l.bf16, &r.packed, ma, mb, kp, scratch);
+            super::amx::products(&l.bf16, &r.packed, ma, mb, kp, &mut scratch.f32);
             out.clear();
-            out.extend(scratch.iter().map(|&x| f64::from(x)));
+            out.extend(scratch.f32.iter().map(|&x| f64::from(x)));
+        }
+        Kernel::Int8(isa) | Kernel::Int16(isa) => {
+            let bits = kernel.integer().expect("an integer kernel").0;
+            integer::products((bits, isa), &l.int, &r.int, (ma, mb), &mut scratch.i32);
+            widen_integers(
+                &scratch.i32,
+                (&l.int.scales[..ma], &r.int.scales[..mb]),
+                out,
+            );
+        }
+    }
+}
+
+/// `out[r, c] = p[r, c] s_a[r] s_b[c]` (the screened products of integer rows: the exact
+/// integer, then two roundings).
+fn widen_integers(p: &[i32], (sa, sb): (&[f64], &[f64]), out: &mut Vec<f64>) {
+    out.clear();
+    out.resize(sa.len() * sb.len(), 0.0);
+    if sb.is_empty() {
+        return;
+    }
+    for ((dst, src), &a) in out
+        .chunks_exact_mut(sb.len())
+        .zip(p.chunks_exact(sb.len()))
+        .zip(sa)
+    {
+        for ((d, &x), &b) in dst.iter_mut().zip(src).zip(sb) {
+            *d = f64::from(x) * a * b;
         }
     }
 }
@@ -222,13 +281,41 @@ pub fn kernel_throughput(kernel: Kernel, dim: usize, seconds: f64) -> f64 {
         .collect();
     let once = || {
         pairs.par_iter().for_each_init(
-            || (Vec::new(), Vec::new()),
+            || (Scratch::default(), Vec::new()),
             |(scratch, out), &(i, j)| {
                 side_products(kernel, (&left[i], &right[j]), (T, T, dim), scratch, out);
             },
         );
     };
     gflops(2.0 * (ROWS * ROWS * dim) as f64, seconds, once)
+}
+
+/// The rate (GFLOP/s) of `kernel`'s products of two random 256 x 1024 tiles on the
+/// current thread, loaded beforehand: the best of 3 after one to warm up (for `auto`'s
+/// choice, [`super::screening::integer_pays`]).
+pub(crate) fn single_thread_rate(kernel: Kernel) -> f64 {
+    use rand::{Rng, SeedableRng};
+    const T: usize = 256;
+    const DIM: usize = 1024;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(6);
+    let rows: Vec<Vec<f64>> = (0..2 * T)
+        .map(|_| (0..DIM).map(|_| rng.gen_range(-1.0..1.0)).collect())
+        .collect();
+    let m = DenseMatrix::from_rows_f64(&rows).expect("random rows");
+    let loader = TileLoader::new(&m);
+    let (mut left, mut right) = (Side::default(), Side::default());
+    left.load(&loader, kernel, (0..T).map(|r| (r, 1.0)), T, false);
+    right.load(&loader, kernel, (T..2 * T).map(|r| (r, 1.0)), T, true);
+    let (mut scratch, mut out) = (Scratch::default(), Vec::new());
+    let mut best = f64::INFINITY;
+    for k in 0..4 {
+        let start = std::time::Instant::now();
+        side_products(kernel, (&left, &right), (T, T, DIM), &mut scratch, &mut out);
+        if k > 0 {
+            best = best.min(start.elapsed().as_secs_f64());
+        }
+    }
+    2.0 * (T * T * DIM) as f64 / best.max(1e-9) / 1e9
 }
 
 /// The rate (GFLOP/s) of `once`, which does `flop` floating-point operations: run once to
@@ -256,7 +343,7 @@ mod tests {
     #[test]
     fn products_lie_within_the_bound_of_their_rows() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
-        let kernels = [Kernel::F64, Kernel::F32, Kernel::Bf16, Kernel::Bf16Amx];
+        let kernels = all_kernels();
         for &(ma, mb, dim) in &[
             (1, 1, 1),
             (15, 17, 31),
@@ -276,11 +363,7 @@ mod tests {
             let scale = |r: usize| (r, 1.0 / 3.0);
             let norm = |r: usize| rows[r].iter().map(|x| x * x).sum::<f64>().sqrt() / 3.0;
             let with_norm = |r: usize| (r, 1.0 / 3.0, norm(r));
-            for kernel in kernels {
-                if kernel == Kernel::Bf16Amx && !super::super::amx::available() {
-                    eprintln!("note: bf16-amx skipped: {:?}", super::super::amx::status());
-                    continue;
-                }
+            for &kernel in &kernels {
                 let mut tiles = ScreenTiles::new(kernel);
                 tiles.load_left(&loader, (0..ma).map(scale), ma);
                 tiles.load_right(&loader, (ma..ma + mb).map(scale), mb);
@@ -330,6 +413,17 @@ mod tests {
             rows.push(vec![v; dim]);
             rows.push(vec![v; dim]);
         }
+        // 8-bit integers: the largest value 1 sets the scale 1/127, every other value lies
+        // just under half a step above 50 steps (16 bits: constant rows, whose scale is set
+        // by the norm, round the same way).
+        let below_half_step = (50.5 - 1e-3) / 127.0;
+        for _ in 0..2 {
+            rows.push(
+                std::iter::once(1.0)
+                    .chain(vec![below_half_step; dim - 1])
+                    .collect(),
+            );
+        }
         let n = rows.len();
         let matrix = DenseMatrix::from_rows_f64(&rows).unwrap();
         let loader = TileLoader::new(&matrix);
@@ -337,10 +431,7 @@ mod tests {
         for metric in [Metric::Cosine, Metric::Euclidean] {
             let scale = |r: usize| crate::descriptors::tiles::unit_scale(metric, squared[r].sqrt());
             let max_squared = squared.iter().fold(0.0f64, |a, &b| a.max(b));
-            for kernel in [Kernel::F64, Kernel::F32, Kernel::Bf16, Kernel::Bf16Amx] {
-                if kernel == Kernel::Bf16Amx && !super::super::amx::available() {
-                    continue;
-                }
+            for kernel in all_kernels() {
                 let mut tiles = ScreenTiles::new(kernel);
                 tiles.load_left(&loader, (0..n).map(|r| (r, scale(r))), n);
                 tiles.load_right(&loader, (0..n).map(|r| (r, scale(r))), n);
@@ -360,7 +451,7 @@ mod tests {
                         attained = attained.max(err / bound);
                     }
                 }
-                if matches!(kernel, Kernel::Bf16 | Kernel::Bf16Amx) && metric == Metric::Euclidean {
+                if kernel.is_coarse() && metric == Metric::Euclidean {
                     assert!(
                         attained > 0.5,
                         "{kernel} {metric}: the bound is loose ({attained})"
@@ -368,6 +459,52 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// Every kernel this CPU runs: f64, f32, bf16 (emulated, and on AMX where it runs),
+    /// 8- and 16-bit integers on every instruction set the CPU has.
+    fn all_kernels() -> Vec<Kernel> {
+        use crate::distances::integer::Isa;
+        let mut kernels = vec![Kernel::F64, Kernel::F32, Kernel::Bf16];
+        if super::super::amx::available() {
+            kernels.push(Kernel::Bf16Amx);
+        } else {
+            eprintln!("note: bf16-amx skipped: {:?}", super::super::amx::status());
+        }
+        for isa in [Isa::Portable, Isa::Avx2, Isa::AvxVnni, Isa::Avx512Vnni] {
+            if isa.supported() {
+                kernels.extend([Kernel::Int8(isa), Kernel::Int16(isa)]);
+            } else {
+                eprintln!(
+                    "note: the {} integer kernels skipped: not on this CPU",
+                    isa.name()
+                );
+            }
+        }
+        kernels
+    }
+
+    /// A bound without the term of either row's residual, or that forgets that the two
+    /// rows are both quantised, fails on the adversarial rows of the test above: each term
+    /// is about half of the error there.
+    #[test]
+    fn each_term_of_the_integer_bound_is_needed() {
+        use crate::distances::integer::{Bits, quantise};
+        let dim = 300;
+        let row: Vec<f64> = std::iter::once(1.0)
+            .chain(vec![(50.5 - 1e-3) / 127.0; dim - 1])
+            .collect();
+        let mut q = vec![0; dim];
+        let s = quantise(&row, Bits::Eight, &mut q);
+        let rounded: Vec<f64> = q.iter().map(|&v| f64::from(v) * s).collect();
+        let b = RowBound::measure(&row, rounded.iter().copied());
+        let exact: f64 = row.iter().map(|x| x * x).sum();
+        let screened: f64 = rounded.iter().map(|x| x * x).sum();
+        let err = (exact - screened).abs();
+        assert!(err <= b.dot_error(&b, 0.0), "{err}");
+        let first = b.residual * b.exact_norm;
+        let second = b.norm * b.residual;
+        assert!(err > first && err > second, "{err} {first} {second}");
     }
 
     #[test]

@@ -4,8 +4,9 @@
 //! The `N x N` matrix of frame distances is never held in memory. Frames are ordered by
 //! submap and cut into tiles of [`TILE`] rows. A task takes a band of row tiles against a
 //! run of column tiles of the upper triangle; for every tile pair, matrix products in the
-//! precision of the [`Screening`] (bf16 on AMX tiles, f32 by `matrixmultiply` over blocks
-//! of 256 dimensions summed in f64, or f64) give the dot products, which are reduced at
+//! precision of the [`Screening`] (bf16 on AMX tiles, 8- or 16-bit integers multiplied
+//! exactly, f32 by `matrixmultiply` over blocks of 256 dimensions summed in f64, or f64)
+//! give the dot products, which are reduced at
 //! once to a window of candidates for each submap pair the tiles touch: every frame pair
 //! whose exact key could be the smallest, by the rigorous bound of each pair's rounding
 //! ([`super::screening`]). Tasks run in parallel and their windows are merged in task
@@ -13,7 +14,7 @@
 //! smallest distance (earliest frame pair on ties) is `S_vpr`, so the result depends
 //! neither on the number of threads nor on the precision of the products. A submap pair
 //! with more than `MAX_CANDIDATES` candidates is screened again at the next precision
-//! (f32 after bf16, then f64) first.
+//! ([`Kernel::next`]: int16 after int8, f32 after bf16 and int16, then f64) first.
 //!
 //! Under the cosine metric an all-zero descriptor (a blank image) is at distance exactly 1
 //! from every frame: such pairs need no measuring, and each submap pair keeps only the
@@ -525,7 +526,11 @@ fn screen(ctx: &Reduction, shard: Option<Shard>, progress: &dyn Progress) -> Vec
             workers.with(make, |w| {
                 w.windows.clear();
                 let first = tile_range(band.start, n).start;
-                frames.load_left(first..tile_range(band.end - 1, n).end, &mut w.tiles);
+                let rows = first..tile_range(band.end - 1, n).end;
+                if w.band.as_ref() != Some(&rows) {
+                    frames.load_left(rows.clone(), &mut w.tiles);
+                    w.band = Some(rows);
+                }
                 for b in columns.clone() {
                     if progress.cancelled() {
                         break;
@@ -585,10 +590,12 @@ fn task_tile_pairs(frames: &Frames, (band, columns): &Task) -> u64 {
     pairs.count() as u64
 }
 
-/// What a worker of the screening keeps from task to task: its tiles, the windows of the
+/// What a worker of the screening keeps from task to task: its tiles, the positions of
+/// the band they hold (a worker's consecutive tasks often share it), the windows of the
 /// current task, and the windows of all its tasks.
 struct Worker {
     tiles: ScreenTiles,
+    band: Option<Range<usize>>,
     windows: TaskWindows,
     found: Found,
 }
@@ -597,6 +604,7 @@ impl Worker {
     fn new(kernel: Kernel) -> Self {
         Worker {
             tiles: ScreenTiles::new(kernel),
+            band: None,
             windows: TaskWindows::default(),
             found: Found::default(),
         }
@@ -604,27 +612,28 @@ impl Worker {
 }
 
 /// Buffers of the exact measurement of one worker: two descriptors, and the tiles of a
-/// screening again (f32 and f64).
+/// screening again (one set per kernel, made when first needed).
+#[derive(Default)]
 struct Refine {
     a: Vec<f64>,
     b: Vec<f64>,
     /// Two stored rows in f32 (f16 files), for [`Frames::narrowed`].
     rows32: (Vec<f32>, Vec<f32>),
-    f32: ScreenTiles,
-    f64: ScreenTiles,
+    tiles: Vec<ScreenTiles>,
     windows: TaskWindows,
 }
 
-impl Default for Refine {
-    fn default() -> Self {
-        Refine {
-            a: Vec::new(),
-            b: Vec::new(),
-            rows32: (Vec::new(), Vec::new()),
-            f32: ScreenTiles::new(Kernel::F32),
-            f64: ScreenTiles::new(Kernel::F64),
-            windows: TaskWindows::default(),
-        }
+impl Refine {
+    /// The tiles of `kernel`.
+    fn tiles(&mut self, kernel: Kernel) -> &mut ScreenTiles {
+        let k = match self.tiles.iter().position(|t| t.kernel() == kernel) {
+            Some(k) => k,
+            None => {
+                self.tiles.push(ScreenTiles::new(kernel));
+                self.tiles.len() - 1
+            }
+        };
+        &mut self.tiles[k]
     }
 }
 
@@ -656,8 +665,8 @@ fn refine(
             workers.with(Refine::default, |buf| {
                 let (done, again) = ctx.settle((i, j), &finished[i * m + j], buf);
                 let kept = done.candidates.as_deref().unwrap_or_default();
-                let bf16 = matches!(ctx.kernel, Kernel::Bf16 | Kernel::Bf16Amx);
-                let narrowed = (bf16 && again.is_none() && kept.len() > 1)
+                let coarse = again.unwrap_or(ctx.kernel).is_coarse();
+                let narrowed = (coarse && kept.len() > 1)
                     .then(|| frames.narrowed(kept, done.zero.is_some(), &mut buf.rows32))
                     .flatten();
                 let list = narrowed.as_deref().unwrap_or(kept);
@@ -821,16 +830,13 @@ impl<'a> Reduction<'a> {
     fn rescreen(&self, i: usize, j: usize, buf: &mut Refine) -> Finished {
         let frames = self.frames;
         let (si, sj) = (frames.span[i].clone(), frames.span[j].clone());
-        let tiles = match self.kernel {
-            Kernel::F64 => &mut buf.f64,
-            _ => &mut buf.f32,
-        };
-        debug_assert_eq!(tiles.kernel(), self.kernel);
         let (bi, bj) = (
             frames.bounds_of(si.clone(), self.kernel),
             frames.bounds_of(sj.clone(), self.kernel),
         );
         buf.windows.clear();
+        let mut windows = std::mem::take(&mut buf.windows);
+        let tiles = buf.tiles(self.kernel);
         for ta in si.clone().step_by(TILE) {
             let ra = ta..(ta + TILE).min(si.end);
             frames.load_left(ra.clone(), tiles);
@@ -842,10 +848,12 @@ impl<'a> Reduction<'a> {
                     &bi[ra.start - si.start..ra.end - si.start],
                     &bj[rb.start - sj.start..rb.end - sj.start],
                 );
-                self.reduce(dots, rb.len(), (ra.clone(), rb), bounds, &mut buf.windows);
+                self.reduce(dots, rb.len(), (ra.clone(), rb), bounds, &mut windows);
             }
         }
-        finish_single(&buf.windows)
+        let done = finish_single(&windows);
+        buf.windows = windows;
+        done
     }
 }
 

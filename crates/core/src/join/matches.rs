@@ -293,6 +293,8 @@ mod tests {
                 Screening::Bf16,
                 Screening::F32,
                 Screening::F64,
+                Screening::Int8,
+                Screening::Int16,
             ];
             let metrics = [Metric::Cosine, Metric::Euclidean];
             let all = metrics
