@@ -320,9 +320,12 @@ fn extreme_magnitudes_give_the_minimum_under_every_screening() {
         for metric in [Metric::Cosine, Metric::Euclidean] {
             let stats = every_screening_is_the_minimum(&rows, &submaps, metric);
             let f64_fallback = metric == Metric::Euclidean && magnitude > 1.0;
+            let bf16 = &stats[1];
             if magnitude == 1e18 && metric == Metric::Cosine {
-                // bf16's candidates narrowed by f32 dot products of the stored rows
-                assert!(stats[1].candidates < stats[1].screened, "{stats:?}");
+                // bf16's candidates narrowed by f32 dot products of the stored rows, or,
+                // where most of its pairs crowd, all screened again in f32 at once
+                let again = 2 * bf16.rescreened > bf16.submap_pairs;
+                assert!(again || bf16.candidates < bf16.screened, "{stats:?}");
             }
             assert_eq!(
                 stats[1].kernel == "f64",
@@ -385,6 +388,7 @@ fn integer_screenings_are_exact_for_any_dimension() {
     // Dimensions that are no multiple of an integer step (4 values of 8 bits, 2 of 16) nor
     // of a block of steps (256), near-duplicates and a value far above the others in
     // each row (which sets an 8-bit row's scale): every screening gives the minimum.
+    let mut narrowed = false;
     for (seed, dim) in [
         (1u64, 1usize),
         (2, 3),
@@ -406,8 +410,13 @@ fn integer_screenings_are_exact_for_any_dimension() {
             let stats = every_screening_is_the_minimum(&rows, &submaps, metric);
             assert!(stats[4].kernel.starts_with("int8"), "{:?}", stats[4]);
             assert!(stats[5].kernel.starts_with("int16"), "{:?}", stats[5]);
+            // Candidates of coarse screenings narrowed by f32 dot products somewhere.
+            narrowed |= [1, 4, 5]
+                .iter()
+                .any(|&k| stats[k].candidates < stats[k].screened);
         }
     }
+    assert!(narrowed, "no coarse screening had its candidates narrowed");
 }
 
 #[test]

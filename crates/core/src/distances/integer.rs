@@ -205,6 +205,8 @@ pub struct IntRows {
     row: Vec<u32>,
     /// One row's values (scratch).
     values: Vec<f64>,
+    /// What the rows were loaded for: bits, instructions, and whether as the right side.
+    layout: Option<(Bits, Isa, bool)>,
 }
 
 impl IntRows {
@@ -228,6 +230,7 @@ impl IntRows {
         let steps = bits.steps(dim);
         let block = if right { NR } else { MR };
         self.steps = steps;
+        self.layout = Some((bits, isa, right));
         self.dwords.clear();
         self.dwords.resize(count.div_ceil(block) * block * steps, 0);
         self.scales.clear();
@@ -243,7 +246,10 @@ impl IntRows {
                 let s = quantise(&self.values, bits, &mut self.q);
                 self.scales.push(s);
                 if bits == Bits::Eight {
-                    self.sums.push(128 * self.q.iter().sum::<i32>());
+                    // (modulo 2^32, as the products: `128 Σ q` exceeds 32 bits from about
+                    // 132,000 dimensions)
+                    let sum = self.q.iter().fold(0i32, |s, &x| s.wrapping_add(x));
+                    self.sums.push(sum.wrapping_mul(128));
                 }
                 pack_row(&self.q, bits, unsigned, &mut self.row);
             }
@@ -300,6 +306,11 @@ pub fn products(
     out: &mut Vec<i32>,
 ) {
     let steps = a.steps;
+    let (left, right) = (Some((bits, isa, false)), Some((bits, isa, true)));
+    assert!(
+        a.layout == left && b.layout == right,
+        "sides loaded for these products"
+    );
     assert!(
         steps == b.steps && steps > 0,
         "integer rows of one dimension"
@@ -351,12 +362,13 @@ fn micro(
     assert!(kc <= steps && kc > 0, "a block of steps");
     assert!(left.len() >= (MR - 1) * steps + kc, "left rows");
     assert!(right.len() >= PANEL * (steps + kc), "right panels");
+    assert!(isa.supported(), "{} is not supported here", isa.name());
     match isa {
         Isa::Portable => portable(bits, isa, (left, right), (steps, kc), block),
         #[cfg(target_arch = "x86_64")]
         _ => {
-            // SAFETY: `products` asserted that the CPU supports `isa`; the asserts above
-            // keep every dword the kernels read inside the slices.
+            // SAFETY: the CPU supports `isa` (asserted above), and the asserts above keep
+            // every dword the kernels read inside the slices.
             unsafe { x86::micro((bits, isa), (left, right), (steps, kc), block) }
         }
         #[cfg(not(target_arch = "x86_64"))]
@@ -411,8 +423,9 @@ mod x86 {
     /// One block by the kernel of `isa`.
     ///
     /// # Safety
-    /// The CPU supports `isa`; `left` holds `MR * steps` dwords, `right` `NR * steps`,
-    /// `block` `MR * NR` values.
+    /// The CPU supports `isa`; `left` holds at least `(MR - 1) * steps + kc` dwords (`MR`
+    /// rows `steps` apart, `kc` steps read of each), `right` at least `PANEL * (steps +
+    /// kc)` (two panels `PANEL * steps` apart, `kc` steps of `PANEL` dwords read of each).
     pub(super) unsafe fn micro(
         (bits, isa): (Bits, Isa),
         (left, right): (&[u32], &[u32]),
@@ -566,6 +579,7 @@ mod tests {
             (17, 40, 130),
             (8, 64, 1023),
             (3, 35, 2100),
+            (1, 2, 140_000),
         ] {
             let rows: Vec<f64> = (0..(ma + mb) * dim)
                 .map(|_| rng.gen_range(-1.0..1.0) * if rng.gen_bool(0.1) { 1.0 } else { 0.01 })
@@ -619,7 +633,7 @@ mod tests {
     /// the widest case, all values equal, at the largest magnitudes.
     #[test]
     fn the_norm_of_the_integers_stays_below_the_limit_of_32_bits() {
-        for dim in [1usize, 2, 4096, 100_000] {
+        for dim in [1usize, 2, 4096, 100_000, 140_000] {
             for bits in [Bits::Eight, Bits::Sixteen] {
                 let row = vec![-3.5; dim];
                 let mut q = vec![0; dim];
@@ -627,8 +641,14 @@ mod tests {
                 let n2: i64 = q.iter().map(|&x| i64::from(x) * i64::from(x)).sum();
                 assert!(n2 < 46340 * 46340, "{bits:?} {dim}: {n2}");
                 assert!(q.iter().all(|&x| x.abs() <= bits.max_value()));
-                // The product of the row with itself is positive and exact in i64.
-                assert!(n2 < i64::from(i32::MAX));
+                // The product of the row with itself is exact, also where `128 Σ q` of
+                // the 8-bit VNNI kernels wraps (from 132,000 dimensions).
+                let isa = Isa::detected();
+                let (mut a, mut b, mut out) = (IntRows::default(), IntRows::default(), Vec::new());
+                a.load(&row, dim, (bits, isa), false);
+                b.load(&row, dim, (bits, isa), true);
+                products((bits, isa), &a, &b, (1, 1), &mut out);
+                assert_eq!(i64::from(out[0]), n2, "{bits:?} {dim} {}", isa.name());
             }
         }
         let mut q = vec![0; 3];

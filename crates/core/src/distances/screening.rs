@@ -353,7 +353,8 @@ pub struct ScreeningStats {
     /// The most frame pairs measured for one submap pair.
     pub max_candidates: usize,
     /// Submap pairs whose window overflowed and that were screened again at the next
-    /// precision.
+    /// precision (where most of a screening's pairs overflowed, all its pairs were
+    /// screened again at once; its overflowed pairs count too).
     pub rescreened: usize,
     /// Of those, the pairs that were screened in f64 at last (after f32 screenings: all
     /// of them; after bf16: those that overflowed in f32 too).

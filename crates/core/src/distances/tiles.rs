@@ -41,7 +41,9 @@ fn row_bound(
     RowBound::measure(tmp, rounded)
 }
 
-/// The bound of the scaled row `exact` quantised to `bits` ([`integer::quantise`]).
+/// The bound of the scaled row `exact` quantised to `bits` ([`integer::quantise`]). The
+/// values `s q_i` are taken as rounded to f64; the residual's error from that rounding is
+/// at most `u ‖ã‖`, inside the double-precision slack of [`super::screening::KeyBound`].
 fn integer_row_bound(exact: &[f64], bits: Bits) -> RowBound {
     let mut q = vec![0i32; exact.len()];
     let s = integer::quantise(exact, bits, &mut q);
@@ -174,6 +176,31 @@ impl ScreenTiles {
         count: usize,
     ) {
         self.right.load(loader, self.kernel, rows, count, true);
+    }
+
+    /// `rows` (`count` of them, each with its scale) quantised as a column tile of an
+    /// integer `kernel`, to be kept ([`ScreenTiles::products_with`]).
+    pub fn quantised_column(
+        loader: &TileLoader,
+        kernel: Kernel,
+        rows: impl IntoIterator<Item = (usize, f64)>,
+        count: usize,
+    ) -> IntRows {
+        let mut side = Side::default();
+        side.load(loader, kernel, rows, count, true);
+        side.int
+    }
+
+    /// The products (`ma x mb`, row-major) of the first `ma` rows of the band and the
+    /// column tile `right` of `mb` rows made by [`ScreenTiles::quantised_column`] for this
+    /// integer kernel.
+    pub fn products_with(&mut self, right: &IntRows, ma: usize, mb: usize) -> &[f64] {
+        let how = self.kernel.integer().expect("an integer kernel");
+        let left = &self.left.int;
+        integer::products(how, left, right, (ma, mb), &mut self.scratch.i32);
+        let scales = (&left.scales[..ma], &right.scales[..mb]);
+        widen_integers(&self.scratch.i32, scales, &mut self.out);
+        &self.out
     }
 
     /// The products (`ma x mb`, row-major) of the first `ma` rows of the band and the

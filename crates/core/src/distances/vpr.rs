@@ -14,7 +14,9 @@
 //! smallest distance (earliest frame pair on ties) is `S_vpr`, so the result depends
 //! neither on the number of threads nor on the precision of the products. A submap pair
 //! with more than `MAX_CANDIDATES` candidates is screened again at the next precision
-//! ([`Kernel::next`]: int16 after int8, f32 after bf16 and int16, then f64) first.
+//! ([`Kernel::next`]: int16 after int8, f32 after bf16 and int16, then f64) first; where
+//! more than half of the submap pairs overflow, the whole screening is done again at the
+//! next precision instead (one pass over the tiles instead of one per pair).
 //!
 //! Under the cosine metric an all-zero descriptor (a blank image) is at distance exactly 1
 //! from every frame: such pairs need no measuring, and each submap pair keeps only the
@@ -29,6 +31,7 @@ use std::ops::Range;
 use ndarray::Array2;
 use rayon::prelude::*;
 
+use super::integer::IntRows;
 use super::screening::{Kernel, KeyBound, RowBound, Screening, ScreeningStats};
 use super::tiles::{ScreenTiles, row_bounds};
 use super::window::{
@@ -227,12 +230,29 @@ fn dense_minima(
             "descriptor row {p}: its squared norm underflows a double (all values below about 1e-154): scale the descriptors"
         )));
     }
-    let frames = Frames::new(descriptors, squared, rows, submaps, metric, screening);
+    let mut frames = Frames::new(descriptors, squared, rows, submaps, metric, screening);
+    let (first, mut crowded) = (frames.kernel, 0);
+    let windows = loop {
+        let windows = screen(&Reduction::new(&frames, frames.kernel), shard, progress);
+        check_cancelled(progress)?;
+        // Most submap pairs crowded (rows that a coarse kernel cannot tell apart): one
+        // screening of all of them at the next precision costs less than one per pair.
+        let over = windows.iter().filter(|w| w.overflowed()).count();
+        let touched = windows.iter().filter(|w| w.touched()).count();
+        match frames.kernel.next() {
+            Some(next) if next != Kernel::F64 && 2 * over > touched => {
+                crowded += over;
+                frames.bounds = frames.bounds_of(0..frames.sub_at.len(), next);
+                frames.kernel = next;
+            }
+            _ => break windows,
+        }
+    };
     let ctx = Reduction::new(&frames, frames.kernel);
-    let windows = screen(&ctx, shard, progress);
-    check_cancelled(progress)?;
     let refine_start = std::time::Instant::now();
-    let (minima, stats) = refine(&ctx, windows, submaps.len(), shard.is_some());
+    let (minima, mut stats) = refine(&ctx, windows, submaps.len(), shard.is_some());
+    stats.kernel = first.name().to_string();
+    stats.rescreened += crowded;
     progress.timed(
         &format!(
             "exact distances of {} candidate pairs ({} submap pairs screened again)",
@@ -516,6 +536,7 @@ fn screen(ctx: &Reduction, shard: Option<Shard>, progress: &dyn Progress) -> Vec
         tile_pairs = weights[mine.clone()].iter().sum();
         tasks = tasks[mine].to_vec();
     }
+    let store = ColumnStore::new(frames, ctx.kernel, &tasks);
     progress.start("S_vpr", tile_pairs);
     let workers: PerWorker<Worker> = PerWorker::new();
     tasks
@@ -543,8 +564,13 @@ fn screen(ctx: &Reduction, shard: Option<Shard>, progress: &dyn Progress) -> Vec
                     }
                     let rb = tile_range(b, n);
                     let ra = first..tile_range(band.start + count - 1, n).end;
-                    frames.load_right(rb.clone(), &mut w.tiles);
-                    let dots = w.tiles.products(ra.len(), rb.len(), dim);
+                    let dots = match store.tile(b) {
+                        Some(kept) => w.tiles.products_with(kept, ra.len(), rb.len()),
+                        None => {
+                            frames.load_right(rb.clone(), &mut w.tiles);
+                            w.tiles.products(ra.len(), rb.len(), dim)
+                        }
+                    };
                     let bounds = (&frames.bounds[ra.clone()], &frames.bounds[rb.clone()]);
                     ctx.reduce(dots, rb.len(), (ra, rb), bounds, &mut w.windows);
                     progress.advance(count as u64);
@@ -559,6 +585,47 @@ fn screen(ctx: &Reduction, shard: Option<Shard>, progress: &dyn Progress) -> Vec
 
 /// A task of the screening: a band of row tiles and a run of column tiles.
 type Task = (Range<usize>, Range<usize>);
+
+/// The most bytes of quantised column tiles kept for a whole screening.
+const STORE_BYTES: usize = 160 << 20;
+
+/// Column tiles of an integer screening quantised once and kept for all its tasks (each
+/// column tile is otherwise quantised again for every band above it): the last tiles,
+/// which most bands use, as many as [`STORE_BYTES`] hold. Empty for the other kernels.
+struct ColumnStore {
+    first: usize,
+    tiles: Vec<IntRows>,
+}
+
+impl ColumnStore {
+    /// The kept tiles of `kernel` for `tasks` (from the first column tile they use).
+    fn new(frames: &Frames, kernel: Kernel, tasks: &[Task]) -> Self {
+        let n = frames.sub_at.len();
+        let count = n.div_ceil(TILE);
+        let Some((bits, _)) = kernel.integer() else {
+            return ColumnStore {
+                first: count,
+                tiles: Vec::new(),
+            };
+        };
+        let tile_bytes = TILE * bits.steps(frames.dim) * 4;
+        let used = tasks.iter().map(|t| t.1.start).min().unwrap_or(count);
+        let first = used.max(count.saturating_sub(STORE_BYTES / tile_bytes));
+        let tiles = (first..count)
+            .into_par_iter()
+            .map(|t| {
+                let rows = frames.scaled(tile_range(t, n));
+                ScreenTiles::quantised_column(&frames.loader, kernel, rows, tile_range(t, n).len())
+            })
+            .collect();
+        ColumnStore { first, tiles }
+    }
+
+    /// Column tile `t`, when it is kept.
+    fn tile(&self, t: usize) -> Option<&IntRows> {
+        t.checked_sub(self.first).and_then(|k| self.tiles.get(k))
+    }
+}
 
 /// The tasks of the screening, each a band of row tiles against a run of column tiles (each
 /// row tile is loaded once per task, each column tile once per band; many tasks of similar

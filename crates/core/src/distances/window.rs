@@ -74,6 +74,16 @@ impl Window {
         self.best
     }
 
+    /// Whether the window overflowed (its submap pair is to be screened again).
+    pub fn overflowed(&self) -> bool {
+        self.overflow
+    }
+
+    /// Whether any frame pair reached the window.
+    pub fn touched(&self) -> bool {
+        self.overflow || self.zero.is_some() || self.best < f64::INFINITY
+    }
+
     /// Lowers the smallest upper bound to `upper` where it is smaller, dropping the
     /// candidates that fall above it.
     fn lower(&mut self, upper: f64) {
