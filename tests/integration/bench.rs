@@ -161,8 +161,17 @@ fn evaluate_writes_the_time_of_every_step_and_the_peak_memory() {
         assert!(t.peak_memory_bytes.unwrap() > 1 << 20);
     }
     // The kernel that ran, and what it screened; every screening gives the same bytes.
-    let kernel = submerge_core::distances::Screening::Auto.kernel().name();
-    assert_eq!(t.screening.as_deref(), Some(kernel));
+    // (`auto` measures int16 against f32 in each process: where the two are close, the
+    // child may decide otherwise than this process.)
+    use submerge_core::distances::{Kernel, Screening, integer::Isa};
+    let auto = Screening::Auto.kernel();
+    let int16 = Kernel::Int16(Isa::detected());
+    let allowed: Vec<&str> = match auto {
+        Kernel::Bf16Amx => vec![auto.name()],
+        _ => vec![Kernel::F32.name(), int16.name()],
+    };
+    let ran = t.screening.as_deref().unwrap_or_default();
+    assert!(allowed.contains(&ran), "{ran} not in {allowed:?}");
     assert_eq!(t.screenings.len(), 1);
     assert!(t.screenings[0].submap_pairs == 45 && t.screenings[0].candidates >= 45);
     let json = |screening: &str| {
