@@ -194,7 +194,9 @@ def test_long_calls_release_the_gil_and_stop_on_ctrl_c():
     timer.start()
     try:
         with pytest.raises(KeyboardInterrupt):
-            submerge.evaluate(t, t, {"d": x}, rules=["vpr"], progress=False)
+            # (f64 products: the slowest screening, so the call still runs when Ctrl-C
+            # comes on CPUs whose integer screening takes S_vpr below 0.8 s)
+            submerge.evaluate(t, t, {"d": x}, rules=["vpr"], screening="f64", progress=False)
         stopped = time.monotonic() - started
     finally:
         stop.set()
