@@ -964,7 +964,10 @@ mod tests {
         let matrix = DescriptorMatrix::from_rows_f64(&rows).unwrap();
         let order: Vec<usize> = (0..n).collect();
         let steps = Steps::default();
-        let fast = vpr_distances(&matrix, &order, &submaps, Metric::Cosine, &steps).unwrap();
+        // (f32 named: `auto` may measure its way to int16, whose crowded pair goes through
+        // f32 first and is counted twice)
+        let (cosine, f32) = (Metric::Cosine, Screening::F32);
+        let fast = vpr_distances_with(&matrix, &order, &submaps, cosine, f32, &steps).unwrap();
         let reported = steps.0.lock().unwrap().join("; ");
         assert!(
             reported.contains("(1 submap pairs screened again"),
