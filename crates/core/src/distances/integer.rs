@@ -238,7 +238,7 @@ impl IntRows {
         self.q.resize(dim, 0);
         self.values.resize(dim, 0.0);
         self.row.resize(steps, 0);
-        let unsigned = right && bits == Bits::Eight && isa >= Isa::AvxVnni;
+        let unsigned = right && offset_right(bits, isa);
         for r in 0..count.div_ceil(block) * block {
             self.row.fill(if unsigned { 0x8080_8080 } else { 0 });
             if r < count {
@@ -263,6 +263,12 @@ impl IntRows {
             }
         }
     }
+}
+
+/// Whether the right side is stored as `q + 128` (the unsigned bytes of `vpdpbusd`: 8 bits
+/// on the VNNI kernels), with `128 Σ q_a` of each left row subtracted from the products.
+fn offset_right(bits: Bits, isa: Isa) -> bool {
+    bits == Bits::Eight && isa >= Isa::AvxVnni
 }
 
 /// Writes the integers `q` as the dwords of one row (4 values of 8 bits or 2 of 16 per
@@ -340,7 +346,7 @@ pub fn products(
             }
         }
     }
-    if bits == Bits::Eight && isa >= Isa::AvxVnni && mb > 0 {
+    if offset_right(bits, isa) && mb > 0 {
         for (row, &sum) in out.chunks_exact_mut(mb).zip(&a.sums) {
             row.iter_mut().for_each(|x| *x = x.wrapping_sub(sum));
         }
@@ -385,7 +391,7 @@ fn portable(
     (steps, kc): (usize, usize),
     block: &mut [i32],
 ) {
-    let unsigned = bits == Bits::Eight && isa >= Isa::AvxVnni;
+    let unsigned = offset_right(bits, isa);
     let step = |x: u32, y: u32| -> i32 {
         match bits {
             Bits::Eight => (0..4).fold(0i32, |acc, k| {

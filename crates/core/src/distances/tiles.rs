@@ -109,15 +109,14 @@ impl Side {
                     pack_pairs(&self.bf16, kp, &mut self.packed);
                 }
             }
-            Kernel::Int8(isa) | Kernel::Int16(isa) => {
-                let bits = kernel.integer().expect("an integer kernel").0;
+            Kernel::Int8(_) | Kernel::Int16(_) => {
+                let how = kernel.integer().expect("an integer kernel");
                 let mut rows = rows.into_iter();
                 let fill = |_, row: &mut [f64]| {
                     let (r, scale) = rows.next().expect("`count` rows");
                     loader.row_scaled_f64(r, scale, row);
                 };
-                self.int
-                    .load_with(count, loader.dim(), (bits, isa), right, fill);
+                self.int.load_with(count, loader.dim(), how, right, fill);
             }
         }
     }
@@ -195,11 +194,14 @@ impl ScreenTiles {
     /// column tile `right` of `mb` rows made by [`ScreenTiles::quantised_column`] for this
     /// integer kernel.
     pub fn products_with(&mut self, right: &IntRows, ma: usize, mb: usize) -> &[f64] {
-        let how = self.kernel.integer().expect("an integer kernel");
-        let left = &self.left.int;
-        integer::products(how, left, right, (ma, mb), &mut self.scratch.i32);
-        let scales = (&left.scales[..ma], &right.scales[..mb]);
-        widen_integers(&self.scratch.i32, scales, &mut self.out);
+        let sides = (&self.left.int, right);
+        integer_products(
+            self.kernel,
+            sides,
+            (ma, mb),
+            &mut self.scratch,
+            &mut self.out,
+        );
         &self.out
     }
 
@@ -238,16 +240,26 @@ fn side_products(
             out.clear();
             out.extend(scratch.f32.iter().map(|&x| f64::from(x)));
         }
-        Kernel::Int8(isa) | Kernel::Int16(isa) => {
-            let bits = kernel.integer().expect("an integer kernel").0;
-            integer::products((bits, isa), &l.int, &r.int, (ma, mb), &mut scratch.i32);
-            widen_integers(
-                &scratch.i32,
-                (&l.int.scales[..ma], &r.int.scales[..mb]),
-                out,
-            );
+        Kernel::Int8(_) | Kernel::Int16(_) => {
+            integer_products(kernel, (&l.int, &r.int), (ma, mb), scratch, out);
         }
     }
+}
+
+/// The screened products of the first `ma` rows of `left` and the `mb` rows of `right`
+/// by the integer `kernel` into `out`: the exact integers, widened by
+/// [`widen_integers`].
+fn integer_products(
+    kernel: Kernel,
+    (left, right): (&IntRows, &IntRows),
+    (ma, mb): (usize, usize),
+    scratch: &mut Scratch,
+    out: &mut Vec<f64>,
+) {
+    let how = kernel.integer().expect("an integer kernel");
+    integer::products(how, left, right, (ma, mb), &mut scratch.i32);
+    let scales = (&left.scales[..ma], &right.scales[..mb]);
+    widen_integers(&scratch.i32, scales, out);
 }
 
 /// `out[r, c] = p[r, c] s_a[r] s_b[c]` (the screened products of integer rows: the exact
