@@ -4,7 +4,8 @@
 use std::path::Path;
 use std::process::Command;
 
-use submerge_core::bench::{BenchSize, Timings, write_bench_inputs};
+use submerge_cli::timings::Timings;
+use submerge_core::bench::{BenchSize, write_bench_inputs};
 use submerge_core::descriptors::Storage;
 use submerge_core::evaluate::{EvaluateOptions, evaluate_files};
 use submerge_core::input::descriptors::read_descriptor_file;
@@ -163,7 +164,8 @@ fn evaluate_writes_the_time_of_every_step_and_the_peak_memory() {
     // The kernel that ran, and what it screened; every screening gives the same bytes.
     // (`auto` measures int16 against f32 in each process: where the two are close, the
     // child may decide otherwise than this process.)
-    use submerge_core::distances::{Kernel, Screening, integer::Isa};
+    use submerge_core::distances::{Kernel, Screening};
+    use submerge_core::kernels::integer::Isa;
     let auto = Screening::Auto.kernel();
     let int16 = Kernel::Int16(Isa::detected());
     let allowed: Vec<&str> = match auto {
@@ -205,7 +207,7 @@ fn bench_prints_a_row_per_size_and_screening_against_the_ceiling() {
         out.contains("product ceilings") && out.contains("- f32: "),
         "{out}"
     );
-    let bf16 = if submerge_core::distances::amx::available() {
+    let bf16 = if submerge_core::kernels::amx::available() {
         "bf16-amx"
     } else {
         "bf16-emulated"

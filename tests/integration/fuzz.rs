@@ -14,9 +14,9 @@ use submerge_core::input::frame_times::read_frame_times;
 use submerge_core::input::ground_truth::{GtFormat, read_ground_truth};
 use submerge_core::input::npy::npy_bytes;
 use submerge_core::input::trajectory::read_multimap;
-use submerge_core::report::experiments::read_experiments;
 use submerge_core::vpr_eval::Layout;
 use submerge_core::vpr_eval::ground_truth::read_vpr_ground_truth;
+use submerge_report::experiments::read_experiments;
 
 fn cases() -> usize {
     std::env::var("SUBMERGE_FUZZ_CASES")

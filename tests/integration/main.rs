@@ -9,6 +9,7 @@ mod hand_example;
 mod hdc;
 mod hloc;
 mod join;
+mod layout;
 mod literal;
 mod onnx;
 mod orb;

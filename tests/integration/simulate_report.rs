@@ -6,10 +6,10 @@ use std::path::Path;
 use submerge_core::evaluate::{EvaluateOptions, evaluate_files};
 use submerge_core::input::trajectory::read_multimap;
 use submerge_core::progress::NoProgress;
-use submerge_core::report::experiments::read_experiments;
 use submerge_core::run::RunFiles;
 use submerge_core::simulate::write::write_dataset;
 use submerge_core::simulate::{SimulationConfig, simulate_campus};
+use submerge_report::experiments::read_experiments;
 
 use crate::util::{run_err, run_ok, run_ok_with_stderr, s, shared_data, stderr, write};
 

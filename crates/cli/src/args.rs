@@ -8,10 +8,10 @@ use submerge_core::distances::Screening;
 use submerge_core::input::TimeUnit;
 use submerge_core::input::ground_truth::GtFormat;
 use submerge_core::join::RelativePose;
-use submerge_core::report::plot::Dpi;
 use submerge_core::rules::Rule;
 use submerge_core::shards::Shard;
 use submerge_core::vpr_eval::{Layout, Mode, Thresholds};
+use submerge_report::plot::Dpi;
 
 /// How much of a multimap SLAM run could place recognition join, and how much of it correctly?
 #[derive(Debug, Parser)]
@@ -264,9 +264,11 @@ pub struct BenchArgs {
     /// Also run the NumPy/SciPy baseline on the same files.
     #[arg(long)]
     pub numpy: bool,
-    /// The baseline script.
-    #[arg(long, default_value = "bench/numpy_baseline.py", value_name = "PATH")]
-    pub numpy_script: PathBuf,
+    /// The baseline script (default: `bench/numpy_baseline.py` of the repository the
+    /// executable was built in, found from the executable's folder, else from the current
+    /// folder).
+    #[arg(long, value_name = "PATH")]
+    pub numpy_script: Option<PathBuf>,
     /// The Python interpreter for the baseline.
     #[arg(long, default_value = "python3", value_name = "PATH")]
     pub python: PathBuf,

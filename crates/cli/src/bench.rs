@@ -7,9 +7,10 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, ExitStatus, Stdio};
 use std::time::Instant;
 
+use crate::timings::Timings;
 use anyhow::{Context, Result, bail};
 use serde::Deserialize;
-use submerge_core::bench::{BenchFiles, BenchSize, Timings, write_bench_inputs};
+use submerge_core::bench::{BenchFiles, BenchSize, write_bench_inputs};
 use submerge_core::distances::tiles::kernel_throughput;
 use submerge_core::distances::{Kernel, Screening, ScreeningStats};
 
@@ -50,7 +51,7 @@ struct Row {
     svpr: f64,
     gflops: f64,
     rest: f64,
-    stages: Vec<submerge_core::bench::StageTime>,
+    stages: Vec<crate::timings::StageTime>,
     baseline: Option<Baseline>,
     auc_diff: Option<f64>,
 }
@@ -87,11 +88,8 @@ pub fn run(a: &BenchArgs) -> Result<()> {
             a.command.name()
         );
     }
-    if a.numpy && !a.numpy_script.is_file() {
-        bail!(
-            "{}: the NumPy baseline script is missing (run from the repository root, or give --numpy-script)",
-            a.numpy_script.display()
-        );
+    if a.numpy {
+        numpy_script(a.numpy_script.as_deref())?;
     }
     let (root, temporary) = match &a.dir {
         Some(d) => (d.clone(), false),
@@ -390,14 +388,47 @@ fn evaluate_details(
 }
 
 /// Runs the NumPy/SciPy baseline on the files.
+/// The NumPy baseline script: `given`, else `bench/numpy_baseline.py` of the repository
+/// the executable sits in (`target/<profile>/submerge`), else of the current folder.
+fn numpy_script(given: Option<&Path>) -> Result<PathBuf> {
+    const SCRIPT: &str = "bench/numpy_baseline.py";
+    if let Some(p) = given {
+        if !p.is_file() {
+            bail!(
+                "{}: the NumPy baseline script (--numpy-script) is not a file",
+                p.display()
+            );
+        }
+        return Ok(p.to_path_buf());
+    }
+    let exe = std::env::current_exe().ok();
+    let mut candidates: Vec<PathBuf> = exe
+        .iter()
+        .flat_map(|e| e.ancestors().skip(1).take(4).map(|d| d.join(SCRIPT)))
+        .collect();
+    candidates.push(PathBuf::from(SCRIPT));
+    match candidates.iter().find(|p| p.is_file()) {
+        Some(p) => Ok(p.clone()),
+        None => bail!(
+            "the NumPy baseline script {SCRIPT} is not beside the executable nor in the current folder (looked in {}): give --numpy-script PATH",
+            candidates
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    }
+}
+
 fn numpy_baseline(a: &BenchArgs, files: &BenchFiles, dir: &Path) -> Result<Baseline> {
+    let script = numpy_script(a.numpy_script.as_deref())?;
     eprintln!(
         "NumPy/SciPy baseline on {} frames ...",
         files.submap_frames.iter().sum::<usize>()
     );
     let np_json = dir.join("numpy.json");
     let out = Command::new(&a.python)
-        .arg(&a.numpy_script)
+        .arg(&script)
         .arg("--slam")
         .arg(&files.slam)
         .arg("--gt")

@@ -5,9 +5,11 @@ use std::path::Path;
 
 use submerge_core::evaluate::{EvaluateOptions, FileEvaluation, default_rules, evaluate_files};
 use submerge_core::ground_truth::{AdjacencyParams, AssociationParams};
-use submerge_core::report::write_atomic;
+use submerge_core::partials::{Request, run_shard};
 use submerge_core::run::RunFiles;
-use submerge_core::shards::{Request, Shard, run_shard};
+use submerge_core::shards::Shard;
+use submerge_report::prelude::*;
+use submerge_report::write_atomic;
 
 use super::args::{EvaluateArgs, GroundTruthArgs, pairs};
 use super::progress::Bar;

@@ -2,8 +2,9 @@
 
 use anyhow::Result;
 use submerge_core::join::{JoinAt, JoinOptions, Threshold, join_files};
-use submerge_core::report::write_atomic;
 use submerge_core::run::RunFiles;
+use submerge_report::prelude::*;
+use submerge_report::write_atomic;
 
 use super::args::JoinArgs;
 use super::args::NamedPath;

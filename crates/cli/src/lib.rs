@@ -12,6 +12,7 @@ mod merge;
 mod progress;
 mod report;
 mod simulate;
+pub mod timings;
 mod vpr_eval;
 
 use clap::{CommandFactory, FromArgMatches};

@@ -1,8 +1,9 @@
 //! `submerge merge`: the partials of every shard into what the unsharded command writes.
 
 use anyhow::{Result, bail};
-use submerge_core::report::vpr_eval::check_plot_path;
-use submerge_core::shards::{Merged, merge};
+use submerge_core::partials::{Merged, merge};
+use submerge_report::build::EvaluatedReport;
+use submerge_report::vpr_eval::check_plot_path;
 
 use super::args::MergeArgs;
 use super::evaluate::write_evaluation;
@@ -19,14 +20,14 @@ pub fn run(a: &MergeArgs) -> Result<()> {
     let bar = Bar::new();
     let merged = merge(&a.partials, &bar)?;
     bar.print_warnings();
-    match &merged {
+    match merged {
         Merged::Evaluate(result) => {
             if a.plot.is_some() || a.predictions.is_some() {
                 bail!(
                     "--plot and --predictions are vpr-eval's outputs: these are partials of evaluate"
                 );
             }
-            write_evaluation(result, a.json.as_deref(), a.out.as_deref())?;
+            write_evaluation(&result, a.json.as_deref(), a.out.as_deref())?;
         }
         Merged::VprEval(report) => {
             if a.out.is_some() {
@@ -39,16 +40,22 @@ pub fn run(a: &MergeArgs) -> Result<()> {
                 a.plot.as_deref(),
                 a.predictions.as_deref(),
             );
-            write_report(report, outputs, a.figures.dpi)?;
+            write_report(&report, outputs, a.figures.dpi)?;
         }
-        Merged::Report(report, title) => {
+        Merged::Report {
+            experiments,
+            evaluated,
+            warnings,
+            title,
+        } => {
+            let report = EvaluatedReport::new(&experiments, evaluated, warnings);
             let Some(out) = &a.out else {
                 bail!("--out DIR: where the report goes (these are partials of report)");
             };
             if a.json.is_some() || a.plot.is_some() || a.predictions.is_some() {
                 bail!("--json, --plot and --predictions are not report's outputs: give --out DIR");
             }
-            write_evaluated(report, title, out, a.figures.dpi, &bar)?;
+            write_evaluated(&report, &title, out, a.figures.dpi, &bar)?;
         }
     }
     if let Some(path) = &a.timings {

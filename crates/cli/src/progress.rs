@@ -4,8 +4,8 @@ use std::io::IsTerminal;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
 
+use crate::timings::StageTime;
 use indicatif::{ProgressBar, ProgressStyle};
-use submerge_core::bench::StageTime;
 use submerge_core::distances::{Kernel, ScreeningStats};
 use submerge_core::progress::Progress;
 
@@ -61,10 +61,10 @@ impl Bar {
         products: Option<Kernel>,
     ) -> anyhow::Result<()> {
         let screenings = self.screenings.lock().expect("progress lock").clone();
-        let timings = submerge_core::bench::Timings {
+        let timings = crate::timings::Timings {
             stages: self.stage_times(),
             total_seconds: started.elapsed().as_secs_f64(),
-            peak_memory_bytes: submerge_core::bench::peak_memory_bytes(),
+            peak_memory_bytes: crate::timings::peak_memory_bytes(),
             threads: rayon::current_num_threads(),
             screening: screenings
                 .first()
@@ -73,7 +73,7 @@ impl Bar {
             screenings,
         };
         let text = serde_json::to_string_pretty(&timings)?;
-        submerge_core::report::write_atomic(path, text.as_bytes())?;
+        submerge_report::write_atomic(path, text.as_bytes())?;
         Ok(())
     }
 

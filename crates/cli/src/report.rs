@@ -5,15 +5,17 @@ use std::time::Instant;
 
 use anyhow::Result;
 use submerge_core::error::plural;
-use submerge_core::report::build::{EvaluatedReport, ReportOptions, evaluate_report, report_files};
-use submerge_core::report::plot::Dpi;
-use submerge_core::shards::Request;
+use submerge_report::build::{
+    EvaluatedReport, ReportOptions, evaluate_report, report_files, report_request,
+};
+use submerge_report::plot::Dpi;
+use submerge_report::prelude::*;
 
 use super::evaluate::write_shard;
-use submerge_core::report::demo::{DEMO_RULE, DEMO_SESSION, demo_join};
-use submerge_core::report::experiments::read_experiments;
 use submerge_core::simulate::write::write_dataset;
 use submerge_core::simulate::{SimulationConfig, simulate_campus};
+use submerge_report::demo::{DEMO_RULE, DEMO_SESSION, demo_join};
+use submerge_report::experiments::read_experiments;
 
 use super::args::{DemoArgs, ReportArgs};
 use super::progress::Bar;
@@ -31,10 +33,7 @@ fn report(config: &Path, out: &Path, options: &ReportOptions<'_>) -> Result<usiz
 /// Runs `report`.
 pub fn run(a: &ReportArgs) -> Result<()> {
     if let (Some(shard), Some(partial)) = (a.shard.shard, &a.shard.partial) {
-        let request = Request::Report {
-            config: a.config.clone(),
-            title: a.title.clone(),
-        };
+        let request = report_request(&a.config, &a.title)?;
         let bar = Bar::new();
         return write_shard(request, shard, partial, &bar, (None, Instant::now()));
     }

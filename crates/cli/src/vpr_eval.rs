@@ -5,11 +5,12 @@ use anyhow::Result;
 use std::path::Path;
 use submerge_core::atomic::Outputs;
 use submerge_core::distances::Kernel;
-use submerge_core::report::vpr_eval::check_plot_path;
+use submerge_report::prelude::*;
+use submerge_report::vpr_eval::check_plot_path;
 
-use submerge_core::report::plot::Dpi;
-use submerge_core::shards::Request;
+use submerge_core::partials::Request;
 use submerge_core::vpr_eval::{VprEvalFiles, VprEvalOptions, VprEvalReport, vpr_eval_files};
+use submerge_report::plot::Dpi;
 
 use super::evaluate::write_shard;
 

@@ -16,17 +16,18 @@
 //! - [`rules`]: the `time`, `vpr` and combined rules and the activation threshold of each edge;
 //! - [`sweep`]: reachability by union-find, weighted coverage and precision, the curve, AUC;
 //! - [`run`]: a run loaded for the pipeline (from files, or built in memory);
+//! - [`shards`]: a command's heavy stage cut into shards; [`partials`]: their partial
+//!   result files and the merge into one process's result;
 //! - [`evaluate`]: the whole pipeline for a run and a set of descriptors;
 //! - [`join`]: joining submaps: the spanning forest, Sim(3) transforms, the ATE of a joined map;
 //! - [`vpr_eval`]: frame-level precision-recall of VPR descriptors (the VPR tutorial's metrics);
-//! - [`report`] (feature `report`): JSON, CSV, tables, figures and the HTML report;
 //! - [`simulate`] (feature `simulate`): simulated multimap runs;
 //! - [`bench`](mod@bench) (feature `simulate`): generated inputs of any size, for `submerge bench`;
-//! - [`scratch`]: the buffers each worker thread keeps for the length of a parallel call;
 //! - [`error`]: the one error type: parameters named by their field, a context chain.
 //!
 //! Every command of the `submerge` tool is one call here: [`evaluate::evaluate_files`],
-//! [`join::join_files`], [`vpr_eval::vpr_eval_files`], `report::build::report_files`.
+//! [`join::join_files`], [`vpr_eval::vpr_eval_files`]; the documents, figures and HTML
+//! report are the crate `submerge-report`, over this one.
 //!
 //! # Example
 //!
@@ -65,6 +66,7 @@
 
 #![warn(missing_docs)]
 
+#[doc(hidden)]
 pub mod atomic;
 #[cfg(feature = "simulate")]
 pub mod bench;
@@ -76,10 +78,13 @@ pub mod geometry;
 pub mod ground_truth;
 pub mod input;
 pub mod join;
+#[doc(hidden)]
+pub mod kernels;
+pub mod partials;
 pub mod progress;
-pub mod report;
 pub mod rules;
 pub mod run;
+#[doc(hidden)]
 pub mod scratch;
 pub mod shards;
 #[cfg(feature = "simulate")]

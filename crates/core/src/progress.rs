@@ -12,7 +12,7 @@ pub trait Progress: Sync {
     /// A step of the pipeline named `name` took `seconds` (for `--timings`).
     fn timed(&self, _name: &str, _seconds: f64) {}
     /// A screening of frame pairs (`S_vpr` of one descriptor) is over: what it found.
-    fn screened(&self, _stats: &crate::distances::ScreeningStats) {}
+    fn screened(&self, _stats: &ScreeningStats) {}
     /// A warning for the user, told as it arises (results keep them too).
     fn warn(&self, _message: &str) {}
     /// Whether the caller wants the computation stopped (Ctrl-C in Python). Long loops ask
@@ -44,7 +44,7 @@ impl Progress for Prefixed<'_> {
     fn timed(&self, name: &str, seconds: f64) {
         self.inner.timed(name, seconds);
     }
-    fn screened(&self, stats: &crate::distances::ScreeningStats) {
+    fn screened(&self, stats: &ScreeningStats) {
         self.inner.screened(stats);
     }
     fn warn(&self, message: &str) {
@@ -105,4 +105,27 @@ impl<'a> Warnings<'a> {
     pub(crate) fn into_list(self) -> Vec<String> {
         self.list
     }
+}
+
+/// What one screening found (for `--timings` and `submerge bench`).
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct ScreeningStats {
+    /// The kernel that ran ([`crate::distances::Kernel::name`]).
+    pub kernel: String,
+    /// Submap pairs.
+    pub submap_pairs: usize,
+    /// Frame pairs the screening kept, in all (bf16's are narrowed by f32 dot products of
+    /// the stored rows before they are measured).
+    pub screened: usize,
+    /// Frame pairs measured exactly, in all.
+    pub candidates: usize,
+    /// The most frame pairs measured for one submap pair.
+    pub max_candidates: usize,
+    /// Submap pairs whose window overflowed and that were screened again at the next
+    /// precision (where most of a screening's pairs overflowed, all its pairs were
+    /// screened again at once; its overflowed pairs count too).
+    pub rescreened: usize,
+    /// Of those, the pairs that were screened in f64 at last (after f32 screenings: all
+    /// of them; after bf16: those that overflowed in f32 too).
+    pub rescreened_f64: usize,
 }

@@ -19,12 +19,41 @@ use std::fs::File;
 use std::io::BufReader;
 use std::path::{Path, PathBuf};
 
-use crate::hdc::ImageFeatures;
 use crate::images::timestamps_of;
 use submerge_core::error::{Error, Result};
 use submerge_core::input::hloc::{LocalFeatureFile, is_hdf5};
 use submerge_core::input::npy::{read_array_f64, read_timestamps};
 use submerge_core::timestamp::Nanos;
+
+/// The local features of one image.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ImageFeatures {
+    /// `(x, y)` of each feature in pixels.
+    pub keypoints: Vec<(f64, f64)>,
+    /// The local descriptors, one row of `dim` values per keypoint (row-major).
+    pub descriptors: Vec<f64>,
+    /// Dimensions of a local descriptor.
+    pub dim: usize,
+    /// `(width, height)` of the image in pixels.
+    pub size: (f64, f64),
+}
+
+impl ImageFeatures {
+    /// The number of features.
+    pub fn len(&self) -> usize {
+        self.keypoints.len()
+    }
+
+    /// Whether the image has no features.
+    pub fn is_empty(&self) -> bool {
+        self.keypoints.is_empty()
+    }
+
+    /// The local descriptor of feature `k`.
+    pub fn descriptor(&self, k: usize) -> &[f64] {
+        &self.descriptors[k * self.dim..(k + 1) * self.dim]
+    }
+}
 
 /// Where the local features come from.
 #[derive(Debug)]

@@ -8,10 +8,11 @@ use pyo3::types::PyList;
 use submerge_core::evaluate::{EvaluateOptions, FileEvaluation, default_rules, evaluate_inputs};
 use submerge_core::ground_truth::{AdjacencyParams, AssociationParams};
 use submerge_core::input::slam_log::read_slam_log;
-use submerge_core::report::json::threshold_json;
 use submerge_core::rules::Rule;
 use submerge_core::run::RunInputs;
 use submerge_core::sweep::PRECISION_KEYS;
+use submerge_report::json::threshold_json;
+use submerge_report::prelude::*;
 
 use crate::call;
 use crate::convert;
@@ -99,7 +100,7 @@ impl NativeEvaluation {
         let merging = ev
             .evaluation
             .slam_merging
-            .map(submerge_core::report::json::SlamMergingJson::from);
+            .map(submerge_report::json::SlamMergingJson::from);
         let log = ev.run.slam_log.as_ref().map(|l| l.counts);
         serde_json::json!({"slam_merging": merging, "slam_log": log}).to_string()
     }

@@ -7,6 +7,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyList;
 use submerge_core::join::{JoinAt, JoinOptions, JoinReport, Threshold, join_inputs};
 use submerge_core::rules::Rule;
+use submerge_report::prelude::*;
 
 use crate::call;
 use crate::error::{parse, to_py};
@@ -64,7 +65,7 @@ impl NativeJoin {
     /// at `dpi`) into `dir`, as `join --out`.
     #[pyo3(signature = (dir, dpi = 300))]
     fn write_dir(&self, dir: std::path::PathBuf, dpi: i64) -> PyResult<()> {
-        let dpi = submerge_core::report::plot::Dpi::from_i64(dpi).map_err(to_py)?;
+        let dpi = submerge_report::plot::Dpi::from_i64(dpi).map_err(to_py)?;
         self.report.write_dir(&dir, dpi).map(|_| ()).map_err(to_py)
     }
 }
@@ -152,11 +153,10 @@ pub fn transferred_threshold(
 ) -> PyResult<(Option<f64>, Option<f64>, String)> {
     call::guard(|| {
         let rule = Rule::parse_one(rule).map_err(to_py)?;
-        let t = submerge_core::report::transfer::transferred_threshold(
-            &summary, &rule, descriptor, held_out,
-        )
-        .map_err(to_py)?;
-        let tau = submerge_core::report::json::threshold_json(t.threshold);
+        let t =
+            submerge_report::transfer::transferred_threshold(&summary, &rule, descriptor, held_out)
+                .map_err(to_py)?;
+        let tau = submerge_report::json::threshold_json(t.threshold);
         Ok((tau, t.join_threshold, t.origin))
     })
 }

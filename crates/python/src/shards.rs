@@ -5,11 +5,12 @@
 use std::path::PathBuf;
 
 use pyo3::prelude::*;
-use submerge_core::report::build::{ReportOptions, report_files};
-use submerge_core::report::plot::Dpi;
+use submerge_core::partials::{Merged, Request, merge, run_shard as shard_of};
 use submerge_core::run::RunFiles;
-use submerge_core::shards::{Merged, Request, Shard, merge, run_shard as shard_of};
+use submerge_core::shards::Shard;
 use submerge_core::vpr_eval::VprEvalFiles;
+use submerge_report::build::{EvaluatedReport, ReportOptions, report_files};
+use submerge_report::plot::Dpi;
 
 use crate::call;
 use crate::error::{invalid, parse, to_py};
@@ -200,7 +201,7 @@ pub fn report(
 /// The request of `report`, as JSON.
 #[pyfunction]
 pub fn report_request(config: PathBuf, title: String) -> PyResult<String> {
-    json(&Request::Report { config, title })
+    json(&submerge_report::build::report_request(&config, &title).map_err(to_py)?)
 }
 
 /// Merges the partial files of every shard of a `report` request into the folder `out`;
@@ -217,7 +218,13 @@ pub fn merge_report(
 ) -> PyResult<Vec<String>> {
     let dpi = Dpi::from_i64(dpi).map_err(to_py)?;
     call::run(py, threads, progress, move |p| match merge(&partials, p)? {
-        Merged::Report(report, title) => {
+        Merged::Report {
+            experiments,
+            evaluated,
+            warnings,
+            title,
+        } => {
+            let report = EvaluatedReport::new(&experiments, evaluated, warnings);
             let mut options = ReportOptions::new(&title);
             options.dpi = dpi;
             report.write(&out, &options, p)?;

@@ -13,6 +13,7 @@ use submerge_core::vpr_eval::{
     BenchmarkPositions, Layout, MatrixGroundTruth, VprEvalInputs, VprEvalOptions, VprEvalReport,
     check_database_queries, read_similarity, similarity_of, vpr_eval_inputs,
 };
+use submerge_report::prelude::*;
 
 use crate::call;
 use crate::convert;
@@ -103,8 +104,8 @@ impl NativeVprEval {
     /// `vpr-eval --plot`.
     #[pyo3(signature = (path, dpi = 300))]
     fn write_plot(&self, path: PathBuf, dpi: i64) -> PyResult<()> {
-        let dpi = submerge_core::report::plot::Dpi::from_i64(dpi).map_err(to_py)?;
-        submerge_core::report::vpr_eval::check_plot_path(&path).map_err(to_py)?;
+        let dpi = submerge_report::plot::Dpi::from_i64(dpi).map_err(to_py)?;
+        submerge_report::vpr_eval::check_plot_path(&path).map_err(to_py)?;
         self.report.write_plot(&path, dpi).map_err(to_py)
     }
 }

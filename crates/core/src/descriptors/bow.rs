@@ -4,6 +4,8 @@
 //! `s(v, w) = -1/2 sum over common words (|v_i - w_i| - |v_i| - |w_i|)`, which is
 //! `1 - |v - w|_1 / 2` in [0, 1]; the distance is `1 - s`.
 
+use rayon::prelude::*;
+
 /// A sparse bag-of-words vector: `(word, weight)`, ascending words, unit L1 norm (or empty).
 pub type BowVector = Vec<(u32, f64)>;
 
@@ -24,6 +26,38 @@ pub fn l1_score(v: &[(u32, f64)], w: &[(u32, f64)]) -> f64 {
     }
     // (+0 for no common word, never -0.)
     (0.0 - s) / 2.0
+}
+
+/// The L1 scores of every row vector against every column vector, row-major
+/// (`rows.len() x cols.len()`): the tile of a similarity matrix, through an inverted index
+/// of the columns (a map, so that its size follows the tile, not the vocabulary).
+pub fn bow_tile(rows: &[&BowVector], cols: &[&BowVector]) -> Vec<f64> {
+    let mut index: std::collections::HashMap<u32, Vec<(usize, f64)>> = Default::default();
+    for (c, v) in cols.iter().enumerate() {
+        for &(w, x) in v.iter() {
+            index.entry(w).or_default().push((c, x));
+        }
+    }
+    let m = cols.len();
+    let mut out = vec![0.0; rows.len() * m];
+    if m == 0 {
+        return out;
+    }
+    out.par_chunks_mut(m).zip(rows).for_each(|(sums, v)| {
+        // Terms in ascending word order, as `l1_score` adds them.
+        for &(w, a) in v.iter() {
+            if let Some(list) = index.get(&w) {
+                for &(c, b) in list {
+                    sums[c] += (a - b).abs() - a - b;
+                }
+            }
+        }
+        for x in sums.iter_mut() {
+            // (+0 where no word is shared, never -0.)
+            *x = (0.0 - *x) / 2.0;
+        }
+    });
+    out
 }
 
 #[cfg(test)]

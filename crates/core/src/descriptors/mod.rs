@@ -524,7 +524,7 @@ impl DenseMatrix {
             b * self.dim..(b + 1) * self.dim,
         );
         match &self.storage {
-            Storage::F32(v) => Some(crate::distances::kernel::dot_f32_blocked(
+            Storage::F32(v) => Some(crate::kernels::float::dot_f32_blocked(
                 &v.get(ra),
                 &v.get(rb),
             )),
@@ -533,7 +533,7 @@ impl DenseMatrix {
                 buf.1.resize(self.dim, 0.0);
                 v.get(ra).convert_to_f32_slice(&mut buf.0);
                 v.get(rb).convert_to_f32_slice(&mut buf.1);
-                Some(crate::distances::kernel::dot_f32_blocked(&buf.0, &buf.1))
+                Some(crate::kernels::float::dot_f32_blocked(&buf.0, &buf.1))
             }
             Storage::F64(_) => None,
         }

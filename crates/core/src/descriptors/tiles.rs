@@ -22,7 +22,7 @@
 
 use super::bow::BowVector;
 use super::{BowMatrix, DenseMatrix, Metric};
-use crate::distances::kernel::tile_dots_into;
+use crate::kernels::float::tile_dots_into;
 
 /// The factor a row of Euclidean norm `norm` is loaded with under `metric`: `1 / norm` for
 /// the cosine metric (0 for an all-zero row, which stays zero), 1 for the Euclidean one.
@@ -184,7 +184,7 @@ impl TileScores for BowMatrix {
     fn similarities<'b>(&self, a: &[usize], b: &[usize], buf: &'b mut Vec<f64>) -> &'b [f64] {
         let v = self.vectors();
         let pick = |rows: &[usize]| -> Vec<&BowVector> { rows.iter().map(|&r| &v[r]).collect() };
-        *buf = crate::distances::bow::bow_tile(&pick(a), &pick(b));
+        *buf = crate::descriptors::bow::bow_tile(&pick(a), &pick(b));
         buf
     }
 }

@@ -8,7 +8,7 @@ use rayon::prelude::*;
 
 use super::VprDistances;
 use super::vpr::{FramePair, symmetric_pairs};
-use crate::descriptors::bow::BowVector;
+use crate::descriptors::bow::{BowVector, bow_tile};
 use crate::progress::Progress;
 use crate::scratch::PerWorker;
 use crate::submaps::Submaps;
@@ -200,38 +200,6 @@ pub fn bow_similarity(database: &[BowVector], queries: &[BowVector]) -> Array2<f
     let by_query =
         Array2::from_shape_vec((q.len(), db.len()), bow_tile(&q, &db)).expect("rows x cols scores");
     by_query.reversed_axes().as_standard_layout().into_owned()
-}
-
-/// The L1 scores of every row vector against every column vector, row-major
-/// (`rows.len() x cols.len()`): the tile of a similarity matrix, through an inverted index
-/// of the columns (a map, so that its size follows the tile, not the vocabulary).
-pub fn bow_tile(rows: &[&BowVector], cols: &[&BowVector]) -> Vec<f64> {
-    let mut index: std::collections::HashMap<u32, Vec<(usize, f64)>> = Default::default();
-    for (c, v) in cols.iter().enumerate() {
-        for &(w, x) in v.iter() {
-            index.entry(w).or_default().push((c, x));
-        }
-    }
-    let m = cols.len();
-    let mut out = vec![0.0; rows.len() * m];
-    if m == 0 {
-        return out;
-    }
-    out.par_chunks_mut(m).zip(rows).for_each(|(sums, v)| {
-        // Terms in ascending word order, as `l1_score` adds them.
-        for &(w, a) in v.iter() {
-            if let Some(list) = index.get(&w) {
-                for &(c, b) in list {
-                    sums[c] += (a - b).abs() - a - b;
-                }
-            }
-        }
-        for x in sums.iter_mut() {
-            // (+0 where no word is shared, never -0.)
-            *x = (0.0 - *x) / 2.0;
-        }
-    });
-    out
 }
 
 #[cfg(test)]

@@ -16,12 +16,12 @@
 //! its own bound, never a guess. bf16 rounds to 8 significant bits (residuals about 1e-3
 //! of the norm), f32 to 24, f64 not at all.
 //!
-//! Integer screenings ([`super::integer`]) round each row once, to 8 or 16 bits with a
+//! Integer screenings ([`crate::kernels::integer`]) round each row once, to 8 or 16 bits with a
 //! scale of its own, and multiply the integers exactly: their bound has the residual terms
 //! only (γ covers the two roundings of `s_a s_b Σ q_a q_b` in double precision).
 //!
 //! [`Screening`] is what the user asks for; [`Kernel`] is what runs: `auto` is bf16 on Intel
-//! AMX where the CPU and the kernel allow it ([`super::amx`]), else 16-bit integer products
+//! AMX where the CPU and the kernel allow it ([`crate::kernels::amx`]), else 16-bit integer products
 //! where they are measured faster than f32 ones on this CPU ([`integer_pays`]), else single
 //! precision.
 
@@ -29,8 +29,10 @@ use std::fmt;
 use std::str::FromStr;
 use std::sync::OnceLock;
 
-use super::amx;
-use super::integer::{Bits, Isa};
+use crate::kernels::amx;
+use crate::kernels::float::BLOCK;
+use crate::kernels::integer::{Bits, Isa};
+use crate::kernels::{U32, U64, gamma};
 
 /// The precision of the matrix products that screen the frame pairs. The result is the
 /// same whatever the choice: every frame pair within its rounding bound of the best is
@@ -125,7 +127,7 @@ pub enum Kernel {
     /// bf16 rows, products in f32 by `matrixmultiply` over blocks of 256 dimensions
     /// summed in f64 (AMX's inputs at f32 speed, for CPUs without it).
     Bf16,
-    /// Rows quantised to 8-bit integers, exact integer products ([`super::integer`]).
+    /// Rows quantised to 8-bit integers, exact integer products ([`crate::kernels::integer`]).
     Int8(Isa),
     /// Rows quantised to 16-bit integers, exact integer products.
     Int16(Isa),
@@ -195,11 +197,11 @@ impl Kernel {
         // products are exact: only `s_a s_b Σ q_a q_b` rounds, twice.
         let (k, u) = match self {
             Kernel::Int8(_) | Kernel::Int16(_) => return gamma(2, U64),
-            Kernel::Bf16Amx => (dim, U32),
-            Kernel::Bf16 | Kernel::F32 => (dim.min(super::kernel::BLOCK), U32),
+            Kernel::Bf16Amx => return crate::kernels::amx::gamma(dim),
+            Kernel::Bf16 | Kernel::F32 => (dim.min(BLOCK), U32),
             Kernel::F64 => (dim, U64),
         };
-        gamma(k, u) + gamma(dim.div_ceil(super::kernel::BLOCK) + 1, U64)
+        gamma(k, u) + gamma(dim.div_ceil(BLOCK) + 1, U64)
     }
 }
 
@@ -207,18 +209,6 @@ impl fmt::Display for Kernel {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(self.name())
     }
-}
-
-/// Unit roundoff of f32.
-pub(crate) const U32: f64 = f32::EPSILON as f64 / 2.0;
-/// Unit roundoff of f64.
-const U64: f64 = f64::EPSILON / 2.0;
-
-/// γ_k = k u / (1 − k u), the bound on the relative error of a sum of k products.
-fn gamma(k: usize, u: f64) -> f64 {
-    let ku = k as f64 * u;
-    assert!(ku < 0.5, "{k} terms: too many for the precision");
-    ku / (1.0 - ku)
 }
 
 /// What the bound needs of one screened row: its residual norm `‖a − ã‖` and its rounded
@@ -336,29 +326,6 @@ fn underflow(kernel: Kernel, dim: usize) -> f64 {
         Kernel::F64 | Kernel::Int8(_) | Kernel::Int16(_) => 2f64.powi(-1073),
     };
     dim as f64 * per_dimension
-}
-
-/// What one screening found (for `--timings` and `submerge bench`).
-#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-pub struct ScreeningStats {
-    /// The kernel that ran ([`Kernel::name`]).
-    pub kernel: String,
-    /// Submap pairs.
-    pub submap_pairs: usize,
-    /// Frame pairs the screening kept, in all (bf16's are narrowed by f32 dot products of
-    /// the stored rows before they are measured).
-    pub screened: usize,
-    /// Frame pairs measured exactly, in all.
-    pub candidates: usize,
-    /// The most frame pairs measured for one submap pair.
-    pub max_candidates: usize,
-    /// Submap pairs whose window overflowed and that were screened again at the next
-    /// precision (where most of a screening's pairs overflowed, all its pairs were
-    /// screened again at once; its overflowed pairs count too).
-    pub rescreened: usize,
-    /// Of those, the pairs that were screened in f64 at last (after f32 screenings: all
-    /// of them; after bf16: those that overflowed in f32 too).
-    pub rescreened_f64: usize,
 }
 
 #[cfg(test)]

@@ -10,12 +10,12 @@
 //! rows by [`integer::quantise`], and their bounds measured from the same integers and
 //! scale.
 
-use super::bf16::{pack_pairs, pad_rows, padded_dim, round_bf16};
-use super::integer::{self, Bits, IntRows};
-use super::kernel::{tile_dots_into, tile_products_blocked};
 use super::screening::{Kernel, RowBound};
 use crate::descriptors::DenseMatrix;
 use crate::descriptors::tiles::TileLoader;
+use crate::kernels::bf16::{pack_pairs, pad_rows, padded_dim, round_bf16};
+use crate::kernels::float::{tile_dots_into, tile_products_blocked};
+use crate::kernels::integer::{self, Bits, IntRows};
 
 /// The bound of row `r` of `matrix` scaled by `scale` and screened by `kernel`; `tmp`
 /// holds `dim` values (f64) and `tmp32` `dim` (f32) between calls.
@@ -62,7 +62,7 @@ pub(crate) fn row_bounds(
     let (mut tmp, mut tmp32) = (Vec::new(), Vec::new());
     rows.map(|(r, scale, norm)| match kernel {
         Kernel::F64 => RowBound::rounded(norm, 0.0, dim),
-        Kernel::F32 => RowBound::rounded(norm, super::screening::U32, dim),
+        Kernel::F32 => RowBound::rounded(norm, crate::kernels::U32, dim),
         Kernel::Bf16 | Kernel::Bf16Amx | Kernel::Int8(_) | Kernel::Int16(_) => {
             row_bound(matrix, (r, scale), kernel, &mut tmp, &mut tmp32)
         }
@@ -236,7 +236,7 @@ fn side_products(
         Kernel::F64 => tile_dots_into(&l.f64, &r.f64, ma, mb, dim, out),
         Kernel::Bf16Amx => {
             let kp = padded_dim(dim);
-            super::amx::products(&l.bf16, &r.packed, ma, mb, kp, &mut scratch.f32);
+            crate::kernels::amx::products(&l.bf16, &r.packed, ma, mb, kp, &mut scratch.f32);
             out.clear();
             out.extend(scratch.f32.iter().map(|&x| f64::from(x)));
         }
@@ -503,12 +503,15 @@ mod tests {
     /// Every kernel this CPU runs: f64, f32, bf16 (emulated, and on AMX where it runs),
     /// 8- and 16-bit integers on every instruction set the CPU has.
     fn all_kernels() -> Vec<Kernel> {
-        use crate::distances::integer::Isa;
+        use crate::kernels::integer::Isa;
         let mut kernels = vec![Kernel::F64, Kernel::F32, Kernel::Bf16];
-        if super::super::amx::available() {
+        if crate::kernels::amx::available() {
             kernels.push(Kernel::Bf16Amx);
         } else {
-            eprintln!("note: bf16-amx skipped: {:?}", super::super::amx::status());
+            eprintln!(
+                "note: bf16-amx skipped: {:?}",
+                crate::kernels::amx::status()
+            );
         }
         for isa in [Isa::Portable, Isa::Avx2, Isa::AvxVnni, Isa::Avx512Vnni] {
             if isa.supported() {
@@ -528,7 +531,7 @@ mod tests {
     /// is about half of the error there.
     #[test]
     fn each_term_of_the_integer_bound_is_needed() {
-        use crate::distances::integer::{Bits, quantise};
+        use crate::kernels::integer::{Bits, quantise};
         let dim = 300;
         let row: Vec<f64> = std::iter::once(1.0)
             .chain(vec![(50.5 - 1e-3) / 127.0; dim - 1])

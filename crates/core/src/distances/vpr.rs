@@ -31,8 +31,7 @@ use std::ops::Range;
 use ndarray::Array2;
 use rayon::prelude::*;
 
-use super::integer::IntRows;
-use super::screening::{Kernel, KeyBound, RowBound, Screening, ScreeningStats};
+use super::screening::{Kernel, KeyBound, RowBound, Screening};
 use super::tiles::{ScreenTiles, row_bounds};
 use super::window::{
     Candidate, Finished, Found, TaskWindows, Window, ZERO_DISTANCE, finish_single,
@@ -41,6 +40,8 @@ use super::window::{
 use crate::descriptors::tiles::{TileLoader, unit_scale};
 use crate::descriptors::{DenseMatrix, DescriptorMatrix, Metric};
 use crate::error::{Error, Result};
+use crate::kernels::integer::IntRows;
+use crate::progress::ScreeningStats;
 use crate::progress::{Progress, check_cancelled};
 use crate::scratch::PerWorker;
 use crate::shards::Shard;

@@ -12,6 +12,7 @@ pub mod npy;
 pub mod positions;
 pub mod slam_log;
 pub mod slam_merges;
+pub mod summary;
 pub mod text;
 pub mod trajectory;
 

@@ -8,10 +8,11 @@ use super::tradeoff::{TradeoffPoint, tradeoff, tradeoff_thresholds};
 use crate::error::{Error, Result};
 use crate::evaluate::rule_edges;
 use crate::ground_truth::AssociationParams;
+use crate::input::summary::transferred_threshold;
 use crate::progress::{Progress, timed};
-use crate::report::transfer::{TransferredThreshold, transferred_threshold};
 use crate::rules::Activation;
 use crate::run::{LoadedRun, RunFiles, RunInputs};
+use crate::sweep::transfer::TransferredThreshold;
 use std::path::PathBuf;
 
 /// The threshold of a join.

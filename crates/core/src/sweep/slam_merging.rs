@@ -5,7 +5,6 @@
 use std::collections::BTreeMap;
 
 use super::metrics::weighted_metrics;
-use crate::input::slam_merges::SlamMerges;
 use crate::submaps::Submaps;
 
 /// Coverage and precision of the partition the SLAM system ended the run with.
@@ -19,16 +18,21 @@ pub struct SlamMerging {
     pub maps: usize,
 }
 
-/// The metrics of the maps that `merges` puts the evaluated `submaps` in, against the
-/// ground-truth classes `gt_class`.
-pub fn slam_merging(submaps: &Submaps, gt_class: &[usize], merges: &SlamMerges) -> SlamMerging {
+/// The metrics of the maps that `map_of` (submap id to the id of its final map, as
+/// [`SlamMerges::map`](crate::input::slam_merges::SlamMerges::map) reads them) puts the
+/// evaluated `submaps` in, against the ground-truth classes `gt_class`.
+pub fn slam_merging(
+    submaps: &Submaps,
+    gt_class: &[usize],
+    map_of: impl Fn(i64) -> i64,
+) -> SlamMerging {
     let mut index: BTreeMap<i64, usize> = BTreeMap::new();
     let reach: Vec<usize> = submaps
         .ids
         .iter()
         .map(|&id| {
             let next = index.len();
-            *index.entry(merges.map(id)).or_insert(next)
+            *index.entry(map_of(id)).or_insert(next)
         })
         .collect();
     let w = weighted_metrics(&submaps.weights, &reach, gt_class);
@@ -42,6 +46,7 @@ pub fn slam_merging(submaps: &Submaps, gt_class: &[usize], merges: &SlamMerges) 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::input::slam_merges::SlamMerges;
     use crate::timestamp::Nanos;
 
     /// Submaps with ids `ids` and `w[k]` frames each.
@@ -61,14 +66,14 @@ mod tests {
         // alone; the ground truth joins 10 with 20.
         let s = submaps(&[10, 20, 30], &[1, 2, 3]);
         let merges = SlamMerges::from_pairs("m", &[(10, 30)]).unwrap();
-        let m = slam_merging(&s, &[0, 0, 1], &merges);
+        let m = slam_merging(&s, &[0, 0, 1], |id| merges.map(id));
         // sum(W) = 36 - 14 = 22; R.W = 2*1*3 = 6; R.Rgt.W = 0
         assert_eq!(m.coverage, 6.0 / 22.0);
         assert_eq!(m.precision, 0.0);
         assert_eq!(m.maps, 2);
         // Merged into 20 instead: correct.
         let merges = SlamMerges::from_pairs("m", &[(10, 20)]).unwrap();
-        let m = slam_merging(&s, &[0, 0, 1], &merges);
+        let m = slam_merging(&s, &[0, 0, 1], |id| merges.map(id));
         assert_eq!((m.coverage, m.precision, m.maps), (4.0 / 22.0, 1.0, 2));
     }
 
@@ -76,7 +81,7 @@ mod tests {
     fn nothing_merged_covers_nothing() {
         let s = submaps(&[0, 1], &[3, 4]);
         let merges = SlamMerges::from_pairs("m", &[]).unwrap();
-        let m = slam_merging(&s, &[0, 0], &merges);
+        let m = slam_merging(&s, &[0, 0], |id| merges.map(id));
         assert_eq!((m.coverage, m.precision, m.maps), (0.0, 1.0, 2));
     }
 
@@ -87,7 +92,10 @@ mod tests {
         let gt = [0, 1, 0, 1];
         let a = SlamMerges::from_pairs("a", &[(0, 2), (1, 3)]).unwrap();
         let b = SlamMerges::from_pairs("b", &[(0, 77), (2, 77), (1, -5), (3, -5)]).unwrap();
-        assert_eq!(slam_merging(&s, &gt, &a), slam_merging(&s, &gt, &b));
-        assert_eq!(slam_merging(&s, &gt, &a).precision, 1.0);
+        assert_eq!(
+            slam_merging(&s, &gt, |id| a.map(id)),
+            slam_merging(&s, &gt, |id| b.map(id))
+        );
+        assert_eq!(slam_merging(&s, &gt, |id| a.map(id)).precision, 1.0);
     }
 }

@@ -31,9 +31,9 @@ use super::{Mode, Thresholds, VprEvalOptions, VprResult, snap};
 use std::ops::Range;
 
 use crate::descriptors::bow::BowVector;
+use crate::descriptors::bow::bow_tile;
 use crate::descriptors::tiles::{DenseScores, TileLoader, TileScores};
 use crate::descriptors::{BowMatrix, DenseMatrix, DescriptorMatrix, Metric};
-use crate::distances::bow::bow_tile;
 use crate::distances::vpr::{TILE, tile_range};
 use crate::error::{Error, Result};
 use crate::geometry::{PlaceIndex, Pose};

@@ -64,32 +64,4 @@ impl Default for HdcParams {
     }
 }
 
-/// The local features of one image.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct ImageFeatures {
-    /// `(x, y)` of each feature in pixels.
-    pub keypoints: Vec<(f64, f64)>,
-    /// The local descriptors, one row of `dim` values per keypoint (row-major).
-    pub descriptors: Vec<f64>,
-    /// Dimensions of a local descriptor.
-    pub dim: usize,
-    /// `(width, height)` of the image in pixels.
-    pub size: (f64, f64),
-}
-
-impl ImageFeatures {
-    /// The number of features.
-    pub fn len(&self) -> usize {
-        self.keypoints.len()
-    }
-
-    /// Whether the image has no features.
-    pub fn is_empty(&self) -> bool {
-        self.keypoints.is_empty()
-    }
-
-    /// The local descriptor of feature `k`.
-    pub fn descriptor(&self, k: usize) -> &[f64] {
-        &self.descriptors[k * self.dim..(k + 1) * self.dim]
-    }
-}
+pub use crate::local_features::ImageFeatures;
