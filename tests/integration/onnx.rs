@@ -1,8 +1,8 @@
 //! `submerge describe onnx`: small models run by tract against onnxruntime on the same
 //! pixels (skipped without `pip install onnxruntime numpy`): two built with the `onnx`
-//! package (`tiny_vpr.onnx`, `heads.onnx`, by `tests/python/make_onnx_models.py`) and two
+//! package (`tiny_vpr.onnx`, `heads.onnx`, by `tests/fixtures/make_onnx_models.py`) and two
 //! exported by PyTorch in both of its styles (`gem_cnn_*`, `salad_*`, by
-//! `tests/python/export_torch_models.py`), which must also agree with each other; and the
+//! `tests/fixtures/export_torch_models.py`), which must also agree with each other; and the
 //! errors for wrong models.
 //! Needs the `onnx` feature; without it, the command says how to build it.
 
@@ -187,7 +187,7 @@ mod with_tract {
         pairs.map(|(p, q)| (p - q).abs()).fold(0.0, f64::max)
     }
 
-    // `tests/python/export_torch_models.py` wrote these with PyTorch 2.15: the dynamo
+    // `tests/fixtures/export_torch_models.py` wrote these with PyTorch 2.15: the dynamo
     // exporter's files (opset 20, weights in `.onnx.data`, `value_info` with the symbolic
     // batch on every intermediate tensor, which tract could not unify with the batch it
     // runs at) and the TorchScript exporter's (opset 17, one file, a ScatterND with the

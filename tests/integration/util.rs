@@ -184,10 +184,10 @@ pub fn corridor() -> Option<(PathBuf, PathBuf, PathBuf)> {
     ))
 }
 
-/// Runs `python3 tests/python/SCRIPT ARGS...`, asserting success.
+/// Runs `python3 tests/fixtures/SCRIPT ARGS...`, asserting success.
 pub fn run_python_script(script: &str, args: &[&Path]) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/python")
+        .join("tests/fixtures")
         .join(script);
     let status = Command::new("python3")
         .arg(&path)

@@ -118,7 +118,7 @@ mod tests {
     }
 
     /// Each JPEG of `tests/data/jpeg` decoded as `images` does, with PIL's pixels of it
-    /// (made by tests/python/make_jpegs.py with Pillow 13 and libjpeg-turbo 3.2).
+    /// (made by tests/fixtures/make_jpegs.py with Pillow 13 and libjpeg-turbo 3.2).
     fn decoded_and_pil_s() -> Vec<(String, DynamicImage, Vec<u8>)> {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/data/jpeg");
         let file = std::fs::File::open(dir.join("pil_pixels.npz")).unwrap();

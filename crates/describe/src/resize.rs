@@ -153,7 +153,7 @@ mod tests {
 
     #[test]
     fn resizing_equals_pil_s_bilinear_resize_exactly() {
-        // Made by tests/python/make_pil_resize.py with Pillow 13.
+        // Made by tests/fixtures/make_pil_resize.py with Pillow 13.
         let path = concat!(
             env!("CARGO_MANIFEST_DIR"),
             "/../../tests/data/pil_bilinear.npz"
