@@ -1,8 +1,11 @@
 """Shared helpers of the Python tests: the command-line binary (to compare with), random
-runs written to disk or kept as arrays, and the real data of `../shared/data`."""
+runs written to disk or kept as arrays, the real data of `../shared/data`, and `oracle`:
+what a test compares with, a skip when it is missing, a failure under
+SUBMERGE_REQUIRE_ORACLES (which `.ci/run` sets)."""
 
 from __future__ import annotations
 
+import importlib
 import json
 import os
 import pathlib
@@ -16,6 +19,28 @@ import submerge
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 SHARED = ROOT.parent / "shared" / "data"
+
+
+def missing_oracle(what: str):
+    """What a test compares with is missing (`what` says which, and how to get it): a skip
+    with that reason (`pytest -rs` lists them), a failure under SUBMERGE_REQUIRE_ORACLES."""
+    # The test (or, at import, none: pytest names the module), as the Rust tests' skips do.
+    test = os.environ.get("PYTEST_CURRENT_TEST", "").split(" ")[0]
+    what = f"{test}: {what}" if test else what
+    if os.environ.get("SUBMERGE_REQUIRE_ORACLES"):
+        pytest.fail(f"SUBMERGE_REQUIRE_ORACLES is set but {what}", pytrace=False)
+    pytest.skip(what, allow_module_level=True)
+
+
+def oracle(module: str, install: str | None = None):
+    """Imports the outside implementation `module` (faiss, h5py, dask...), or
+    `missing_oracle` saying what to install (`pip install INSTALL`, default the module)."""
+    try:
+        return importlib.import_module(module)
+    except ImportError as e:
+        error = e
+    # (Outside the `except`: a failure then does not print the ImportError chained to it.)
+    missing_oracle(f"{module} is not installed (pip install {install or module}): {error}")
 
 
 def cli_binary() -> pathlib.Path | None:
@@ -32,10 +57,11 @@ def cli_binary() -> pathlib.Path | None:
 
 @pytest.fixture
 def cli():
-    """Runs the command line; skips when no binary was built (`cargo build` builds it)."""
+    """Runs the command line; skips when no binary was built (`cargo build` builds it), fails
+    then under SUBMERGE_REQUIRE_ORACLES."""
     binary = cli_binary()
     if binary is None:
-        pytest.skip("no submerge binary: run `cargo build` (or set SUBMERGE_BIN) to compare with the CLI")
+        missing_oracle("no submerge binary: run `cargo build` (or set SUBMERGE_BIN) to compare with the CLI")
 
     def run(*args: str, ok: bool = True) -> subprocess.CompletedProcess:
         p = subprocess.run([str(binary), "--quiet", *map(str, args)], capture_output=True, text=True)
@@ -47,10 +73,10 @@ def cli():
 
 
 def shared(*parts: str) -> pathlib.Path:
-    """A file of ../shared/data, or a skip saying it is missing."""
+    """A file of ../shared/data, or `missing_oracle` saying it is missing."""
     p = SHARED.joinpath(*parts)
     if not p.exists():
-        pytest.skip(f"{p} is missing (../shared/data is not in a user's clone)")
+        missing_oracle(f"{p} is missing (../shared/data sits beside the project's CI, not in a user's clone)")
     return p
 
 

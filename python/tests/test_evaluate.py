@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import submerge
-from conftest import cli_json, random_run
+from conftest import cli_json, oracle, random_run
 
 # The 4-submap run of tests/integration/hand_example.rs: (t, x, y, yaw deg, descriptor, id).
 HAND = np.array(
@@ -227,7 +227,7 @@ def test_the_slam_systems_merges_and_log_as_the_flags_give_them(cli, tmp_path):
 
 
 def test_hloc_global_features_read_as_their_npz(tmp_path):
-    h5py = pytest.importorskip("h5py")
+    h5py = oracle("h5py")
     run = random_run(5)
     files = run.write(tmp_path)
     with h5py.File(tmp_path / "global-feats-netvlad.h5", "w", libver="latest") as f:

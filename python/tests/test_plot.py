@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 import submerge
-from conftest import random_run
+from conftest import oracle, random_run
 
-matplotlib = pytest.importorskip("matplotlib", reason="matplotlib is not installed: pip install matplotlib")
+matplotlib = oracle("matplotlib")
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 

@@ -4,7 +4,6 @@ document byte for byte for 1, 2 and 7 shards, also when a worker is killed mid-r
 
 from __future__ import annotations
 
-import importlib
 import multiprocessing
 import os
 import signal
@@ -16,14 +15,11 @@ import numpy as np
 import pytest
 
 import submerge
-from conftest import random_run
+from conftest import oracle, random_run
 
 
-def oracle(module: str):
-    """Imports an engine; in CI (SUBMERGE_REQUIRE_ORACLES) it must exist."""
-    if os.environ.get("SUBMERGE_REQUIRE_ORACLES"):
-        return importlib.import_module(module)
-    return pytest.importorskip(module, reason=f"{module} is not installed (pip install .[dask])")
+# The engines' extras of the package (`pip install .[dask]`, `.[submitit]`, `.[ray]`).
+EXTRA = {"distributed": ".[dask]", "submitit": ".[submitit]", "ray": ".[ray]"}
 
 
 def benchmark(tmp_path, n_db=3001, n_q=80, dim=32, seed=0):
@@ -138,7 +134,7 @@ def test_sharded_calls_refuse_what_they_cannot_split(pool, tmp_path):
 
 @pytest.fixture(scope="module")
 def dask_client():
-    distributed = oracle("distributed")
+    distributed = oracle("distributed", EXTRA["distributed"])
     cluster = distributed.LocalCluster(
         n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
         dashboard_address=None, silence_logs=50,
@@ -219,7 +215,7 @@ def test_the_readme_engine_examples_give_the_unsharded_document(cli, tmp_path, e
     import subprocess
     import sys
 
-    oracle(engine)
+    oracle(engine, EXTRA[engine])
     data = pitts_like(tmp_path)
     out = tmp_path / "sharded.json"
     subprocess.run([sys.executable, os.path.join(EXAMPLES, script), str(data), str(out)], cwd=tmp_path, check=True, capture_output=True)
@@ -230,7 +226,7 @@ def test_the_readme_engine_examples_give_the_unsharded_document(cli, tmp_path, e
 
 def test_submitit_jobs_give_the_unsharded_document(tmp_path):
     # submitit's local executor runs each job as its own process, as Slurm would
-    submitit = oracle("submitit")
+    submitit = oracle("submitit", EXTRA["submitit"])
     inputs, _ = benchmark(tmp_path, n_db=1500, n_q=40)
     whole = vpr(inputs)
     executor = submitit.AutoExecutor(folder=tmp_path / "jobs", cluster="local")

@@ -4,21 +4,13 @@ faiss' IndexFlatL2 with scikit-learn's radius_neighbors, and bad input is refuse
 
 from __future__ import annotations
 
-import importlib
 import json
-import os
 
 import numpy as np
 import pytest
 
 import submerge
-
-
-def oracle(module: str):
-    """Imports an outside implementation; in CI (SUBMERGE_REQUIRE_ORACLES) it must exist."""
-    if os.environ.get("SUBMERGE_REQUIRE_ORACLES"):
-        return importlib.import_module(module)
-    return pytest.importorskip(module)
+from conftest import oracle
 
 
 def benchmark(tmp_path, n_db=400, n_q=60, dim=32, seed=0):
@@ -70,8 +62,8 @@ def test_arrays_and_files_give_the_cli_document(cli, tmp_path):
 
 
 def test_recall_equals_faiss_and_scikit_learn(tmp_path):
-    faiss = oracle("faiss")
-    neighbors = oracle("sklearn.neighbors")
+    faiss = oracle("faiss", "faiss-cpu")
+    neighbors = oracle("sklearn.neighbors", "scikit-learn")
     db, q, _, _ = benchmark(tmp_path, n_db=3000, n_q=200, dim=48, seed=3)
     rng = np.random.default_rng(4)
     # integer positions on a street grid (Patch-NetVLAD's Nordland stores integers): many

@@ -298,7 +298,8 @@ fn bench_measures_the_peak_memory_of_vpr_eval_and_join() {
     );
 }
 
-/// Whether `python3` can import NumPy and SciPy (the baseline's tests skip otherwise).
+/// Whether `python3` can import NumPy and SciPy (the baseline's tests skip otherwise, and
+/// fail under `SUBMERGE_REQUIRE_ORACLES`).
 fn numpy_available() -> bool {
     crate::util::python_imports("numpy, scipy", "pip install numpy scipy")
 }

@@ -1,6 +1,7 @@
 //! `submerge describe hdc`: local features from files (per image, or one archive) and ORB
 //! features of images, aggregated by HDC; against a NumPy reimplementation (skipped
-//! without NumPy), the library, and on Corridor against the published methods.
+//! without NumPy, failed then under `SUBMERGE_REQUIRE_ORACLES`), the library, and on
+//! Corridor against the published methods.
 
 use std::path::{Path, PathBuf};
 

@@ -16,7 +16,7 @@ use submerge_core::progress::NoProgress;
 use submerge_core::rules::Rule;
 use submerge_core::run::LoadedRun;
 
-use crate::util::{run_err, run_ok, s, stderr, write, write_npy_f64};
+use crate::util::{python_imports, run_err, run_ok, s, stderr, write, write_npy_f64};
 
 /// A run with known submap transforms: `slam[f] = truth[j]^-1 (gt[f])` for frame `f` of
 /// submap `j`.
@@ -426,14 +426,19 @@ fn the_command_writes_what_the_spec_names_and_agrees_with_evo() {
             c["frames"].as_u64().unwrap()
         );
     }
-    // evo's ATE of the largest component, when evo is installed.
+    // evo's ATE of the largest component (`oracle`: a skip without evo, a failure under
+    // SUBMERGE_REQUIRE_ORACLES).
     let largest = out.join("joined_0.tum");
     let args = ["tum", gt.as_str(), s(&largest), "-as"];
-    // The console script, else its entry point (pip may put scripts off the PATH).
-    let evo = std::process::Command::new("evo_ape")
-        .args(args)
-        .output()
-        .or_else(|_| {
+    // The console script, else its entry point (pip may put scripts off the PATH); 127 is
+    // a wrapper's "not found" (a pyenv shim of a version without evo).
+    let evo = match std::process::Command::new("evo_ape").args(args).output() {
+        Ok(o) if o.status.code() != Some(127) => Some(o),
+        _ => python_imports(
+            "evo.cli.entry_points",
+            "and evo_ape is not on the PATH: pip install evo",
+        )
+        .then(|| {
             std::process::Command::new("python3")
                 .args([
                     "-c",
@@ -442,26 +447,27 @@ fn the_command_writes_what_the_spec_names_and_agrees_with_evo() {
                 ])
                 .args(args)
                 .output()
-        });
-    match evo {
-        Ok(o) if o.status.success() => {
-            let text = String::from_utf8_lossy(&o.stdout);
-            let rmse: f64 = text
-                .lines()
-                .find_map(|l| l.trim().strip_prefix("rmse"))
-                .expect("evo prints the rmse")
-                .trim()
-                .parse()
-                .unwrap();
-            let ours = components[0]["ate_rmse"].as_f64().unwrap();
-            assert!(
-                // (evo prints six decimals.)
-                (rmse - ours).abs() <= 1e-6,
-                "evo {rmse}, submerge {ours}"
-            );
-        }
-        _ => eprintln!("skipped: evo_ape is not installed (pip install evo)"),
-    }
+                .unwrap()
+        }),
+    };
+    let Some(o) = evo else {
+        return;
+    };
+    assert!(o.status.success(), "evo_ape failed: {}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout);
+    let rmse: f64 = text
+        .lines()
+        .find_map(|l| l.trim().strip_prefix("rmse"))
+        .expect("evo prints the rmse")
+        .trim()
+        .parse()
+        .unwrap();
+    let ours = components[0]["ate_rmse"].as_f64().unwrap();
+    assert!(
+        // (evo prints six decimals.)
+        (rmse - ours).abs() <= 1e-6,
+        "evo {rmse}, submerge {ours}"
+    );
 }
 
 #[test]

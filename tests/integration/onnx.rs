@@ -1,9 +1,9 @@
 //! `submerge describe onnx`: small models run by tract against onnxruntime on the same
-//! pixels (skipped without `pip install onnxruntime numpy`): two built with the `onnx`
-//! package (`tiny_vpr.onnx`, `heads.onnx`, by `tests/fixtures/make_onnx_models.py`) and two
-//! exported by PyTorch in both of its styles (`gem_cnn_*`, `salad_*`, by
-//! `tests/fixtures/export_torch_models.py`), which must also agree with each other; and the
-//! errors for wrong models.
+//! pixels (skipped without `pip install onnxruntime numpy`, failed then under
+//! `SUBMERGE_REQUIRE_ORACLES`): two built with the `onnx` package (`tiny_vpr.onnx`,
+//! `heads.onnx`, by `tests/fixtures/make_onnx_models.py`) and two exported by PyTorch in
+//! both of its styles (`gem_cnn_*`, `salad_*`, by `tests/fixtures/export_torch_models.py`),
+//! which must also agree with each other; and the errors for wrong models.
 //! Needs the `onnx` feature; without it, the command says how to build it.
 
 use std::path::{Path, PathBuf};

@@ -1,7 +1,7 @@
 //! The ORB extractor's stages against OpenCV on the same pixels (skipped without
-//! `python3 -c "import cv2"`: `pip install opencv-python-headless`): FAST corners and
-//! scores, the fixed-point Gaussian blur, the bilinear resize, and at OpenCV ORB's own
-//! keypoints the orientation and the descriptor bits.
+//! `python3 -c "import cv2"`: `pip install opencv-python-headless`; failed then under
+//! `SUBMERGE_REQUIRE_ORACLES`): FAST corners and scores, the fixed-point Gaussian blur, the
+//! bilinear resize, and at OpenCV ORB's own keypoints the orientation and the descriptor bits.
 
 use std::path::Path;
 use std::process::Command;
@@ -336,15 +336,16 @@ fn vocabulary_train_and_describe_orb_bow_write_what_they_promise() {
         crate::util::expect_one_line_error(&args, expected, &none);
     }
     std::fs::remove_file(&broken).unwrap();
-    // SciPy reads it, when present.
-    let scipy = Command::new("python3")
-        .args(["-c", "import sys, scipy.sparse as sp; m = sp.load_npz(sys.argv[1]); print(m.shape[0], m.nnz)", s(&npz)])
-        .output();
-    if let Some(o) = scipy.ok().filter(|o| o.status.success()) {
+    // SciPy reads it (`oracle`: a skip without SciPy, a failure under
+    // SUBMERGE_REQUIRE_ORACLES).
+    if crate::util::python_imports("scipy.sparse", "pip install scipy") {
+        let o = Command::new("python3")
+            .args(["-c", "import sys, scipy.sparse as sp; m = sp.load_npz(sys.argv[1]); print(m.shape[0], m.nnz)", s(&npz)])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         let text = String::from_utf8_lossy(&o.stdout);
         assert_eq!(text.trim(), format!("6 {}", indices.len()));
-    } else {
-        eprintln!("skipped: SciPy is not installed");
     }
 }
 

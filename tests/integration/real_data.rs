@@ -1,5 +1,6 @@
 //! Readers and the whole pipeline on the real files of `../shared/data` (skipped with a note
-//! when the folder is absent, as in a user's clone).
+//! when the folder is absent, as in a user's clone; failed under `SUBMERGE_REQUIRE_ORACLES`,
+//! as in CI: `util::oracle`).
 
 use nalgebra::Vector3;
 use rand::rngs::StdRng;

@@ -5,21 +5,41 @@ use std::process::{Command, Output};
 
 use ndarray::Array2;
 
-/// A file of `../shared/data`, or `None` (with a note on stderr) when the folder is absent,
-/// as it is in a user's clone.
+/// Whether what a test compares with is there: an outside implementation (a Python
+/// package, a program such as `evo_ape`) or the real data of `../shared/data`. When it is
+/// not (`available` false), `missing` says what is missing and how to get it:
+/// under `SUBMERGE_REQUIRE_ORACLES` (which `.ci/run` sets) the test fails with it;
+/// otherwise `skipped: <test>: <missing>` goes straight to stderr (shown without
+/// `--nocapture` too) and the answer is false, for the test to return.
+#[track_caller]
+pub fn oracle(missing: &str, available: bool) -> bool {
+    if available {
+        return true;
+    }
+    // libtest runs each test on a thread named after it.
+    let thread = std::thread::current();
+    let test = thread.name().unwrap_or("a test");
+    if std::env::var_os("SUBMERGE_REQUIRE_ORACLES").is_some_and(|v| !v.is_empty()) {
+        panic!("SUBMERGE_REQUIRE_ORACLES is set but {test} is missing its oracle: {missing}");
+    }
+    // Not `eprintln!`: libtest captures that unless `--nocapture`.
+    use std::io::Write;
+    let _ = writeln!(std::io::stderr(), "skipped: {test}: {missing}");
+    false
+}
+
+/// A file of `../shared/data`, or `None` when the folder is absent, as it is in a user's
+/// clone ([`oracle`]: a skip with a note, a failure under `SUBMERGE_REQUIRE_ORACLES`).
+#[track_caller]
 pub fn shared_data(rel: &str) -> Option<PathBuf> {
     let p = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../shared/data")
         .join(rel);
-    if p.exists() {
-        Some(p)
-    } else {
-        eprintln!(
-            "skipped: {} is missing (../shared/data is only present in the project's CI)",
-            p.display()
-        );
-        None
-    }
+    let missing = format!(
+        "{} is missing (../shared/data sits beside the project's CI, not in a user's clone)",
+        p.display()
+    );
+    oracle(&missing, p.exists()).then_some(p)
 }
 
 /// Writes `text` to `dir/name` and returns the path.
@@ -112,17 +132,15 @@ pub fn simulated(dir: &Path, sessions: usize, seed: u64, fps: f64, minutes: (f64
     write_dataset(dir, &sessions).unwrap();
 }
 
-/// Whether `python3` can import `modules` (e.g. "numpy, scipy"); says what to install when
-/// not, for the tests that skip then.
+/// Whether `python3` can import `modules` (e.g. "numpy, scipy"), the outside
+/// implementation a test compares with; [`oracle`] when not, saying what to install.
+#[track_caller]
 pub fn python_imports(modules: &str, install: &str) -> bool {
     let ok = Command::new("python3")
         .args(["-c", &format!("import {modules}")])
         .output()
         .is_ok_and(|o| o.status.success());
-    if !ok {
-        eprintln!("skipped: python3 cannot import {modules} ({install})");
-    }
-    ok
+    oracle(&format!("python3 cannot import {modules} ({install})"), ok)
 }
 
 /// Runs `vpr-eval --database NAME=DB --queries Q --gt GT --json JSON` and returns its AUC
@@ -175,7 +193,8 @@ pub fn output_on_threads(args: &[&str], out: &Path, threads: &[&str]) -> Vec<Vec
 }
 
 /// The Corridor images and ground truth of `../shared/data/vpr-corridor`: the query and
-/// reference folders and `ground_truth.csv`, or `None` (with a note) when absent.
+/// reference folders and `ground_truth.csv`, or `None` when absent ([`shared_data`]).
+#[track_caller]
 pub fn corridor() -> Option<(PathBuf, PathBuf, PathBuf)> {
     Some((
         shared_data("vpr-corridor/query")?,

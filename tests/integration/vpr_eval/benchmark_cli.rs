@@ -272,17 +272,12 @@ fn the_thread_count_changes_no_byte_and_the_table_gives_percent() {
 }
 
 /// `python3` runs VPR-methods-evaluation's evaluation step (faiss + scikit-learn) when it
-/// can; under `SUBMERGE_REQUIRE_ORACLES` (set by `.ci/run`) it must.
+/// can; under `SUBMERGE_REQUIRE_ORACLES` (set by `.ci/run`) it must ([`python_imports`]).
 fn faiss_available() -> bool {
-    let ok = python_imports(
+    python_imports(
         "faiss, sklearn, numpy",
         "pip install faiss-cpu scikit-learn numpy",
-    );
-    assert!(
-        ok || std::env::var_os("SUBMERGE_REQUIRE_ORACLES").is_none(),
-        "SUBMERGE_REQUIRE_ORACLES is set but python3 cannot import faiss and sklearn"
-    );
-    ok
+    )
 }
 
 #[test]
