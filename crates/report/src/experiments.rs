@@ -96,7 +96,37 @@ pub use submerge_core::evaluate::{Dataset, Experiments};
 /// Reads and checks an `experiments.toml`.
 pub fn read_experiments(path: &Path) -> Result<Experiments> {
     let text = read_text(path)?;
-    let file: ExperimentsFile = toml::from_str(&text).map_err(|e| {
+    let file = parse(path, &text)?;
+    let bad = |what: String| Error::file(path, what);
+    let target_precision = file
+        .target_precision
+        .unwrap_or(super::transfer::DEFAULT_TARGET_PRECISION);
+    if !(target_precision > 0.0 && target_precision <= 1.0) {
+        return Err(bad(format!(
+            "target_precision: expected a number in (0, 1], found {target_precision}"
+        )));
+    }
+    if let Some(m) = &file.matrices
+        && !file
+            .datasets
+            .iter()
+            .any(|d| d.descriptors.0.iter().any(|(k, _)| k == m))
+    {
+        return Err(bad(format!(
+            "matrices: {m:?} is not a descriptor of any dataset"
+        )));
+    }
+    Ok(Experiments {
+        options: options_of(&file, path)?,
+        datasets: datasets_of(&file, path)?,
+        matrices: file.matrices.clone(),
+        target_precision,
+    })
+}
+
+/// The file's TOML, its errors on the line they are about.
+fn parse(path: &Path, text: &str) -> Result<ExperimentsFile> {
+    toml::from_str(text).map_err(|e| {
         let msg = e.message().to_string();
         // An unknown key is reported against its whole table: find the key's own line.
         let key_line = msg
@@ -118,9 +148,12 @@ pub fn read_experiments(path: &Path) -> Result<Experiments> {
             Some(l) => Error::line(path, l, msg),
             None => Error::file(path, msg),
         }
-    })?;
-    let base = path.parent().unwrap_or(Path::new("."));
-    let resolve = |p: &str| -> PathBuf { base.join(p) };
+    })
+}
+
+/// The options every dataset is evaluated with, checked as the library checks them (the
+/// errors name the file at `path`: its keys are not the command's flags).
+fn options_of(file: &ExperimentsFile, path: &Path) -> Result<EvaluateOptions> {
     let bad = |what: String| Error::file(path, what);
     let mut options = EvaluateOptions::default();
     if let Some(rules) = &file.rules {
@@ -136,45 +169,23 @@ pub fn read_experiments(path: &Path) -> Result<Experiments> {
     if let Some(m) = &file.metric {
         options.metric = m.parse::<Metric>().map_err(bad)?;
     }
-    for (name, value, slot) in [
-        ("eps_dist", file.eps_dist, &mut options.adjacency.eps_dist),
-        ("eps_rot", file.eps_rot, &mut options.adjacency.eps_rot_deg),
-        (
-            "t_max_diff",
-            file.t_max_diff,
-            &mut options.association.max_diff,
-        ),
-        (
-            "gt_max_gap",
-            file.gt_max_gap,
-            &mut options.association.max_gap,
-        ),
-    ] {
-        if let Some(v) = value {
-            // The place radii must be positive (as `AdjacencyParams::validate` checks),
-            // the time tolerances non-negative.
-            let positive = name.starts_with("eps_");
-            if !(v.is_finite() && (v > 0.0 || (!positive && v == 0.0))) {
-                let expected = if positive {
-                    "a positive"
-                } else {
-                    "a non-negative"
-                };
-                return Err(bad(format!(
-                    "{name}: expected {expected} number, found {v}"
-                )));
-            }
-            *slot = v;
-        }
-    }
-    let target_precision = file
-        .target_precision
-        .unwrap_or(super::transfer::DEFAULT_TARGET_PRECISION);
-    if !(target_precision > 0.0 && target_precision <= 1.0) {
-        return Err(bad(format!(
-            "target_precision: expected a number in (0, 1], found {target_precision}"
-        )));
-    }
+    let adjacency = &mut options.adjacency;
+    adjacency.eps_dist = file.eps_dist.unwrap_or(adjacency.eps_dist);
+    adjacency.eps_rot_deg = file.eps_rot.unwrap_or(adjacency.eps_rot_deg);
+    let checked = |r: Result<()>| r.map_err(|e| bad(e.to_string()));
+    checked(adjacency.validate())?;
+    let association = &mut options.association;
+    association.max_diff = file.t_max_diff.unwrap_or(association.max_diff);
+    association.max_gap = file.gt_max_gap.unwrap_or(association.max_gap);
+    checked(association.validate())?;
+    Ok(options)
+}
+
+/// The datasets, their paths relative to the folder of the file at `path`.
+fn datasets_of(file: &ExperimentsFile, path: &Path) -> Result<Vec<Dataset>> {
+    let base = path.parent().unwrap_or(Path::new("."));
+    let resolve = |p: &str| -> PathBuf { base.join(p) };
+    let bad = |what: String| Error::file(path, what);
     if file.datasets.is_empty() {
         return Err(bad(
             "expected at least one [[dataset]] with name, slam, gt and descriptors".into(),
@@ -213,20 +224,55 @@ pub fn read_experiments(path: &Path) -> Result<Experiments> {
             files,
         });
     }
-    if let Some(m) = &file.matrices
-        && !file
-            .datasets
-            .iter()
-            .any(|d| d.descriptors.0.iter().any(|(k, _)| k == m))
-    {
-        return Err(bad(format!(
-            "matrices: {m:?} is not a descriptor of any dataset"
-        )));
+    Ok(datasets)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn read(text: &str) -> String {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("e.toml");
+        std::fs::write(&p, text).unwrap();
+        read_experiments(&p)
+            .map(|_| String::new())
+            .unwrap_or_else(|e| e.to_string())
     }
-    Ok(Experiments {
-        options,
-        datasets,
-        matrices: file.matrices.clone(),
-        target_precision,
-    })
+
+    #[test]
+    fn parameters_are_checked_as_the_library_checks_them() {
+        let one = "\n[[dataset]]\nname = \"a\"\nslam = \"s\"\ngt = \"g\"\n";
+        assert_eq!(read(one), "");
+        for (text, expected) in [
+            (
+                "eps_dist = -1.0",
+                "e.toml: `eps_dist`: expected a positive number, found -1",
+            ),
+            (
+                "eps_rot = 0.0",
+                "e.toml: `eps_rot`: expected a positive number, found 0",
+            ),
+            (
+                "t_max_diff = -0.5",
+                "e.toml: `t_max_diff`: expected a non-negative number of seconds",
+            ),
+            (
+                "gt_max_gap = nan",
+                "e.toml: `gt_max_gap`: expected a non-negative number of seconds",
+            ),
+            (
+                "target_precision = 0.0",
+                "e.toml: target_precision: expected a number in (0, 1]",
+            ),
+            ("metric = \"manhattan\"", "e.toml: "),
+            (
+                "matrices = \"x\"",
+                "e.toml: matrices: \"x\" is not a descriptor of any dataset",
+            ),
+        ] {
+            let e = read(&format!("{text}{one}"));
+            assert!(e.contains(expected), "{text}: {e}");
+        }
+    }
 }

@@ -3,6 +3,7 @@
 //! largest component's share against the ATE over the threshold.
 
 use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 use super::legend::{Legend, Swatch};
@@ -78,13 +79,30 @@ impl Draw for JoinedMap {
                 .draw_series(LineSeries::new(pts.iter().copied(), stroke(color(*k), 1.0)))
                 .map_err(err)?;
         }
-        let (true_width, false_width) = (0.5, 1.5);
+        self.draw_edges(&mut chart, &mut legend)?;
+        let mut lines: Vec<&[(f64, f64)]> = vec![self.gt.as_slice()];
+        lines.extend(self.submaps.iter().map(|(_, p)| p.as_slice()));
+        legend.draw_inside(&chart, &lines)
+    }
+}
+
+/// Edge lines as drawn: true ones thin and black, false ones thick and red.
+const TRUE_EDGE: (RGBColor, f64) = (BLACK, 0.5);
+/// See [`TRUE_EDGE`].
+const FALSE_EDGE: (RGBColor, f64) = (FALSE_RED, 1.5);
+
+/// A chart of metric coordinates.
+type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+impl JoinedMap {
+    /// Each edge as a segment between its two frames, with the legend of its kinds.
+    fn draw_edges<DB: DrawingBackend>(
+        &self,
+        chart: &mut Chart<'_, DB>,
+        legend: &mut Legend,
+    ) -> Result<(), String> {
         for &(p, q, false_edge) in &self.edges {
-            let (c, width) = if false_edge {
-                (FALSE_RED, false_width)
-            } else {
-                (BLACK, true_width)
-            };
+            let (c, width) = if false_edge { FALSE_EDGE } else { TRUE_EDGE };
             let mark = |at| {
                 if false_edge {
                     Cross::new(at, pt(3.0), stroke(c, width)).into_dyn()
@@ -107,18 +125,12 @@ impl Draw for JoinedMap {
             (true, "edge the ground truth does not confirm"),
         ] {
             if self.edges.iter().any(|e| e.2 == false_edge) {
-                let (color, width) = if false_edge {
-                    (FALSE_RED, false_width)
-                } else {
-                    (BLACK, true_width)
-                };
+                let (color, width) = if false_edge { FALSE_EDGE } else { TRUE_EDGE };
                 let dash = None;
                 legend.push(label, Swatch::Line { color, width, dash });
             }
         }
-        let mut lines: Vec<&[(f64, f64)]> = vec![self.gt.as_slice()];
-        lines.extend(self.submaps.iter().map(|(_, p)| p.as_slice()));
-        legend.draw_inside(&chart, &lines)
+        Ok(())
     }
 }
 
@@ -142,22 +154,8 @@ pub fn joined_map_figure(
     descriptor: Option<&str>,
     joining: &Joining,
 ) -> Result<Figure> {
-    // Positions to draw per component: aligned to the ground truth when possible.
-    let mut drawn: Vec<(usize, Vec<Pose>)> = Vec::new();
     let gt = ctx.input.gt_poses.as_ref();
-    for (k, c) in joining.components.iter().enumerate() {
-        let poses = match (gt, c.ate) {
-            (Some(_), Some(ate)) => c
-                .poses
-                .iter()
-                .map(|p| ate.alignment.apply_pose(p))
-                .collect(),
-            (Some(_), None) => continue,
-            (None, _) if k == 0 => c.poses.clone(),
-            (None, _) => continue,
-        };
-        drawn.push((k, poses));
-    }
+    let drawn = drawn_components(joining, gt.is_some());
     // One projection for everything, so that the frames line up with the grey path.
     let mut all: Vec<Pose> = gt.cloned().unwrap_or_default();
     let gt_len = all.len();
@@ -166,13 +164,7 @@ pub fn joined_map_figure(
     }
     let projected = project_poses(&all, projection::axis_plane);
     let (gt_xy, mut rest) = projected.split_at(gt_len);
-    // The colour of a submap: its rank by first frame, as in the trajectory figure.
-    let mut order: Vec<usize> = (0..ctx.submaps.len()).collect();
-    order.sort_by_key(|&a| ctx.submaps.first[a]);
-    let mut rank = vec![0; order.len()];
-    for (r, &j) in order.iter().enumerate() {
-        rank[j] = r;
-    }
+    let rank = colour_ranks(ctx);
     let mut where_is = vec![None; ctx.submaps.frame_count()];
     let mut submaps = Vec::new();
     for (k, poses) in &drawn {
@@ -204,26 +196,8 @@ pub fn joined_map_figure(
             ))
         })
         .collect();
-    let edges_text = match joining.false_edges() {
-        Some(f) => format!("{f} of {} false", plural(joining.edges.len(), "edge")),
-        None => format!(
-            "{} (no ground truth to check them)",
-            plural(joining.edges.len(), "edge")
-        ),
-    };
-    let mut subtitle = format!(
-        "{}, largest {:.1} % of the frames; ATE {} joined, {} unjoined; {edges_text}",
-        plural(joining.components.len(), "component"),
-        100.0 * joining.largest_component_fraction,
-        ate_text(joining.joined_ate_rmse),
-        ate_text(joining.unjoined_ate_rmse),
-    );
     let hidden = joining.components.len() - drawn.len();
-    if gt.is_some() && hidden > 0 {
-        subtitle.push_str(&format!(
-            " ({hidden} too small or straight to align not drawn)"
-        ));
-    }
+    let subtitle = joined_subtitle(joining, if gt.is_some() { hidden } else { 0 });
     let map = JoinedMap {
         title: format!(
             "joined map: {}",
@@ -240,6 +214,62 @@ pub fn joined_map_figure(
         "joined_map".into(),
         "The joined map coloured by original submap, edges the ground truth does not confirm in red".into(),
     )
+}
+
+/// The positions to draw per component (its index and poses): aligned to the ground truth
+/// where it `has_gt` and the component could be aligned, else only the largest, as it is.
+fn drawn_components(joining: &Joining, has_gt: bool) -> Vec<(usize, Vec<Pose>)> {
+    let mut drawn = Vec::new();
+    for (k, c) in joining.components.iter().enumerate() {
+        let poses = match (has_gt, c.ate) {
+            (true, Some(ate)) => c
+                .poses
+                .iter()
+                .map(|p| ate.alignment.apply_pose(p))
+                .collect(),
+            (true, None) => continue,
+            (false, _) if k == 0 => c.poses.clone(),
+            (false, _) => continue,
+        };
+        drawn.push((k, poses));
+    }
+    drawn
+}
+
+/// The colour of each submap: its rank by first frame, as in the trajectory figure.
+fn colour_ranks(ctx: &JoinContext) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..ctx.submaps.len()).collect();
+    order.sort_by_key(|&a| ctx.submaps.first[a]);
+    let mut rank = vec![0; order.len()];
+    for (r, &j) in order.iter().enumerate() {
+        rank[j] = r;
+    }
+    rank
+}
+
+/// Components, the largest, the ATEs and the edges in words; `hidden` components that
+/// could not be aligned are named.
+fn joined_subtitle(joining: &Joining, hidden: usize) -> String {
+    let edges_text = match joining.false_edges() {
+        Some(f) => format!("{f} of {} false", plural(joining.edges.len(), "edge")),
+        None => format!(
+            "{} (no ground truth to check them)",
+            plural(joining.edges.len(), "edge")
+        ),
+    };
+    let mut subtitle = format!(
+        "{}, largest {:.1} % of the frames; ATE {} joined, {} unjoined; {edges_text}",
+        plural(joining.components.len(), "component"),
+        100.0 * joining.largest_component_fraction,
+        ate_text(joining.joined_ate_rmse),
+        ate_text(joining.unjoined_ate_rmse),
+    );
+    if hidden > 0 {
+        subtitle.push_str(&format!(
+            " ({hidden} too small or straight to align not drawn)"
+        ));
+    }
+    subtitle
 }
 
 struct Tradeoff {
@@ -259,25 +289,116 @@ impl Draw for Tradeoff {
         } else {
             (root.clone(), root.shrink((0, h), (w, 0)))
         };
+        let x_range = self.x_range();
+        self.draw_share(&top, x_range.clone(), has_ate)?;
+        if has_ate {
+            self.draw_ate(&bottom, x_range)?;
+        }
+        Ok(())
+    }
+}
+
+/// The ATE axis: linear from 0, or logarithmic in whole decades (`y0..y1` are then their
+/// exponents).
+struct AteAxis {
+    log: bool,
+    y0: f64,
+    y1: f64,
+}
+
+impl AteAxis {
+    /// A logarithmic axis (whole decades, at most four below the top) when the errors
+    /// span more than a factor of 30, as they do once false edges join.
+    fn of(ates: &[f64]) -> Self {
+        let hi = ates.iter().fold(0.0f64, |a, &b| a.max(b)).max(1e-9);
+        let lo = ates.iter().copied().filter(|&v| v > 0.0).fold(hi, f64::min);
+        let log = hi / lo > 30.0;
+        let (y0, y1) = if log {
+            (
+                lo.max(hi * 1e-4).log10().floor(),
+                hi.log10().ceil().max(lo.log10().floor() + 1.0),
+            )
+        } else {
+            (0.0, hi * 1.08)
+        };
+        AteAxis { log, y0, y1 }
+    }
+
+    /// Where an error is drawn on the axis.
+    fn y(&self, v: f64) -> f64 {
+        if self.log {
+            v.max(10f64.powf(self.y0)).log10()
+        } else {
+            v
+        }
+    }
+
+    /// The mesh: a decade per label when logarithmic.
+    fn draw_mesh<DB: DrawingBackend>(&self, chart: &mut Chart<'_, DB>) -> Result<(), String> {
+        let decade = |v: &f64| {
+            let x = 10f64.powf(*v);
+            if x >= 1.0 {
+                format!("{x:.0}")
+            } else {
+                format!("{x}")
+            }
+        };
+        let mut mesh = chart.configure_mesh();
+        house_mesh(&mut mesh)
+            .x_desc("threshold")
+            .y_desc(if self.log {
+                "ATE RMSE (m, log)"
+            } else {
+                "ATE RMSE (m)"
+            });
+        if self.log {
+            mesh.y_labels((self.y1 - self.y0) as usize + 1)
+                .y_label_formatter(&decade);
+        }
+        mesh.draw().map_err(err)
+    }
+}
+
+impl Tradeoff {
+    /// The thresholds of the points and the chosen one, padded by 3 %.
+    fn x_range(&self) -> std::ops::Range<f64> {
         let xs = self.points.iter().map(|p| p.threshold).chain([self.chosen]);
         let (lo, hi) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
             (a.min(x), b.max(x))
         });
         let pad = ((hi - lo) * 0.03).max(1e-9);
-        let x_range = (lo - pad)..(hi + pad);
-        let vline = |y0: f64, y1: f64| {
-            DashedLineSeries::new(
-                vec![(self.chosen, y0), (self.chosen, y1)],
-                pt(3.0),
-                pt(2.0),
-                stroke(RGBColor(120, 120, 120), 0.75),
-            )
-        };
-        let mut chart = ChartBuilder::on(&top)
+        (lo - pad)..(hi + pad)
+    }
+
+    /// The chosen threshold, dashed grey from `y0` to `y1`.
+    fn draw_chosen<DB: DrawingBackend>(
+        &self,
+        chart: &mut Chart<'_, DB>,
+        y0: f64,
+        y1: f64,
+    ) -> Result<(), String> {
+        let line = DashedLineSeries::new(
+            vec![(self.chosen, y0), (self.chosen, y1)],
+            pt(3.0),
+            pt(2.0),
+            stroke(RGBColor(120, 120, 120), 0.75),
+        );
+        chart.draw_series(line).map(|_| ()).map_err(err)
+    }
+
+    /// The largest component's share over the threshold (the x axis labelled when no ATE
+    /// panel follows).
+    fn draw_share<DB: DrawingBackend>(
+        &self,
+        area: &DrawingArea<DB, Shift>,
+        x_range: std::ops::Range<f64>,
+        has_ate: bool,
+    ) -> Result<(), String> {
+        let mut chart = ChartBuilder::on(area)
             .margin(pt(6.0))
             .x_label_area_size(if has_ate { pt(6.0) } else { pt(24.0) })
             .y_label_area_size(pt(34.0))
-            .build_cartesian_2d(x_range.clone(), 0f64..1.02f64)
+            .build_cartesian_2d(x_range, 0f64..1.02f64)
             .map_err(err)?;
         draw_mesh(
             &mut chart,
@@ -297,10 +418,16 @@ impl Draw for Tradeoff {
         chart
             .draw_series(pts.iter().map(|&p| Circle::new(p, pt(1.5), blue.filled())))
             .map_err(err)?;
-        chart.draw_series(vline(0.0, 1.02)).map_err(err)?;
-        if !has_ate {
-            return Ok(());
-        }
+        self.draw_chosen(&mut chart, 0.0, 1.02)
+    }
+
+    /// The ATE of all components, of the largest, and of the unjoined submaps over the
+    /// threshold.
+    fn draw_ate<DB: DrawingBackend>(
+        &self,
+        area: &DrawingArea<DB, Shift>,
+        x_range: std::ops::Range<f64>,
+    ) -> Result<(), String> {
         let ates: Vec<f64> = self
             .points
             .iter()
@@ -308,64 +435,24 @@ impl Draw for Tradeoff {
             .chain([self.unjoined])
             .flatten()
             .collect();
-        // A logarithmic axis (whole decades, at most four below the top) when the errors
-        // span more than a factor of 30, as they do once false edges join.
-        let hi = ates.iter().fold(0.0f64, |a, &b| a.max(b)).max(1e-9);
-        let lo = ates.iter().copied().filter(|&v| v > 0.0).fold(hi, f64::min);
-        let log = hi / lo > 30.0;
-        let (y0, y1) = if log {
-            (
-                lo.max(hi * 1e-4).log10().floor(),
-                hi.log10().ceil().max(lo.log10().floor() + 1.0),
-            )
-        } else {
-            (0.0, hi * 1.08)
-        };
-        let y = move |v: f64| {
-            if log {
-                v.max(10f64.powf(y0)).log10()
-            } else {
-                v
-            }
-        };
-        let top_y = y1;
-        let mut chart = ChartBuilder::on(&bottom)
+        let axis = AteAxis::of(&ates);
+        let mut chart = ChartBuilder::on(area)
             .margin(pt(6.0))
             .x_label_area_size(pt(24.0))
             .y_label_area_size(pt(34.0))
-            .build_cartesian_2d(x_range.clone(), y0..y1)
+            .build_cartesian_2d(x_range.clone(), axis.y0..axis.y1)
             .map_err(err)?;
-        let decade = |v: &f64| {
-            let x = 10f64.powf(*v);
-            if x >= 1.0 {
-                format!("{x:.0}")
-            } else {
-                format!("{x}")
-            }
-        };
-        let mut mesh = chart.configure_mesh();
-        house_mesh(&mut mesh).x_desc("threshold").y_desc(if log {
-            "ATE RMSE (m, log)"
-        } else {
-            "ATE RMSE (m)"
-        });
-        if log {
-            mesh.y_labels((y1 - y0) as usize + 1)
-                .y_label_formatter(&decade);
-        }
-        mesh.draw().map_err(err)?;
-        let orange = color(1);
+        axis.draw_mesh(&mut chart)?;
+        let (blue, orange) = (color(0), color(1));
         let mut legend = Legend::default();
-        let joined: Vec<(f64, f64)> = self
-            .points
-            .iter()
-            .filter_map(|p| Some((p.threshold, y(p.joined_ate_rmse?))))
-            .collect();
-        let largest: Vec<(f64, f64)> = self
-            .points
-            .iter()
-            .filter_map(|p| Some((p.threshold, y(p.largest_ate_rmse?))))
-            .collect();
+        let over = |ate: fn(&TradeoffPoint) -> Option<f64>| -> Vec<(f64, f64)> {
+            self.points
+                .iter()
+                .filter_map(|p| Some((p.threshold, axis.y(ate(p)?))))
+                .collect()
+        };
+        let joined = over(|p| p.joined_ate_rmse);
+        let largest = over(|p| p.largest_ate_rmse);
         chart
             .draw_series(LineSeries::new(
                 joined.iter().copied(),
@@ -388,10 +475,10 @@ impl Draw for Tradeoff {
             ))
             .map_err(err)?;
         legend.push("largest component", line(blue, Some(dash)));
-        let mut lines = vec![joined.clone(), largest.clone()];
+        let mut lines = vec![joined, largest];
         if let Some(u) = self.unjoined {
             let grey = RGBColor(120, 120, 120);
-            let flat = vec![(x_range.start, y(u)), (x_range.end, y(u))];
+            let flat = vec![(x_range.start, axis.y(u)), (x_range.end, axis.y(u))];
             let dots = (1.25, 1.25);
             chart
                 .draw_series(DashedLineSeries::new(
@@ -404,7 +491,7 @@ impl Draw for Tradeoff {
             legend.push("unjoined submaps", line(grey, Some(dots)));
             lines.push(flat);
         }
-        chart.draw_series(vline(y0, top_y)).map_err(err)?;
+        self.draw_chosen(&mut chart, axis.y0, axis.y1)?;
         let lines: Vec<&[(f64, f64)]> = lines.iter().map(Vec::as_slice).collect();
         legend.draw_inside(&chart, &lines)
     }
