@@ -9,6 +9,7 @@ use std::path::Path;
 use submerge_core::atomic::write_atomic_with;
 use submerge_core::error::Result;
 use submerge_core::input::npy::{npy_bytes, timestamps_npy};
+use submerge_core::input::npz::NpzWriter;
 use submerge_core::timestamp::Nanos;
 
 /// Writes the holistic descriptors `data` (float32, row-major, `dims` values per image) to
@@ -35,6 +36,11 @@ fn write_matrix(w: &mut dyn Write, data: &[f32], dims: usize) -> std::io::Result
     let rows = data.len().checked_div(dims).unwrap_or(0);
     // The header alone: the bytes `npy_bytes` writes before the data.
     w.write_all(&npy_bytes("<f4", false, &format!("({rows}, {dims})"), &[]))?;
+    write_rows(w, data, dims)
+}
+
+/// The rows of the float32 matrix, little-endian.
+fn write_rows(w: &mut dyn Write, data: &[f32], dims: usize) -> std::io::Result<()> {
     let mut bytes = Vec::with_capacity(dims.max(1) * 4);
     for row in data.chunks(dims.max(1)) {
         bytes.clear();
@@ -51,19 +57,13 @@ fn write_npz(
     dims: usize,
     timestamps: Option<&[Nanos]>,
 ) -> std::io::Result<()> {
-    let mut zip = zip::ZipWriter::new_stream(w);
-    let options = zip::write::SimpleFileOptions::default()
-        .compression_method(zip::CompressionMethod::Stored)
-        .last_modified_time(zip::DateTime::default())
-        .large_file(data.len() * 4 >= u32::MAX as usize);
-    zip.start_file("descriptors.npy", options)
-        .map_err(std::io::Error::other)?;
-    write_matrix(&mut zip, data, dims)?;
+    let mut npz = NpzWriter::new(w, data.len() * 4 >= u32::MAX as usize);
+    let rows = data.len().checked_div(dims).unwrap_or(0);
+    let header = npy_bytes("<f4", false, &format!("({rows}, {dims})"), &[]);
+    npz.member("descriptors", &header, |w| write_rows(w, data, dims))?;
     if let Some(t) = timestamps {
-        zip.start_file("timestamps.npy", options)
-            .map_err(std::io::Error::other)?;
-        zip.write_all(&timestamps_npy(t))?;
+        npz.whole("timestamps", &timestamps_npy(t))?;
     }
-    zip.finish().map_err(std::io::Error::other)?;
+    npz.finish()?;
     Ok(())
 }

@@ -10,6 +10,7 @@ use crate::atomic::write_atomic_with;
 use crate::descriptors::bow::BowVector;
 use crate::error::{Error, Result};
 use crate::input::npy::{npy_bytes, npy_vector, timestamps_npy};
+use crate::input::npz::NpzWriter;
 use crate::timestamp::Nanos;
 
 /// Largest dense matrix written with `dense` (elements), beyond which only sparse is
@@ -67,95 +68,92 @@ fn write_npz(
     timestamps: Option<&[Nanos]>,
     dense: bool,
 ) -> std::io::Result<()> {
-    let n = vectors.len();
     let entries: usize = vectors.iter().map(Vec::len).sum();
-    let mut zip = zip::ZipWriter::new_stream(w);
-    let large = (n.saturating_mul(words) * 4).max(entries * 8) >= u32::MAX as usize;
-    let options = zip::write::SimpleFileOptions::default()
-        .compression_method(zip::CompressionMethod::Stored)
-        .last_modified_time(zip::DateTime::default())
-        .large_file(large);
-    let mut member = |name: &str,
-                      header: Vec<u8>,
-                      body: &mut dyn FnMut(&mut dyn Write) -> std::io::Result<()>|
-     -> std::io::Result<()> {
-        zip.start_file(format!("{name}.npy"), options)
-            .map_err(std::io::Error::other)?;
-        zip.write_all(&header)?;
-        body(&mut zip)
-    };
-    let header = |descr: &str, shape: String| npy_bytes(descr, false, &shape, &[]);
-    // A 0-d array of a string (NumPy's <U: four bytes a character).
-    let text = |t: &str| -> Vec<u8> { t.chars().flat_map(|c| (c as u32).to_le_bytes()).collect() };
-    if dense {
-        // Marks the matrix as bags of words, compared by the L1 score (a 0-d "L1").
-        member(
-            "scoring",
-            npy_bytes("<U2", false, "()", &text("L1")),
-            &mut |_| Ok(()),
-        )?;
-        member(
-            "descriptors",
-            header("<f4", format!("({n}, {words})")),
-            &mut |w| {
-                let mut row = vec![0f32; words];
-                for v in vectors {
-                    row.iter_mut().for_each(|x| *x = 0.0);
-                    for &(word, x) in v {
-                        row[word as usize] = x as f32;
-                    }
-                    let bytes: Vec<u8> = row.iter().flat_map(|v| v.to_le_bytes()).collect();
-                    w.write_all(&bytes)?;
-                }
-                Ok(())
-            },
-        )?;
-    } else {
-        member(
-            "indices",
-            header("<i8", format!("({entries},)")),
-            &mut |w| {
-                for v in vectors {
-                    let bytes: Vec<u8> = v
-                        .iter()
-                        .flat_map(|&(x, _)| i64::from(x).to_le_bytes())
-                        .collect();
-                    w.write_all(&bytes)?;
-                }
-                Ok(())
-            },
-        )?;
-        member("indptr", header("<i8", format!("({},)", n + 1)), &mut |w| {
-            let mut at = 0i64;
-            w.write_all(&at.to_le_bytes())?;
-            for v in vectors {
-                at += v.len() as i64;
-                w.write_all(&at.to_le_bytes())?;
-            }
-            Ok(())
-        })?;
-        member(
-            "format",
-            npy_bytes("<U3", false, "()", &text("csr")),
-            &mut |_| Ok(()),
-        )?;
-        let shape = [n as i64, words as i64];
-        member(
-            "shape",
-            npy_vector("<i8", &shape, |v: i64| v.to_le_bytes().to_vec()),
-            &mut |_| Ok(()),
-        )?;
-        member("data", header("<f8", format!("({entries},)")), &mut |w| {
-            for v in vectors {
-                let bytes: Vec<u8> = v.iter().flat_map(|&(_, x)| x.to_le_bytes()).collect();
-                w.write_all(&bytes)?;
-            }
-            Ok(())
-        })?;
+    let large = (vectors.len().saturating_mul(words) * 4).max(entries * 8) >= u32::MAX as usize;
+    let mut npz = NpzWriter::new(w, large);
+    match dense {
+        true => dense_members(&mut npz, vectors, words)?,
+        false => sparse_members(&mut npz, vectors, words, entries)?,
     }
     if let Some(t) = timestamps {
-        member("timestamps", timestamps_npy(t), &mut |_| Ok(()))?;
+        npz.whole("timestamps", &timestamps_npy(t))?;
     }
-    zip.finish().map_err(std::io::Error::other)?;
+    npz.finish()?;
     Ok(())
+}
+
+/// The `.npy` header of an array of `descr` values in `shape`.
+fn header(descr: &str, shape: String) -> Vec<u8> {
+    npy_bytes(descr, false, &shape, &[])
+}
+
+/// A 0-d array of a string (NumPy's `<U`: four bytes a character).
+fn text_npy(t: &str) -> Vec<u8> {
+    let chars: Vec<u8> = t.chars().flat_map(|c| (c as u32).to_le_bytes()).collect();
+    npy_bytes(&format!("<U{}", t.chars().count()), false, "()", &chars)
+}
+
+/// The dense form: a `scoring` of "L1" that marks the matrix as bags of words, and the
+/// float32 `descriptors`, row by row.
+fn dense_members(
+    npz: &mut NpzWriter<&mut dyn Write>,
+    vectors: &[BowVector],
+    words: usize,
+) -> std::io::Result<()> {
+    npz.whole("scoring", &text_npy("L1"))?;
+    let shape = format!("({}, {words})", vectors.len());
+    npz.member("descriptors", &header("<f4", shape), |w| {
+        let mut row = vec![0f32; words];
+        for v in vectors {
+            row.iter_mut().for_each(|x| *x = 0.0);
+            for &(word, x) in v {
+                row[word as usize] = x as f32;
+            }
+            let bytes: Vec<u8> = row.iter().flat_map(|v| v.to_le_bytes()).collect();
+            w.write_all(&bytes)?;
+        }
+        Ok(())
+    })
+}
+
+/// The sparse form, CSR as SciPy writes it: `indices`, `indptr`, `format`, `shape`, `data`.
+fn sparse_members(
+    npz: &mut NpzWriter<&mut dyn Write>,
+    vectors: &[BowVector],
+    words: usize,
+    entries: usize,
+) -> std::io::Result<()> {
+    let n = vectors.len();
+    npz.member("indices", &header("<i8", format!("({entries},)")), |w| {
+        for v in vectors {
+            let bytes: Vec<u8> = v
+                .iter()
+                .flat_map(|&(x, _)| i64::from(x).to_le_bytes())
+                .collect();
+            w.write_all(&bytes)?;
+        }
+        Ok(())
+    })?;
+    npz.member("indptr", &header("<i8", format!("({},)", n + 1)), |w| {
+        let mut at = 0i64;
+        w.write_all(&at.to_le_bytes())?;
+        for v in vectors {
+            at += v.len() as i64;
+            w.write_all(&at.to_le_bytes())?;
+        }
+        Ok(())
+    })?;
+    npz.whole("format", &text_npy("csr"))?;
+    let shape = [n as i64, words as i64];
+    npz.whole(
+        "shape",
+        &npy_vector("<i8", &shape, |v: i64| v.to_le_bytes().to_vec()),
+    )?;
+    npz.member("data", &header("<f8", format!("({entries},)")), |w| {
+        for v in vectors {
+            let bytes: Vec<u8> = v.iter().flat_map(|&(_, x)| x.to_le_bytes()).collect();
+            w.write_all(&bytes)?;
+        }
+        Ok(())
+    })
 }

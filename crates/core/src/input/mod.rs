@@ -9,6 +9,7 @@ pub mod frame_times;
 pub mod ground_truth;
 pub mod hloc;
 pub mod npy;
+pub mod npz;
 pub mod positions;
 pub mod slam_log;
 pub mod slam_merges;

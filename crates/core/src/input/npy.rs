@@ -497,21 +497,7 @@ pub fn npy_bytes(descr: &str, fortran: bool, shape: &str, data: &[u8]) -> Vec<u8
     out
 }
 
-/// The bytes of an `.npz` archive as `np.savez` writes it: each `(name, npy bytes)` member
-/// stored uncompressed as `name.npy`.
-pub fn npz_bytes(members: &[(&str, Vec<u8>)]) -> std::io::Result<Vec<u8>> {
-    use std::io::Write;
-    let mut zip = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
-    let options = zip::write::SimpleFileOptions::default()
-        .compression_method(zip::CompressionMethod::Stored)
-        .last_modified_time(zip::DateTime::default());
-    for (name, bytes) in members {
-        zip.start_file(format!("{name}.npy"), options)
-            .map_err(std::io::Error::other)?;
-        zip.write_all(bytes)?;
-    }
-    Ok(zip.finish().map_err(std::io::Error::other)?.into_inner())
-}
+pub use super::npz::npz_bytes;
 
 /// The `.npy` bytes of a vector of little-endian numbers (`descr` such as `<f8`, `<i8`).
 pub fn npy_vector<T: Copy>(descr: &str, values: &[T], to_le: impl Fn(T) -> Vec<u8>) -> Vec<u8> {
