@@ -9,7 +9,8 @@ use std::path::{Path, PathBuf};
 
 use super::SAME_IMAGE_TOLERANCE;
 use super::npy::{open_matrix, open_matrix_at, read_matrix, read_timestamps, read_vector_f64};
-use crate::descriptors::DescriptorMatrix;
+use crate::descriptors::bow::BowVector;
+use crate::descriptors::{DenseMatrix, DescriptorMatrix};
 use crate::error::{Error, Result};
 use crate::timestamp::{Nanos, nearest, span};
 
@@ -156,133 +157,149 @@ pub fn read_descriptor_file_unchecked(path: &Path) -> Result<DescriptorFile> {
     DescriptorFile::unchecked(path, matrix, timestamps)
 }
 
+/// An open `.npz` archive of descriptors, its members named as messages name them.
+struct Npz<'a> {
+    path: &'a Path,
+    archive: zip::ZipArchive<BufReader<File>>,
+    names: Vec<String>,
+}
+
+impl<'a> Npz<'a> {
+    fn open(path: &'a Path, reader: BufReader<File>) -> Result<Self> {
+        let archive = zip::ZipArchive::new(reader).map_err(|e| {
+            Error::file(
+                path,
+                format!("expected a NumPy .npz archive, found a broken zip file ({e})"),
+            )
+        })?;
+        let names = archive.file_names().map(str::to_string).collect();
+        Ok(Npz {
+            path,
+            archive,
+            names,
+        })
+    }
+
+    /// The member holding array `key` (`key.npy`, or `key` as some writers name it).
+    fn find(&self, key: &str) -> Option<String> {
+        self.names
+            .iter()
+            .find(|n| n.as_str() == format!("{key}.npy") || n.as_str() == key)
+            .cloned()
+    }
+
+    /// How messages name a member: `file.npz[member]`.
+    fn label(&self, member: &str) -> String {
+        format!(
+            "{}[{}]",
+            self.path.display(),
+            member.trim_end_matches(".npy")
+        )
+    }
+
+    fn entry(&mut self, name: &str) -> Result<zip::read::ZipFile<'_, BufReader<File>>> {
+        let path = self.path;
+        self.archive
+            .by_name(name)
+            .map_err(|e| Error::file(path, format!("cannot open {name}: {e}")))
+    }
+
+    /// The archive's `timestamps`, when it has them, checked to be one per row.
+    fn timestamps(&mut self, rows: usize) -> Result<Option<Vec<Nanos>>> {
+        let Some(t) = self.find("timestamps") else {
+            return Ok(None);
+        };
+        let label = self.label(&t);
+        let times = read_timestamps(&mut self.entry(&t)?, &label)?;
+        checked_timestamps(self.path, times, rows).map(Some)
+    }
+
+    /// The matrix in member `name`, mapped in place where it is stored uncompressed (as
+    /// `np.savez` stores members).
+    fn matrix(&mut self, name: &str, map: bool) -> Result<DenseMatrix> {
+        let (path, label) = (self.path, self.label(name));
+        let mut entry = self.entry(name)?;
+        if map
+            && entry.compression() == zip::CompressionMethod::Stored
+            && entry.size() == entry.compressed_size()
+        {
+            let (start, len) = (entry.data_start(), entry.size());
+            drop(entry);
+            return open_matrix_at(path, start, len, &label);
+        }
+        read_matrix(&mut entry, &label)
+    }
+}
+
 fn read_npz(
     path: &Path,
     reader: BufReader<File>,
 ) -> Result<(DescriptorMatrix, Option<Vec<Nanos>>)> {
-    let mut archive = zip::ZipArchive::new(reader).map_err(|e| {
-        Error::file(
-            path,
-            format!("expected a NumPy .npz archive, found a broken zip file ({e})"),
-        )
-    })?;
-    let names: Vec<String> = archive.file_names().map(str::to_string).collect();
-    let find = |key: &str| {
-        names
-            .iter()
-            .find(|n| n.as_str() == format!("{key}.npy") || n.as_str() == key)
-            .cloned()
-    };
-    let member_label = |m: &str| format!("{}[{}]", path.display(), m.trim_end_matches(".npy"));
-    if let (Some(ip), Some(ix), Some(dt), Some(sh)) =
-        (find("indptr"), find("indices"), find("data"), find("shape"))
-    {
+    let mut npz = Npz::open(path, reader)?;
+    if let (Some(ip), Some(ix), Some(dt), Some(sh)) = (
+        npz.find("indptr"),
+        npz.find("indices"),
+        npz.find("data"),
+        npz.find("shape"),
+    ) {
         let mut vector = |name: &str| -> Result<Vec<f64>> {
-            let mut entry = archive
-                .by_name(name)
-                .map_err(|e| Error::file(path, format!("cannot open {name}: {e}")))?;
-            read_vector_f64(&mut entry, &member_label(name))
+            let label = npz.label(name);
+            read_vector_f64(&mut npz.entry(name)?, &label)
         };
         let (indptr, indices, data, shape) =
             (vector(&ip)?, vector(&ix)?, vector(&dt)?, vector(&sh)?);
-        let times = match find("timestamps") {
-            Some(t) => {
-                let mut entry = archive
-                    .by_name(&t)
-                    .map_err(|e| Error::file(path, format!("cannot open {t}: {e}")))?;
-                Some(read_timestamps(&mut entry, &member_label(&t))?)
-            }
-            None => None,
-        };
         let vectors = bow_rows(path, &indptr, &indices, &data, &shape)?;
-        let times = times
-            .map(|t| checked_timestamps(path, t, vectors.len()))
-            .transpose()?;
+        let times = npz.timestamps(vectors.len())?;
         return Ok((DescriptorMatrix::from_bow(vectors), times));
     }
-    if let (Some(_), Some(desc_name)) = (find("scoring"), find("descriptors")) {
+    if let (Some(_), Some(name)) = (npz.find("scoring"), npz.find("descriptors")) {
         // A dense ORB-BOW matrix (`describe orb-bow --dense`): its non-zero entries are the
         // bag of words, compared by the L1 score like the sparse form.
-        let matrix = {
-            let mut entry = archive
-                .by_name(&desc_name)
-                .map_err(|e| Error::file(path, format!("cannot open {desc_name}: {e}")))?;
-            read_matrix(&mut entry, &member_label(&desc_name))?
-        };
-        let mut vectors = Vec::with_capacity(matrix.rows());
-        for r in 0..matrix.rows() {
-            let row = matrix.row_f64(r);
-            if let Some(c) = row.iter().position(|x| !(x.is_finite() && *x >= 0.0)) {
-                return Err(Error::file(
-                    path,
-                    format!(
-                        "row {r}, column {c}: expected a finite non-negative word weight, found {}",
-                        row[c]
-                    ),
-                ));
-            }
-            vectors.push(
-                row.iter()
-                    .enumerate()
-                    .filter(|(_, x)| **x > 0.0)
-                    .map(|(w, &x)| (w as u32, x))
-                    .collect(),
-            );
-        }
-        let times = match find("timestamps") {
-            Some(t) => {
-                let mut entry = archive
-                    .by_name(&t)
-                    .map_err(|e| Error::file(path, format!("cannot open {t}: {e}")))?;
-                Some(read_timestamps(&mut entry, &member_label(&t))?)
-            }
-            None => None,
-        };
-        let times = times
-            .map(|t| checked_timestamps(path, t, vectors.len()))
-            .transpose()?;
+        let vectors = dense_bow_rows(path, &npz.matrix(&name, false)?)?;
+        let times = npz.timestamps(vectors.len())?;
         return Ok((DescriptorMatrix::from_bow(vectors), times));
     }
-    let Some(desc_name) = find("descriptors") else {
+    let Some(name) = npz.find("descriptors") else {
         return Err(Error::file(
             path,
             format!(
                 "expected an array 'descriptors' (and 'timestamps'), or ORB-BOW's 'indptr', 'indices', 'data', 'shape', in the archive, found {:?}",
-                names
+                npz.names
                     .iter()
                     .map(|n| n.trim_end_matches(".npy"))
                     .collect::<Vec<_>>()
             ),
         ));
     };
-    let matrix = {
-        let mut entry = archive
-            .by_name(&desc_name)
-            .map_err(|e| Error::file(path, format!("cannot open {desc_name}: {e}")))?;
-        let label = member_label(&desc_name);
-        if entry.compression() == zip::CompressionMethod::Stored
-            && entry.size() == entry.compressed_size()
-        {
-            // np.savez stores members uncompressed: map the array in place.
-            let (start, len) = (entry.data_start(), entry.size());
-            drop(entry);
-            open_matrix_at(path, start, len, &label)?
-        } else {
-            read_matrix(&mut entry, &label)?
+    let matrix = npz.matrix(&name, true)?;
+    // No timestamps: one row per frame, in order, as a `.npy` file.
+    let times = npz.timestamps(matrix.rows())?;
+    Ok((matrix.into(), times))
+}
+
+/// The bags of words of a dense ORB-BOW matrix: each row's non-zero word weights.
+fn dense_bow_rows(path: &Path, matrix: &DenseMatrix) -> Result<Vec<BowVector>> {
+    let mut vectors = Vec::with_capacity(matrix.rows());
+    for r in 0..matrix.rows() {
+        let row = matrix.row_f64(r);
+        if let Some(c) = row.iter().position(|x| !(x.is_finite() && *x >= 0.0)) {
+            return Err(Error::file(
+                path,
+                format!(
+                    "row {r}, column {c}: expected a finite non-negative word weight, found {}",
+                    row[c]
+                ),
+            ));
         }
-    };
-    let Some(time_name) = find("timestamps") else {
-        // No timestamps: one row per frame, in order, as a `.npy` file.
-        return Ok((matrix.into(), None));
-    };
-    let raw_times = {
-        let mut entry = archive
-            .by_name(&time_name)
-            .map_err(|e| Error::file(path, format!("cannot open {time_name}: {e}")))?;
-        read_timestamps(&mut entry, &member_label(&time_name))?
-    };
-    let times = checked_timestamps(path, raw_times, matrix.rows())?;
-    Ok((matrix.into(), Some(times)))
+        vectors.push(
+            row.iter()
+                .enumerate()
+                .filter(|(_, x)| **x > 0.0)
+                .map(|(w, &x)| (w as u32, x))
+                .collect(),
+        );
+    }
+    Ok(vectors)
 }
 
 /// The timestamps, checked to be one per row.
