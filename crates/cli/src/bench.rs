@@ -491,6 +491,26 @@ fn summed(list: &[ScreeningStats]) -> Option<ScreeningStats> {
 }
 
 fn print_table(rows: &[Row], ceilings: &[(Kernel, f64)], threads: usize, half: bool) {
+    print_preamble(rows, ceilings, threads, half);
+    println!(
+        "| frames | dims | submaps | screening | kernel | S_vpr s | GFLOP/s | of ceiling | vs first | candidates | rescreened | other steps s | total s | user+sys s | peak MB | peak MB 1 thread | peak MB 2 threads | NumPy s | NumPy peak MB | speed-up | memory | max AUC diff |"
+    );
+    println!(
+        "|---:|---:|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+    );
+    let mut first: Option<(usize, f64, Option<&Baseline>)> = None;
+    for r in rows {
+        if first.is_none_or(|f| f.0 != r.frames) {
+            first = Some((r.frames, r.svpr, r.baseline.as_ref()));
+        }
+        let (_, first_svpr, baseline) = first.expect("set above");
+        println!("{}", table_row(r, first_svpr, baseline, ceilings));
+    }
+    print_steps(rows);
+}
+
+/// The ceilings of the kernels, and what the columns of the table mean.
+fn print_preamble(rows: &[Row], ceilings: &[(Kernel, f64)], threads: usize, half: bool) {
     println!(
         "product ceilings on {threads} threads (2048 x 2048 x D in 256 x 256 tiles, loaded \
          beforehand, no reduction):"
@@ -521,61 +541,57 @@ fn print_table(rows: &[Row], ceilings: &[(Kernel, f64)], threads: usize, half: b
         "total s, user+sys s and peak MB on {threads} threads; the peaks on 1 and 2 threads from runs of their own"
     );
     println!();
-    println!(
-        "| frames | dims | submaps | screening | kernel | S_vpr s | GFLOP/s | of ceiling | vs first | candidates | rescreened | other steps s | total s | user+sys s | peak MB | peak MB 1 thread | peak MB 2 threads | NumPy s | NumPy peak MB | speed-up | memory | max AUC diff |"
-    );
-    println!(
-        "|---:|---:|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
-    );
-    let mut first: Option<(usize, f64, Option<&Baseline>)> = None;
-    for r in rows {
-        if first.is_none_or(|f| f.0 != r.frames) {
-            first = Some((r.frames, r.svpr, r.baseline.as_ref()));
-        }
-        let (_, first_svpr, baseline) = first.expect("set above");
-        let (np_s, np_mb, speed, mem, diff) = match baseline {
-            Some(b) => (
-                format!("{:.1}", b.total_seconds),
-                mb(b.peak_memory_bytes),
-                format!("{:.1}x", b.total_seconds / r.run.wall),
-                r.run.peak.map_or("n/a".to_string(), |p| {
-                    format!("1/{:.0}", b.peak_memory_bytes as f64 / p as f64)
-                }),
-                r.auc_diff.map_or(String::new(), |d| format!("{d:.1e}")),
-            ),
-            None => Default::default(),
-        };
-        let kernel = r.stats.as_ref().map_or("-", |s| s.kernel.as_str());
-        let ceiling = ceilings
-            .iter()
-            .find(|(k, _)| k.name() == kernel)
-            .map(|c| c.1);
-        let of = ceiling.map_or("n/a".to_string(), |c| {
-            format!("{:.0}%", 100.0 * r.gflops / c)
-        });
-        let (cands, again) = r.stats.as_ref().map_or(Default::default(), |s| {
-            let per_pair = |n: usize| n as f64 / s.submap_pairs.max(1) as f64;
-            let (kept, measured) = (per_pair(s.screened), per_pair(s.candidates));
-            (
-                format!("{kept:.2} / {measured:.2} ({})", s.max_candidates),
-                format!("{} ({})", s.rescreened, s.rescreened_f64),
-            )
-        });
-        println!(
-            "| {} | {} | {} | {} | {kernel} | {:.2} | {:.1} | {of} | {:.2}x | {cands} | {again} | {:.2} | {:.2} | {} | {np_s} | {np_mb} | {speed} | {mem} | {diff} |",
-            r.frames,
-            r.dim,
-            r.submaps,
-            r.screening,
-            r.svpr,
-            r.gflops,
-            first_svpr / r.svpr,
-            r.rest,
-            r.run.wall,
-            cpu_and_peaks(r),
-        );
-    }
-    print_steps(rows);
+}
+
+/// One row of the table: `r` against the first screening of its size (`first_svpr`) and
+/// the NumPy `baseline` of that size.
+fn table_row(
+    r: &Row,
+    first_svpr: f64,
+    baseline: Option<&Baseline>,
+    ceilings: &[(Kernel, f64)],
+) -> String {
+    let (np_s, np_mb, speed, mem, diff) = match baseline {
+        Some(b) => (
+            format!("{:.1}", b.total_seconds),
+            mb(b.peak_memory_bytes),
+            format!("{:.1}x", b.total_seconds / r.run.wall),
+            r.run.peak.map_or("n/a".to_string(), |p| {
+                format!("1/{:.0}", b.peak_memory_bytes as f64 / p as f64)
+            }),
+            r.auc_diff.map_or(String::new(), |d| format!("{d:.1e}")),
+        ),
+        None => Default::default(),
+    };
+    let kernel = r.stats.as_ref().map_or("-", |s| s.kernel.as_str());
+    let ceiling = ceilings
+        .iter()
+        .find(|(k, _)| k.name() == kernel)
+        .map(|c| c.1);
+    let of = ceiling.map_or("n/a".to_string(), |c| {
+        format!("{:.0}%", 100.0 * r.gflops / c)
+    });
+    let (cands, again) = r.stats.as_ref().map_or(Default::default(), |s| {
+        let per_pair = |n: usize| n as f64 / s.submap_pairs.max(1) as f64;
+        let (kept, measured) = (per_pair(s.screened), per_pair(s.candidates));
+        (
+            format!("{kept:.2} / {measured:.2} ({})", s.max_candidates),
+            format!("{} ({})", s.rescreened, s.rescreened_f64),
+        )
+    });
+    format!(
+        "| {} | {} | {} | {} | {kernel} | {:.2} | {:.1} | {of} | {:.2}x | {cands} | {again} | {:.2} | {:.2} | {} | {np_s} | {np_mb} | {speed} | {mem} | {diff} |",
+        r.frames,
+        r.dim,
+        r.submaps,
+        r.screening,
+        r.svpr,
+        r.gflops,
+        first_svpr / r.svpr,
+        r.rest,
+        r.run.wall,
+        cpu_and_peaks(r),
+    )
 }
 
 /// Seconds of every step, one column per size.

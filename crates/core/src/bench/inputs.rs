@@ -192,9 +192,24 @@ pub fn write_bench_inputs(
         descriptors: dir.join("descriptors.npy"),
         submap_frames,
     };
-    let quaternion = |heading: f64| ((heading / 2.0).sin(), (heading / 2.0).cos());
+    write_trajectories(&files, &frames)?;
+    progress.start("descriptors", frames.len() as u64);
+    let result = write_descriptors(&files.descriptors, size, &frames, progress);
+    progress.finish();
+    result?;
+    Ok(files)
+}
+
+/// The yaw `heading` as the `(qz, qw)` of its quaternion.
+fn quaternion(heading: f64) -> (f64, f64) {
+    ((heading / 2.0).sin(), (heading / 2.0).cos())
+}
+
+/// The ground truth (TUM) and the multimap trajectory (TUM with a submap column; each
+/// submap in its own frame: positions from its first frame, at half scale).
+fn write_trajectories(files: &BenchFiles, frames: &[Sample]) -> Result<()> {
     write_atomic_with(&files.gt, |w| {
-        for s in &frames {
+        for s in frames {
             let (qz, qw) = quaternion(s.heading);
             writeln!(
                 w,
@@ -205,7 +220,6 @@ pub fn write_bench_inputs(
         Ok(())
     })?;
     write_atomic_with(&files.slam, |w| {
-        // Each submap in its own frame: positions from its first frame, at half scale.
         let mut origin = [0.0; 2];
         for (k, s) in frames.iter().enumerate() {
             if k == 0 || frames[k - 1].submap != s.submap {
@@ -222,9 +236,18 @@ pub fn write_bench_inputs(
             )?;
         }
         Ok(())
-    })?;
-    // Appearance: the place (4 m length scale, heading-dependent), a condition field that
-    // differs per lap, and noise.
+    })
+}
+
+/// The descriptors of every frame into `path` (`.npy`, f32 or f16), made in parallel a
+/// batch at a time: the place (4 m length scale, heading-dependent), a condition field
+/// that differs per lap, and noise, each frame from its own seeded generator.
+fn write_descriptors(
+    path: &Path,
+    size: &BenchSize,
+    frames: &[Sample],
+    progress: &dyn Progress,
+) -> Result<()> {
     let place = PlaceModel::with_features(size.seed ^ 0x51ACE, size.dim, 6.0, 1.5);
     let laps = frames.iter().map(|s| s.lap).max().unwrap_or(0) + 1;
     let conditions: Vec<PlaceModel> = (0..laps)
@@ -234,33 +257,32 @@ pub fn write_bench_inputs(
     let (descr, elem) = if size.half { ("<f2", 2) } else { ("<f4", 4) };
     let header = npy_bytes(descr, false, &format!("({}, {dim})", frames.len()), &[]);
     const BATCH: usize = 2048;
-    progress.start("descriptors", frames.len() as u64);
-    let result = write_atomic_with(&files.descriptors, |w| {
+    let row_of = |index: usize, s: &Sample| {
+        let mut rng = ChaCha8Rng::seed_from_u64(size.seed ^ (index as u64) << 20);
+        let mut a = vec![0.0; dim];
+        let mut c = vec![0.0; dim];
+        place.features(s.xy, s.heading, &mut a);
+        conditions[s.lap].features(s.xy, s.heading, &mut c);
+        let noise = 0.35 / (dim as f64).sqrt();
+        let mut row = Vec::with_capacity(dim * elem);
+        for (x, y) in a.iter().zip(&c) {
+            let e: f64 = rng.sample(StandardNormal);
+            let v = x + 0.6 * y + noise * e;
+            if size.half {
+                row.extend(half::f16::from_f64(v).to_le_bytes());
+            } else {
+                row.extend((v as f32).to_le_bytes());
+            }
+        }
+        row
+    };
+    write_atomic_with(path, |w| {
         w.write_all(&header)?;
         for (b, batch) in frames.chunks(BATCH).enumerate() {
             let bytes: Vec<Vec<u8>> = batch
                 .par_iter()
                 .enumerate()
-                .map(|(k, s)| {
-                    let mut rng =
-                        ChaCha8Rng::seed_from_u64(size.seed ^ ((b * BATCH + k) as u64) << 20);
-                    let mut a = vec![0.0; dim];
-                    let mut c = vec![0.0; dim];
-                    place.features(s.xy, s.heading, &mut a);
-                    conditions[s.lap].features(s.xy, s.heading, &mut c);
-                    let noise = 0.35 / (dim as f64).sqrt();
-                    let mut row = Vec::with_capacity(dim * elem);
-                    for (x, y) in a.iter().zip(&c) {
-                        let e: f64 = rng.sample(StandardNormal);
-                        let v = x + 0.6 * y + noise * e;
-                        if size.half {
-                            row.extend(half::f16::from_f64(v).to_le_bytes());
-                        } else {
-                            row.extend((v as f32).to_le_bytes());
-                        }
-                    }
-                    row
-                })
+                .map(|(k, s)| row_of(b * BATCH + k, s))
                 .collect();
             for row in bytes {
                 w.write_all(&row)?;
@@ -268,8 +290,5 @@ pub fn write_bench_inputs(
             progress.advance(batch.len() as u64);
         }
         Ok(())
-    });
-    progress.finish();
-    result?;
-    Ok(files)
+    })
 }

@@ -100,111 +100,18 @@ impl Vocabulary {
         let (_, header) = lines
             .next()
             .ok_or_else(|| Error::file(path, "expected a DBoW2 vocabulary, found an empty file"))?;
-        let head: Vec<&str> = header.split_whitespace().collect();
-        let number = |s: &str, what: &str| -> Result<usize> {
-            s.parse().map_err(|_| {
-                Error::line(
-                    path,
-                    1,
-                    format!("{what}: expected a whole number, found {s:?}"),
-                )
-            })
-        };
-        if head.len() != 4 {
-            return Err(Error::line(
-                path,
-                1,
-                format!("expected the header \"k L scoring weighting\", found {header:?}"),
-            ));
-        }
-        let (k, levels) = (number(head[0], "k")?, number(head[1], "L")?);
-        let (scoring, weighting) = (number(head[2], "scoring")?, number(head[3], "weighting")?);
-        if scoring != 0 || weighting != 0 {
-            return Err(Error::line(
-                path,
-                1,
-                format!(
-                    "scoring {scoring} and weighting {weighting}: only L1 scoring (0) and TF-IDF weighting (0), as ORB-SLAM uses, are supported"
-                ),
-            ));
-        }
+        let (k, levels) = read_header(path, header)?;
         let mut nodes = vec![Node::root()];
         let mut words = Vec::new();
         for (i, line) in lines {
-            let n = i + 1;
-            let f: Vec<&str> = line.split_whitespace().collect();
-            if f.len() != 35 {
-                return Err(Error::line(
-                    path,
-                    n,
-                    format!(
-                        "expected 35 fields (parent, is_leaf, 32 descriptor bytes, weight), found {}",
-                        f.len()
-                    ),
-                ));
-            }
-            let parent = number(f[0], "parent").map_err(|_| {
-                Error::line(
-                    path,
-                    n,
-                    format!("parent: expected a node id, found {:?}", f[0]),
-                )
-            })?;
-            if parent >= nodes.len() {
-                return Err(Error::line(
-                    path,
-                    n,
-                    format!(
-                        "parent {parent}: expected an earlier node (0..{})",
-                        nodes.len() - 1
-                    ),
-                ));
-            }
-            let leaf = match f[1] {
-                "0" => false,
-                "1" => true,
-                other => {
-                    return Err(Error::line(
-                        path,
-                        n,
-                        format!("is_leaf: expected 0 or 1, found {other:?}"),
-                    ));
-                }
-            };
-            let mut descriptor = [0u8; 32];
-            for (b, s) in descriptor.iter_mut().zip(&f[2..34]) {
-                *b = s.parse().map_err(|_| {
-                    Error::line(
-                        path,
-                        n,
-                        format!("expected a descriptor byte 0..255, found {s:?}"),
-                    )
-                })?;
-            }
-            let weight: f64 = f[34]
-                .parse()
-                .ok()
-                .filter(|w: &f64| w.is_finite())
-                .ok_or_else(|| {
-                    Error::line(
-                        path,
-                        n,
-                        format!("weight: expected a finite number, found {:?}", f[34]),
-                    )
-                })?;
+            let mut node = read_node(path, i + 1, line, nodes.len())?;
             let id = nodes.len();
-            nodes[parent].children.push(id);
-            let word = leaf.then(|| {
+            nodes[node.parent].children.push(id);
+            if node.word.is_some() {
                 words.push(id);
-                words.len() - 1
-            });
-            nodes.push(Node {
-                parent,
-                children: Vec::new(),
-                descriptor,
-                weight,
-                word,
-            });
+                node.word = Some(words.len() - 1);
+            }
+            nodes.push(node);
         }
         if words.is_empty() {
             return Err(Error::file(path, "expected leaf nodes (words), found none"));
@@ -282,4 +189,88 @@ impl Vocabulary {
             words,
         }
     }
+}
+/// A whole number in field `what` of line `line`.
+fn whole_number(path: &Path, line: usize, s: &str, what: &str) -> Result<usize> {
+    s.parse().map_err(|_| {
+        Error::line(
+            path,
+            line,
+            format!("{what}: expected a whole number, found {s:?}"),
+        )
+    })
+}
+
+/// The header line `k L scoring weighting`: `(k, L)`, with L1 scoring and TF-IDF.
+fn read_header(path: &Path, header: &str) -> Result<(usize, usize)> {
+    let head: Vec<&str> = header.split_whitespace().collect();
+    if head.len() != 4 {
+        return Err(Error::line(
+            path,
+            1,
+            format!("expected the header \"k L scoring weighting\", found {header:?}"),
+        ));
+    }
+    let number = |s: &str, what: &str| whole_number(path, 1, s, what);
+    let (k, levels) = (number(head[0], "k")?, number(head[1], "L")?);
+    let (scoring, weighting) = (number(head[2], "scoring")?, number(head[3], "weighting")?);
+    if scoring != 0 || weighting != 0 {
+        return Err(Error::line(
+            path,
+            1,
+            format!(
+                "scoring {scoring} and weighting {weighting}: only L1 scoring (0) and TF-IDF weighting (0), as ORB-SLAM uses, are supported"
+            ),
+        ));
+    }
+    Ok((k, levels))
+}
+
+/// Node line `n` (`parent is_leaf d0 .. d31 weight`) of a vocabulary that has `known`
+/// nodes so far; a leaf's `word` is `Some` (numbered by the caller).
+fn read_node(path: &Path, n: usize, line: &str, known: usize) -> Result<Node> {
+    let bad = |what: String| Error::line(path, n, what);
+    let f: Vec<&str> = line.split_whitespace().collect();
+    if f.len() != 35 {
+        return Err(bad(format!(
+            "expected 35 fields (parent, is_leaf, 32 descriptor bytes, weight), found {}",
+            f.len()
+        )));
+    }
+    let parent = whole_number(path, n, f[0], "parent")
+        .map_err(|_| bad(format!("parent: expected a node id, found {:?}", f[0])))?;
+    if parent >= known {
+        return Err(bad(format!(
+            "parent {parent}: expected an earlier node (0..{})",
+            known - 1
+        )));
+    }
+    let leaf = match f[1] {
+        "0" => false,
+        "1" => true,
+        other => return Err(bad(format!("is_leaf: expected 0 or 1, found {other:?}"))),
+    };
+    let mut descriptor = [0u8; 32];
+    for (b, s) in descriptor.iter_mut().zip(&f[2..34]) {
+        *b = s
+            .parse()
+            .map_err(|_| bad(format!("expected a descriptor byte 0..255, found {s:?}")))?;
+    }
+    let weight: f64 = f[34]
+        .parse()
+        .ok()
+        .filter(|w: &f64| w.is_finite())
+        .ok_or_else(|| {
+            bad(format!(
+                "weight: expected a finite number, found {:?}",
+                f[34]
+            ))
+        })?;
+    Ok(Node {
+        parent,
+        children: Vec::new(),
+        descriptor,
+        weight,
+        word: leaf.then_some(0),
+    })
 }
