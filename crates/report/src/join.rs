@@ -4,8 +4,9 @@
 
 use serde::Serialize;
 
-use submerge_core::join::forest::EdgeKind;
-use submerge_core::join::{JoinContext, JoinedComponent, JoinedEdge, Joining, Sim3, TradeoffPoint};
+use submerge_core::join::{
+    EdgeKind, JoinContext, JoinedComponent, JoinedEdge, Joining, Sim3, TradeoffPoint,
+};
 use submerge_core::timestamp::Nanos;
 
 /// The whole document.

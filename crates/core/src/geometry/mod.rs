@@ -7,11 +7,11 @@
 //! - [`neighbours`]: the "same place" search (positions within `eps_dist`, orientations
 //!   within `eps_rot`) through a k-d tree.
 
-pub mod neighbours;
-pub mod pose;
+pub(crate) mod neighbours;
+pub(crate) mod pose;
 pub mod projection;
-pub mod sim3;
-pub mod umeyama;
+pub(crate) mod sim3;
+pub(crate) mod umeyama;
 
 pub use neighbours::{PlaceIndex, RadiusIndex, SamePlace};
 pub use pose::Pose;

@@ -9,14 +9,14 @@
 //! trajectories, ATE), [`tradeoff`](mod@tradeoff) (the same over thresholds), with [`crate::geometry`]
 //! (Sim(3), Umeyama and the ATE as evo computes it) under all of them.
 
-pub mod compose;
-pub mod context;
-pub mod edges;
-pub mod files;
-pub mod forest;
-pub mod matches;
-pub mod relative;
-pub mod tradeoff;
+pub(crate) mod compose;
+pub(crate) mod context;
+pub(crate) mod edges;
+pub(crate) mod files;
+pub(crate) mod forest;
+pub(crate) mod matches;
+pub(crate) mod relative;
+pub(crate) mod tradeoff;
 
 pub use crate::geometry::{Ate, Sim3, ate_rmse, umeyama};
 pub use compose::{JoinedComponent, Joining, join_at};

@@ -12,13 +12,13 @@
 //! - Beyond the paper: the coverage at a least precision (C@100P) and the state at a
 //!   threshold transferred from other runs ([`operating`], [`transfer`](mod@transfer)).
 
-pub mod auc;
-pub mod curve;
-pub mod metrics;
-pub mod operating;
-pub mod slam_merging;
+pub(crate) mod auc;
+pub(crate) mod curve;
+pub(crate) mod metrics;
+pub(crate) mod operating;
+pub(crate) mod slam_merging;
 pub mod transfer;
-pub mod union_find;
+pub(crate) mod union_find;
 
 pub use auc::auc;
 pub use curve::{Curve, CurvePoint, sweep};
