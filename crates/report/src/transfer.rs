@@ -1,5 +1,5 @@
 //! The threshold-transfer table of a report (SPEC step 10) as cells and words; its rows and
-//! the threshold a new run would be joined at are [`submerge_core::sweep::transfer`].
+//! the threshold a new run would be joined at are [`submerge_core::sweep::transfer`](mod@submerge_core::sweep::transfer).
 
 pub use submerge_core::input::summary::transferred_threshold;
 pub use submerge_core::sweep::transfer::{

@@ -1,10 +1,10 @@
 //! Geometry of poses and point sets, one concern per module:
-//! - [`pose`]: rigid poses (construction from the input formats, interpolation, the angle
+//! - `pose` ([`Pose`]): rigid poses (construction from the input formats, interpolation, the angle
 //!   between two orientations);
-//! - [`sim3`]: similarity transforms, Umeyama's least-squares fit between point sets, and
+//! - `sim3` ([`Sim3`], [`umeyama`], [`Ate`]): similarity transforms, Umeyama's least-squares fit between point sets, and
 //!   the absolute trajectory error after it;
 //! - [`projection`]: principal spreads of a point set and its projections onto a plane;
-//! - [`neighbours`]: the "same place" search (positions within `eps_dist`, orientations
+//! - `neighbours` ([`PlaceIndex`], [`RadiusIndex`]): the "same place" search (positions within `eps_dist`, orientations
 //!   within `eps_rot`) through a k-d tree.
 
 pub(crate) mod neighbours;

@@ -89,7 +89,7 @@ fn point(p: &Pose) -> [f64; 3] {
 /// inclusive, exactly as scikit-learn's `NearestNeighbors.radius_neighbors` decides it (the
 /// positives of the VPR benchmarks): the squared distance summed coordinate by coordinate
 /// in double precision, `d = 0; d += (q_k - p_k)^2`, compared with `radius * radius`
-/// ([`within_radius`]). The tree only proposes candidates (within a slightly larger radius);
+/// (`within_radius`). The tree only proposes candidates (within a slightly larger radius);
 /// each is decided by that rule.
 pub struct RadiusIndex<'a> {
     points: &'a [[f64; 3]],
@@ -107,7 +107,7 @@ impl<'a> RadiusIndex<'a> {
         RadiusIndex { points, dims, tree }
     }
 
-    /// The indexed positions within `radius` of `query` ([`within_radius`]), ascending.
+    /// The indexed positions within `radius` of `query` (`within_radius`), ascending.
     pub fn within(&self, query: &[f64; 3], radius: f64) -> Vec<u32> {
         let Some(tree) = &self.tree else {
             return Vec::new();

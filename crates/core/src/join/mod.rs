@@ -2,11 +2,12 @@
 //! forest edge, their composition into one frame per component, the joined trajectories,
 //! and with ground truth the ATE of the joined map against that of the unjoined submaps.
 //!
-//! In pipeline order: [`context`] (distances and ground-truth alignments, once), [`forest`]
-//! (the edges taken, most confident first), [`matches`](mod@matches) (the frame pairs behind a VPR
-//! edge), [`relative`] (estimators of a transform from correspondences), [`edges`] (the
-//! transform of each edge), [`compose`] (transforms into each component's frame, joined
-//! trajectories, ATE), [`tradeoff`](mod@tradeoff) (the same over thresholds), with [`crate::geometry`]
+//! In pipeline order: [`JoinContext`] (distances and ground-truth alignments, once),
+//! [`spanning_forest`] (the edges taken, most confident first), [`matched_pairs`] (the frame
+//! pairs behind a VPR edge), [`RelativePose`] (estimators of a transform from
+//! correspondences), [`JoinedEdge`] (the transform of each edge), [`join_at`] (transforms
+//! into each component's frame, joined trajectories, ATE), [`tradeoff()`](fn@tradeoff) (the
+//! same over thresholds); [`join_files`] and [`join_run`] run them all, with [`crate::geometry`]
 //! (Sim(3), Umeyama and the ATE as evo computes it) under all of them.
 
 pub(crate) mod compose;

@@ -46,7 +46,7 @@ pub fn status() -> &'static Result<&'static str, String> {
 }
 
 /// γ of one product of `dim` dimensions on AMX, which sums all of them in f32 and its
-/// blocks of [`BLOCK`] in f64 (the bound of `crate::distances::screening`).
+/// blocks of `float::BLOCK` in f64 (the bound of `crate::distances::screening`).
 pub fn gamma(dim: usize) -> f64 {
     super::gamma(dim, U32) + super::gamma(dim.div_ceil(BLOCK) + 1, U64)
 }

@@ -12,7 +12,7 @@
 //!
 //! (zero for an all-zero row). The row the kernel multiplies is `ã = s q`; its residual
 //! `‖a − ã‖` and norm `‖ã‖` are measured from the same `q` and `s`
-//! ([`crate::distances::tiles::row_bounds`]), so the bound of [`crate::distances::screening`] holds for it.
+//! (`distances::tiles::row_bounds`), so the bound of [`crate::distances::screening`] holds for it.
 //!
 //! **Exactness.** Each kernel computes `Σ_i q_a,i q_b,i` modulo 2^32: every partial product
 //! and pairwise sum it forms before the 32-bit additions is exact (`vpmaddwd` of values of

@@ -1,5 +1,5 @@
 //! One run split over processes or machines (Slurm job arrays, Dask, Ray, submitit): the
-//! heavy stage of a command cut into [`Shard`]s whose exact partial results are written to
+//! heavy stage of a command cut into [`Shard`](crate::shards::Shard)s whose exact partial results are written to
 //! files ([`partial`]) and merged into the document that one process writes, byte for byte.
 //!
 //! - `vpr-eval`, the benchmark form (database and queries with positions): a shard is a

@@ -10,7 +10,7 @@
 //!   are always present) when its coverage is > 0. The sweep adds edges in order to a
 //!   union-find whose components carry the weight of each ground-truth class they hold.
 //! - Beyond the paper: the coverage at a least precision (C@100P) and the state at a
-//!   threshold transferred from other runs ([`operating`], [`transfer`](mod@transfer)).
+//!   threshold transferred from other runs ([`AtPrecision`], [`State`], [`transfer`](mod@transfer)).
 
 pub(crate) mod auc;
 pub(crate) mod curve;

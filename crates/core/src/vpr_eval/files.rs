@@ -548,7 +548,7 @@ fn check_database_rows(
 }
 
 /// The database files that `shard` of `files` reads only in part, with the bytes it reads
-/// (see [`crate::shards::partial::Request::partial_reads`]): in the descriptor forms
+/// (see [`crate::partials::Request::partial_reads`]): in the descriptor forms
 /// (positions or a ground-truth matrix), the header and the shard's rows of each database
 /// `.npy` file whose rows are read in place.
 pub fn database_reads(files: &VprEvalFiles, shard: Shard) -> Vec<(PathBuf, Vec<Range<u64>>)> {
