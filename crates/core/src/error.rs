@@ -52,7 +52,32 @@ pub enum Error {
     /// The caller cancelled the computation ([`crate::progress::Progress::cancelled`]).
     #[error("cancelled")]
     Cancelled,
-    /// Inputs that are each valid but do not fit together.
+    /// Parameters that do not go together, or one that needs another: the fields named
+    /// (the Python keywords), and the message, which names them in backticks.
+    #[error("{message}")]
+    Parameters {
+        /// The fields, as the options struct names them; the first is the one to change.
+        fields: Vec<&'static str>,
+        /// What goes with what.
+        message: String,
+    },
+    /// Malformed data that has no file of its own: an array given in memory, a member of an
+    /// archive, a NumPy header in a buffer.
+    #[error("{what}: {message}")]
+    Format {
+        /// The data, as the user named it (`` `descriptors` d ``, `run.npz[utmDb]`).
+        what: String,
+        /// What was expected and what was found.
+        message: String,
+    },
+    /// Inputs that are each valid but do not fit together (sizes, dimensions, shards of
+    /// different runs, clocks that never meet).
+    #[error("{0}")]
+    Mismatch(String),
+    /// A bug: a state the library should never reach.
+    #[error("internal: {0}")]
+    Internal(String),
+    /// What fits no other variant.
     #[error("{0}")]
     Invalid(String),
     /// A figure could not be drawn or encoded.
@@ -115,6 +140,32 @@ impl Error {
         }
     }
 
+    /// Parameters `fields` that do not go together; `message` names them in backticks.
+    pub fn parameters(fields: &[&'static str], message: String) -> Self {
+        Error::Parameters {
+            fields: fields.to_vec(),
+            message,
+        }
+    }
+
+    /// Malformed data `what` that has no file of its own.
+    pub fn format(what: impl Into<String>, message: impl Into<String>) -> Self {
+        Error::Format {
+            what: what.into(),
+            message: message.into(),
+        }
+    }
+
+    /// Inputs that each are valid but do not fit together.
+    pub fn mismatch(message: impl Into<String>) -> Self {
+        Error::Mismatch(message.into())
+    }
+
+    /// A state the library should never reach.
+    pub fn internal(message: impl Into<String>) -> Self {
+        Error::Internal(message.into())
+    }
+
     /// This error as the cause of a failure while working on `what`.
     pub fn context(self, what: impl Into<String>) -> Self {
         Error::Context {
@@ -127,6 +178,55 @@ impl Error {
     pub fn root(&self) -> &Error {
         match self {
             Error::Context { cause, .. } => cause.root(),
+            e => e,
+        }
+    }
+}
+
+impl Error {
+    /// The message as [`Display`](std::fmt::Display) writes it, with every parameter shown
+    /// by `name` (the command line's `--eps-dist` for `eps_dist`) where it knows the field:
+    /// the field of [`Error::Parameter`] by matching, the backticked names inside the
+    /// messages by [`map_parameters`]; paths and I/O causes are written as they are.
+    pub fn render(&self, name: &dyn Fn(&str) -> Option<String>) -> String {
+        let text = |t: &str| map_parameters(t, name);
+        match self {
+            Error::Parameter { field, message } => {
+                let shown = name(field).unwrap_or_else(|| format!("`{field}`"));
+                format!("{shown}: {}", text(message))
+            }
+            Error::Context { what, cause } => format!("{}: {}", text(what), cause.render(name)),
+            Error::File { path, message } => format!("{}: {}", path.display(), text(message)),
+            Error::Line {
+                path,
+                line,
+                message,
+            } => format!("{}:{line}: {}", path.display(), text(message)),
+            Error::Format { what, message } => format!("{what}: {}", text(message)),
+            Error::Io { .. } => self.to_string(),
+            e => text(&e.to_string()),
+        }
+    }
+
+    /// The parameter to change, where the root of this error is one: the field of
+    /// [`Error::Parameter`], the first of [`Error::Parameters`].
+    pub fn field(&self) -> Option<&'static str> {
+        match self.root() {
+            Error::Parameter { field, .. } => Some(field),
+            Error::Parameters { fields, .. } => fields.first().copied(),
+            _ => None,
+        }
+    }
+
+    /// A [`Error::Format`] about the data named as `path` is read: the same error, on that
+    /// file (the readers of streams name their data by a label; a reader of a file gives
+    /// its path as the label).
+    pub fn in_file(self, path: &Path) -> Self {
+        match self {
+            Error::Format { what, message } if what == path.display().to_string() => Error::File {
+                path: path.to_path_buf(),
+                message,
+            },
             e => e,
         }
     }
@@ -226,10 +326,18 @@ mod tests {
         ));
         // Unknown names and lone backticks stay as they are.
         let e = Error::Invalid("`other` and ` alone".into());
+        assert_eq!(e.render(&flag), "`other` and ` alone");
+        // The field is matched, not found in the text; paths are never rewritten.
+        let e = Error::parameter("eps_dist", "expected a positive number").context("dataset \"a\"");
         assert_eq!(
-            super::map_parameters(&e.to_string(), flag),
-            "`other` and ` alone"
+            e.render(&flag),
+            "dataset \"a\": --eps-dist: expected a positive number"
         );
+        assert_eq!(e.field(), Some("eps_dist"));
+        let e = Error::file(std::path::Path::new("`eps_dist`.csv"), "see `eps_dist`");
+        assert_eq!(e.render(&flag), "`eps_dist`.csv: see --eps-dist");
+        let e = Error::parameter("other", "expected `eps_dist` below");
+        assert_eq!(e.render(&flag), "`other`: expected --eps-dist below");
     }
 
     #[test]

@@ -191,7 +191,10 @@ pub fn evaluate_run_planned(
         return Err(Error::Invalid(too_few_submaps(submaps.len())));
     }
     if options.rules.iter().any(Rule::uses_descriptors) && descriptors.is_empty() {
-        return Err(Error::Invalid(NEEDS_DESCRIPTORS.into()));
+        return Err(Error::parameters(
+            &["descriptors", "rules"],
+            NEEDS_DESCRIPTORS.into(),
+        ));
     }
     if plan.is_shard() {
         // a shard computes its part of S_vpr alone: the parts go to the plan
@@ -284,7 +287,7 @@ fn planned_distances(
         Plan::Merged(_) => {
             let part = plan.next_merged()?;
             if part.submaps != submaps.len() {
-                return Err(Error::Invalid(format!(
+                return Err(Error::Mismatch(format!(
                     "the partials of S_vpr hold {} submaps, the run {}: another input",
                     part.submaps,
                     submaps.len()

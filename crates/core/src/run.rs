@@ -235,7 +235,7 @@ impl LoadedRun {
         for d in &self.descriptors {
             let rows = d.matrix.rows();
             if d.rows.len() != n || d.rows.iter().any(|&r| r >= rows) {
-                return Err(Error::Invalid(format!(
+                return Err(Error::Mismatch(format!(
                     "descriptors {}: expected a row below {rows} for each of the {}",
                     d.name,
                     plural(n, "frame")
@@ -247,9 +247,12 @@ impl LoadedRun {
 
     /// The ground-truth poses, or an error saying that `what` needs them.
     pub fn require_gt(&self, what: &str) -> Result<&[Pose]> {
-        self.gt_poses
-            .as_deref()
-            .ok_or_else(|| Error::Invalid(format!("{what} needs the ground truth: give `gt` PATH")))
+        self.gt_poses.as_deref().ok_or_else(|| {
+            Error::parameters(
+                &["gt"],
+                format!("{what} needs the ground truth: give `gt` PATH"),
+            )
+        })
     }
 
     /// Reads the run's files: the trajectory, the descriptors matched to its frames, and
@@ -351,9 +354,10 @@ impl LoadedRun {
 fn check_names(names: &[&str]) -> Result<()> {
     for (k, name) in names.iter().enumerate() {
         if names[..k].contains(name) {
-            return Err(Error::Invalid(format!(
-                "descriptors: the name {name:?} is given twice"
-            )));
+            return Err(Error::parameters(
+                &["descriptors"],
+                format!("descriptors: the name {name:?} is given twice"),
+            ));
         }
     }
     Ok(())
@@ -437,7 +441,7 @@ fn with_ground_truth(
     let poses = associate(&gt, &times, association);
     let kept: Vec<usize> = (0..times.len()).filter(|&i| poses[i].is_some()).collect();
     if kept.is_empty() {
-        return Err(Error::Invalid(format!(
+        return Err(Error::Mismatch(format!(
             "{gt_label}: the ground truth covers none of the trajectory's {} ({})",
             plural(times.len(), "frame"),
             clocks(&gt, &times)

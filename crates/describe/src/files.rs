@@ -36,7 +36,8 @@ impl Images {
         match (folder, list) {
             (Some(dir), None) => Ok(Images::Folder(dir.to_path_buf())),
             (None, Some(list)) => Ok(Images::List(list.to_path_buf())),
-            _ => Err(Error::Invalid(
+            _ => Err(Error::parameters(
+                &["images", "image_list"],
                 "give the images as `images` DIR or `image_list` FILE".into(),
             )),
         }
@@ -93,10 +94,13 @@ impl TrainParams {
     /// Fails unless `k >= 2` and there is at least one level.
     pub fn validate(&self) -> Result<()> {
         if self.k < 2 || self.levels == 0 {
-            return Err(Error::Invalid(format!(
-                "`k` and `levels`: expected k >= 2 and at least one level, found k = {}, levels = {}",
-                self.k, self.levels
-            )));
+            return Err(Error::parameters(
+                &["k", "levels"],
+                format!(
+                    "`k` and `levels`: expected k >= 2 and at least one level, found k = {}, levels = {}",
+                    self.k, self.levels
+                ),
+            ));
         }
         Ok(())
     }
@@ -269,7 +273,7 @@ impl HdcSource {
             return Ok(HdcSource::LocalFeatures(path.to_path_buf()));
         }
         if folder.is_none() && list.is_none() {
-            return Err(Error::Invalid(
+            return Err(Error::parameters(&["local_features", "images", "image_list"], 
                 "give the local features as `local_features` PATH, or images as `images` DIR or `image_list` FILE".into(),
             ));
         }

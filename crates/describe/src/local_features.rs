@@ -79,10 +79,10 @@ fn member(archive: &mut Archive, path: &Path, name: &str) -> Result<(Vec<usize>,
     let label = format!("{}[{name}]", path.display());
     let (shape, values) = read_array_f64(&mut entry, &label)?;
     if let Some(i) = values.iter().position(|v| !v.is_finite()) {
-        return Err(Error::Invalid(format!(
-            "{label}: element {i}: expected a finite value, found {}",
-            values[i]
-        )));
+        return Err(Error::format(
+            label,
+            format!("element {i}: expected a finite value, found {}", values[i]),
+        ));
     }
     Ok((shape, values))
 }
@@ -92,10 +92,10 @@ fn matrix_shape(path: &Path, name: &str, shape: &[usize]) -> Result<(usize, usiz
     match shape {
         [r, c] => Ok((*r, *c)),
         [0] => Ok((0, 0)),
-        s => Err(Error::Invalid(format!(
-            "{}[{name}]: expected a 2-D array, found shape {s:?}",
-            path.display()
-        ))),
+        s => Err(Error::format(
+            format!("{}[{name}]", path.display()),
+            format!("expected a 2-D array, found shape {s:?}"),
+        )),
     }
 }
 
@@ -111,20 +111,27 @@ fn image_features(
     let k = kp.len().checked_div(kcols).unwrap_or(0);
     let rows = desc.len().checked_div(dim).unwrap_or(0);
     if k > 0 && kcols < 2 {
-        return Err(Error::Invalid(format!(
-            "{what}: expected keypoints with x and y columns, found {kcols} column(s)"
-        )));
+        return Err(Error::format(
+            what,
+            format!("expected keypoints with x and y columns, found {kcols} column(s)"),
+        ));
     }
     if k != rows {
-        return Err(Error::Invalid(format!(
-            "{what}: expected one descriptor per keypoint, found {k} keypoints and {rows} descriptors"
-        )));
+        return Err(Error::format(
+            what,
+            format!(
+                "expected one descriptor per keypoint, found {k} keypoints and {rows} descriptors"
+            ),
+        ));
     }
     if !(size.0 > 0.0 && size.1 > 0.0) {
-        return Err(Error::Invalid(format!(
-            "{what}: expected image_size (width, height) in pixels, found ({}, {})",
-            size.0, size.1
-        )));
+        return Err(Error::format(
+            what,
+            format!(
+                "expected image_size (width, height) in pixels, found ({}, {})",
+                size.0, size.1
+            ),
+        ));
     }
     let points: Vec<(f64, f64)> = kp
         .chunks(kcols.max(1))
@@ -136,10 +143,13 @@ fn image_features(
         .iter()
         .position(|&(x, y)| x < -1.0 || y < -1.0 || x > size.0 + 1.0 || y > size.1 + 1.0)
     {
-        return Err(Error::Invalid(format!(
-            "{what}: keypoint {i} at ({}, {}) lies outside the {} x {} image; keypoints are (x, y) and image_size is (width, height)",
-            points[i].0, points[i].1, size.0, size.1
-        )));
+        return Err(Error::format(
+            what,
+            format!(
+                "keypoint {i} at ({}, {}) lies outside the {} x {} image; keypoints are (x, y) and image_size is (width, height)",
+                points[i].0, points[i].1, size.0, size.1
+            ),
+        ));
     }
     Ok(ImageFeatures {
         keypoints: points,
@@ -152,11 +162,10 @@ fn image_features(
 fn size_of(path: &Path, values: &[f64]) -> Result<(f64, f64)> {
     match values {
         [w, h] => Ok((*w, *h)),
-        v => Err(Error::Invalid(format!(
-            "{}[image_size]: expected 2 values (width, height), found {}",
-            path.display(),
-            v.len()
-        ))),
+        v => Err(Error::format(
+            format!("{}[image_size]", path.display()),
+            format!("expected 2 values (width, height), found {}", v.len()),
+        )),
     }
 }
 
@@ -197,37 +206,38 @@ fn read_archive(path: &Path, mut archive: Archive) -> Result<LocalFeatureSource>
     let (_, dim) = matrix_shape(path, "descriptors", &ds)?;
     let n = counts.len();
     if let Some(i) = counts.iter().position(|c| *c < 0.0 || c.fract() != 0.0) {
-        return Err(Error::Invalid(format!(
-            "{}[counts]: element {i}: expected a whole number of features, found {}",
-            path.display(),
-            counts[i]
-        )));
+        return Err(Error::format(
+            format!("{}[counts]", path.display()),
+            format!(
+                "element {i}: expected a whole number of features, found {}",
+                counts[i]
+            ),
+        ));
     }
     let total: f64 = counts.iter().sum();
     if total != krows as f64 {
-        return Err(Error::Invalid(format!(
-            "{}[counts]: the counts add up to {total}, but there are {krows} keypoints",
-            path.display()
-        )));
+        return Err(Error::format(
+            format!("{}[counts]", path.display()),
+            format!("the counts add up to {total}, but there are {krows} keypoints"),
+        ));
     }
     let size = |i: usize| -> Result<(f64, f64)> {
         match ss.as_slice() {
             [2] => Ok((sizes[0], sizes[1])),
             [m, 2] if *m == n => Ok((sizes[2 * i], sizes[2 * i + 1])),
-            s => Err(Error::Invalid(format!(
-                "{}[image_size]: expected 2 values (width, height) or {n} x 2, found shape {s:?}",
-                path.display()
-            ))),
+            s => Err(Error::format(
+                format!("{}[image_size]", path.display()),
+                format!("expected 2 values (width, height) or {n} x 2, found shape {s:?}"),
+            )),
         }
     };
     if let Some(t) = &timestamps
         && t.len() != n
     {
-        return Err(Error::Invalid(format!(
-            "{}[timestamps]: expected one timestamp per image ({n}), found {}",
-            path.display(),
-            t.len()
-        )));
+        return Err(Error::format(
+            format!("{}[timestamps]", path.display()),
+            format!("expected one timestamp per image ({n}), found {}", t.len()),
+        ));
     }
     let mut images = Vec::with_capacity(n);
     let mut start = 0usize;

@@ -223,7 +223,7 @@ pub fn merge_report(
             report.write(&out, &options, p)?;
             Ok(report.warnings.clone())
         }
-        _ => Err(submerge_core::Error::Invalid(
+        _ => Err(submerge_core::Error::Mismatch(
             "these are not partials of report".into(),
         )),
     })

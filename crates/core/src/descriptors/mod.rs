@@ -324,7 +324,7 @@ impl DenseMatrix {
             Storage::F64(v) => v.len(),
         };
         if len != rows * dim {
-            return Err(Error::Invalid(format!(
+            return Err(Error::Mismatch(format!(
                 "descriptor storage holds {len} values, expected {rows} x {dim}"
             )));
         }
@@ -335,7 +335,7 @@ impl DenseMatrix {
     pub fn from_rows_f64(rows: &[Vec<f64>]) -> Result<Self> {
         let dim = rows.first().map_or(0, |r| r.len());
         if rows.iter().any(|r| r.len() != dim) {
-            return Err(Error::Invalid(
+            return Err(Error::Mismatch(
                 "descriptor rows have different lengths".into(),
             ));
         }

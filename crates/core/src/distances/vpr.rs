@@ -217,18 +217,24 @@ fn dense_minima(
     }
     let squared = descriptors.row_squared_norms();
     if let Some(p) = squared.iter().position(|x| !x.is_finite()) {
-        return Err(Error::Invalid(format!(
-            "descriptor row {p}: its squared norm overflows a double (values beyond about 1e154): scale the descriptors"
-        )));
+        return Err(Error::format(
+            format!("descriptor row {p}"),
+            format!(
+                "its squared norm overflows a double (values beyond about 1e154): scale the descriptors"
+            ),
+        ));
     }
     // (A subnormal squared norm has lost its precision: the unit row would not be unit.)
     if let Some(p) = squared
         .iter()
         .position(|&x| x > 0.0 && x < f64::MIN_POSITIVE)
     {
-        return Err(Error::Invalid(format!(
-            "descriptor row {p}: its squared norm underflows a double (all values below about 1e-154): scale the descriptors"
-        )));
+        return Err(Error::format(
+            format!("descriptor row {p}"),
+            format!(
+                "its squared norm underflows a double (all values below about 1e-154): scale the descriptors"
+            ),
+        ));
     }
     let mut frames = Frames::new(descriptors, squared, rows, submaps, metric, screening);
     let (first, mut crowded) = (frames.kernel, 0);
@@ -333,12 +339,12 @@ impl PartialDistances {
         let expected = m * m.saturating_sub(1) / 2;
         let fits = |&(i, j, ..): &Minimum| i < j && (j as usize) < m;
         if !self.minima.iter().all(fits) {
-            return Err(Error::Invalid(format!(
+            return Err(Error::Mismatch(format!(
                 "the partials of S_vpr name submap pairs beyond the run's {m} submaps"
             )));
         }
         if self.minima.len() != expected {
-            return Err(Error::Invalid(format!(
+            return Err(Error::Mismatch(format!(
                 "the partials of S_vpr hold {} of the {expected} submap pairs: merge every shard",
                 self.minima.len()
             )));

@@ -29,7 +29,7 @@ use crate::error::{Error, Result};
 pub fn umeyama(source: &[Vector3<f64>], target: &[Vector3<f64>], with_scale: bool) -> Result<Sim3> {
     let n = source.len();
     if n != target.len() {
-        return Err(Error::Invalid(format!(
+        return Err(Error::Mismatch(format!(
             "alignment: {n} source points but {} target points",
             target.len()
         )));

@@ -61,9 +61,10 @@ impl TimeColumn {
                 .then(|| Decimal::parse(&format!("{t}")))
                 .flatten();
             decimals.push(d.ok_or_else(|| {
-                Error::Invalid(format!(
-                    "`{label}` row {row}: expected a finite timestamp, found {t:?}"
-                ))
+                Error::format(
+                    format!("`{label}` row {row}"),
+                    format!("expected a finite timestamp, found {t:?}"),
+                )
             })?);
         }
         let unit = unit.unwrap_or_else(|| TimeUnit::detect(&decimals));
@@ -80,10 +81,13 @@ impl TimeColumn {
 }
 
 fn out_of_range(label: &str, row: usize, value: &str, unit: TimeUnit) -> Error {
-    Error::Invalid(format!(
-        "`{label}` row {row}: timestamp {value} {} is out of range (timestamps are limited to 4e9 s from 0)",
-        unit.symbol()
-    ))
+    Error::format(
+        format!("`{label}` row {row}"),
+        format!(
+            "timestamp {value} {} is out of range (timestamps are limited to 4e9 s from 0)",
+            unit.symbol()
+        ),
+    )
 }
 
 /// Poses as columns: positions `N x 3` and quaternions `N x 4` in TUM's order
@@ -101,11 +105,14 @@ impl PoseColumns<'_> {
     /// value that is not finite or a quaternion of zero norm.
     pub fn poses(&self, label: &str, rows: usize) -> Result<Vec<Pose>> {
         if self.positions.len() != rows * 3 || self.quaternions.len() != rows * 4 {
-            return Err(Error::Invalid(format!(
-                "`{label}`: expected positions {rows} x 3 and quaternions {rows} x 4 for {rows} timestamps, found {} x 3 and {} x 4",
-                self.positions.len() / 3,
-                self.quaternions.len() / 4
-            )));
+            return Err(Error::format(
+                format!("`{label}`"),
+                format!(
+                    "expected positions {rows} x 3 and quaternions {rows} x 4 for {rows} timestamps, found {} x 3 and {} x 4",
+                    self.positions.len() / 3,
+                    self.quaternions.len() / 4
+                ),
+            ));
         }
         let rows = self
             .positions
@@ -114,8 +121,8 @@ impl PoseColumns<'_> {
         rows.enumerate()
             .map(|(row, (p, q))| {
                 Pose::from_wxyz([p[0], p[1], p[2]], [q[3], q[0], q[1], q[2]]).ok_or_else(|| {
-                    Error::Invalid(format!(
-                        "`{label}` row {row}: expected a finite position and a unit quaternion qx qy qz qw, found {p:?} and {q:?}"
+                    Error::format(format!("`{label}` row {row}"), format!(
+                        "expected a finite position and a unit quaternion qx qy qz qw, found {p:?} and {q:?}"
                     ))
                 })
             })
@@ -135,16 +142,20 @@ pub fn trajectory_from_columns(
 ) -> Result<MultimapTrajectory> {
     let (stamps, _) = times.to_nanos(label, unit)?;
     if stamps.is_empty() {
-        return Err(Error::Invalid(format!(
-            "`{label}`: expected at least one frame, found none"
-        )));
+        return Err(Error::format(
+            format!("`{label}`"),
+            format!("expected at least one frame, found none"),
+        ));
     }
     if submaps.len() != stamps.len() {
-        return Err(Error::Invalid(format!(
-            "`{label}`: expected one submap id per timestamp ({}), found {}",
-            stamps.len(),
-            submaps.len()
-        )));
+        return Err(Error::format(
+            format!("`{label}`"),
+            format!(
+                "expected one submap id per timestamp ({}), found {}",
+                stamps.len(),
+                submaps.len()
+            ),
+        ));
     }
     let poses = poses.poses(label, stamps.len())?;
     let mut order: Vec<usize> = (0..stamps.len()).collect();

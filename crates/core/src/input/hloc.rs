@@ -277,10 +277,13 @@ fn kind_of(file: &H5File, ds: &Dataset, label: &str, name: &str) -> Result<Kind>
         Datatype::FloatingPoint { size: 4, .. } => Ok(Kind::Single),
         Datatype::FloatingPoint { size: 8, .. } => Ok(Kind::Double),
         Datatype::FixedPoint { size, .. } if size <= 8 => Ok(Kind::Integer),
-        other => Err(Error::Invalid(format!(
-            "{label}: expected float16, float32, float64 or integer values, found {}",
-            type_name(&other)
-        ))),
+        other => Err(Error::format(
+            label,
+            format!(
+                "expected float16, float32, float64 or integer values, found {}",
+                type_name(&other)
+            ),
+        )),
     }
 }
 
@@ -335,10 +338,13 @@ pub fn read_values(file: &H5File, group: &str, member: &str) -> Result<(Vec<usiz
     };
     let count: usize = shape.iter().product();
     if values.len() != count {
-        return Err(Error::Invalid(format!(
-            "{label}: expected {count} values for shape {shape:?}, found {}",
-            values.len()
-        )));
+        return Err(Error::format(
+            label,
+            format!(
+                "expected {count} values for shape {shape:?}, found {}",
+                values.len()
+            ),
+        ));
     }
     Ok((shape, values))
 }
@@ -421,17 +427,19 @@ fn global_layout(file: &H5File, names: &[&str]) -> Result<(usize, Kind)> {
         let dim = match shape.as_slice() {
             [d] | [1, d] => *d,
             s => {
-                return Err(Error::Invalid(format!(
-                    "{label}: expected a vector of D values, found shape {s:?}"
-                )));
+                return Err(Error::format(
+                    label,
+                    format!("expected a vector of D values, found shape {s:?}"),
+                ));
             }
         };
         layout = Some(match layout {
             None => (dim, kind, name),
             Some((d, _, first)) if d != dim => {
-                return Err(Error::Invalid(format!(
-                    "{label}: expected {d} values as in group {first:?}, found {dim}"
-                )));
+                return Err(Error::format(
+                    label,
+                    format!("expected {d} values as in group {first:?}, found {dim}"),
+                ));
             }
             Some((d, k, first)) => (d, wider(k, kind), first),
         });
@@ -560,19 +568,18 @@ impl LocalFeatureFile {
             let v = values.to_f64();
             match v.iter().position(|x| !x.is_finite()) {
                 None => Ok(v),
-                Some(i) => Err(Error::Invalid(format!(
-                    "{}: element {i}: expected a finite value, found NaN or infinity",
-                    file.label(name, member)
-                ))),
+                Some(i) => Err(Error::format(
+                    file.label(name, member),
+                    format!("element {i}: expected a finite value, found NaN or infinity"),
+                )),
             }
         };
         let size = finite(size, "image_size")?;
         let [w, h] = size.as_slice() else {
-            return Err(Error::Invalid(format!(
-                "{}: expected 2 values (width, height), found {}",
+            return Err(Error::format(
                 file.label(name, "image_size"),
-                size.len()
-            )));
+                format!("expected 2 values (width, height), found {}", size.len()),
+            ));
         };
         let kp = finite(kp, "keypoints")?;
         Ok(LocalFeatures {
@@ -600,21 +607,23 @@ fn local_shapes(
         [0, _] | [0] => (0, 2),
         [k, c] if *c >= 2 => (*k, *c),
         s => {
-            return Err(Error::Invalid(format!(
-                "{}: expected K x 2 keypoints (x, y), found shape {s:?}",
-                file.label(name, "keypoints")
-            )));
+            return Err(Error::format(
+                file.label(name, "keypoints"),
+                format!("expected K x 2 keypoints (x, y), found shape {s:?}"),
+            ));
         }
     };
     let dim = match descriptors {
         [d, kk] if *kk == k => *d,
         [0] if k == 0 => 0,
         s => {
-            return Err(Error::Invalid(format!(
-                "{}: expected d x {k} descriptors as hloc stores them (one column per \
-                 keypoint), found shape {s:?}",
-                file.label(name, "descriptors")
-            )));
+            return Err(Error::format(
+                file.label(name, "descriptors"),
+                format!(
+                    "expected d x {k} descriptors as hloc stores them (one column per \
+                 keypoint), found shape {s:?}"
+                ),
+            ));
         }
     };
     Ok((k, kcols, dim))

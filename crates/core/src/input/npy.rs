@@ -57,9 +57,10 @@ pub struct ArrayHeader {
 /// the archive member) in error messages.
 pub fn read_header<R: Read>(reader: &mut R, name: &str) -> Result<ArrayHeader> {
     let header = Header::from_reader(reader).map_err(|e| {
-        Error::Invalid(format!(
-            "{name}: expected a NumPy .npy array, found something else ({e})"
-        ))
+        Error::format(
+            name,
+            format!("expected a NumPy .npy array, found something else ({e})"),
+        )
     })?;
     let descr = header.type_descriptor.to_string();
     let descr = descr.trim_matches(|c| c == '\'' || c == '"').to_string();
@@ -84,9 +85,10 @@ fn read_elements<R: Read, T, const N: usize>(
     let bytes = count.saturating_mul(N);
     let mut out = Vec::new();
     out.try_reserve_exact(count).map_err(|_| {
-        Error::Invalid(format!(
-            "{name}: cannot allocate {bytes} bytes for the array data"
-        ))
+        Error::format(
+            name,
+            format!("cannot allocate {bytes} bytes for the array data"),
+        )
     })?;
     let mut chunk = vec![0u8; (1 << 20) / N * N];
     let mut read = 0usize;
@@ -96,17 +98,21 @@ fn read_elements<R: Read, T, const N: usize>(
         while got < want {
             match reader.read(&mut chunk[got..want]) {
                 Ok(0) => {
-                    return Err(Error::Invalid(format!(
-                        "{name}: truncated: the header promises {bytes} bytes of data, the file holds {}",
-                        read + got
-                    )));
+                    return Err(Error::format(
+                        name,
+                        format!(
+                            "truncated: the header promises {bytes} bytes of data, the file holds {}",
+                            read + got
+                        ),
+                    ));
                 }
                 Ok(k) => got += k,
                 Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
                 Err(e) => {
-                    return Err(Error::Invalid(format!(
-                        "{name}: cannot read the array data: {e}"
-                    )));
+                    return Err(Error::format(
+                        name,
+                        format!("cannot read the array data: {e}"),
+                    ));
                 }
             }
         }
@@ -121,9 +127,10 @@ fn read_elements<R: Read, T, const N: usize>(
     }
     let mut extra = [0u8; 1];
     if reader.read(&mut extra).unwrap_or(0) > 0 {
-        return Err(Error::Invalid(format!(
-            "{name}: the file holds more data than its header describes"
-        )));
+        return Err(Error::format(
+            name,
+            format!("the file holds more data than its header describes"),
+        ));
     }
     Ok(out)
 }
@@ -148,23 +155,27 @@ fn matrix_layout(header: &ArrayHeader, name: &str) -> Result<(usize, usize, Dtyp
         [r, c] => (*r, *c),
         [r] => (*r, 1),
         s => {
-            return Err(Error::Invalid(format!(
-                "{name}: expected a 2-D array (frames x dimensions), found shape {s:?}"
-            )));
+            return Err(Error::format(
+                name,
+                format!("expected a 2-D array (frames x dimensions), found shape {s:?}"),
+            ));
         }
     };
     let dtype = header
         .dtype
         .filter(|d| d.kind == 'f' && matches!(d.size, 2 | 4 | 8))
         .ok_or_else(|| {
-            Error::Invalid(format!(
-                "{name}: expected float16, float32 or float64 descriptors, found dtype {}",
-                header.descr
-            ))
+            Error::format(
+                name,
+                format!(
+                    "expected float16, float32 or float64 descriptors, found dtype {}",
+                    header.descr
+                ),
+            )
         })?;
     rows.checked_mul(cols)
         .and_then(|c| c.checked_mul(dtype.size))
-        .ok_or_else(|| Error::Invalid(format!("{name}: shape {rows} x {cols} is too large")))?;
+        .ok_or_else(|| Error::format(name, format!("shape {rows} x {cols} is too large")))?;
     Ok((rows, cols, dtype))
 }
 
@@ -254,6 +265,11 @@ pub fn row_layout(path: &Path) -> Option<RowLayout> {
 /// whole `.npy` file, or an uncompressed member of an `.npz` archive) as [`open_matrix`]
 /// does; `name` names it in error messages.
 pub fn open_matrix_at(path: &Path, start: u64, len: u64, name: &str) -> Result<DenseMatrix> {
+    open_matrix_in(path, start, len, name).map_err(|e| e.in_file(path))
+}
+
+/// [`open_matrix_at`], its errors named by `name`.
+fn open_matrix_in(path: &Path, start: u64, len: u64, name: &str) -> Result<DenseMatrix> {
     let file = File::open(path).map_err(|e| Error::io(path, "read", e))?;
     let mut reader = BufReader::new(file);
     reader
@@ -267,14 +283,18 @@ pub fn open_matrix_at(path: &Path, start: u64, len: u64, name: &str) -> Result<D
     let bytes = (rows * cols * dtype.size) as u64;
     let available = (start + len).saturating_sub(offset);
     if available < bytes {
-        return Err(Error::Invalid(format!(
-            "{name}: truncated: the header promises {bytes} bytes of data, the file holds {available}"
-        )));
+        return Err(Error::format(
+            name,
+            format!(
+                "truncated: the header promises {bytes} bytes of data, the file holds {available}"
+            ),
+        ));
     }
     if available > bytes {
-        return Err(Error::Invalid(format!(
-            "{name}: the file holds more data than its header describes"
-        )));
+        return Err(Error::format(
+            name,
+            format!("the file holds more data than its header describes"),
+        ));
     }
     let row_major = !header.fortran || rows <= 1 || cols <= 1;
     if row_major && !dtype.big_endian && bytes > 0 {
@@ -305,9 +325,10 @@ pub fn read_vector_f64<R: Read>(reader: &mut R, name: &str) -> Result<Vec<f64>> 
     let (shape, values) = read_array_f64(reader, name)?;
     match shape.as_slice() {
         [_] | [_, 1] | [1, _] => Ok(values),
-        s => Err(Error::Invalid(format!(
-            "{name}: expected a 1-D array, found shape {s:?}"
-        ))),
+        s => Err(Error::format(
+            name,
+            format!("expected a 1-D array, found shape {s:?}"),
+        )),
     }
 }
 
@@ -328,12 +349,12 @@ fn read_array_after_header<R: Read>(
         .shape
         .iter()
         .try_fold(1usize, |a, &b| a.checked_mul(b))
-        .ok_or_else(|| Error::Invalid(format!("{name}: shape {:?} is too large", header.shape)))?;
+        .ok_or_else(|| Error::format(name, format!("shape {:?} is too large", header.shape)))?;
     let unsupported = || {
-        Error::Invalid(format!(
-            "{name}: expected a numeric array, found dtype {}",
-            header.descr
-        ))
+        Error::format(
+            name,
+            format!("expected a numeric array, found dtype {}", header.descr),
+        )
     };
     let dtype = header.dtype.ok_or_else(unsupported)?;
     let be = dtype.big_endian;
@@ -369,10 +390,13 @@ pub fn read_timestamps<R: Read>(reader: &mut R, name: &str) -> Result<Vec<Nanos>
     let (n, dtype) = match (header.shape.as_slice(), header.dtype) {
         ([n] | [n, 1] | [1, n], Some(d)) => (*n, d),
         (s, _) => {
-            return Err(Error::Invalid(format!(
-                "{name}: expected a 1-D numeric array of timestamps, found shape {s:?} of dtype {}",
-                header.descr
-            )));
+            return Err(Error::format(
+                name,
+                format!(
+                    "expected a 1-D numeric array of timestamps, found shape {s:?} of dtype {}",
+                    header.descr
+                ),
+            ));
         }
     };
     let be = dtype.big_endian;
@@ -393,10 +417,10 @@ pub fn read_timestamps<R: Read>(reader: &mut R, name: &str) -> Result<Vec<Nanos>
             return floats_to_nanos(name, &floats, TimeUnit::detect_f64(&floats));
         }
         _ => {
-            return Err(Error::Invalid(format!(
-                "{name}: expected numeric timestamps, found dtype {}",
-                header.descr
-            )));
+            return Err(Error::format(
+                name,
+                format!("expected numeric timestamps, found dtype {}", header.descr),
+            ));
         }
     };
     let threshold = 10i128.pow(NANOSECOND_THRESHOLD_POW10);
@@ -422,10 +446,10 @@ pub fn read_timestamps<R: Read>(reader: &mut R, name: &str) -> Result<Vec<Nanos>
 /// Float timestamps in `unit` as nanoseconds, checked finite and in range.
 fn floats_to_nanos(name: &str, values: &[f64], unit: TimeUnit) -> Result<Vec<Nanos>> {
     if let Some(i) = values.iter().position(|t| !t.is_finite()) {
-        return Err(Error::Invalid(format!(
-            "{name}[{i}]: expected a finite timestamp, found {}",
-            values[i]
-        )));
+        return Err(Error::format(
+            format!("{name}[{i}]"),
+            format!("expected a finite timestamp, found {}", values[i]),
+        ));
     }
     values
         .iter()
@@ -437,10 +461,13 @@ fn floats_to_nanos(name: &str, values: &[f64], unit: TimeUnit) -> Result<Vec<Nan
 }
 
 fn out_of_range(name: &str, i: usize, value: &str, unit: TimeUnit) -> Error {
-    Error::Invalid(format!(
-        "{name}[{i}]: timestamp {value} {} is out of range (timestamps are limited to 4e9 s from 0)",
-        unit.symbol()
-    ))
+    Error::format(
+        format!("{name}[{i}]"),
+        format!(
+            "timestamp {value} {} is out of range (timestamps are limited to 4e9 s from 0)",
+            unit.symbol()
+        ),
+    )
 }
 
 /// The `.npy` bytes of timestamps that [`read_timestamps`] reads back exactly: int64

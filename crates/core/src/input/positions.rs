@@ -40,11 +40,14 @@ impl Positions {
         let mut points = Vec::with_capacity(rows.len());
         for (i, row) in rows.iter().enumerate() {
             if row.len() != dims || !(1..=3).contains(&dims) {
-                return Err(Error::Invalid(format!(
-                    "{source}: row {i}: expected {} coordinates like the first row, found {}",
-                    dims.clamp(1, 3),
-                    row.len()
-                )));
+                return Err(Error::format(
+                    source,
+                    format!(
+                        "row {i}: expected {} coordinates like the first row, found {}",
+                        dims.clamp(1, 3),
+                        row.len()
+                    ),
+                ));
             }
             points.push(point(row, source, i)?);
         }
@@ -82,9 +85,10 @@ impl Positions {
 /// A row of coordinates as a point, checked finite.
 fn point(row: &[f64], source: &str, i: usize) -> Result<[f64; 3]> {
     if let Some(v) = row.iter().find(|v| !v.is_finite()) {
-        return Err(Error::Invalid(format!(
-            "{source}: row {i}: expected finite coordinates, found {v}"
-        )));
+        return Err(Error::format(
+            source,
+            format!("row {i}: expected finite coordinates, found {v}"),
+        ));
     }
     let mut p = [0.0; 3];
     p[..row.len()].copy_from_slice(row);
@@ -101,8 +105,9 @@ pub fn read_positions(path: &Path) -> Result<Positions> {
     if n >= 6 && &magic == b"\x93NUMPY" {
         let file = std::fs::File::open(path).map_err(|e| Error::io(path, "read", e))?;
         let label = path.display().to_string();
-        let (shape, values) = read_array_f64(&mut std::io::BufReader::new(file), &label)?;
-        return from_array(&shape, &values, &label);
+        let (shape, values) = read_array_f64(&mut std::io::BufReader::new(file), &label)
+            .map_err(|e| e.in_file(path))?;
+        return from_array(&shape, &values, &label).map_err(|e| e.in_file(path));
     }
     if n >= 4 && &magic[..4] == b"PK\x03\x04" {
         return Err(Error::file(
@@ -129,9 +134,12 @@ pub fn from_array(shape: &[usize], values: &[f64], source: &str) -> Result<Posit
         [n] => (n, 1),
         [n, c] if (1..=3).contains(&c) => (n, c),
         _ => {
-            return Err(Error::Invalid(format!(
-                "{source}: expected positions as an N x 2 or N x 3 array (UTM east, north[, up]), found shape {shape:?}"
-            )));
+            return Err(Error::format(
+                source,
+                format!(
+                    "expected positions as an N x 2 or N x 3 array (UTM east, north[, up]), found shape {shape:?}"
+                ),
+            ));
         }
     };
     let mut points = Vec::with_capacity(rows);
@@ -273,17 +281,18 @@ pub fn read_positions_npz(path: &Path) -> Result<PositionsArchive> {
     let radius = match radius {
         Some((_, v, label)) if v.len() == 1 => {
             if !(v[0].is_finite() && v[0] > 0.0) {
-                return Err(Error::Invalid(format!(
-                    "{label}: expected a positive radius, found {}",
-                    v[0]
-                )));
+                return Err(Error::format(
+                    label,
+                    format!("expected a positive radius, found {}", v[0]),
+                ));
             }
             Some(v[0])
         }
         Some((shape, _, label)) => {
-            return Err(Error::Invalid(format!(
-                "{label}: expected one number (the radius in metres), found shape {shape:?}"
-            )));
+            return Err(Error::format(
+                label,
+                format!("expected one number (the radius in metres), found shape {shape:?}"),
+            ));
         }
         None => None,
     };

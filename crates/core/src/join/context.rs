@@ -113,13 +113,17 @@ impl JoinContext {
         options.validate()?;
         input.check()?;
         if options.rule.uses_descriptors() && input.descriptors.is_empty() {
-            return Err(Error::Invalid(format!(
-                "the rule {} needs descriptors: give `descriptors` NAME=PATH",
-                options.rule
-            )));
+            return Err(Error::parameters(
+                &["descriptors", "rule"],
+                format!(
+                    "the rule {} needs descriptors: give `descriptors` NAME=PATH",
+                    options.rule
+                ),
+            ));
         }
         if options.relative_pose == RelativePose::GroundTruth && input.gt_poses.is_none() {
-            return Err(Error::Invalid(
+            return Err(Error::parameters(
+                &["gt", "relative_pose"],
                 "`relative_pose` gt needs the ground truth: give `gt` PATH".into(),
             ));
         }

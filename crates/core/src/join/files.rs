@@ -226,10 +226,13 @@ fn check_join(
         ));
     }
     match (methods == 0, options.rule.uses_descriptors()) {
-        (true, true) => Err(Error::Invalid(format!(
-            "the rule {} needs descriptors: give `descriptors` NAME=PATH",
-            options.rule
-        ))),
+        (true, true) => Err(Error::parameters(
+            &["descriptors", "rule"],
+            format!(
+                "the rule {} needs descriptors: give `descriptors` NAME=PATH",
+                options.rule
+            ),
+        )),
         (false, false) => Ok(Some(
             "the time rule does not use descriptors; `descriptors` is ignored".into(),
         )),

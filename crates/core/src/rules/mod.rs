@@ -274,10 +274,10 @@ impl Rule {
         let rules = Rule::parse_list(s).map_err(crate::error::Error::Invalid)?;
         match rules[..] {
             [rule] => Ok(rule),
-            _ => Err(crate::error::Error::Invalid(format!(
-                "`rule` {s:?}: expected one rule, found {}",
-                rules.len()
-            ))),
+            _ => Err(crate::Error::parameters(
+                &["rule"],
+                format!("`rule` {s:?}: expected one rule, found {}", rules.len()),
+            )),
         }
     }
 }

@@ -146,7 +146,7 @@ impl<T> Plan<T> {
     /// Fails when merged parts are left over: the partials hold more than the call used.
     pub fn check_used(&self) -> Result<()> {
         match self {
-            Plan::Merged(parts) if !parts.is_empty() => Err(Error::Invalid(format!(
+            Plan::Merged(parts) if !parts.is_empty() => Err(Error::Mismatch(format!(
                 "the partials hold {} more results than the run needs",
                 parts.len()
             ))),
@@ -162,7 +162,7 @@ impl<T> Plan<T> {
             Plan::Shard(shard, _) => Plan::Shard(*shard, Vec::new()),
             Plan::Merged(_) => {
                 let part = take(self.next_merged()?).ok_or_else(|| {
-                    Error::Invalid("the partials hold results of another kind".into())
+                    Error::Mismatch("the partials hold results of another kind".into())
                 })?;
                 Plan::Merged(std::collections::VecDeque::from([part]))
             }
@@ -181,9 +181,9 @@ impl<T> Plan<T> {
     pub fn next_merged(&mut self) -> Result<T> {
         match self {
             Plan::Merged(parts) => parts.pop_front().ok_or_else(|| {
-                Error::Invalid("the partials hold fewer results than the run needs".into())
+                Error::Mismatch("the partials hold fewer results than the run needs".into())
             }),
-            _ => Err(Error::Invalid("no merged parts in this plan".into())),
+            _ => Err(Error::Internal("no merged parts in this plan".into())),
         }
     }
 }

@@ -212,7 +212,7 @@ impl Partial {
     /// contents (16 bytes, little-endian), the contents.
     pub fn to_bytes(&self) -> Result<Vec<u8>> {
         let body = postcard::to_stdvec(self)
-            .map_err(|e| Error::Invalid(format!("cannot encode the partial: {e}")))?;
+            .map_err(|e| Error::Internal(format!("cannot encode the partial: {e}")))?;
         let mut bytes = magic().into_bytes();
         bytes.extend_from_slice(&xxh3_128(&body).to_le_bytes());
         bytes.extend_from_slice(&body);
@@ -272,14 +272,14 @@ pub fn check_set(partials: Vec<(PathBuf, Partial)>) -> Result<Vec<Partial>> {
     let mut holder: Vec<Option<&Path>> = vec![None; count];
     for (path, p) in &partials {
         if let Some(d) = first.fingerprint.difference(&p.fingerprint) {
-            return Err(Error::Invalid(format!(
+            return Err(Error::Mismatch(format!(
                 "{} and {} are partials of different runs: {d}",
                 first_path.display(),
                 path.display()
             )));
         }
         if p.shard.count != count {
-            return Err(Error::Invalid(format!(
+            return Err(Error::Mismatch(format!(
                 "{} is shard {} but {} is shard {}: expected the shards of one split",
                 first_path.display(),
                 first.shard,
@@ -288,7 +288,7 @@ pub fn check_set(partials: Vec<(PathBuf, Partial)>) -> Result<Vec<Partial>> {
             )));
         }
         if let Some(before) = holder[p.shard.index].replace(path) {
-            return Err(Error::Invalid(format!(
+            return Err(Error::Mismatch(format!(
                 "shard {} is given twice: {} and {}",
                 p.shard,
                 before.display(),
@@ -308,7 +308,7 @@ pub fn check_set(partials: Vec<(PathBuf, Partial)>) -> Result<Vec<Partial>> {
             .collect::<Vec<_>>()
             .join(", ");
         let more = if missing.len() > 20 { ", ..." } else { "" };
-        return Err(Error::Invalid(format!(
+        return Err(Error::Mismatch(format!(
             "{} of {count} shards are missing: {shown}{more}",
             missing.len()
         )));
@@ -329,7 +329,7 @@ pub fn check_unchanged(partials: &[Partial]) -> Result<()> {
     let now = digests(inputs.iter().map(PathBuf::as_path), &[])?;
     for p in partials {
         if let Some(d) = inputs_difference(&p.fingerprint.inputs, &now) {
-            return Err(Error::Invalid(format!(
+            return Err(Error::Mismatch(format!(
                 "an input changed since the shards read it (shard {}): {d}",
                 p.shard
             )));

@@ -135,7 +135,7 @@ fn fold_each<T>(
 }
 
 fn mixed() -> Error {
-    Error::Invalid("partials of one request hold different kinds of results".into())
+    Error::Mismatch("partials of one request hold different kinds of results".into())
 }
 
 /// The parts of every shard's body (`take` picks them out), regrouped: for each part (a
@@ -152,7 +152,7 @@ fn merged_parts<T>(
             continue;
         };
         if mine.len() != all.len() {
-            return Err(Error::Invalid(
+            return Err(Error::Mismatch(
                 "partials of one request hold different numbers of results".into(),
             ));
         }

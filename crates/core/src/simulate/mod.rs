@@ -58,7 +58,8 @@ impl SimulationConfig {
         check_fps(self.fps)?;
         let (min, max) = self.minutes;
         if !(min > 0.0 && max >= min) {
-            return Err(crate::error::Error::Invalid(
+            return Err(crate::Error::parameters(
+                &["min_minutes", "max_minutes"],
                 "`min_minutes` and `max_minutes`: expected 0 < min <= max".into(),
             ));
         }

@@ -234,10 +234,10 @@ impl BenchmarkPositions {
                 queries,
                 radius: None,
             })),
-            (Some(_), _, _) => Err(Error::Invalid(
+            (Some(_), _, _) => Err(Error::parameters(&["positions", "db_positions", "query_positions"], 
                 "give `positions` (one .npz with utmDb and utmQ) or `db_positions` and `query_positions`, not both".into(),
             )),
-            _ => Err(Error::Invalid(
+            _ => Err(Error::parameters(&["db_positions", "query_positions"], 
                 "`db_positions` and `query_positions` go together: give both".into(),
             )),
         }
@@ -273,7 +273,7 @@ impl MatrixGroundTruth {
                     Layout::DbByQuery => m.clone(),
                 };
                 if m.dim() != (n_db, n_query) {
-                    return Err(Error::Invalid(format!(
+                    return Err(Error::Mismatch(format!(
                         "`{label}`: expected a ground truth of {n_db} database images x {n_query} queries, found {} x {}",
                         m.nrows(),
                         m.ncols()
@@ -337,10 +337,10 @@ impl VprEvalInputs {
 fn check_positions_form(no_pairs: bool, others: bool) -> Result<()> {
     match (no_pairs, others) {
         (false, false) => Ok(()),
-        (true, false) => Err(Error::Invalid(
+        (true, false) => Err(Error::parameters(&["database", "queries"], 
             "positions need `database` NAME=PATH and `queries` PATH".into(),
         )),
-        (_, true) => Err(Error::Invalid(
+        (_, true) => Err(Error::parameters(&["gt", "gt_soft", "similarity", "slam"], 
             "positions are the ground truth of `database` NAME=PATH and `queries` PATH alone: give them without `gt`, `gt_soft`, `similarity` or `slam`".into(),
         )),
     }
@@ -350,9 +350,12 @@ fn check_positions_form(no_pairs: bool, others: bool) -> Result<()> {
 pub fn check_database_queries(databases: usize, queries: usize) -> Result<()> {
     match databases == queries {
         true => Ok(()),
-        false => Err(Error::Invalid(format!(
-            "`database` and `queries`: expected one query file per database file, found {databases} and {queries}"
-        ))),
+        false => Err(Error::parameters(
+            &["database", "queries"],
+            format!(
+                "`database` and `queries`: expected one query file per database file, found {databases} and {queries}"
+            ),
+        )),
     }
 }
 
@@ -436,7 +439,7 @@ pub fn vpr_eval_inputs_planned(
     }
     let pairs = &inputs.descriptor_pairs;
     if inputs.similarity.is_empty() && pairs.is_empty() && inputs.sequence.is_none() {
-        return Err(Error::Invalid(
+        return Err(Error::parameters(&["similarity", "database", "queries", "slam", "descriptors"], 
             "give `similarity` NAME=PATH, `database` NAME=PATH `queries` PATH, or `slam` PATH `descriptors` NAME=PATH".into(),
         ));
     }
@@ -717,7 +720,7 @@ impl VprEvalPart {
             (VprEvalPart::Benchmark(a), VprEvalPart::Benchmark(b)) => {
                 check_shape(a.sums.shape() == b.sums.shape())?;
                 if a.truth_digest != b.truth_digest {
-                    return Err(Error::Invalid(
+                    return Err(Error::Mismatch(
                         "the shards found different positives or similarities of them: an input changed between their runs; compute every shard again".into(),
                     ));
                 }
@@ -737,7 +740,7 @@ impl VprEvalPart {
                 a.values.extend(b.values);
                 Ok(VprEvalPart::Matrix(a))
             }
-            _ => Err(Error::Invalid(
+            _ => Err(Error::Mismatch(
                 "the partials hold results of different forms".into(),
             )),
         }
@@ -777,7 +780,7 @@ fn check_positions(file: &DescriptorFile, positions: &Positions) -> Result<()> {
     }
     match file.matrix.rows() == positions.len() {
         true => Ok(()),
-        false => Err(Error::Invalid(format!(
+        false => Err(Error::Mismatch(format!(
             "{} holds {} descriptor rows but {} gives {} positions: expected one position per row, in the same order",
             file.path.display(),
             file.matrix.rows(),
@@ -812,7 +815,7 @@ pub fn similarity_of(m: &DenseMatrix, layout: Layout, distance: bool) -> Array2<
 pub fn read_similarity(path: &Path, layout: Layout, distance: bool) -> Result<Array2<f64>> {
     let file = std::fs::File::open(path).map_err(|e| Error::io(path, "read", e))?;
     let label = path.display().to_string();
-    let m = read_matrix(&mut std::io::BufReader::new(file), &label)?;
+    let m = read_matrix(&mut std::io::BufReader::new(file), &label).map_err(|e| e.in_file(path))?;
     Ok(similarity_of(&m, layout, distance))
 }
 
@@ -879,7 +882,8 @@ fn read_sequences(
     progress: &dyn Progress,
 ) -> Result<(RunInputs, Option<RunInputs>)> {
     if files.descriptors.is_empty() {
-        return Err(Error::Invalid(
+        return Err(Error::parameters(
+            &["descriptors", "slam"],
             "`slam` needs `descriptors` NAME=PATH".into(),
         ));
     }
@@ -898,16 +902,21 @@ fn read_sequences(
     let Some(query_slam) = &files.query_slam else {
         return Ok((run, None));
     };
-    let query_gt = files
-        .query_gt
-        .as_deref()
-        .ok_or_else(|| Error::Invalid("`query_slam` needs `query_gt`".into()))?;
+    let query_gt = files.query_gt.as_deref().ok_or_else(|| {
+        Error::parameters(
+            &["query_gt", "query_slam"],
+            "`query_slam` needs `query_gt`".into(),
+        )
+    })?;
     if files.query_descriptors.len() != files.descriptors.len() {
-        return Err(Error::Invalid(format!(
-            "`query_descriptors`: expected one file per `descriptors` method ({}), found {}",
-            files.descriptors.len(),
-            files.query_descriptors.len()
-        )));
+        return Err(Error::parameter(
+            "query_descriptors",
+            format!(
+                "expected one file per `descriptors` method ({}), found {}",
+                files.descriptors.len(),
+                files.query_descriptors.len()
+            ),
+        ));
     }
     let named = files.descriptors.iter().map(|(n, _)| n.clone());
     let query_files = named.zip(files.query_descriptors.iter().cloned()).collect();
@@ -930,7 +939,8 @@ fn sequences(
     report: &mut VprEvalReport,
 ) -> Result<()> {
     if run.descriptors.is_empty() {
-        return Err(Error::Invalid(
+        return Err(Error::parameters(
+            &["descriptors", "slam"],
             "`slam` needs `descriptors` NAME=PATH".into(),
         ));
     }
@@ -949,14 +959,20 @@ fn sequences(
         return self_matches(&run, options, (plan, progress), report);
     };
     if queries.gt.is_none() {
-        return Err(Error::Invalid("`query_slam` needs `query_gt`".into()));
+        return Err(Error::parameters(
+            &["query_gt", "query_slam"],
+            "`query_slam` needs `query_gt`".into(),
+        ));
     }
     if queries.descriptors.len() != run.descriptors.len() {
-        return Err(Error::Invalid(format!(
-            "`query_descriptors`: expected one per `descriptors` method ({}), found {}",
-            run.descriptors.len(),
-            queries.descriptors.len()
-        )));
+        return Err(Error::parameter(
+            "query_descriptors",
+            format!(
+                "expected one per `descriptors` method ({}), found {}",
+                run.descriptors.len(),
+                queries.descriptors.len()
+            ),
+        ));
     }
     let queries = LoadedRun::from_inputs(queries, &association, progress)?;
     report.warnings.extend(queries.warnings.iter().cloned());

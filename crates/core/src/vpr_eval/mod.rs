@@ -191,7 +191,7 @@ pub fn evaluate_matrix(
     at: Option<f64>,
 ) -> Result<VprResult> {
     if s.dim() != gt.dim() || soft.is_some_and(|x| x.dim() != s.dim()) {
-        return Err(Error::Invalid(format!(
+        return Err(Error::Mismatch(format!(
             "the similarity matrix is {} x {} (database x query) but the ground truth is {} x {}",
             s.nrows(),
             s.ncols(),

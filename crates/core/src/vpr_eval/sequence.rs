@@ -48,10 +48,13 @@ fn exclusion_window(options: &VprEvalOptions) -> Result<Nanos> {
     Nanos::duration_from_seconds_f64(options.exclude_window)
         .filter(|w| *w >= Nanos::ZERO)
         .ok_or_else(|| {
-            Error::Invalid(format!(
-                "exclude window: expected a non-negative number of seconds, found {}",
-                options.exclude_window
-            ))
+            Error::parameters(
+                &["exclude_window"],
+                format!(
+                    "exclude window: expected a non-negative number of seconds, found {}",
+                    options.exclude_window
+                ),
+            )
         })
 }
 
@@ -230,7 +233,7 @@ fn evaluate_scored<S: TileScores>(
     let truth = TruePairs::find(sequence, &options.adjacency);
     let positives = truth.positives(options.mode);
     if positives == 0 {
-        return Err(Error::Invalid(format!(
+        return Err(Error::Mismatch(format!(
             "no two frames at least {} s apart show the same place: recall is undefined",
             sequence.window
         )));
@@ -528,7 +531,7 @@ impl<'a, S: TileScores> Pass<'a, S> {
 pub fn check_shape(fits: bool) -> Result<()> {
     match fits {
         true => Ok(()),
-        false => Err(Error::Invalid(
+        false => Err(Error::Mismatch(
             "the partials hold sums of another size than this run's: another input or option"
                 .into(),
         )),
@@ -626,7 +629,7 @@ pub fn similarity_matrix(
         (DescriptorMatrix::Dense(d), DescriptorMatrix::Dense(q)) => {
             dense_similarity_matrix((d, dr), (q, qr), metric)
         }
-        _ => Err(Error::Invalid(
+        _ => Err(Error::Mismatch(
             "one side has ORB-BOW descriptors and the other dense ones: they cannot be compared"
                 .into(),
         )),
@@ -652,7 +655,7 @@ fn dense_similarity_matrix(
     metric: Metric,
 ) -> Result<ndarray::Array2<f64>> {
     if dm.dim() != qm.dim() {
-        return Err(Error::Invalid(format!(
+        return Err(Error::Mismatch(format!(
             "the database descriptors have {} dimensions, the queries {}",
             dm.dim(),
             qm.dim()

@@ -126,19 +126,26 @@ impl Basis {
     /// `1 <= input <= dims` and at least one attractor per axis.
     pub fn new(input: usize, params: HdcParams) -> Result<Self> {
         if input == 0 || input > params.dims {
-            return Err(Error::Invalid(format!(
-                "`dims`: the projection needs at least as many dimensions as the local descriptors ({input}), found {}",
-                params.dims
-            )));
+            return Err(Error::parameter(
+                "dims",
+                format!(
+                    "the projection needs at least as many dimensions as the local descriptors ({input}), found {}",
+                    params.dims
+                ),
+            ));
         }
         if params.dims > MAX_DIMS || params.grid_x.max(params.grid_y) > MAX_DIMS {
-            return Err(Error::Invalid(format!(
-                "`dims`, `grid_x`, `grid_y`: expected at most {MAX_DIMS}, found {}, {}, {}",
-                params.dims, params.grid_x, params.grid_y
-            )));
+            return Err(Error::parameters(
+                &["dims", "grid_x", "grid_y"],
+                format!(
+                    "`dims`, `grid_x`, `grid_y`: expected at most {MAX_DIMS}, found {}, {}, {}",
+                    params.dims, params.grid_x, params.grid_y
+                ),
+            ));
         }
         if params.grid_x == 0 || params.grid_y == 0 {
-            return Err(Error::Invalid(
+            return Err(Error::parameters(
+                &["grid_x", "grid_y"],
                 "`grid_x` and `grid_y`: expected at least one attractor along each axis".into(),
             ));
         }
@@ -222,16 +229,20 @@ impl Basis {
             })?;
             let (shape, values) = read_array_f64(&mut entry, &label)?;
             let [rows, cols] = shape[..] else {
-                return Err(Error::Invalid(format!(
-                    "{label}: expected a 2-D array, found shape {shape:?}"
-                )));
+                return Err(Error::format(
+                    label,
+                    format!("expected a 2-D array, found shape {shape:?}"),
+                ));
             };
             if let Some(i) = values.iter().position(|v| !v.is_finite()) {
-                return Err(Error::Invalid(format!(
-                    "{label}: row {}, column {}: expected a finite value",
-                    i / cols.max(1),
-                    i % cols.max(1)
-                )));
+                return Err(Error::format(
+                    label,
+                    format!(
+                        "row {}, column {}: expected a finite value",
+                        i / cols.max(1),
+                        i % cols.max(1)
+                    ),
+                ));
             }
             Ok((rows, cols, values))
         };

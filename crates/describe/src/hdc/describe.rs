@@ -93,7 +93,7 @@ pub fn describe_local_features(
             return Ok(None);
         }
         if f.dim != basis.input {
-            return Err(Error::Invalid(format!(
+            return Err(Error::Mismatch(format!(
                 "{}: expected local descriptors of {} dimensions (as the basis), found {}",
                 source.label(i),
                 basis.input,

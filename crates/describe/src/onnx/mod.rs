@@ -58,7 +58,8 @@ impl OnnxParams {
         if self.std.iter().any(|s| !(s.is_finite() && *s > 0.0))
             || self.mean.iter().any(|m| !m.is_finite())
         {
-            return Err(Error::Invalid(
+            return Err(Error::parameters(
+                &["mean", "std"],
                 "`mean` and `std`: expected finite means and positive standard deviations".into(),
             ));
         }
@@ -192,8 +193,9 @@ impl OnnxModel {
             }
         };
         if size.0 == 0 || size.1 == 0 {
-            return Err(Error::Invalid(
-                "`size`: expected a positive height and width".into(),
+            return Err(Error::parameter(
+                "size",
+                "expected a positive height and width",
             ));
         }
         let batch = axes[0].unwrap_or(params.batch.max(1));

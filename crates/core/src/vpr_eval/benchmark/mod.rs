@@ -76,7 +76,7 @@ impl Positives {
             ));
         }
         if database.dims != queries.dims {
-            return Err(Error::Invalid(format!(
+            return Err(Error::Mismatch(format!(
                 "the database positions ({}) have {} coordinates, the query positions ({}) {}",
                 database.source, database.dims, queries.source, queries.dims
             )));
@@ -97,7 +97,7 @@ impl Positives {
             .collect();
         let total = found.into_inner();
         if total > limit {
-            return Err(Error::Invalid(format!(
+            return Err(Error::Mismatch(format!(
                 "more than {limit} (query, database image) pairs lie within {radius} of each other: expected positions in metres (UTM east, north) and a radius in metres; positions in degrees make every image a positive"
             )));
         }
@@ -371,23 +371,22 @@ impl<'a> Prepared<'a> {
 
 /// A pass asked of an evaluation prepared without its descriptors.
 fn without_rows() -> Error {
-    Error::Invalid(
-        "internal: a pass over the database of an evaluation prepared without its descriptors"
-            .into(),
+    Error::Internal(
+        "a pass over the database of an evaluation prepared without its descriptors".into(),
     )
 }
 
 /// Fails unless the descriptors and the positives fit together.
 fn check_sizes(db: &DenseMatrix, queries: &DenseMatrix, positives: &Positives) -> Result<()> {
     if db.dim() != queries.dim() {
-        return Err(Error::Invalid(format!(
+        return Err(Error::Mismatch(format!(
             "the database descriptors have {} dimensions, the queries {}",
             db.dim(),
             queries.dim()
         )));
     }
     if db.rows() == 0 || queries.rows() == 0 || db.dim() == 0 {
-        return Err(Error::Invalid(format!(
+        return Err(Error::Mismatch(format!(
             "expected database and query descriptors, found {} x {} and {} x {}",
             db.rows(),
             db.dim(),
@@ -396,7 +395,7 @@ fn check_sizes(db: &DenseMatrix, queries: &DenseMatrix, positives: &Positives) -
         )));
     }
     if db.rows() != positives.database || queries.rows() != positives.of.len() {
-        return Err(Error::Invalid(format!(
+        return Err(Error::Mismatch(format!(
             "{} database and {} query descriptors, but positions of {} database images and {} queries",
             db.rows(),
             queries.rows(),
@@ -412,7 +411,7 @@ fn check_sizes(db: &DenseMatrix, queries: &DenseMatrix, positives: &Positives) -
         )));
     }
     if positives.count() == 0 {
-        return Err(Error::Invalid(format!(
+        return Err(Error::Mismatch(format!(
             "no query has a database image within {} of its position: recall is undefined (expected positions in metres, UTM east and north, and --radius in metres)",
             positives.radius
         )));
