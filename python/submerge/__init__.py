@@ -9,7 +9,11 @@ The same library as the ``submerge`` command, called on paths or NumPy arrays:
 
 Every function takes the command's flags as keywords with the same defaults, releases the
 GIL while it computes, stops on Ctrl-C, and raises :class:`SubmergeError` (a
-``ValueError``) with the command's one-line message on bad input.
+``ValueError``) with the command's one-line message on bad input. Its subclasses are caught
+the usual way too: :class:`SubmergeFileNotFoundError` is a ``FileNotFoundError`` (a file
+that does not exist), :class:`SubmergeOSError` an ``OSError`` (a file the system refused),
+:class:`SubmergeParameterError` names the keyword to change in ``.keyword``, and
+:class:`SubmergeInternalError` is a ``RuntimeError`` (a bug in submerge).
 """
 
 from __future__ import annotations
@@ -23,7 +27,13 @@ from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 import numpy as np
 
 from . import _native, _shards
-from ._native import SubmergeError
+from ._native import (
+    SubmergeError,
+    SubmergeFileNotFoundError,
+    SubmergeInternalError,
+    SubmergeOSError,
+    SubmergeParameterError,
+)
 
 __version__: str = _native.__version__
 
@@ -33,6 +43,10 @@ __all__ = [
     "JoinResult",
     "RuleResult",
     "SubmergeError",
+    "SubmergeFileNotFoundError",
+    "SubmergeInternalError",
+    "SubmergeOSError",
+    "SubmergeParameterError",
     "SubmergeWarning",
     "Trajectory",
     "VprEvaluation",
@@ -45,6 +59,13 @@ __all__ = [
 ]
 
 PathLike = Union[str, "os.PathLike[str]"]
+
+
+def _keyword_error(keyword: str, message: str) -> SubmergeParameterError:
+    """A SubmergeParameterError about ``keyword``: the message reads "`keyword`: message"."""
+    e = SubmergeParameterError(f"`{keyword}`: {message}")
+    e.keyword, e.keywords = keyword, (keyword,)
+    return e
 
 
 class SubmergeWarning(UserWarning):
@@ -131,16 +152,16 @@ def _time_array(values: Any, what: str) -> np.ndarray:
 def _ids(values: Any) -> np.ndarray:
     a = np.asarray(values)
     if a.dtype.kind == "f" and not np.all(np.isfinite(a) & (a == np.round(a))):
-        raise SubmergeError("`submaps`: expected integer submap ids")
+        raise _keyword_error("submaps", "expected integer submap ids")
     if a.dtype.kind not in "iuf" and a.size:
-        raise SubmergeError(f"`submaps`: expected integer submap ids, found {a.dtype}")
+        raise _keyword_error("submaps", f"expected integer submap ids, found {a.dtype}")
     return np.ascontiguousarray(a, dtype=np.int64)
 
 
 def _count(value: Any, what: str, minimum: int = 0) -> int:
     """A whole number >= minimum, or a SubmergeError naming the keyword."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value < minimum:
-        raise SubmergeError(f"`{what}`: expected a whole number >= {minimum}, found {value!r}")
+        raise _keyword_error(what, f"expected a whole number >= {minimum}, found {value!r}")
     return int(value)
 
 
@@ -166,7 +187,7 @@ def _source(value: Any, what: str) -> Any:
         return os.fspath(value)
     if isinstance(value, Trajectory):
         return value._native()
-    raise SubmergeError(f"`{what}`: expected a path or a submerge.Trajectory, found {type(value).__name__}")
+    raise _keyword_error(what, f"expected a path or a submerge.Trajectory, found {type(value).__name__}")
 
 
 def _descriptor(value: Any, name: str) -> Any:

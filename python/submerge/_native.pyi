@@ -10,6 +10,20 @@ HAS_ONNX: bool
 
 class SubmergeError(ValueError): ...
 
+class SubmergeFileNotFoundError(SubmergeError, FileNotFoundError):
+    path: Optional[str]
+    line: Optional[int]
+
+class SubmergeOSError(SubmergeError, OSError):
+    path: Optional[str]
+    line: Optional[int]
+
+class SubmergeParameterError(SubmergeError):
+    keyword: Optional[str]
+    keywords: Optional[Tuple[str, ...]]
+
+class SubmergeInternalError(SubmergeError, RuntimeError): ...
+
 class NativeEvaluation:
     def json(self) -> str: ...
     def table(self) -> str: ...

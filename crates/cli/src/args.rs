@@ -3,6 +3,7 @@
 use std::path::PathBuf;
 
 use clap::{Args, CommandFactory, Parser, Subcommand};
+use submerge_core::Error;
 use submerge_core::descriptors::Metric;
 use submerge_core::distances::Screening;
 use submerge_core::input::TimeUnit;
@@ -45,49 +46,65 @@ fn long_version() -> &'static str {
     TEXT.as_str()
 }
 
-/// The subcommand path being run (`["describe", "hdc"]`), set once by `main`.
-static RUNNING: std::sync::OnceLock<Vec<String>> = std::sync::OnceLock::new();
+/// The long flags (as `eps-dist`) of the subcommand being run and the global ones, by
+/// which its messages name the library's parameters (`eps_dist`, `--eps-dist`).
+#[derive(Debug, Clone, Default)]
+pub struct Flags(std::collections::BTreeSet<String>);
 
-/// Records which subcommand runs, so that messages name its flags.
-pub fn set_running(path: Vec<String>) {
-    let _ = RUNNING.set(path);
-}
-
-/// The long flags (as `eps-dist`) of the running subcommand and the global ones; none for
-/// `report` and `demo`, whose parameters are `experiments.toml` keys, named as the library
-/// names them.
-fn long_flags() -> std::collections::BTreeSet<String> {
-    let root = Cli::command();
-    let mut out: std::collections::BTreeSet<String> = root
-        .get_arguments()
-        .filter_map(|a| a.get_long().map(str::to_string))
-        .collect();
-    let path = RUNNING.get().map(Vec::as_slice).unwrap_or_default();
-    if matches!(path.first().map(String::as_str), Some("report" | "demo")) {
-        return std::collections::BTreeSet::new();
-    }
-    let mut command = &root;
-    for name in path {
-        let Some(sub) = command.find_subcommand(name) else {
-            break;
+impl Flags {
+    /// The flags of the subcommand path `path` (`["describe", "hdc"]`) and the global ones;
+    /// none for `report` and `demo`, whose parameters are `experiments.toml` keys, named as
+    /// the library names them.
+    pub fn of(path: &[String]) -> Flags {
+        if matches!(path.first().map(String::as_str), Some("report" | "demo")) {
+            return Flags::default();
+        }
+        let root = Cli::command();
+        let longs = |c: &clap::Command| {
+            c.get_arguments()
+                .filter_map(|a| a.get_long().map(str::to_string))
+                .collect::<Vec<_>>()
         };
-        command = sub;
-        out.extend(
-            sub.get_arguments()
-                .filter_map(|a| a.get_long().map(str::to_string)),
-        );
+        let mut out: std::collections::BTreeSet<String> = longs(&root).into_iter().collect();
+        let mut command = &root;
+        for name in path {
+            let Some(sub) = command.find_subcommand(name) else {
+                break;
+            };
+            command = sub;
+            out.extend(longs(sub));
+        }
+        Flags(out)
     }
-    out
-}
 
-/// A library message with the parameters it names (`` `eps_dist` ``) shown as the running
-/// command's flags (`--eps-dist`); other backticked words stay as they are.
-pub fn with_flags(message: &str) -> String {
-    let flags = long_flags();
-    submerge_core::error::map_parameters(message, |field| {
+    /// The flag of the library's parameter `field` (`--eps-dist` for `eps_dist`), if the
+    /// command has one.
+    pub fn flag(&self, field: &str) -> Option<String> {
         let flag = field.replace('_', "-");
-        flags.contains(&flag).then(|| format!("--{flag}"))
-    })
+        self.0.contains(&flag).then(|| format!("--{flag}"))
+    }
+
+    /// A text of the library (a warning) with the parameters it names in backticks shown
+    /// as flags; other backticked words stay as they are.
+    pub fn text(&self, message: &str) -> String {
+        submerge_core::error::map_parameters(message, |field| self.flag(field))
+    }
+
+    /// The one line of a failed command: the chain of `e`, the library's error in it
+    /// written with its parameters as flags ([`Error::render`]: the field of a parameter
+    /// error by matching), what the command line added as it is.
+    pub fn error(&self, e: &anyhow::Error) -> String {
+        let mut parts = Vec::new();
+        for cause in e.chain() {
+            if let Some(library) = cause.downcast_ref::<Error>() {
+                parts.push(library.render(&|field| self.flag(field)));
+                // The library's error holds its causes in its message.
+                break;
+            }
+            parts.push(cause.to_string());
+        }
+        parts.join(": ").replace('\n', " ")
+    }
 }
 
 /// A file named by a method: `NAME=PATH`, or a bare path named by its file stem.
@@ -100,13 +117,13 @@ pub struct NamedPath {
 }
 
 impl std::str::FromStr for NamedPath {
-    type Err = String;
-    fn from_str(spec: &str) -> Result<Self, String> {
+    type Err = Error;
+    fn from_str(spec: &str) -> Result<Self, Error> {
         let (name, path) = match spec.split_once('=') {
             Some((name, path)) if !name.is_empty() && !path.is_empty() => {
                 (name.to_string(), PathBuf::from(path))
             }
-            Some(_) => return Err(format!("{spec:?}: expected NAME=PATH")),
+            Some(_) => return Err(Error::Value(format!("{spec:?}: expected NAME=PATH"))),
             None => {
                 let path = PathBuf::from(spec);
                 let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned());
@@ -134,26 +151,31 @@ pub fn pairs(named: &[NamedPath]) -> Vec<(String, PathBuf)> {
 pub struct RuleList(pub Vec<Rule>);
 
 impl std::str::FromStr for RuleList {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self, Error> {
         Rule::parse_list(s).map(RuleList)
     }
 }
 
 /// Exactly one rule, for `join` (clap names the flag).
-fn one_rule(s: &str) -> Result<Rule, String> {
+fn one_rule(s: &str) -> Result<Rule, Error> {
     match Rule::parse_list(s)?[..] {
         [rule] => Ok(rule),
-        ref rules => Err(format!("expected one rule, found {}", rules.len())),
+        ref rules => Err(Error::Value(format!(
+            "expected one rule, found {}",
+            rules.len()
+        ))),
     }
 }
 
 /// A PNG resolution, checked by the library.
-fn dpi(s: &str) -> Result<Dpi, String> {
-    let v: u32 = s
-        .parse()
-        .map_err(|_| format!("expected a whole number of dots per inch, found {s:?}"))?;
-    Dpi::new(v).map_err(|e| e.to_string())
+fn dpi(s: &str) -> Result<Dpi, Error> {
+    let v: u32 = s.parse().map_err(|_| {
+        Error::Value(format!(
+            "expected a whole number of dots per inch, found {s:?}"
+        ))
+    })?;
+    Dpi::new(v)
 }
 
 /// The resolution of the PNG figures (`report`, `demo`, `join`, `vpr-eval --plot`).
@@ -188,13 +210,15 @@ impl BenchCommand {
 }
 
 impl std::str::FromStr for BenchCommand {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self, Error> {
         match s {
             "evaluate" => Ok(BenchCommand::Evaluate),
             "vpr-eval" => Ok(BenchCommand::VprEval),
             "join" => Ok(BenchCommand::Join),
-            _ => Err(format!("{s:?}: expected evaluate, vpr-eval or join")),
+            _ => Err(Error::Value(format!(
+                "{s:?}: expected evaluate, vpr-eval or join"
+            ))),
         }
     }
 }
@@ -204,12 +228,14 @@ impl std::str::FromStr for BenchCommand {
 pub struct FrameCount(pub usize);
 
 impl std::str::FromStr for FrameCount {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self, Error> {
         let n = s.trim().replace('_', "").parse::<usize>().ok();
         match n.filter(|&n| n >= 2) {
             Some(n) => Ok(FrameCount(n)),
-            None => Err(format!("{s:?}: expected frame counts of at least 2")),
+            None => Err(Error::Value(format!(
+                "{s:?}: expected frame counts of at least 2"
+            ))),
         }
     }
 }
@@ -572,8 +598,9 @@ pub struct ShardArgs {
     pub partial: Option<PathBuf>,
 }
 
-fn shard(s: &str) -> Result<Shard, String> {
-    Shard::parse(s).map_err(|e| e.to_string().trim_start_matches("`shard`: ").to_string())
+/// A shard `I/N`; clap names the flag, so the message is the value's alone.
+fn shard(s: &str) -> Result<Shard, Error> {
+    Shard::parse(s).map_err(|e| e.for_field(None))
 }
 
 /// `submerge merge`.

@@ -9,7 +9,7 @@ use submerge_core::report::write_atomic;
 use submerge_core::run::RunFiles;
 use submerge_core::shards::{Request, Shard, run_shard};
 
-use super::args::{EvaluateArgs, GroundTruthArgs, pairs};
+use super::args::{EvaluateArgs, Flags, GroundTruthArgs, pairs};
 use super::progress::Bar;
 use submerge_core::progress::Progress;
 
@@ -22,7 +22,7 @@ pub fn ground_truth_params(g: &GroundTruthArgs) -> (AdjacencyParams, Association
 }
 
 /// Runs `evaluate`.
-pub fn run(a: &EvaluateArgs) -> Result<()> {
+pub fn run(a: &EvaluateArgs, flags: &Flags) -> Result<()> {
     let mut options = EvaluateOptions::default();
     options.rules = match &a.rules {
         Some(r) => r.0.clone(),
@@ -53,11 +53,12 @@ pub fn run(a: &EvaluateArgs) -> Result<()> {
             shard,
             partial,
             &bar,
+            flags,
             (a.compute.timings.as_deref(), started),
         );
     }
     let result = evaluate_files(&files, &options, &bar)?;
-    bar.print_warnings();
+    bar.print_warnings(flags);
     let writing = std::time::Instant::now();
     write_evaluation(&result, a.json.as_deref(), a.out.as_deref())?;
     if let Some(path) = &a.compute.timings {
@@ -90,10 +91,11 @@ pub fn write_shard(
     shard: Shard,
     partial: &Path,
     bar: &Bar,
+    flags: &Flags,
     (timings, started): (Option<&Path>, std::time::Instant),
 ) -> Result<()> {
     let p = run_shard(request, shard, bar)?;
-    bar.print_warnings();
+    bar.print_warnings(flags);
     p.write(partial)?;
     if !super::progress::is_quiet() {
         let (path, count) = (partial.display(), shard.count);

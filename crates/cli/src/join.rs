@@ -5,14 +5,14 @@ use submerge_core::join::{JoinAt, JoinOptions, Threshold, join_files};
 use submerge_core::report::write_atomic;
 use submerge_core::run::RunFiles;
 
-use super::args::JoinArgs;
 use super::args::NamedPath;
+use super::args::{Flags, JoinArgs};
 use super::evaluate::ground_truth_params;
 use super::progress::Bar;
 use submerge_core::progress::Progress;
 
 /// Runs `join`.
-pub fn run(a: &JoinArgs) -> Result<()> {
+pub fn run(a: &JoinArgs, flags: &Flags) -> Result<()> {
     let mut options = JoinOptions::new(a.rule);
     let (adjacency, association) = ground_truth_params(&a.ground_truth);
     options.metric = a.metric;
@@ -39,7 +39,7 @@ pub fn run(a: &JoinArgs) -> Result<()> {
     };
     let at = JoinAt::with(threshold, a.tradeoff_points);
     let report = join_files(&files, &options, &association, &at, &bar)?;
-    bar.print_warnings();
+    bar.print_warnings(flags);
     let writing = std::time::Instant::now();
     report.write_dir(&a.out, a.figures.dpi)?;
     if let Some(path) = &a.json {

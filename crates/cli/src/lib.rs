@@ -33,11 +33,8 @@ pub fn main() -> std::process::ExitCode {
     let parsed = Cli::command()
         .try_get_matches()
         .and_then(|m| Cli::from_arg_matches(&m).map(|cli| (cli, subcommand_path(&m))));
-    let cli = match parsed {
-        Ok((cli, path)) => {
-            args::set_running(path);
-            cli
-        }
+    let (cli, flags) = match parsed {
+        Ok((cli, path)) => (cli, args::Flags::of(&path)),
         // A flag's value that does not parse is bad input like any other: one line, status 1.
         Err(e) if e.kind() == clap::error::ErrorKind::ValueValidation => {
             let text = e.to_string();
@@ -46,7 +43,8 @@ pub fn main() -> std::process::ExitCode {
                 .next()
                 .unwrap_or_default()
                 .trim_start_matches("error: ");
-            eprintln!("error: {}", args::with_flags(line));
+            // The subcommand is not known yet: the global flags name parameters.
+            eprintln!("error: {}", args::Flags::of(&[]).text(line));
             return std::process::ExitCode::FAILURE;
         }
         Err(e) => e.exit(),
@@ -59,22 +57,21 @@ pub fn main() -> std::process::ExitCode {
             .build_global();
     }
     let result = match &cli.command {
-        Command::Evaluate(a) => evaluate::run(a),
+        Command::Evaluate(a) => evaluate::run(a, &flags),
         Command::Simulate(a) => simulate::run(a),
-        Command::Report(a) => report::run(a),
+        Command::Report(a) => report::run(a, &flags),
         Command::Demo(a) => report::demo(a),
-        Command::VprEval(a) => vpr_eval::run(a),
-        Command::Join(a) => join::run(a),
+        Command::VprEval(a) => vpr_eval::run(a, &flags),
+        Command::Join(a) => join::run(a, &flags),
         Command::Vocabulary(a) => describe::vocabulary(a),
         Command::Describe(a) => describe::describe(a),
-        Command::Merge(a) => merge::run(a),
+        Command::Merge(a) => merge::run(a, &flags),
         Command::Bench(a) => bench::run(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            let msg = args::with_flags(&format!("{e:#}")).replace('\n', " ");
-            eprintln!("error: {msg}");
+            eprintln!("error: {}", flags.error(&e));
             std::process::ExitCode::FAILURE
         }
     }

@@ -4,21 +4,21 @@ use anyhow::{Result, bail};
 use submerge_core::report::vpr_eval::check_plot_path;
 use submerge_core::shards::{Merged, merge};
 
-use super::args::MergeArgs;
+use super::args::{Flags, MergeArgs};
 use super::evaluate::write_evaluation;
 use super::progress::Bar;
 use super::report::write_evaluated;
 use super::vpr_eval::write_report;
 
 /// Runs `merge`.
-pub fn run(a: &MergeArgs) -> Result<()> {
+pub fn run(a: &MergeArgs, flags: &Flags) -> Result<()> {
     if let Some(p) = &a.plot {
         check_plot_path(p)?;
     }
     let started = std::time::Instant::now();
     let bar = Bar::new();
     let merged = merge(&a.partials, &bar)?;
-    bar.print_warnings();
+    bar.print_warnings(flags);
     match &merged {
         Merged::Evaluate(result) => {
             if a.plot.is_some() || a.predictions.is_some() {

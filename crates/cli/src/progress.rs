@@ -9,6 +9,8 @@ use submerge_core::bench::StageTime;
 use submerge_core::distances::{Kernel, ScreeningStats};
 use submerge_core::progress::Progress;
 
+use super::args::Flags;
+
 /// `--quiet`, for every command.
 static QUIET: AtomicBool = AtomicBool::new(false);
 
@@ -45,9 +47,9 @@ impl Bar {
 
     /// Prints the library's warnings so far on stderr, parameters shown as flags. Called
     /// once the command's work succeeded: a failed command prints its error alone.
-    pub fn print_warnings(&self) {
-        for line in self.warnings.lock().expect("progress lock").drain(..) {
-            eprintln!("{line}");
+    pub fn print_warnings(&self, flags: &Flags) {
+        for message in self.warnings.lock().expect("progress lock").drain(..) {
+            eprintln!("warning: {}", flags.text(&message));
         }
     }
 
@@ -125,7 +127,9 @@ impl Progress for Bar {
     }
 
     fn warn(&self, message: &str) {
-        let line = format!("warning: {}", super::args::with_flags(message));
-        self.warnings.lock().expect("progress lock").push(line);
+        self.warnings
+            .lock()
+            .expect("progress lock")
+            .push(message.to_string());
     }
 }

@@ -15,32 +15,32 @@ use submerge_core::report::experiments::read_experiments;
 use submerge_core::simulate::write::write_dataset;
 use submerge_core::simulate::{SimulationConfig, simulate_campus};
 
-use super::args::{DemoArgs, ReportArgs};
+use super::args::{DemoArgs, Flags, ReportArgs};
 use super::progress::Bar;
 
 /// Builds the report of `config` into `out` and prints its tables; returns the number of
 /// files written.
-fn report(config: &Path, out: &Path, options: &ReportOptions<'_>) -> Result<usize> {
+fn report(config: &Path, out: &Path, options: &ReportOptions<'_>, flags: &Flags) -> Result<usize> {
     let bar = Bar::new();
     let output = report_files(config, out, options, &bar)?;
-    bar.print_warnings();
+    bar.print_warnings(flags);
     print!("{}", output.summary.markdown());
     Ok(output.files.len())
 }
 
 /// Runs `report`.
-pub fn run(a: &ReportArgs) -> Result<()> {
+pub fn run(a: &ReportArgs, flags: &Flags) -> Result<()> {
     if let (Some(shard), Some(partial)) = (a.shard.shard, &a.shard.partial) {
         let request = Request::Report {
             config: a.config.clone(),
             title: a.title.clone(),
         };
         let bar = Bar::new();
-        return write_shard(request, shard, partial, &bar, (None, Instant::now()));
+        return write_shard(request, shard, partial, &bar, flags, (None, Instant::now()));
     }
     let mut options = ReportOptions::new(&a.title);
     options.dpi = a.figures.dpi;
-    let files = report(&a.config, &a.out, &options)?;
+    let files = report(&a.config, &a.out, &options, flags)?;
     wrote(files, &a.out);
     Ok(())
 }
@@ -122,7 +122,8 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
          model. The numbers show what submerge computes, not how real methods perform.",
     );
     let output = evaluated.write(&a.out, &options, &bar)?;
-    bar.print_warnings();
+    // `demo` has no flags of the library's parameters: they are experiments.toml keys.
+    bar.print_warnings(&Flags::default());
     print!("{}", output.summary.markdown());
     let data_files = count_files(&data);
     println!(

@@ -13,12 +13,12 @@ use submerge_core::vpr_eval::{VprEvalFiles, VprEvalOptions, VprEvalReport, vpr_e
 
 use super::evaluate::write_shard;
 
-use super::args::VprEvalArgs;
 use super::args::pairs;
+use super::args::{Flags, VprEvalArgs};
 use super::progress::Bar;
 
 /// Runs `vpr-eval`.
-pub fn run(a: &VprEvalArgs) -> Result<()> {
+pub fn run(a: &VprEvalArgs, flags: &Flags) -> Result<()> {
     let mut options = VprEvalOptions::default();
     options.mode = a.mode;
     options.thresholds = a.thresholds;
@@ -68,10 +68,10 @@ pub fn run(a: &VprEvalArgs) -> Result<()> {
         let files = Box::new(files);
         let request = Request::VprEval { files, options };
         let timings = (a.compute.timings.as_deref(), started);
-        return write_shard(request, shard, partial, &bar, timings);
+        return write_shard(request, shard, partial, &bar, flags, timings);
     }
     let report = vpr_eval_files(&files, &options, &bar)?;
-    bar.print_warnings();
+    bar.print_warnings(flags);
     let outputs = (
         a.json.as_deref(),
         a.plot.as_deref(),

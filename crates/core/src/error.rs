@@ -61,6 +61,10 @@ pub enum Error {
         /// What goes with what.
         message: String,
     },
+    /// A value given as text that does not parse (a rule, a precision, a layout), before
+    /// it is known which parameter it was given for ([`Error::for_field`] says).
+    #[error("{0}")]
+    Value(String),
     /// Malformed data that has no file of its own: an array given in memory, a member of an
     /// archive, a NumPy header in a buffer.
     #[error("{what}: {message}")]
@@ -145,6 +149,22 @@ impl Error {
         Error::Parameters {
             fields: fields.to_vec(),
             message,
+        }
+    }
+
+    /// A value given as text that does not parse.
+    pub fn value(message: impl Into<String>) -> Self {
+        Error::Value(message.into())
+    }
+
+    /// A [`Error::Value`] as the value of parameter `field` ([`Error::Parameter`]), and a
+    /// [`Error::Parameter`] as a bare value (`field` `None`, for a front end that names
+    /// the parameter itself, as the command line's parser does); other errors as they are.
+    pub fn for_field(self, field: Option<&'static str>) -> Self {
+        match (self, field) {
+            (Error::Value(message), Some(field)) => Error::Parameter { field, message },
+            (Error::Parameter { message, .. }, None) => Error::Value(message),
+            (e, _) => e,
         }
     }
 

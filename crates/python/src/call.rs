@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 use pyo3::prelude::*;
 use submerge_core::progress::Progress;
 
-use crate::error::{SubmergeError, to_py};
+use crate::error::{SubmergeError, keyword, to_py};
 
 /// How often the calling thread looks at signals and redraws the bar.
 const POLL: Duration = Duration::from_millis(50);
@@ -79,15 +79,13 @@ pub fn run<T: Send + 'static>(
 ) -> PyResult<T> {
     let pool = match threads {
         Some(0) => {
-            return Err(SubmergeError::new_err(
-                "`threads`: expected a positive number",
-            ));
+            return Err(keyword("threads", "expected a positive number"));
         }
         Some(n) => Some(
             rayon::ThreadPoolBuilder::new()
                 .num_threads(n)
                 .build()
-                .map_err(|e| SubmergeError::new_err(format!("`threads`: {e}")))?,
+                .map_err(|e| keyword("threads", e))?,
         ),
         None => None,
     };
@@ -142,7 +140,7 @@ pub fn guard<T>(f: impl FnOnce() -> PyResult<T>) -> PyResult<T> {
 
 /// The error of a panic: a bug, named as one.
 fn internal(panic: &Box<dyn std::any::Any + Send>) -> PyErr {
-    SubmergeError::new_err(format!(
+    crate::error::internal(format!(
         "internal error (a bug in submerge: please report it with the inputs): {}",
         panic_text(panic)
     ))

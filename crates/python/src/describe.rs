@@ -81,7 +81,7 @@ fn seconds<'py>(py: Python<'py>, t: Option<Vec<Nanos>>) -> Option<Bound<'py, PyA
 fn rows<'py>(py: Python<'py>, rows: Vec<f32>, dims: usize) -> PyResult<Bound<'py, PyArray2<f32>>> {
     let n = rows.len() / dims.max(1);
     let a = numpy::ndarray::Array2::from_shape_vec((n, dims), rows)
-        .map_err(|e| invalid(format!("internal error: {e}")))?;
+        .map_err(|e| crate::error::internal(format!("internal error: {e}")))?;
     Ok(a.into_pyarray(py))
 }
 

@@ -15,7 +15,7 @@ use submerge_core::sweep::PRECISION_KEYS;
 
 use crate::call;
 use crate::convert;
-use crate::error::{invalid, parse, to_py};
+use crate::error::{invalid, keyword, parse, to_py};
 
 /// The ground-truth keywords shared by `evaluate`, `join` and `vpr_eval`.
 pub struct GtKeywords {
@@ -223,7 +223,7 @@ pub fn evaluate_options(
 ) -> PyResult<EvaluateOptions> {
     let mut options = EvaluateOptions::default();
     options.rules = match rules {
-        Some(r) => Rule::parse_list(&r.join(",")).map_err(|e| invalid(format!("`rules`: {e}")))?,
+        Some(r) => Rule::parse_list(&r.join(",")).map_err(|e| keyword("rules", e))?,
         None => default_rules(with_descriptors),
     };
     options.metric = parse("metric", metric)?;

@@ -17,7 +17,7 @@ use pyo3::prelude::*;
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
-    m.add("SubmergeError", m.py().get_type::<error::SubmergeError>())?;
+    error::register(m)?;
     m.add("HAS_ONNX", cfg!(feature = "onnx"))?;
     m.add_class::<evaluate::NativeEvaluation>()?;
     m.add_class::<join::NativeJoin>()?;

@@ -29,13 +29,55 @@ pub fn available() -> bool {
     status().is_ok()
 }
 
+/// Why the AMX kernel does not run on this machine.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum Unavailable {
+    /// `SUBMERGE_NO_AMX` is set.
+    #[error("AMX turned off by SUBMERGE_NO_AMX")]
+    TurnedOff,
+    /// Not an x86-64 Linux build.
+    #[error("AMX is used on x86-64 Linux only")]
+    Platform,
+    /// CPUID reports no AMX-BF16 (or no AMX tiles).
+    #[error("this CPU has no AMX-BF16")]
+    Cpu,
+    /// CPUID reports no OSXSAVE.
+    #[error("the OS has not enabled XSAVE")]
+    Xsave,
+    /// XCR0 lacks the tile state components.
+    #[error("the OS does not save the AMX tile state (XCR0)")]
+    TileState,
+    /// `arch_prctl(ARCH_REQ_XCOMP_PERM)` failed.
+    #[error("Linux refused this process the AMX tile state (arch_prctl)")]
+    Refused,
+    /// `arch_prctl(ARCH_GET_XCOMP_PERM)` does not list the tile data.
+    #[error("Linux did not grant the AMX tile state (arch_prctl)")]
+    NotGranted,
+    /// The kernel's products left the accumulation bound on a test shape.
+    #[error(
+        "the AMX kernel failed its self-test ({} x {} x {}, entry {},{}: {got} against {exact})",
+        shape.0, shape.1, shape.2, entry.0, entry.1
+    )]
+    SelfTest {
+        /// Rows of A, rows of B, dimensions.
+        shape: Shape,
+        /// The entry (row of A, row of B).
+        entry: (usize, usize),
+        /// The kernel's value.
+        got: f64,
+        /// The exact product.
+        exact: f64,
+    },
+}
+
 /// Why AMX does or does not run here: `Ok` with the kernel's name, or `Err` with the reason
 /// (for `--timings`, `submerge bench` and the notes of tests that skip).
-pub fn status() -> &'static Result<&'static str, String> {
-    static STATUS: OnceLock<Result<&'static str, String>> = OnceLock::new();
+pub fn status() -> &'static Result<&'static str, Unavailable> {
+    static STATUS: OnceLock<Result<&'static str, Unavailable>> = OnceLock::new();
     STATUS.get_or_init(|| {
         if std::env::var_os("SUBMERGE_NO_AMX").is_some_and(|v| !v.is_empty() && v != "0") {
-            return Err("AMX turned off by SUBMERGE_NO_AMX".to_string());
+            return Err(Unavailable::TurnedOff);
         }
         detect()?;
         self_test()?;
@@ -242,7 +284,7 @@ impl TileConfig {
 
 /// The CPU and OS checks of the module documentation.
 #[cfg(all(target_arch = "x86_64", target_os = "linux"))]
-fn detect() -> Result<(), String> {
+fn detect() -> Result<(), Unavailable> {
     use std::arch::x86_64::__cpuid_count;
     let max_leaf = __cpuid_count(0, 0).eax;
     let leaf7 = if max_leaf >= 7 {
@@ -251,14 +293,14 @@ fn detect() -> Result<(), String> {
         0
     };
     if leaf7 & (1 << 22) == 0 || leaf7 & (1 << 24) == 0 {
-        return Err("this CPU has no AMX-BF16".to_string());
+        return Err(Unavailable::Cpu);
     }
     if __cpuid_count(1, 0).ecx & (1 << 27) == 0 {
-        return Err("the OS has not enabled XSAVE".to_string());
+        return Err(Unavailable::Xsave);
     }
     let xcr0 = xgetbv0();
     if xcr0 & (3 << 17) != 3 << 17 {
-        return Err("the OS does not save the AMX tile state (XCR0)".to_string());
+        return Err(Unavailable::TileState);
     }
     const ARCH_GET_XCOMP_PERM: u64 = 0x1022;
     const ARCH_REQ_XCOMP_PERM: u64 = 0x1023;
@@ -267,7 +309,7 @@ fn detect() -> Result<(), String> {
     // writes one u64 through it (GET); `granted` lives across the call.
     let granted = unsafe {
         if arch_prctl(ARCH_REQ_XCOMP_PERM, XFEATURE_XTILEDATA) != 0 {
-            return Err("Linux refused this process the AMX tile state (arch_prctl)".to_string());
+            return Err(Unavailable::Refused);
         }
         let mut mask = 0u64;
         let ok = arch_prctl(ARCH_GET_XCOMP_PERM, &mut mask as *mut u64 as u64) == 0;
@@ -275,13 +317,13 @@ fn detect() -> Result<(), String> {
     };
     match granted {
         true => Ok(()),
-        false => Err("Linux did not grant the AMX tile state (arch_prctl)".to_string()),
+        false => Err(Unavailable::NotGranted),
     }
 }
 
 #[cfg(not(all(target_arch = "x86_64", target_os = "linux")))]
-fn detect() -> Result<(), String> {
-    Err("AMX is used on x86-64 Linux only".to_string())
+fn detect() -> Result<(), Unavailable> {
+    Err(Unavailable::Platform)
 }
 
 /// XCR0, the state components the OS saves.
@@ -313,7 +355,7 @@ unsafe fn arch_prctl(code: u64, addr: u64) -> i64 {
 
 /// Compares the kernel with the exact products of its bf16 inputs on random shapes that
 /// cross every tile edge (16, 32 rows; 32 dimensions).
-fn self_test() -> Result<(), String> {
+fn self_test() -> Result<(), Unavailable> {
     // SAFETY: called from `status` after `detect` succeeded.
     check_products(|a, b, shape, out| unsafe {
         products_unchecked(a, b, shape.0, shape.1, shape.2, out)
@@ -321,12 +363,14 @@ fn self_test() -> Result<(), String> {
 }
 
 /// The shape of a padded product: rows of A, rows of B, padded dimensions.
-type Shape = (usize, usize, usize);
+pub type Shape = (usize, usize, usize);
 
 /// Checks `run` (a product of padded bf16 rows, as [`products`]) against the exact
 /// products of random bf16 values, within the accumulation bound the screening assumes
 /// (γ_dim in f32: round to nearest).
-fn check_products(mut run: impl FnMut(&[u16], &[u16], Shape, &mut Vec<f32>)) -> Result<(), String> {
+fn check_products(
+    mut run: impl FnMut(&[u16], &[u16], Shape, &mut Vec<f32>),
+) -> Result<(), Unavailable> {
     use rand::{Rng, SeedableRng};
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(18);
     for &(ma, mb, dim) in &[(1, 1, 1), (17, 33, 31), (48, 40, 80), (64, 70, 300)] {
@@ -349,9 +393,12 @@ fn check_products(mut run: impl FnMut(&[u16], &[u16], Shape, &mut Vec<f32>)) -> 
                 let bound = super::screening::Kernel::Bf16Amx.gamma(dim) * abs + 1e-30;
                 let g = f64::from(got[r * mb + c]);
                 if (g - exact).abs() > bound {
-                    return Err(format!(
-                        "the AMX kernel failed its self-test ({ma} x {mb} x {dim}, entry {r},{c}: {g} against {exact})"
-                    ));
+                    return Err(Unavailable::SelfTest {
+                        shape: (ma, mb, dim),
+                        entry: (r, c),
+                        got: g,
+                        exact,
+                    });
                 }
             }
         }

@@ -56,8 +56,8 @@ pub enum Screening {
 }
 
 impl FromStr for Screening {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = crate::Error;
+    fn from_str(s: &str) -> Result<Self, crate::Error> {
         match s {
             "auto" => Ok(Screening::Auto),
             "bf16" => Ok(Screening::Bf16),
@@ -65,9 +65,9 @@ impl FromStr for Screening {
             "int16" => Ok(Screening::Int16),
             "f32" => Ok(Screening::F32),
             "f64" => Ok(Screening::F64),
-            _ => Err(format!(
+            _ => Err(crate::Error::Value(format!(
                 "unknown screening precision {s:?}: expected auto, bf16, int8, int16, f32 or f64"
-            )),
+            ))),
         }
     }
 }
@@ -370,7 +370,7 @@ mod tests {
         for s in ["auto", "bf16", "int8", "int16", "f32", "f64"] {
             assert_eq!(s.parse::<Screening>().unwrap().to_string(), s);
         }
-        let e = "fp16".parse::<Screening>().unwrap_err();
+        let e = "fp16".parse::<Screening>().unwrap_err().to_string();
         assert!(
             e.contains("expected auto, bf16, int8, int16, f32 or f64"),
             "{e}"

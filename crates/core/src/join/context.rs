@@ -39,12 +39,14 @@ impl RelativePose {
 }
 
 impl std::str::FromStr for RelativePose {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
         match s {
             "same-place" => Ok(RelativePose::SamePlace),
             "gt" => Ok(RelativePose::GroundTruth),
-            _ => Err(format!("expected same-place or gt, found {s:?}")),
+            _ => Err(Error::Value(format!(
+                "expected same-place or gt, found {s:?}"
+            ))),
         }
     }
 }

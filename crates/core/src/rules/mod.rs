@@ -239,9 +239,11 @@ impl Rule {
     /// assert_eq!(rules.len(), 3);
     /// assert_eq!(rules[0], Rule::Time);
     /// assert!(rules[2].uses_descriptors());
-    /// assert!(Rule::parse_list("time,sometimes").unwrap_err().contains("sometimes"));
+    /// let e = Rule::parse_list("time,sometimes").unwrap_err();
+    /// assert!(e.to_string().contains("sometimes"));
     /// ```
-    pub fn parse_list(s: &str) -> Result<Vec<Rule>, String> {
+    pub fn parse_list(s: &str) -> crate::error::Result<Vec<Rule>> {
+        use crate::Error;
         let tokens: Vec<&str> = s.split(',').map(str::trim).collect();
         let mut out = Vec::new();
         let mut k = 0;
@@ -249,29 +251,29 @@ impl Rule {
             let tok = tokens[k];
             if let Some(first) = tok.strip_prefix("comb:") {
                 if k + 2 >= tokens.len() {
-                    return Err(format!(
+                    return Err(Error::Value(format!(
                         "rule {tok:?}: expected comb:TAU_TIME,F_TIME,F_VPR (three numbers)"
-                    ));
+                    )));
                 }
                 let spec = format!("comb:{first},{},{}", tokens[k + 1], tokens[k + 2]);
-                out.push(spec.parse()?);
+                out.push(spec.parse().map_err(Error::Value)?);
                 k += 3;
             } else if tok.is_empty() {
                 k += 1;
             } else {
-                out.push(tok.parse()?);
+                out.push(tok.parse().map_err(Error::Value)?);
                 k += 1;
             }
         }
         if out.is_empty() {
-            return Err("expected at least one rule".into());
+            return Err(Error::value("expected at least one rule"));
         }
         Ok(out)
     }
 
     /// Parses exactly one rule, as `join` takes it.
     pub fn parse_one(s: &str) -> crate::error::Result<Rule> {
-        let rules = Rule::parse_list(s).map_err(crate::error::Error::Invalid)?;
+        let rules = Rule::parse_list(s)?;
         match rules[..] {
             [rule] => Ok(rule),
             _ => Err(crate::Error::parameters(
@@ -312,9 +314,9 @@ impl From<Rule> for String {
 }
 
 impl TryFrom<String> for Rule {
-    type Error = String;
-    fn try_from(s: String) -> Result<Self, String> {
-        s.parse()
+    type Error = crate::Error;
+    fn try_from(s: String) -> crate::error::Result<Self> {
+        s.parse().map_err(crate::Error::Value)
     }
 }
 

@@ -80,14 +80,14 @@ pub enum Layout {
 }
 
 impl FromStr for Layout {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = crate::Error;
+    fn from_str(s: &str) -> Result<Self, crate::Error> {
         match s {
             "query-by-db" => Ok(Layout::QueryByDb),
             "db-by-query" => Ok(Layout::DbByQuery),
-            _ => Err(format!(
+            _ => Err(crate::Error::Value(format!(
                 "unknown layout {s:?}: expected query-by-db or db-by-query"
-            )),
+            ))),
         }
     }
 }
@@ -103,12 +103,14 @@ pub enum Mode {
 }
 
 impl FromStr for Mode {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = crate::Error;
+    fn from_str(s: &str) -> Result<Self, crate::Error> {
         match s {
             "multi" => Ok(Mode::Multi),
             "single" => Ok(Mode::Single),
-            _ => Err(format!("unknown mode {s:?}: expected multi or single")),
+            _ => Err(crate::Error::Value(format!(
+                "unknown mode {s:?}: expected multi or single"
+            ))),
         }
     }
 }
@@ -133,16 +135,16 @@ pub enum Thresholds {
 }
 
 impl FromStr for Thresholds {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = crate::Error;
+    fn from_str(s: &str) -> Result<Self, crate::Error> {
         if s == "exact" {
             return Ok(Thresholds::Exact);
         }
         match s.parse::<usize>() {
             Ok(n) if n >= 2 => Ok(Thresholds::Linear(n)),
-            _ => Err(format!(
+            _ => Err(crate::Error::Value(format!(
                 "expected exact or a number of thresholds >= 2, found {s:?}"
-            )),
+            ))),
         }
     }
 }
