@@ -34,6 +34,47 @@ def test_messages_are_the_cli_lines(cli, tmp_path):
     assert p.stderr.strip() == f"error: {py}" and "expected 12 numbers" in py
 
 
+def test_errors_are_caught_the_usual_way(tmp_path):
+    files = random_run(1).write(tmp_path)
+    missing = tmp_path / "nope.csv"
+    # a missing file is a FileNotFoundError (an OSError), and still a SubmergeError
+    with pytest.raises(FileNotFoundError) as e:
+        submerge.evaluate(files["slam"], missing, progress=False)
+    assert isinstance(e.value, submerge.SubmergeError) and isinstance(e.value, OSError)
+    assert isinstance(e.value, submerge.SubmergeFileNotFoundError)
+    assert e.value.path == str(missing) and str(missing) in str(e.value)
+    # a bad keyword value is a ValueError naming the keyword
+    run = random_run(2)
+    t, g, d = run.trajectory(), run.gt(), run.descriptors
+    for kwargs, keyword in [
+        (dict(eps_dist=-1), "eps_dist"),
+        (dict(metric="cosin"), "metric"),
+        (dict(rules=["vrp"]), "rules"),
+        (dict(threads=0), "threads"),
+    ]:
+        with pytest.raises(ValueError) as e:
+            submerge.evaluate(t, g, {"d": d}, progress=False, **kwargs)
+        assert isinstance(e.value, submerge.SubmergeParameterError), (kwargs, type(e.value))
+        assert isinstance(e.value, submerge.SubmergeError)
+        assert e.value.keyword == keyword and f"`{keyword}`" in str(e.value)
+        assert keyword in e.value.keywords
+    # keywords that do not go together name the one to change first
+    with pytest.raises(submerge.SubmergeParameterError) as e:
+        submerge.evaluate(t, g, rules=["vpr"], progress=False)
+    assert e.value.keyword == "descriptors" and "need descriptors" in str(e.value)
+    # malformed data stays a plain SubmergeError (a ValueError), not an OSError
+    with pytest.raises(submerge.SubmergeError) as e:
+        submerge.evaluate(files["slam"], files["gt"], gt_format="kitti", progress=False)
+    assert isinstance(e.value, ValueError) and not isinstance(e.value, OSError)
+    assert e.value.path == str(files["gt"])
+    # the classes are exported, in the hierarchy their names promise
+    assert issubclass(submerge.SubmergeInternalError, RuntimeError)
+    assert issubclass(submerge.SubmergeInternalError, submerge.SubmergeError)
+    assert issubclass(submerge.SubmergeOSError, OSError)
+    for name in ("SubmergeFileNotFoundError", "SubmergeOSError", "SubmergeParameterError", "SubmergeInternalError"):
+        assert name in submerge.__all__ and getattr(submerge, name).__module__ == "submerge"
+
+
 def test_mistakes_users_make_are_named():
     run = random_run(2)
     t, g = run.trajectory(), run.gt()

@@ -1,9 +1,12 @@
 //! The one error type of the library: every message names the file, the line or row, and
 //! what was expected, so that a user can fix the input without reading the source.
 //!
-//! Messages name a parameter by its field name in backticks (`` `eps_dist` ``), which is
-//! also the keyword of the Python package; a front end shows it in its own terms (the
-//! command line as its flag, `--eps-dist`) by [`map_parameters`].
+//! Each variant says what kind of mistake it is, so that a front end can act on it: a
+//! missing file is an [`Error::Io`] (Python raises a `FileNotFoundError`), a parameter out
+//! of range an [`Error::Parameter`] naming its field, which is also the keyword of the
+//! Python package. Messages name parameters by their field in backticks (`` `eps_dist` ``);
+//! a front end shows them in its own terms (the command line as its flag, `--eps-dist`) by
+//! [`Error::render`].
 
 use std::path::{Path, PathBuf};
 

@@ -27,7 +27,7 @@ use submerge_core::input::slam_merges::{SlamMerges, read_slam_merges};
 use submerge_core::input::trajectory::{MultimapTrajectory, read_multimap};
 use submerge_core::timestamp::Nanos;
 
-use crate::error::{invalid, to_py};
+use crate::error::{invalid, keyword, to_py};
 
 /// The bytes of a C-contiguous NumPy array, read in place: the array is kept alive by the
 /// reference held here. The caller must not write to it while a call reads it (another
@@ -156,22 +156,25 @@ pub fn time_column(label: &str, value: &Bound<'_, PyAny>) -> PyResult<TimeColumn
     if let Ok(a) = value.extract::<PyReadonlyArray1<'_, f64>>() {
         return Ok(TimeColumn::Floats(a.as_array().to_vec()));
     }
-    Err(invalid(format!(
-        "`{label}`: expected timestamps as a 1-D int64 (ns) or float64 array, found {}",
-        type_name(value)
-    )))
+    Err(keyword(
+        label,
+        format!(
+            "expected timestamps as a 1-D int64 (ns) or float64 array, found {}",
+            type_name(value)
+        ),
+    ))
 }
 
 /// An `N x k` float64 array as row-major values.
 fn float_rows(label: &str, value: &Bound<'_, PyAny>, k: usize) -> PyResult<Vec<f64>> {
     let a = value
         .extract::<PyReadonlyArray2<'_, f64>>()
-        .map_err(|_| invalid(format!("`{label}`: expected an N x {k} float64 array")))?;
+        .map_err(|_| keyword(label, format!("expected an N x {k} float64 array")))?;
     if a.shape()[1] != k {
-        return Err(invalid(format!(
-            "`{label}`: expected an N x {k} array, found shape {:?}",
-            a.shape()
-        )));
+        return Err(keyword(
+            label,
+            format!("expected an N x {k} array, found shape {:?}", a.shape()),
+        ));
     }
     Ok(a.as_array().iter().copied().collect())
 }
@@ -186,9 +189,10 @@ struct Columns {
 
 fn columns(label: &str, t: &Bound<'_, PyTuple>) -> PyResult<Columns> {
     if t.len() != 4 {
-        return Err(invalid(format!(
-            "`{label}`: expected (timestamps, positions, quaternions, submaps)"
-        )));
+        return Err(keyword(
+            label,
+            format!("expected (timestamps, positions, quaternions, submaps)"),
+        ));
     }
     let submaps = t.get_item(3)?;
     let submaps = match submaps.is_none() {
@@ -196,7 +200,7 @@ fn columns(label: &str, t: &Bound<'_, PyTuple>) -> PyResult<Columns> {
         false => Some(
             submaps
                 .extract::<PyReadonlyArray1<'_, i64>>()
-                .map_err(|_| invalid(format!("`{label}`: expected submap ids as int64")))?
+                .map_err(|_| keyword(label, format!("expected submap ids as int64")))?
                 .as_array()
                 .to_vec(),
         ),
@@ -219,14 +223,20 @@ pub fn trajectory(
         return Ok((path, t));
     }
     let t = value.cast::<PyTuple>().map_err(|_| {
-        invalid(format!(
-            "`slam`: expected a path or a submerge.Trajectory, found {}",
-            type_name(value)
-        ))
+        keyword(
+            "slam",
+            format!(
+                "expected a path or a submerge.Trajectory, found {}",
+                type_name(value)
+            ),
+        )
     })?;
     let c = columns("slam", t)?;
     let submaps = c.submaps.ok_or_else(|| {
-        invalid("`slam`: a multimap trajectory needs the submap id of every frame (`submaps`)")
+        keyword(
+            "slam",
+            "a multimap trajectory needs the submap id of every frame (`submaps`)",
+        )
     })?;
     let poses = PoseColumns {
         positions: &c.positions,
@@ -248,10 +258,13 @@ pub fn ground_truth(
         return Ok((path, gt));
     }
     let t = value.cast::<PyTuple>().map_err(|_| {
-        invalid(format!(
-            "`{label}`: expected a path or a submerge.Trajectory, found {}",
-            type_name(value)
-        ))
+        keyword(
+            label,
+            format!(
+                "expected a path or a submerge.Trajectory, found {}",
+                type_name(value)
+            ),
+        )
     })?;
     let c = columns(label, t)?;
     let poses = PoseColumns {
@@ -283,10 +296,13 @@ pub fn slam_merges(value: &Bound<'_, PyAny>) -> PyResult<SlamMerges> {
     let pairs: Vec<(i64, i64)> = value
         .extract::<std::collections::BTreeMap<i64, i64>>()
         .map_err(|_| {
-            invalid(format!(
-                "`slam_merges`: expected a path or a dict {{submap id: map id}} of integers, found {}",
-                type_name(value)
-            ))
+            keyword(
+                "slam_merges",
+                format!(
+                    "expected a path or a dict {{submap id: map id}} of integers, found {}",
+                    type_name(value)
+                ),
+            )
         })?
         .into_iter()
         .collect();
@@ -298,27 +314,33 @@ pub fn bool_matrix(label: &str, value: &Bound<'_, PyAny>) -> PyResult<Array2<boo
     if let Ok(a) = value.extract::<PyReadonlyArray2<'_, bool>>() {
         return Ok(a.as_array().to_owned());
     }
-    Err(invalid(format!(
-        "`{label}`: expected a path or a 2-D boolean array, found {}",
-        type_name(value)
-    )))
+    Err(keyword(
+        label,
+        format!(
+            "expected a path or a 2-D boolean array, found {}",
+            type_name(value)
+        ),
+    ))
 }
 
 /// A 2-D float array as a dense matrix (similarities), read in place where it can be,
 /// unchecked (the library names non-finite similarities itself).
 pub fn float_matrix(label: &str, value: &Bound<'_, PyAny>) -> PyResult<DenseMatrix> {
     let bad = || {
-        invalid(format!(
-            "`{label}`: expected a path or a 2-D float array, found {}",
-            type_name(value)
-        ))
+        keyword(
+            label,
+            format!(
+                "expected a path or a 2-D float array, found {}",
+                type_name(value)
+            ),
+        )
     };
     let array = value.cast::<PyUntypedArray>().map_err(|_| bad())?;
     if array.ndim() != 2 {
-        return Err(invalid(format!(
-            "`{label}`: expected a 2-D array, found shape {:?}",
-            array.shape()
-        )));
+        return Err(keyword(
+            label,
+            format!("expected a 2-D array, found shape {:?}", array.shape()),
+        ));
     }
     if let Ok(a) = value.cast::<PyArray2<f32>>() {
         dense_of(a, Storage::F32)

@@ -16,15 +16,16 @@ use submerge_describe::orb::OrbParams;
 
 use crate::call;
 use crate::convert::type_name;
-use crate::error::invalid;
+use crate::error::{invalid, keyword};
 
 /// One image array: `H x W` grey or `H x W x 3` RGB, `uint8`.
 fn decoded(k: usize, value: &Bound<'_, PyAny>) -> PyResult<(String, DynamicImage)> {
     let label = format!("images[{k}]");
     let bad = |what: String| {
-        invalid(format!(
-            "`{label}`: expected an H x W or H x W x 3 uint8 array, found {what}"
-        ))
+        keyword(
+            &label,
+            format!("expected an H x W or H x W x 3 uint8 array, found {what}"),
+        )
     };
     if let Ok(a) = value.extract::<PyReadonlyArray2<'_, u8>>() {
         let (h, w) = (a.shape()[0] as u32, a.shape()[1] as u32);
@@ -56,10 +57,13 @@ fn images(value: &Bound<'_, PyAny>) -> PyResult<Images> {
         return Ok(Images::Given(ImageSource::Files(paths)));
     }
     let items: Vec<Bound<'_, PyAny>> = value.extract().map_err(|_| {
-        invalid(format!(
-            "`images`: expected a folder, a list of paths or of arrays, found {}",
-            type_name(value)
-        ))
+        keyword(
+            "images",
+            format!(
+                "expected a folder, a list of paths or of arrays, found {}",
+                type_name(value)
+            ),
+        )
     })?;
     let list = items.iter().enumerate().map(|(k, v)| decoded(k, v));
     Ok(Images::Given(ImageSource::Decoded(

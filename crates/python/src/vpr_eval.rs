@@ -127,10 +127,13 @@ fn positions_of(label: &str, value: &Bound<'_, PyAny>) -> PyResult<Positions> {
     let a = value
         .extract::<numpy::PyReadonlyArray2<'_, f64>>()
         .map_err(|_| {
-            crate::error::invalid(format!(
-                "`{label}`: expected a path or an N x 2 (or N x 3) float array, found {}",
-                convert::type_name(value)
-            ))
+            crate::error::keyword(
+                label,
+                format!(
+                    "expected a path or an N x 2 (or N x 3) float array, found {}",
+                    convert::type_name(value)
+                ),
+            )
         })?;
     let a = a.as_array();
     let values: Vec<f64> = a.iter().copied().collect();

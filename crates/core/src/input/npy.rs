@@ -624,6 +624,28 @@ mod tests {
     }
 
     #[test]
+    fn errors_of_a_file_name_its_path_and_of_a_stream_its_label() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("short.npy");
+        std::fs::write(&path, npy_bytes("<f4", false, "(2, 3)", &[0u8; 10])).unwrap();
+        let e = open_matrix(&path).unwrap_err();
+        assert!(
+            matches!(&e, Error::File { path: p, message } if p == &path && message.contains("truncated")),
+            "{e:?}"
+        );
+        let bytes = npy_bytes("<i4", false, "(2, 3)", &[0u8; 24]);
+        let e = read_matrix(&mut bytes.as_slice(), "run.npz[x]").unwrap_err();
+        assert!(
+            matches!(&e, Error::Format { what, .. } if what == "run.npz[x]"),
+            "{e:?}"
+        );
+        assert!(
+            e.to_string().starts_with("run.npz[x]: expected float16"),
+            "{e}"
+        );
+    }
+
+    #[test]
     fn timestamps_round_trip_exactly() {
         let cases = [
             // TUM-style seconds at 1.3e9 s: int64 nanoseconds.
