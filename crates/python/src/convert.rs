@@ -191,7 +191,7 @@ fn columns(label: &str, t: &Bound<'_, PyTuple>) -> PyResult<Columns> {
     if t.len() != 4 {
         return Err(keyword(
             label,
-            format!("expected (timestamps, positions, quaternions, submaps)"),
+            "expected (timestamps, positions, quaternions, submaps)",
         ));
     }
     let submaps = t.get_item(3)?;
@@ -200,7 +200,7 @@ fn columns(label: &str, t: &Bound<'_, PyTuple>) -> PyResult<Columns> {
         false => Some(
             submaps
                 .extract::<PyReadonlyArray1<'_, i64>>()
-                .map_err(|_| keyword(label, format!("expected submap ids as int64")))?
+                .map_err(|_| keyword(label, "expected submap ids as int64"))?
                 .as_array()
                 .to_vec(),
         ),

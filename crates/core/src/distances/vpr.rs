@@ -219,9 +219,7 @@ fn dense_minima(
     if let Some(p) = squared.iter().position(|x| !x.is_finite()) {
         return Err(Error::format(
             format!("descriptor row {p}"),
-            format!(
-                "its squared norm overflows a double (values beyond about 1e154): scale the descriptors"
-            ),
+            "its squared norm overflows a double (values beyond about 1e154): scale the descriptors",
         ));
     }
     // (A subnormal squared norm has lost its precision: the unit row would not be unit.)
@@ -231,9 +229,7 @@ fn dense_minima(
     {
         return Err(Error::format(
             format!("descriptor row {p}"),
-            format!(
-                "its squared norm underflows a double (all values below about 1e-154): scale the descriptors"
-            ),
+            "its squared norm underflows a double (all values below about 1e-154): scale the descriptors",
         ));
     }
     let mut frames = Frames::new(descriptors, squared, rows, submaps, metric, screening);

@@ -144,7 +144,7 @@ pub fn trajectory_from_columns(
     if stamps.is_empty() {
         return Err(Error::format(
             format!("`{label}`"),
-            format!("expected at least one frame, found none"),
+            "expected at least one frame, found none",
         ));
     }
     if submaps.len() != stamps.len() {

@@ -129,7 +129,7 @@ fn read_elements<R: Read, T, const N: usize>(
     if reader.read(&mut extra).unwrap_or(0) > 0 {
         return Err(Error::format(
             name,
-            format!("the file holds more data than its header describes"),
+            "the file holds more data than its header describes",
         ));
     }
     Ok(out)
@@ -293,7 +293,7 @@ fn open_matrix_in(path: &Path, start: u64, len: u64, name: &str) -> Result<Dense
     if available > bytes {
         return Err(Error::format(
             name,
-            format!("the file holds more data than its header describes"),
+            "the file holds more data than its header describes",
         ));
     }
     let row_major = !header.fortran || rows <= 1 || cols <= 1;
