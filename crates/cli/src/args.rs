@@ -897,3 +897,36 @@ pub struct OrbBowArgs {
     #[arg(long)]
     pub dense: bool,
 }
+
+#[cfg(test)]
+mod tests {
+    use super::{Error, Flags};
+
+    #[test]
+    fn parameters_are_named_as_the_running_command_flags() {
+        let flags = Flags::of(&["evaluate".to_string()]);
+        let e = anyhow::Error::from(
+            Error::parameter("eps_dist", "expected a positive number").context("descriptors d"),
+        )
+        .context("while evaluating");
+        assert_eq!(
+            flags.error(&e),
+            "while evaluating: descriptors d: --eps-dist: expected a positive number"
+        );
+        // a field the command has no flag for stays as the library names it
+        let e = anyhow::Error::from(Error::parameter("exclude_window", "expected seconds"));
+        assert_eq!(flags.error(&e), "`exclude_window`: expected seconds");
+        // report's parameters are experiments.toml keys
+        let e = anyhow::Error::from(Error::parameter("eps_dist", "expected a positive number"));
+        assert_eq!(
+            Flags::of(&["report".to_string()]).error(&e),
+            "`eps_dist`: expected a positive number"
+        );
+        // paths are never rewritten, messages are
+        let e = anyhow::Error::from(Error::file(
+            std::path::Path::new("`gt_format`.txt"),
+            "see `gt_format`",
+        ));
+        assert_eq!(flags.error(&e), "`gt_format`.txt: see --gt-format");
+    }
+}

@@ -203,6 +203,7 @@ impl TimeUnit {
 }
 
 impl FromStr for TimeUnit {
+    // A `String` while `report/` (moving to a crate of its own) maps it by `|e: String|`.
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
         match s {

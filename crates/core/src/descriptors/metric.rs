@@ -56,6 +56,7 @@ impl fmt::Display for Metric {
 }
 
 impl FromStr for Metric {
+    // A `String` while `report/` (moving to a crate of its own) maps it by `|e: String|`.
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
         match s {

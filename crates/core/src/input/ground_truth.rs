@@ -55,6 +55,7 @@ impl fmt::Display for GtFormat {
 }
 
 impl FromStr for GtFormat {
+    // A `String` while `report/` (moving to a crate of its own) maps it by `|e: String|`.
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
         match s.to_ascii_lowercase().as_str() {

@@ -321,6 +321,7 @@ impl TryFrom<String> for Rule {
 }
 
 impl FromStr for Rule {
+    // A `String` while `report/` (moving to a crate of its own) maps it by `|e: String|`.
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
         match s.trim() {
