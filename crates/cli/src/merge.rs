@@ -5,21 +5,21 @@ use submerge_core::partials::{Merged, merge};
 use submerge_report::build::EvaluatedReport;
 use submerge_report::vpr_eval::check_plot_path;
 
-use super::args::MergeArgs;
+use super::args::{Flags, MergeArgs};
 use super::evaluate::write_evaluation;
 use super::progress::Bar;
 use super::report::write_evaluated;
 use super::vpr_eval::write_report;
 
 /// Runs `merge`.
-pub fn run(a: &MergeArgs) -> Result<()> {
+pub fn run(a: &MergeArgs, flags: &Flags) -> Result<()> {
     if let Some(p) = &a.plot {
         check_plot_path(p)?;
     }
     let started = std::time::Instant::now();
     let bar = Bar::new();
     let merged = merge(&a.partials, &bar)?;
-    bar.print_warnings();
+    bar.print_warnings(flags);
     match merged {
         Merged::Evaluate(result) => {
             if a.plot.is_some() || a.predictions.is_some() {

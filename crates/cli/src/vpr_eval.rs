@@ -14,12 +14,12 @@ use submerge_report::plot::Dpi;
 
 use super::evaluate::write_shard;
 
-use super::args::VprEvalArgs;
 use super::args::pairs;
+use super::args::{Flags, VprEvalArgs};
 use super::progress::Bar;
 
 /// Runs `vpr-eval`.
-pub fn run(a: &VprEvalArgs) -> Result<()> {
+pub fn run(a: &VprEvalArgs, flags: &Flags) -> Result<()> {
     let mut options = VprEvalOptions::default();
     options.mode = a.mode;
     options.thresholds = a.thresholds;
@@ -69,10 +69,10 @@ pub fn run(a: &VprEvalArgs) -> Result<()> {
         let files = Box::new(files);
         let request = Request::VprEval { files, options };
         let timings = (a.compute.timings.as_deref(), started);
-        return write_shard(request, shard, partial, &bar, timings);
+        return write_shard(request, shard, partial, &bar, flags, timings);
     }
     let report = vpr_eval_files(&files, &options, &bar)?;
-    bar.print_warnings();
+    bar.print_warnings(flags);
     let outputs = (
         a.json.as_deref(),
         a.plot.as_deref(),

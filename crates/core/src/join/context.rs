@@ -39,12 +39,14 @@ impl RelativePose {
 }
 
 impl std::str::FromStr for RelativePose {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
         match s {
             "same-place" => Ok(RelativePose::SamePlace),
             "gt" => Ok(RelativePose::GroundTruth),
-            _ => Err(format!("expected same-place or gt, found {s:?}")),
+            _ => Err(Error::Value(format!(
+                "expected same-place or gt, found {s:?}"
+            ))),
         }
     }
 }
@@ -113,13 +115,17 @@ impl JoinContext {
         options.validate()?;
         input.check()?;
         if options.rule.uses_descriptors() && input.descriptors.is_empty() {
-            return Err(Error::Invalid(format!(
-                "the rule {} needs descriptors: give `descriptors` NAME=PATH",
-                options.rule
-            )));
+            return Err(Error::parameters(
+                &["descriptors", "rule"],
+                format!(
+                    "the rule {} needs descriptors: give `descriptors` NAME=PATH",
+                    options.rule
+                ),
+            ));
         }
         if options.relative_pose == RelativePose::GroundTruth && input.gt_poses.is_none() {
-            return Err(Error::Invalid(
+            return Err(Error::parameters(
+                &["gt", "relative_pose"],
                 "`relative_pose` gt needs the ground truth: give `gt` PATH".into(),
             ));
         }
