@@ -203,13 +203,14 @@ impl TimeUnit {
 }
 
 impl FromStr for TimeUnit {
-    // A `String` while `report/` (moving to a crate of its own) maps it by `|e: String|`.
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = crate::error::Error;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
         match s {
             "s" | "sec" | "seconds" => Ok(TimeUnit::Seconds),
             "ns" | "nanoseconds" => Ok(TimeUnit::Nanoseconds),
-            _ => Err(format!("unknown time unit {s:?}: expected s or ns")),
+            _ => Err(crate::error::Error::Value(format!(
+                "unknown time unit {s:?}: expected s or ns"
+            ))),
         }
     }
 }

@@ -7,7 +7,7 @@ use std::path::Path;
 use super::summary::Summary;
 use super::transfer::{TransferredThreshold, threshold_in};
 use submerge_core::descriptors::Metric;
-use submerge_core::error::{Error, Result};
+use submerge_core::error::Result;
 use submerge_core::ground_truth::AssociationParams;
 use submerge_core::join::{JoinAt, JoinOptions, JoinReport, join_files};
 use submerge_core::progress::Progress;
@@ -46,8 +46,7 @@ pub fn demo_join(
         &rule,
         Some(descriptor),
         session,
-    )
-    .map_err(Error::Invalid)?;
+    )?;
     let mut join = JoinOptions::new(rule);
     join.metric = metric;
     let association = AssociationParams::default();

@@ -160,14 +160,14 @@ fn options_of(file: &ExperimentsFile, path: &Path) -> Result<EvaluateOptions> {
         options.rules = rules
             .iter()
             .map(|r| r.parse::<Rule>())
-            .collect::<std::result::Result<_, _>>()
-            .map_err(bad)?;
+            .collect::<Result<_>>()
+            .map_err(|e| bad(e.to_string()))?;
         if options.rules.is_empty() {
             options.rules = DEFAULT_RULES.to_vec();
         }
     }
     if let Some(m) = &file.metric {
-        options.metric = m.parse::<Metric>().map_err(bad)?;
+        options.metric = m.parse::<Metric>().map_err(|e| bad(e.to_string()))?;
     }
     let adjacency = &mut options.adjacency;
     adjacency.eps_dist = file.eps_dist.unwrap_or(adjacency.eps_dist);
@@ -202,13 +202,13 @@ fn datasets_of(file: &ExperimentsFile, path: &Path) -> Result<Vec<Dataset>> {
             .as_deref()
             .map(str::parse)
             .transpose()
-            .map_err(bad)?;
+            .map_err(|e: Error| bad(e.to_string()))?;
         files.gt_format = d
             .gt_format
             .as_deref()
             .map(str::parse)
             .transpose()
-            .map_err(bad)?;
+            .map_err(|e: Error| bad(e.to_string()))?;
         files.gt_times = d.gt_times.as_deref().map(resolve);
         files.descriptors = d
             .descriptors

@@ -131,11 +131,11 @@ pub fn matrices_figure(
         .or_else(|| ev.results.iter().find(chosen))
         .or(ev.result_of(&Rule::Vpr))
         .or(ev.results.first())
-        .ok_or_else(|| Error::Invalid("no results to draw".into()))?;
+        .ok_or_else(|| Error::Internal("no results to draw".into()))?;
     let point = result
         .curve
         .operating_point(MATRICES_MIN_PRECISION)
-        .ok_or_else(|| Error::Invalid("empty curve".into()))?;
+        .ok_or_else(|| Error::Internal("empty curve".into()))?;
     let (s, s_desc) = match &result.descriptor {
         Some(d) => (
             ev.vpr_distances(d).expect("descriptor evaluated").clone(),

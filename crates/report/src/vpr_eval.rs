@@ -16,10 +16,13 @@ pub fn check_plot_path(path: &Path) -> Result<&'static str> {
         .into_iter()
         .find(|f| ext.is_some_and(|e| e.eq_ignore_ascii_case(f)))
         .ok_or_else(|| {
-            Error::Invalid(format!(
-                "`plot` {}: expected a .png, .svg or .pdf file name",
-                path.display()
-            ))
+            Error::parameter(
+                "plot",
+                format!(
+                    "{}: expected a .png, .svg or .pdf file name",
+                    path.display()
+                ),
+            )
         })
 }
 

@@ -56,15 +56,14 @@ impl fmt::Display for Metric {
 }
 
 impl FromStr for Metric {
-    // A `String` while `report/` (moving to a crate of its own) maps it by `|e: String|`.
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = crate::error::Error;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
         match s {
             "cosine" => Ok(Metric::Cosine),
             "euclidean" | "l2" => Ok(Metric::Euclidean),
-            _ => Err(format!(
+            _ => Err(crate::error::Error::Value(format!(
                 "unknown metric {s:?}: expected cosine or euclidean"
-            )),
+            ))),
         }
     }
 }

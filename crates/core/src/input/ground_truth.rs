@@ -55,18 +55,17 @@ impl fmt::Display for GtFormat {
 }
 
 impl FromStr for GtFormat {
-    // A `String` while `report/` (moving to a crate of its own) maps it by `|e: String|`.
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = crate::error::Error;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
         match s.to_ascii_lowercase().as_str() {
             "tum" => Ok(GtFormat::Tum),
             "euroc" | "euroc-left-cam" | "euroc_left_cam" => Ok(GtFormat::Euroc),
             "kitti" => Ok(GtFormat::Kitti),
             "nclt" => Ok(GtFormat::Nclt),
             "newer-college" | "newer_college" | "newercollege" => Ok(GtFormat::NewerCollege),
-            _ => Err(format!(
+            _ => Err(crate::error::Error::Value(format!(
                 "unknown ground-truth format {s:?}: expected tum, euroc, kitti, nclt or newer-college"
-            )),
+            ))),
         }
     }
 }

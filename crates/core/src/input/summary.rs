@@ -48,14 +48,14 @@ pub fn transferred_threshold(
         )
     })?;
     let mut found = threshold_in(&rows, doc.datasets.len(), rule, descriptor, held_out)
-        .map_err(|e| Error::file(summary, e))?;
+        .map_err(|e| Error::file(summary, e.to_string()))?;
     found.origin = format!("{} in {}", found.origin, summary.display());
     found.summary = Some(summary.to_path_buf());
     found.metric = match doc.parameters {
         Some(p) => Some(
             p.metric
                 .parse()
-                .map_err(|e: String| Error::file(summary, e))?,
+                .map_err(|e: Error| Error::file(summary, e.to_string()))?,
         ),
         None => None,
     };

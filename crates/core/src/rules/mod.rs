@@ -256,12 +256,12 @@ impl Rule {
                     )));
                 }
                 let spec = format!("comb:{first},{},{}", tokens[k + 1], tokens[k + 2]);
-                out.push(spec.parse().map_err(Error::Value)?);
+                out.push(spec.parse()?);
                 k += 3;
             } else if tok.is_empty() {
                 k += 1;
             } else {
-                out.push(tok.parse().map_err(Error::Value)?);
+                out.push(tok.parse()?);
                 k += 1;
             }
         }
@@ -316,14 +316,13 @@ impl From<Rule> for String {
 impl TryFrom<String> for Rule {
     type Error = crate::Error;
     fn try_from(s: String) -> crate::error::Result<Self> {
-        s.parse().map_err(crate::Error::Value)
+        s.parse()
     }
 }
 
 impl FromStr for Rule {
-    // A `String` while `report/` (moving to a crate of its own) maps it by `|e: String|`.
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = crate::error::Error;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
         match s.trim() {
             "time" => Ok(Rule::Time),
             "vpr" => Ok(Rule::Vpr),
@@ -331,9 +330,9 @@ impl FromStr for Rule {
             "comb2" => Ok(Rule::Combined(COMB2)),
             other => {
                 let bad = || {
-                    format!(
+                    crate::error::Error::Value(format!(
                         "unknown rule {other:?}: expected time, vpr, comb1, comb2 or comb:TAU_TIME,F_TIME,F_VPR"
-                    )
+                    ))
                 };
                 let params = other.strip_prefix("comb:").ok_or_else(bad)?;
                 let v: Vec<&str> = params.split(',').map(str::trim).collect();
@@ -341,10 +340,10 @@ impl FromStr for Rule {
                     return Err(bad());
                 };
                 let range = || {
-                    format!(
+                    crate::error::Error::Value(format!(
                         "rule {other:?}: expected a non-negative TAU_TIME (seconds, at most 1e9), a non-negative F_TIME \
                          (at most 18 significant decimals) and a positive F_VPR"
-                    )
+                    ))
                 };
                 let tau_time = Decimal::parse(tau_time)
                     .filter(|d| !d.exceeds_pow10(9))

@@ -187,7 +187,7 @@ pub fn threshold_in(
     rule: &Rule,
     descriptor: Option<&str>,
     held_out: Option<&str>,
-) -> std::result::Result<TransferredThreshold, String> {
+) -> crate::error::Result<TransferredThreshold> {
     let name = rule.to_string();
     let descriptor = descriptor.filter(|_| rule.uses_descriptors());
     let same = |r: &&TransferRow| {
@@ -200,15 +200,15 @@ pub fn threshold_in(
     let row = rows
         .iter()
         .find(same)
-        .ok_or_else(|| no_row(&name, descriptor, rows, datasets))?;
+        .ok_or_else(|| crate::error::Error::Value(no_row(&name, descriptor, rows, datasets)))?;
     let (threshold, origin) = match held_out {
         Some(d) => {
             let t = row.datasets.get(d).ok_or_else(|| {
                 let known: Vec<&str> = row.datasets.keys().map(String::as_str).collect();
-                format!(
+                crate::error::Error::Value(format!(
                     "dataset {d:?} is not in the transfer of {name}; expected one of {}",
                     known.join(", ")
-                )
+                ))
             })?;
             (
                 t.threshold,
@@ -442,11 +442,17 @@ mod table_tests {
         let t = threshold_in(&rows, 3, &Rule::Vpr, Some("d"), None).unwrap();
         assert_eq!(t.threshold, f64::NEG_INFINITY);
         assert_eq!(t.join_threshold, None);
-        let e = threshold_in(&rows, 3, &Rule::Vpr, Some("d"), Some("Z")).unwrap_err();
+        let e = threshold_in(&rows, 3, &Rule::Vpr, Some("d"), Some("Z"))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("expected one of A, B, C"), "{e}");
-        let e = threshold_in(&rows, 3, &Rule::Vpr, Some("x"), None).unwrap_err();
+        let e = threshold_in(&rows, 3, &Rule::Vpr, Some("x"), None)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("no transfer of vpr / x; it has vpr / d"), "{e}");
-        let e = threshold_in(&[], 1, &Rule::Vpr, None, None).unwrap_err();
+        let e = threshold_in(&[], 1, &Rule::Vpr, None, None)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("one dataset"), "{e}");
         // the time rule ignores a descriptor, and its threshold rises by a nanosecond
         let time = vec![transfer_row("time", None, &curves, 1.0).unwrap()];

@@ -6,7 +6,7 @@ use plotters::prelude::*;
 
 use super::palette::color;
 use super::style::{LABEL_PT, TWO_COLUMN, font, house_mesh, pt};
-use super::{Draw, Figure, err, render};
+use super::{Draw, Drawn, Figure, err, render};
 use submerge_core::error::Result;
 
 /// Two bar charts over the datasets.
@@ -17,7 +17,7 @@ struct Bars {
 }
 
 impl Draw for Bars {
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Drawn {
         root.fill(&WHITE).map_err(err)?;
         let root = root.margin(pt(4.0), 0, 0, 0);
         let (w, _) = root.dim_in_pixel();

@@ -7,7 +7,7 @@ use plotters::prelude::*;
 use super::legend::{Legend, Mark, Swatch, draw_mark};
 use super::palette::color;
 use super::style::{ONE_COLUMN, draw_mesh, inches, pt, stroke, titled};
-use super::{Draw, Figure, err, render};
+use super::{Draw, Drawn, Figure, err, render};
 use submerge_core::error::Result;
 use submerge_core::evaluate::RuleResult;
 use submerge_core::rules::{COMB1, COMB2, Rule};
@@ -89,7 +89,7 @@ impl Curves {
 }
 
 impl Draw for Curves {
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Drawn {
         let root = titled(root, &self.title)?;
         let legend = self.legend();
         let below = self.legend_below();

@@ -13,7 +13,7 @@ use super::style::{
     titled,
 };
 use super::trajectory::{bounds, equal_aspect, project_poses};
-use super::{Draw, Figure, err, render};
+use super::{Draw, Drawn, Figure, err, render};
 use submerge_core::error::{Result, plural};
 use submerge_core::geometry::{Pose, projection};
 use submerge_core::join::{JoinContext, Joining, TradeoffPoint};
@@ -32,7 +32,7 @@ struct JoinedMap {
 }
 
 impl Draw for JoinedMap {
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Drawn {
         let root = titled(root, &self.title)?;
         let (w, h) = root.dim_in_pixel();
         let all = self
@@ -100,7 +100,7 @@ impl JoinedMap {
         &self,
         chart: &mut Chart<'_, DB>,
         legend: &mut Legend,
-    ) -> Result<(), String> {
+    ) -> Drawn {
         for &(p, q, false_edge) in &self.edges {
             let (c, width) = if false_edge { FALSE_EDGE } else { TRUE_EDGE };
             let mark = |at| {
@@ -280,7 +280,7 @@ struct Tradeoff {
 }
 
 impl Draw for Tradeoff {
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Drawn {
         let root = titled(root, &self.title)?;
         let has_ate = self.points.iter().any(|p| p.joined_ate_rmse.is_some());
         let (w, h) = root.dim_in_pixel();
@@ -334,7 +334,7 @@ impl AteAxis {
     }
 
     /// The mesh: a decade per label when logarithmic.
-    fn draw_mesh<DB: DrawingBackend>(&self, chart: &mut Chart<'_, DB>) -> Result<(), String> {
+    fn draw_mesh<DB: DrawingBackend>(&self, chart: &mut Chart<'_, DB>) -> Drawn {
         let decade = |v: &f64| {
             let x = 10f64.powf(*v);
             if x >= 1.0 {
@@ -376,7 +376,7 @@ impl Tradeoff {
         chart: &mut Chart<'_, DB>,
         y0: f64,
         y1: f64,
-    ) -> Result<(), String> {
+    ) -> Drawn {
         let line = DashedLineSeries::new(
             vec![(self.chosen, y0), (self.chosen, y1)],
             pt(3.0),
@@ -393,7 +393,7 @@ impl Tradeoff {
         area: &DrawingArea<DB, Shift>,
         x_range: std::ops::Range<f64>,
         has_ate: bool,
-    ) -> Result<(), String> {
+    ) -> Drawn {
         let mut chart = ChartBuilder::on(area)
             .margin(pt(6.0))
             .x_label_area_size(if has_ate { pt(6.0) } else { pt(24.0) })
@@ -427,7 +427,7 @@ impl Tradeoff {
         &self,
         area: &DrawingArea<DB, Shift>,
         x_range: std::ops::Range<f64>,
-    ) -> Result<(), String> {
+    ) -> Drawn {
         let ates: Vec<f64> = self
             .points
             .iter()

@@ -3,6 +3,7 @@
 //! cover the fewest data points ([`Legend::draw_inside`]), or in rows below the axes when
 //! they would cover too much ([`Legend::draw_at`] into a reserved strip).
 
+use super::Drawn;
 use plotters::coord::Shift;
 use plotters::coord::types::RangedCoordf64;
 use plotters::element::DashedPathElement;
@@ -87,7 +88,7 @@ pub(crate) fn draw_mark<DB: DrawingBackend>(
     mark: Mark,
     edge: RGBColor,
     at: (i32, i32),
-) -> Result<(), String> {
+) -> Drawn {
     let line = stroke(edge, 1.1);
     if mark == Mark::Circle {
         // a true circle: a polygon this small would show its vertices
@@ -156,7 +157,7 @@ impl Legend {
         area: &DrawingArea<DB, Shift>,
         at: (i32, i32),
         columns: usize,
-    ) -> Result<(), String> {
+    ) -> Drawn {
         if self.entries.is_empty() {
             return Ok(());
         }
@@ -191,7 +192,7 @@ impl Legend {
         &self,
         chart: &ChartContext<'_, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
         lines: &[&[(f64, f64)]],
-    ) -> Result<(), String> {
+    ) -> Drawn {
         let plot = chart.plotting_area();
         let area = plot.strip_coord_spec();
         let (base_x, base_y) = plot.get_base_pixel();
@@ -225,7 +226,7 @@ fn draw_swatch<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     swatch: Swatch,
     (x, y): (i32, i32),
-) -> Result<(), String> {
+) -> Drawn {
     let len = pt(SWATCH_PT) as i32;
     match swatch {
         Swatch::Line { color, width, dash } => {

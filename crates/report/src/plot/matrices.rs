@@ -12,7 +12,7 @@ use super::legend::{Legend, Swatch};
 use super::style::{
     FALSE_RED, LABEL_PT, TEXT_PT, TRUE_GREEN, TWO_COLUMN, font, pt, stroke, tick_label, titled,
 };
-use super::{Draw, Figure, err};
+use super::{Draw, Drawn, Figure, err};
 use submerge_core::error::Result;
 use submerge_core::evaluate::RuleResult;
 use submerge_core::submaps::Submaps;
@@ -120,7 +120,7 @@ impl Matrices {
         k: usize,
         caption: &str,
         range: (f64, f64),
-    ) -> Result<(), String> {
+    ) -> Drawn {
         let m = self.ids.len();
         let (w, _) = area.dim_in_pixel();
         let room = (w as f64 - pt(30.0) as f64).max(1.0);
@@ -181,7 +181,7 @@ impl Matrices {
         &self,
         area: &DrawingArea<DB, Shift>,
         (lo, hi): (f64, f64),
-    ) -> Result<(), String> {
+    ) -> Drawn {
         let mut chart = ChartBuilder::on(area)
             .margin_top(pt(LABEL_PT + 8.0))
             .margin_bottom(pt(26.0))
@@ -216,7 +216,7 @@ impl Matrices {
 }
 
 impl Draw for Matrices {
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Drawn {
         let root = titled(root, &self.title)?;
         let (w, h) = root.dim_in_pixel();
         let (body, key) = root.split_vertically(h - pt(KEY_PT));

@@ -42,9 +42,10 @@ impl Dpi {
         if (50..=1200).contains(&dpi) {
             Ok(Dpi(dpi))
         } else {
-            Err(Error::Invalid(format!(
-                "dpi: expected 50 to 1200 dots per inch, found {dpi}"
-            )))
+            Err(Error::parameter(
+                "dpi",
+                format!("expected 50 to 1200 dots per inch, found {dpi}"),
+            ))
         }
     }
 
@@ -52,9 +53,10 @@ impl Dpi {
     pub fn from_i64(dpi: i64) -> Result<Dpi> {
         match u32::try_from(dpi) {
             Ok(d) => Dpi::new(d),
-            Err(_) => Err(Error::Invalid(format!(
-                "dpi: expected 50 to 1200 dots per inch, found {dpi}"
-            ))),
+            Err(_) => Err(Error::parameter(
+                "dpi",
+                format!("expected 50 to 1200 dots per inch, found {dpi}"),
+            )),
         }
     }
 
@@ -89,9 +91,9 @@ pub struct Figure {
 impl Figure {
     /// The PNG file's bytes at `dpi`.
     pub fn png(&self, dpi: Dpi) -> Result<Vec<u8>> {
-        let failed = |message: String| Error::Plot {
+        let failed = |e: DrawError| Error::Plot {
             figure: self.name.clone(),
-            message,
+            message: e.0,
         };
         let tree = parse_svg(&self.svg).map_err(failed)?;
         let scale = dpi.get() as f32 / SVG_DPI;
@@ -101,7 +103,7 @@ impl Figure {
             (size.height() * scale).round() as u32,
         );
         let mut pixmap = resvg::tiny_skia::Pixmap::new(w.max(1), h.max(1))
-            .ok_or_else(|| failed(format!("cannot make a {w} x {h} image")))?;
+            .ok_or_else(|| failed(DrawError(format!("cannot make a {w} x {h} image"))))?;
         pixmap.fill(resvg::tiny_skia::Color::WHITE);
         resvg::render(
             &tree,
@@ -118,7 +120,7 @@ impl Figure {
         use image::ImageEncoder;
         image::codecs::png::PngEncoder::new(&mut png)
             .write_image(&rgb, w.max(1), h.max(1), image::ExtendedColorType::Rgb8)
-            .map_err(|e| failed(format!("cannot encode the PNG: {e}")))?;
+            .map_err(|e| failed(DrawError(format!("cannot encode the PNG: {e}"))))?;
         Ok(png)
     }
 
@@ -128,7 +130,7 @@ impl Figure {
             "svg" => Ok(self.svg.as_bytes().to_vec()),
             "pdf" => Ok(self.pdf.clone()),
             "png" => self.png(dpi),
-            other => Err(Error::Invalid(format!(
+            other => Err(Error::Value(format!(
                 "a figure is written as .svg, .png or .pdf, not .{other}"
             ))),
         }
@@ -148,13 +150,29 @@ impl Figure {
 
 /// Something drawable on any plotters backend.
 pub(crate) trait Draw {
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String>;
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Drawn;
 }
 
 /// A plotters error as text.
-pub(crate) fn err<E: std::fmt::Debug>(e: E) -> String {
-    format!("{e:?}")
+pub(crate) fn err<E: std::fmt::Debug>(e: E) -> DrawError {
+    DrawError(format!("{e:?}"))
 }
+
+/// What the plotting or rendering library said when a figure could not be drawn (it
+/// becomes the library's [`Error::Plot`] with the figure's name).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct DrawError(pub String);
+
+impl std::fmt::Display for DrawError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for DrawError {}
+
+/// The result of drawing into a figure.
+pub type Drawn<T = ()> = std::result::Result<T, DrawError>;
 
 /// The resolution at which usvg reads lengths in inches.
 const SVG_DPI: f32 = 96.0;
@@ -175,8 +193,9 @@ fn svg_options() -> &'static resvg::usvg::Options<'static> {
 }
 
 /// Parses one of our SVGs.
-fn parse_svg(svg: &str) -> std::result::Result<resvg::usvg::Tree, String> {
-    resvg::usvg::Tree::from_str(svg, svg_options()).map_err(|e| format!("cannot read the SVG: {e}"))
+fn parse_svg(svg: &str) -> Drawn<resvg::usvg::Tree> {
+    resvg::usvg::Tree::from_str(svg, svg_options())
+        .map_err(|e| DrawError(format!("cannot read the SVG: {e}")))
 }
 
 /// The resource dictionaries whose entries svg2pdf writes in the order of a `HashMap`.
@@ -271,9 +290,9 @@ fn render_with<D: Draw>(
     crisp: bool,
 ) -> Result<Figure> {
     register_fonts();
-    let failed = |message: String| Error::Plot {
+    let failed = |e: DrawError| Error::Plot {
         figure: name.clone(),
-        message,
+        message: e.0,
     };
     let units = style::inches(size.0, size.1);
     let mut svg = String::new();
@@ -294,7 +313,7 @@ fn render_with<D: Draw>(
         svg2pdf::ConversionOptions::default(),
         svg2pdf::PageOptions { dpi: SVG_DPI },
     )
-    .map_err(|e| failed(format!("cannot convert to PDF: {e}")))?;
+    .map_err(|e| failed(DrawError(format!("cannot convert to PDF: {e}"))))?;
     let pdf = sorted_resources(pdf);
     Ok(Figure {
         name,

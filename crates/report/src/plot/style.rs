@@ -5,6 +5,7 @@
 //! can be 0.5 pt apart; the SVG's `width` and `height` are in inches, and the PNG and the
 //! PDF are rendered from that SVG (see [`super`]), so the three look the same.
 
+use super::Drawn;
 use std::sync::Once;
 
 use plotters::chart::MeshStyle;
@@ -115,7 +116,7 @@ pub(crate) fn draw_mesh<DB: DrawingBackend>(
     x_desc: &str,
     y_desc: &str,
     grid: bool,
-) -> Result<(), String> {
+) -> Drawn {
     let mut mesh = chart.configure_mesh();
     house_mesh(&mut mesh).x_desc(x_desc).y_desc(y_desc);
     if !grid {
@@ -128,7 +129,7 @@ pub(crate) fn draw_mesh<DB: DrawingBackend>(
 pub(crate) fn titled<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     title: &str,
-) -> Result<DrawingArea<DB, Shift>, String> {
+) -> Drawn<DrawingArea<DB, Shift>> {
     root.fill(&WHITE).map_err(err)?;
     let area = root.margin(pt(4.0), 0, 0, 0);
     area.titled(title, font(TITLE_PT)).map_err(err)

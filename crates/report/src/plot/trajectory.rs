@@ -6,7 +6,7 @@ use plotters::prelude::*;
 
 use super::palette::color;
 use super::style::{GT_GREY, LABEL_PT, TEXT_PT, TWO_COLUMN, draw_mesh, font, pt, stroke, titled};
-use super::{Draw, Figure, err, render};
+use super::{Draw, Drawn, Figure, err, render};
 use submerge_core::error::Result;
 use submerge_core::geometry::{Pose, projection};
 use submerge_core::submaps::Submaps;
@@ -52,7 +52,7 @@ pub(crate) fn equal_aspect(b: (f64, f64, f64, f64), w: f64, h: f64) -> (f64, f64
 }
 
 impl Draw for Trajectories {
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Drawn {
         let root = titled(root, &self.title)?;
         let (w, h) = root.dim_in_pixel();
         let (left, right) = root.split_horizontally(w / 2);
