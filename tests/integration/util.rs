@@ -233,7 +233,7 @@ pub fn expect_one_line_error(args: &[&str], expected: &str, out: &Path) {
 }
 
 /// A `submerge` command line built flag by flag (ripgrep's `TestCommand`):
-/// `Cli::new("evaluate").path("--slam", &slam).arg("--rules").arg("vpr").ok()`.
+/// `Cli::run("evaluate", &slam, &gt).method("d", &npy).flag("--rules", "vpr").ok()`.
 #[derive(Debug, Clone, Default)]
 pub struct Cli {
     args: Vec<String>,
@@ -278,6 +278,116 @@ impl Cli {
     pub fn fails_with(&self, expected: &str, out: &Path) {
         expect_one_line_error(&self.args(), expected, out);
     }
+
+    /// `submerge COMMAND --slam SLAM --gt GT`: the common flags from files already there.
+    pub fn run(command: &str, slam: &Path, gt: &Path) -> Self {
+        Cli::new(command).slam(slam).gt(gt)
+    }
+
+    /// `submerge COMMAND` on a session folder of [`simulated`] or `demo`: its `slam.txt`
+    /// and `gt.txt`.
+    pub fn session(command: &str, session: &Path) -> Self {
+        Cli::run(command, &session.join("slam.txt"), &session.join("gt.txt"))
+    }
+
+    /// `--slam PATH`.
+    pub fn slam(self, p: &Path) -> Self {
+        self.path("--slam", p)
+    }
+
+    /// `--gt PATH`.
+    pub fn gt(self, p: &Path) -> Self {
+        self.path("--gt", p)
+    }
+
+    /// `--descriptors SPEC...`, each spec as given (`NAME=PATH`, or a malformed one).
+    pub fn descriptors<T: std::fmt::Display>(self, specs: impl IntoIterator<Item = T>) -> Self {
+        specs.into_iter().fold(self.arg("--descriptors"), Cli::arg)
+    }
+
+    /// `--descriptors NAME=PATH`, one method.
+    pub fn method(self, name: &str, p: &Path) -> Self {
+        self.descriptors([format!("{name}={}", p.display())])
+    }
+
+    /// `--json PATH`.
+    pub fn json(self, p: &Path) -> Self {
+        self.path("--json", p)
+    }
+
+    /// `--out PATH`.
+    pub fn out(self, p: &Path) -> Self {
+        self.path("--out", p)
+    }
+
+    /// `-q`.
+    pub fn quiet(self) -> Self {
+        self.arg("-q")
+    }
+
+    /// More arguments, each as given.
+    pub fn args_from<T: std::fmt::Display>(self, more: impl IntoIterator<Item = T>) -> Self {
+        more.into_iter().fold(self, Cli::arg)
+    }
+
+    /// The `Command`, to set its environment or read its output as it is.
+    pub fn command(&self) -> Command {
+        let mut c = submerge();
+        c.args(&self.args);
+        c
+    }
+
+    /// Runs it, asserting success; returns stdout and stderr.
+    pub fn ok_with_stderr(&self) -> (String, String) {
+        run_ok_with_stderr(&self.args())
+    }
+
+    /// Runs it, asserting failure; returns the output.
+    pub fn err(&self) -> Output {
+        run_err(&self.args())
+    }
+
+    /// Runs it, asserting failure; returns stderr.
+    pub fn err_text(&self) -> String {
+        stderr(&self.err())
+    }
+}
+
+/// A temporary folder, removed when dropped (ripgrep's `Dir`).
+#[derive(Debug)]
+pub struct TestDir(tempfile::TempDir);
+
+impl TestDir {
+    /// A new empty folder.
+    pub fn new() -> Self {
+        TestDir(tempfile::tempdir().unwrap())
+    }
+
+    /// Its path.
+    pub fn path(&self) -> &Path {
+        self.0.path()
+    }
+
+    /// `name` inside it (not created).
+    pub fn join(&self, name: impl AsRef<Path>) -> PathBuf {
+        self.0.path().join(name)
+    }
+
+    /// Writes `text` to `name` inside it ([`write`]) and returns the path.
+    pub fn write(&self, name: &str, text: &str) -> PathBuf {
+        write(self.path(), name, text)
+    }
+
+    /// Writes an `f64` matrix as `name` inside it ([`write_npy_f64`]) and returns the path.
+    pub fn npy(&self, name: &str, rows: &[Vec<f64>]) -> PathBuf {
+        write_npy_f64(self.path(), name, rows)
+    }
+
+    /// A run of the given texts written here as `slam.txt` and `gt.txt`
+    /// ([`RunOnDisk::from_text`]); the run keeps the folder.
+    pub fn into_run(self, slam: &str, gt: &str) -> RunOnDisk {
+        RunOnDisk::from_text(self.path(), slam, gt).keeping(self)
+    }
 }
 
 /// A run written to a folder, as a user's files would be: a multimap trajectory in TUM
@@ -286,49 +396,116 @@ impl Cli {
 pub struct RunOnDisk {
     /// The folder.
     pub dir: PathBuf,
-    /// `slam.txt`.
+    /// `slam.txt` (or the file or folder of [`RunOnDisk::of_files`]).
     pub slam: PathBuf,
-    /// `gt.txt`.
+    /// `gt.txt` (or the file of [`RunOnDisk::of_files`]).
     pub gt: PathBuf,
     /// Each method's name and `.npy` file.
     pub descriptors: Vec<(String, PathBuf)>,
+    /// The temporary folder the run lies in when it owns it ([`RunOnDisk::temp`],
+    /// [`RunOnDisk::keeping`]): removed when the run and its clones are dropped.
+    _tmp: Option<std::sync::Arc<TestDir>>,
 }
 
 impl RunOnDisk {
     /// Frames at `times` (seconds) in `submaps`, at ground-truth positions `x` along a
     /// line, with an identity SLAM pose each.
     pub fn new(dir: &Path, times: &[f64], submaps: &[i64], x: &[f64]) -> Self {
+        let (slam, gt) = Self::line_texts(times, submaps, x);
+        RunOnDisk::from_text(dir, &slam, &gt)
+    }
+
+    /// [`RunOnDisk::new`] in a temporary folder of its own, removed with the run.
+    pub fn temp(times: &[f64], submaps: &[i64], x: &[f64]) -> Self {
+        let (slam, gt) = Self::line_texts(times, submaps, x);
+        TestDir::new().into_run(&slam, &gt)
+    }
+
+    /// The trajectory and ground-truth texts of [`RunOnDisk::new`].
+    fn line_texts(times: &[f64], submaps: &[i64], x: &[f64]) -> (String, String) {
         let (mut slam, mut gt) = (String::new(), String::new());
         for ((t, j), x) in times.iter().zip(submaps).zip(x) {
             slam.push_str(&format!("{t} 0 0 0 0 0 0 1 {j}\n"));
             gt.push_str(&format!("{t} {x} 0 0 0 0 0 1\n"));
         }
+        (slam, gt)
+    }
+
+    /// A run of the given texts written as `dir/slam.txt` and `dir/gt.txt`.
+    pub fn from_text(dir: &Path, slam: &str, gt: &str) -> Self {
+        let (slam, gt) = (write(dir, "slam.txt", slam), write(dir, "gt.txt", gt));
+        RunOnDisk::of_files(dir, slam, gt)
+    }
+
+    /// A run of files already written in `dir`: `slam` (a file, or a folder of submap
+    /// files) and `gt`.
+    pub fn of_files(dir: &Path, slam: PathBuf, gt: PathBuf) -> Self {
         RunOnDisk {
             dir: dir.to_path_buf(),
-            slam: write(dir, "slam.txt", &slam),
-            gt: write(dir, "gt.txt", &gt),
+            slam,
+            gt,
             descriptors: Vec::new(),
+            _tmp: None,
         }
     }
 
-    /// The run with one more method's descriptors, one row per frame.
-    pub fn with_descriptors(mut self, name: &str, rows: &[Vec<f64>]) -> Self {
-        let p = write_npy_f64(&self.dir, &format!("{name}.npy"), rows);
+    /// The run, keeping the temporary folder `tmp` (where it lies) as long as it lives.
+    pub fn keeping(mut self, tmp: TestDir) -> Self {
+        self._tmp = Some(std::sync::Arc::new(tmp));
+        self
+    }
+
+    /// The run with one more method's descriptors from a file already written.
+    pub fn with_descriptor_file(mut self, name: &str, p: PathBuf) -> Self {
         self.descriptors.push((name.to_string(), p));
         self
     }
 
+    /// `name` inside the run's folder (not created).
+    pub fn join(&self, name: impl AsRef<Path>) -> PathBuf {
+        self.dir.join(name)
+    }
+
+    /// Writes `text` to `name` inside the run's folder and returns the path.
+    pub fn write(&self, name: &str, text: &str) -> PathBuf {
+        write(&self.dir, name, text)
+    }
+
+    /// Writes an `f64` matrix as `name` inside the run's folder and returns the path.
+    pub fn npy(&self, name: &str, rows: &[Vec<f64>]) -> PathBuf {
+        write_npy_f64(&self.dir, name, rows)
+    }
+
+    /// The run with one more method's descriptors, one row per frame.
+    pub fn with_descriptors(self, name: &str, rows: &[Vec<f64>]) -> Self {
+        let p = write_npy_f64(&self.dir, &format!("{name}.npy"), rows);
+        self.with_descriptor_file(name, p)
+    }
+
     /// `submerge COMMAND --slam ... --gt ... --descriptors NAME=PATH...`.
     pub fn command(&self, command: &str) -> Cli {
-        let mut cli = Cli::new(command)
-            .path("--slam", &self.slam)
-            .path("--gt", &self.gt);
-        if !self.descriptors.is_empty() {
-            cli = cli.arg("--descriptors");
-            for (name, p) in &self.descriptors {
-                cli = cli.arg(format!("{name}={}", p.display()));
-            }
+        self.fill(Cli::new(command))
+    }
+
+    /// `cli` with the run's `--slam`, `--gt` and (if any) `--descriptors` added.
+    pub fn fill(&self, cli: Cli) -> Cli {
+        let cli = cli.slam(&self.slam).gt(&self.gt);
+        if self.descriptors.is_empty() {
+            return cli;
         }
-        cli
+        cli.descriptors(self.specs())
+    }
+
+    /// Each method's `NAME=PATH`, as `--descriptors` takes them.
+    pub fn specs(&self) -> Vec<String> {
+        self.descriptors
+            .iter()
+            .map(|(name, p)| format!("{name}={}", p.display()))
+            .collect()
+    }
+
+    /// `submerge COMMAND --slam ... --gt ...`, without the run's descriptors.
+    pub fn command_without_descriptors(&self, command: &str) -> Cli {
+        Cli::run(command, &self.slam, &self.gt)
     }
 }
