@@ -13,7 +13,7 @@ use submerge_core::input::npy::npy_bytes;
 use submerge_core::progress::NoProgress;
 use submerge_core::run::RunFiles;
 
-use crate::util::{run_err, run_ok, s, stderr};
+use crate::util::{Cli, TestDir, run_err, run_ok, s, stderr};
 
 fn size(frames: usize, dim: usize, submaps: usize, half: bool) -> BenchSize {
     BenchSize {
@@ -33,7 +33,7 @@ fn files_of(b: &submerge_core::bench::BenchFiles) -> RunFiles {
 
 #[test]
 fn generated_inputs_read_back_with_the_sizes_asked_for() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let b = write_bench_inputs(dir.path(), &size(3000, 24, 40, false), &NoProgress).unwrap();
     assert_eq!(b.submap_frames.len(), 40);
     assert_eq!(b.submap_frames.iter().sum::<usize>(), 3000);
@@ -55,7 +55,7 @@ fn generated_inputs_read_back_with_the_sizes_asked_for() {
         assert!(r.auc > 0.0 && r.auc < 1.0, "{} {}", r.rule, r.auc);
     }
     // The same seed gives the same bytes.
-    let again = tempfile::tempdir().unwrap();
+    let again = TestDir::new();
     let c = write_bench_inputs(again.path(), &size(3000, 24, 40, false), &NoProgress).unwrap();
     for (x, y) in [
         (&b.slam, &c.slam),
@@ -68,7 +68,7 @@ fn generated_inputs_read_back_with_the_sizes_asked_for() {
 
 #[test]
 fn half_precision_files_are_mapped_and_give_the_results_of_their_values_in_single() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let b = write_bench_inputs(dir.path(), &size(1500, 40, 20, true), &NoProgress).unwrap();
     let file = read_descriptor_file(&b.descriptors).unwrap();
     assert!(file.matrix.is_mapped());
@@ -95,7 +95,7 @@ fn half_precision_files_are_mapped_and_give_the_results_of_their_values_in_singl
 
 #[test]
 fn files_that_cannot_be_used_in_place_are_read_into_memory() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     // Fortran order and big-endian data cannot be mapped; both still read correctly.
     let data: Vec<u8> = [1.0f32, 4.0, 2.0, 5.0, 3.0, 6.0]
         .iter()
@@ -127,15 +127,15 @@ fn files_that_cannot_be_used_in_place_are_read_into_memory() {
 
 #[test]
 fn evaluate_writes_the_time_of_every_step_and_the_peak_memory() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let b = write_bench_inputs(dir.path(), &size(800, 16, 10, false), &NoProgress).unwrap();
     let timings = dir.path().join("t.json");
-    let desc = format!("net={}", s(&b.descriptors));
     let evaluate = |more: &[&str]| {
-        let mut args = vec!["evaluate", "--slam", s(&b.slam), "--gt", s(&b.gt)];
-        args.extend(["--descriptors", &desc, "--quiet"]);
-        args.extend(more);
-        run_ok(&args);
+        Cli::run("evaluate", &b.slam, &b.gt)
+            .method("net", &b.descriptors)
+            .arg("--quiet")
+            .args_from(more)
+            .ok();
     };
     evaluate(&["--timings", s(&timings)]);
     let t: Timings = serde_json::from_str(&std::fs::read_to_string(&timings).unwrap()).unwrap();
@@ -313,7 +313,7 @@ fn the_numpy_baseline_gives_the_same_auc_as_evaluate() {
     }
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("bench/numpy_baseline.py");
     for (seed, frames, submaps) in [(3u64, 1200usize, 15usize), (4, 2000, 30)] {
-        let dir = tempfile::tempdir().unwrap();
+        let dir = TestDir::new();
         let mut sz = size(frames, 32, submaps, false);
         sz.seed = seed;
         let b = write_bench_inputs(dir.path(), &sz, &NoProgress).unwrap();

@@ -1,46 +1,42 @@
 //! The command line: one clear line on bad input, no output file left behind, the same
 //! bytes on every run and for any thread count.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-use crate::util::{RunOnDisk, evaluate_args, run_err, run_ok, s, stderr, write, write_npy_f64};
+use crate::util::{Cli, RunOnDisk, run_ok};
 
-/// A small valid run: 3 submaps, 9 frames, TUM ground truth, 2-D descriptors.
-fn small_run(dir: &Path) -> (PathBuf, PathBuf, PathBuf) {
-    let run = small_run_on_disk(dir);
-    (run.slam, run.gt, run.descriptors[0].1.clone())
-}
-
-/// [`small_run`] as a [`RunOnDisk`], its descriptors named `d`.
-fn small_run_on_disk(dir: &Path) -> RunOnDisk {
+/// A small valid run in a folder of its own: 3 submaps, 9 frames, TUM ground truth, 2-D
+/// descriptors named `d`.
+fn small_run() -> RunOnDisk {
     let gap = |k: usize| if k >= 3 { 2.0 } else { 0.0 } + if k >= 6 { 2.0 } else { 0.0 };
     let times: Vec<f64> = (0..9).map(|k| k as f64 * 0.5 + gap(k)).collect();
     let submaps: Vec<i64> = (0..9).map(|k| k / 3).collect();
     let x = [0.0, 1.0, 2.0, 30.0, 31.0, 32.0, 2.5, 3.0, 60.0];
     let rows: Vec<Vec<f64>> = (0..9).map(|k| vec![1.0, k as f64 * 0.1 + 0.05]).collect();
-    RunOnDisk::new(dir, &times, &submaps, &x).with_descriptors("d", &rows)
+    RunOnDisk::temp(&times, &submaps, &x).with_descriptors("d", &rows)
+}
+
+/// `evaluate --slam SLAM --gt GT --descriptors SPEC`.
+fn evaluate(slam: &Path, gt: &Path, spec: &str) -> Cli {
+    Cli::run("evaluate", slam, gt).descriptors([spec])
 }
 
 /// Runs a failing evaluate and checks the one-line message and that --json was not written.
-fn expect_error(dir: &Path, args: Vec<&str>, needle: &str) {
+fn expect_error(dir: &Path, cli: Cli, needle: &str) {
     let json = dir.join("should-not-exist.json");
-    let mut args: Vec<String> = args.iter().map(|a| a.to_string()).collect();
-    args.extend(["--json".to_string(), s(&json).to_string()]);
-    let args: Vec<&str> = args.iter().map(String::as_str).collect();
-    crate::util::expect_one_line_error(&args, needle, &json);
+    cli.json(&json).fails_with(needle, &json);
 }
 
 #[test]
 fn json_is_byte_identical_across_runs_and_threads() {
-    let dir = tempfile::tempdir().unwrap();
-    let (slam, gt, desc) = small_run(dir.path());
-    let spec = format!("d={}", s(&desc));
+    let run = small_run();
     let mut outputs = Vec::new();
     for threads in ["1", "2", "2"] {
-        let json = dir.path().join(format!("r{}.json", outputs.len()));
-        let mut args = evaluate_args(&slam, &gt, &spec);
-        args.extend(["--threads", threads, "--json", s(&json)]);
-        run_ok(&args);
+        let json = run.join(format!("r{}.json", outputs.len()));
+        run.command("evaluate")
+            .flag("--threads", threads)
+            .json(&json)
+            .ok();
         outputs.push(std::fs::read(&json).unwrap());
     }
     assert_eq!(outputs[0], outputs[1]);
@@ -53,21 +49,17 @@ fn json_is_byte_identical_across_runs_and_threads() {
 
 #[test]
 fn an_earlier_output_survives_a_failed_run() {
-    let dir = tempfile::tempdir().unwrap();
-    let (slam, gt, desc) = small_run(dir.path());
-    let json = dir.path().join("out.json");
+    let run = small_run();
+    let json = run.join("out.json");
     std::fs::write(&json, "earlier result").unwrap();
-    let missing = format!("d={}", s(&dir.path().join("missing.npy")));
-    let mut args = evaluate_args(&slam, &gt, &missing);
-    args.extend(["--json", s(&json)]);
-    run_err(&args);
+    run.command_without_descriptors("evaluate")
+        .method("d", &run.join("missing.npy"))
+        .json(&json)
+        .err();
     assert_eq!(std::fs::read_to_string(&json).unwrap(), "earlier result");
-    let spec = format!("d={}", s(&desc));
-    let mut args = evaluate_args(&slam, &gt, &spec);
-    args.extend(["--json", s(&json)]);
-    run_ok(&args);
+    run.command("evaluate").json(&json).ok();
     assert!(std::fs::read_to_string(&json).unwrap().starts_with('{'));
-    let leftovers: Vec<_> = std::fs::read_dir(dir.path())
+    let leftovers: Vec<_> = std::fs::read_dir(&run.dir)
         .unwrap()
         .filter_map(|e| e.ok())
         .filter(|e| e.file_name().to_string_lossy().contains(".tmp"))
@@ -77,152 +69,143 @@ fn an_earlier_output_survives_a_failed_run() {
 
 #[test]
 fn bad_inputs_get_one_clear_line() {
-    let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
-    let (slam, gt, desc) = small_run(d);
-    let spec = format!("d={}", s(&desc));
+    let run = small_run();
+    let d = run.dir.as_path();
+    let (slam, gt, desc) = (&run.slam, &run.gt, &run.descriptors[0].1);
+    let spec = format!("d={}", desc.display());
 
     // a missing trajectory
     let missing = d.join("nope.txt");
-    expect_error(
-        d,
-        evaluate_args(&missing, &gt, &spec),
-        "nope.txt: cannot read",
-    );
+    expect_error(d, evaluate(&missing, gt, &spec), "nope.txt: cannot read");
 
     // a malformed line
-    let bad = write(d, "bad.txt", "0 0 0 0 0 0 0 1 0\n1 0 zero 0 0 0 0 1 1\n");
+    let bad = run.write("bad.txt", "0 0 0 0 0 0 0 1 0\n1 0 zero 0 0 0 0 1 1\n");
     expect_error(
         d,
-        evaluate_args(&bad, &gt, &spec),
+        evaluate(&bad, gt, &spec),
         "bad.txt:2: column 3 (ty): expected a number, found \"zero\"",
     );
 
     // an empty file
-    let empty = write(d, "empty.txt", "");
-    expect_error(d, evaluate_args(&empty, &gt, &spec), "no data lines");
+    let empty = run.write("empty.txt", "");
+    expect_error(d, evaluate(&empty, gt, &spec), "no data lines");
 
     // a single submap
-    let one = write(d, "one.txt", "0 0 0 0 0 0 0 1 4\n0.5 0 0 0 0 0 0 1 4\n");
-    let one_desc = write_npy_f64(d, "one.npy", &[vec![1.0], vec![2.0]]);
-    let one_spec = format!("d={}", s(&one_desc));
+    let one = run.write("one.txt", "0 0 0 0 0 0 0 1 4\n0.5 0 0 0 0 0 0 1 4\n");
+    let one_desc = run.npy("one.npy", &[vec![1.0], vec![2.0]]);
     expect_error(
         d,
-        evaluate_args(&one, &gt, &one_spec),
+        Cli::run("evaluate", &one, gt).method("d", &one_desc),
         "at least two are needed",
     );
 
     // duplicate timestamps: the first row is kept, so this run has one submap left
-    let dup = write(d, "dup.txt", "0 0 0 0 0 0 0 1 0\n0 0 0 0 0 0 0 1 1\n");
-    let dup_desc = write_npy_f64(d, "dup.npy", &[vec![1.0]]);
+    let dup = run.write("dup.txt", "0 0 0 0 0 0 0 1 0\n0 0 0 0 0 0 0 1 1\n");
+    let dup_desc = run.npy("dup.npy", &[vec![1.0]]);
     expect_error(
         d,
-        evaluate_args(&dup, &gt, &format!("d={}", s(&dup_desc))),
+        Cli::run("evaluate", &dup, gt).method("d", &dup_desc),
         "dup.txt: the run has 1 submap with ground truth",
     );
 
     // descriptor rows that do not match the frames
-    let short = write_npy_f64(d, "short.npy", &vec![vec![1.0, 0.0]; 5]);
-    let short_spec = format!("d={}", s(&short));
+    let short = run.npy("short.npy", &vec![vec![1.0, 0.0]; 5]);
     expect_error(
         d,
-        evaluate_args(&slam, &gt, &short_spec),
+        Cli::run("evaluate", slam, gt).method("d", &short),
         "short.npy: expected one descriptor row per trajectory frame (9 frames), found 5 rows",
     );
 
     // NaN descriptors
     let mut rows = vec![vec![1.0, 0.5]; 9];
     rows[4][1] = f64::NAN;
-    let nan = write_npy_f64(d, "nan.npy", &rows);
-    let nan_spec = format!("d={}", s(&nan));
+    let nan = run.npy("nan.npy", &rows);
     expect_error(
         d,
-        evaluate_args(&slam, &gt, &nan_spec),
+        Cli::run("evaluate", slam, gt).method("d", &nan),
         "nan.npy: row 4, column 1",
     );
 
     // an all-zero descriptor (a blank image) is no error: cosine distance 1 to every frame
     let mut rows = vec![vec![1.0, 0.5]; 9];
     rows[2] = vec![0.0, 0.0];
-    let zero = write_npy_f64(d, "zero.npy", &rows);
-    let zero_spec = format!("d={}", s(&zero));
-    run_ok(&evaluate_args(&slam, &gt, &zero_spec));
+    let zero = run.npy("zero.npy", &rows);
+    let with_zero = Cli::run("evaluate", slam, gt).method("d", &zero);
+    with_zero.ok();
     // ... nor under the euclidean metric
-    let mut args = evaluate_args(&slam, &gt, &zero_spec);
-    args.extend(["--metric", "euclidean"]);
-    run_ok(&args);
+    with_zero.flag("--metric", "euclidean").ok();
 
     // a file that is not NumPy, and a truncated one
-    let text = write(d, "text.npy", "just some text\n");
-    let text_spec = format!("d={}", s(&text));
+    let text = run.write("text.npy", "just some text\n");
     expect_error(
         d,
-        evaluate_args(&slam, &gt, &text_spec),
+        Cli::run("evaluate", slam, gt).method("d", &text),
         "expected a NumPy .npy array",
     );
-    let full = std::fs::read(&desc).unwrap();
+    let full = std::fs::read(desc).unwrap();
     let cut = d.join("cut.npy");
     std::fs::write(&cut, &full[..full.len() - 8]).unwrap();
-    let cut_spec = format!("d={}", s(&cut));
-    expect_error(d, evaluate_args(&slam, &gt, &cut_spec), "truncated");
-
-    // ground truth on another clock
-    let far = write(d, "far.txt", "1000 0 0 0 0 0 0 1\n1001 0 0 0 0 0 0 1\n");
     expect_error(
         d,
-        evaluate_args(&slam, &far, &spec),
+        Cli::run("evaluate", slam, gt).method("d", &cut),
+        "truncated",
+    );
+
+    // ground truth on another clock
+    let far = run.write("far.txt", "1000 0 0 0 0 0 0 1\n1001 0 0 0 0 0 0 1\n");
+    expect_error(
+        d,
+        evaluate(slam, &far, &spec),
         "covers none of the trajectory's 9 frames (trajectory 0 .. 8 s, ground truth 1000 .. 1001 s;",
     );
 
     // bad parameters and rules
-    let mut args = evaluate_args(&slam, &gt, &spec);
-    args.extend(["--rules", "time,sometimes"]);
-    expect_error(d, args, "unknown rule \"sometimes\"");
-    let mut args = evaluate_args(&slam, &gt, &spec);
-    args.extend(["--eps-dist", "-1"]);
-    expect_error(d, args, "--eps-dist: expected a positive number");
-    let mut args = evaluate_args(&slam, &gt, "=x.npy");
-    args.extend(["--rules", "vpr"]);
-    expect_error(d, args, "expected NAME=PATH");
+    expect_error(
+        d,
+        run.command("evaluate").flag("--rules", "time,sometimes"),
+        "unknown rule \"sometimes\"",
+    );
+    expect_error(
+        d,
+        run.command("evaluate").flag("--eps-dist", "-1"),
+        "--eps-dist: expected a positive number",
+    );
+    expect_error(
+        d,
+        evaluate(slam, gt, "=x.npy").flag("--rules", "vpr"),
+        "expected NAME=PATH",
+    );
 
     // an output path that cannot be written
-    let json = d.join("no-such-folder/out.json");
-    let mut args = evaluate_args(&slam, &gt, &spec);
-    args.extend(["--json", s(&json)]);
-    let out = run_err(&args);
-    assert!(
-        stderr(&out).contains("out.json: cannot write"),
-        "{}",
-        stderr(&out)
-    );
+    let e = run
+        .command("evaluate")
+        .json(&d.join("no-such-folder/out.json"))
+        .err_text();
+    assert!(e.contains("out.json: cannot write"), "{e}");
 }
 
 #[test]
 fn partial_ground_truth_warns_with_counts_and_tracked_fraction() {
-    let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
-    let (slam, _, desc) = small_run(d);
+    let run = small_run();
     // ground truth for the first six frames only
     let mut gt = String::new();
     for k in 0..6 {
         let t = k as f64 * 0.5 + if k >= 3 { 2.0 } else { 0.0 };
         gt.push_str(&format!("{t} {k} 0 0 0 0 0 1\n"));
     }
-    let gt = write(d, "part.txt", &gt);
+    let gt = run.write("part.txt", &gt);
     let images: String = (0..36).map(|k| format!("{}\n", k as f64 * 0.25)).collect();
-    let images = write(d, "times.txt", &images);
-    let json = d.join("o.json");
-    let spec = format!("d={}", s(&desc));
-    let mut args = evaluate_args(&slam, &gt, &spec);
-    args.extend(["--frame-times", s(&images), "--json", s(&json)]);
-    let out = crate::util::submerge().args(&args).output().unwrap();
-    assert!(out.status.success(), "{}", stderr(&out));
+    let images = run.write("times.txt", &images);
+    let json = run.join("o.json");
+    let (stdout, e) = Cli::run("evaluate", &run.slam, &gt)
+        .method("d", &run.descriptors[0].1)
+        .path("--frame-times", &images)
+        .json(&json)
+        .ok_with_stderr();
     assert!(
-        stderr(&out).contains("warning: 3 of 9 frames have no ground truth"),
-        "{}",
-        stderr(&out)
+        e.contains("warning: 3 of 9 frames have no ground truth"),
+        "{e}"
     );
-    let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(stdout.contains("tracked: 25.0% of the images"), "{stdout}");
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
@@ -235,64 +218,45 @@ fn partial_ground_truth_warns_with_counts_and_tracked_fraction() {
 
 #[test]
 fn time_rule_alone_needs_no_descriptors() {
-    let dir = tempfile::tempdir().unwrap();
-    let (slam, gt, _) = small_run(dir.path());
-    let json = dir.path().join("t.json");
-    run_ok(&[
-        "evaluate",
-        "--slam",
-        s(&slam),
-        "--gt",
-        s(&gt),
-        "--json",
-        s(&json),
-    ]);
+    let run = small_run();
+    let json = run.join("t.json");
+    run.command_without_descriptors("evaluate").json(&json).ok();
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     let results = v["results"].as_array().unwrap();
     assert_eq!(results.len(), 1);
     assert_eq!(results[0]["rule"], "time");
-    let out = run_err(&[
-        "evaluate",
-        "--slam",
-        s(&slam),
-        "--gt",
-        s(&gt),
-        "--rules",
-        "vpr",
-    ]);
-    assert!(
-        stderr(&out).contains("need descriptors"),
-        "{}",
-        stderr(&out)
-    );
+    let e = run
+        .command_without_descriptors("evaluate")
+        .flag("--rules", "vpr")
+        .err_text();
+    assert!(e.contains("need descriptors"), "{e}");
 }
 
 #[test]
 fn more_bad_inputs_get_one_clear_line() {
     use submerge_core::input::npy::npy_bytes;
-    let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
-    let (slam, gt, desc) = small_run(d);
+    let run = small_run();
+    let d = run.dir.as_path();
+    let (slam, gt, desc) = (&run.slam, &run.gt, &run.descriptors[0].1);
+    let evaluate = |gt: &Path, p: &Path| Cli::run("evaluate", slam, gt).method("d", p);
 
     // infinite descriptor values
     let mut rows = vec![vec![1.0, 0.5]; 9];
     rows[7][0] = f64::INFINITY;
-    let inf = write_npy_f64(d, "inf.npy", &rows);
-    let spec = format!("d={}", s(&inf));
+    let inf = run.npy("inf.npy", &rows);
     expect_error(
         d,
-        evaluate_args(&slam, &gt, &spec),
+        evaluate(gt, &inf),
         "inf.npy: row 7, column 0: expected finite",
     );
 
     // an unsupported dtype
     let ints = d.join("ints.npy");
     std::fs::write(&ints, npy_bytes("<i8", false, "(9, 2)", &[0u8; 144])).unwrap();
-    let spec = format!("d={}", s(&ints));
     expect_error(
         d,
-        evaluate_args(&slam, &gt, &spec),
+        evaluate(gt, &ints),
         "ints.npy: expected float16, float32 or float64 descriptors, found dtype <i8",
     );
 
@@ -304,7 +268,7 @@ fn more_bad_inputs_get_one_clear_line() {
             t.to_le_bytes()
         })
         .collect();
-    let full_desc = std::fs::read(&desc).unwrap();
+    let full_desc = std::fs::read(desc).unwrap();
     let npz = |name: &str, descriptors: &[u8]| {
         use std::io::Write;
         let p = d.join(name);
@@ -320,35 +284,26 @@ fn more_bad_inputs_get_one_clear_line() {
         p
     };
     let good = npz("good.npz", &full_desc);
-    run_ok(&evaluate_args(&slam, &gt, &format!("d={}", s(&good))));
+    evaluate(gt, &good).ok();
     let bytes = std::fs::read(&good).unwrap();
     let cut = d.join("cut.npz");
     std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
     expect_error(
         d,
-        evaluate_args(&slam, &gt, &format!("d={}", s(&cut))),
+        evaluate(gt, &cut),
         "cut.npz: expected a NumPy .npz archive, found a broken zip file",
     );
     let short = npz("short.npz", &full_desc[..full_desc.len() - 16]);
-    expect_error(
-        d,
-        evaluate_args(&slam, &gt, &format!("d={}", s(&short))),
-        "short.npz[descriptors]: truncated",
-    );
+    expect_error(d, evaluate(gt, &short), "short.npz[descriptors]: truncated");
 
     // a ground-truth line that is too short
-    let bad_gt = write(d, "short_gt.txt", "0 0 0 0 0 0 0 1\n0.5 0 0 0\n");
-    expect_error(
-        d,
-        evaluate_args(&slam, &bad_gt, &format!("d={}", s(&desc))),
-        "short_gt.txt:2:",
-    );
+    let bad_gt = run.write("short_gt.txt", "0 0 0 0 0 0 0 1\n0.5 0 0 0\n");
+    expect_error(d, evaluate(&bad_gt, desc), "short_gt.txt:2:");
 
     // a missing descriptor file
-    let spec = format!("d={}", s(&d.join("absent.npy")));
     expect_error(
         d,
-        evaluate_args(&slam, &gt, &spec),
+        evaluate(gt, &d.join("absent.npy")),
         "absent.npy: cannot read",
     );
 }
@@ -359,7 +314,7 @@ fn outputs_are_byte_identical_for_any_thread_count_on_many_tiles() {
     use submerge_core::progress::NoProgress;
     // 3000 frames (twelve tiles, several tasks per thread) in 60 submaps, with the JSON, the
     // CSV curves and the per-run folder compared byte for byte.
-    let dir = tempfile::tempdir().unwrap();
+    let dir = crate::util::TestDir::new();
     let size = BenchSize {
         frames: 3000,
         dim: 48,
@@ -368,13 +323,15 @@ fn outputs_are_byte_identical_for_any_thread_count_on_many_tiles() {
         seed: 9,
     };
     let b = write_bench_inputs(dir.path(), &size, &NoProgress).unwrap();
-    let spec = format!("net={}", s(&b.descriptors));
     let mut runs = Vec::new();
     for threads in ["1", "2", "3"] {
-        let out = dir.path().join(format!("out{threads}"));
-        let mut args = evaluate_args(&b.slam, &b.gt, &spec);
-        args.extend(["--threads", threads, "--out", s(&out), "--quiet"]);
-        run_ok(&args);
+        let out = dir.join(format!("out{threads}"));
+        Cli::run("evaluate", &b.slam, &b.gt)
+            .method("net", &b.descriptors)
+            .flag("--threads", threads)
+            .out(&out)
+            .arg("--quiet")
+            .ok();
         let mut files: Vec<(String, Vec<u8>)> = std::fs::read_dir(&out)
             .unwrap()
             .map(|e| {
@@ -405,11 +362,9 @@ fn library_parameters_are_shown_as_flags() {
     use submerge_core::evaluate::{EvaluateOptions, evaluate_files};
     use submerge_core::progress::NoProgress;
     use submerge_core::run::RunFiles;
-    let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
-    let run = small_run_on_disk(d);
-    let json = d.join("should-not-exist.json");
-    let odd = write(d, "odd.txt", "1 2 3 4 5\n");
+    let run = small_run();
+    let json = run.join("should-not-exist.json");
+    let odd = run.write("odd.txt", "1 2 3 4 5\n");
     // In the library: the field in backticks, no flag.
     let files = RunFiles::new(&run.slam, Some(odd.clone()));
     let e = evaluate_files(&files, &EvaluateOptions::default(), &NoProgress).unwrap_err();
@@ -418,7 +373,7 @@ fn library_parameters_are_shown_as_flags() {
     // On the command line: the flag.
     let mut odd_run = run.clone();
     odd_run.gt = odd;
-    let evaluate = |r: &RunOnDisk| r.command("evaluate").path("--json", &json);
+    let evaluate = |r: &RunOnDisk| r.command("evaluate").json(&json);
     evaluate(&odd_run).fails_with("give --gt-format tum|euroc", &json);
     // A range check is the library's, with the field it names.
     let mut options = EvaluateOptions::default();

@@ -5,7 +5,7 @@
 use std::collections::BTreeSet;
 use std::path::Path;
 
-use crate::util::{run_err, run_ok, s, stderr};
+use crate::util::{Cli, TestDir, run_err, run_ok, s, stderr};
 
 /// The stems of the figures in `dir`, with the extensions each has.
 fn figure_files(dir: &Path) -> Vec<(String, BTreeSet<String>)> {
@@ -65,7 +65,7 @@ fn stroke_colours(svg: &str, width: &str) -> BTreeSet<String> {
 
 #[test]
 fn demo_writes_every_figure_as_svg_png_and_pdf_with_the_font_embedded() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let out = dir.path().join("demo");
     let stdout = run_ok(&["demo", "--sessions", "3", "--out", s(&out), "--quiet"]);
     // what demo says it wrote is what is there, the data and the join included
@@ -181,7 +181,7 @@ fn demo_writes_every_figure_as_svg_png_and_pdf_with_the_font_embedded() {
 
 #[test]
 fn report_takes_the_matrices_descriptor_and_the_dpi() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let demo = dir.path().join("demo");
     run_ok(&["demo", "--sessions", "1", "--out", s(&demo), "--quiet"]);
     let config = demo.join("data/experiments.toml");
@@ -225,19 +225,13 @@ fn report_takes_the_matrices_descriptor_and_the_dpi() {
 
 #[test]
 fn the_time_rule_alone_has_an_auc_column() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let demo = dir.path().join("demo");
     run_ok(&["demo", "--sessions", "1", "--out", s(&demo), "--quiet"]);
     let session = demo.join("data/session-1");
-    let stdout = run_ok(&[
-        "evaluate",
-        "--slam",
-        s(&session.join("slam.txt")),
-        "--gt",
-        s(&session.join("gt.txt")),
-        "--rules",
-        "time",
-    ]);
+    let stdout = Cli::session("evaluate", &session)
+        .flag("--rules", "time")
+        .ok();
     let header = stdout
         .lines()
         .find(|l| l.starts_with("rule"))
@@ -250,7 +244,7 @@ fn the_time_rule_alone_has_an_auc_column() {
 
 #[test]
 fn vpr_eval_draws_a_pdf() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let sim = crate::util::write_npy_f64(
         dir.path(),
         "s.npy",

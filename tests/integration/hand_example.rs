@@ -24,7 +24,7 @@ use submerge_core::rules::Rule;
 use submerge_core::timestamp::Nanos;
 
 use crate::literal::Case;
-use crate::util::{run_ok, s, write, write_npy_f64};
+use crate::util::TestDir;
 
 /// (t, x, y, yaw in degrees, descriptor, SLAM submap id)
 const FRAMES: [(f64, f64, f64, f64, f64, i64); 10] = [
@@ -201,7 +201,6 @@ fn matrices_points_and_auc_by_hand() {
 
 #[test]
 fn the_same_through_the_command_line() {
-    let dir = tempfile::tempdir().unwrap();
     // trajectory lines in scrambled order: the reader sorts by time
     let mut slam = String::from("# t tx ty tz qx qy qz qw submap\n");
     for k in [7usize, 0, 9, 3, 1, 8, 2, 6, 4, 5] {
@@ -217,27 +216,18 @@ fn the_same_through_the_command_line() {
             f.0, f.1, f.2, q.i, q.j, q.k, q.w
         ));
     }
-    let slam = write(dir.path(), "slam.txt", &slam);
-    let gt = write(dir.path(), "gt.txt", &gt);
+    let run = TestDir::new().into_run(&slam, &gt);
     let desc: Vec<Vec<f64>> = FRAMES.iter().map(|f| vec![f.4]).collect();
-    let desc = write_npy_f64(dir.path(), "d.npy", &desc);
-    let json = dir.path().join("out.json");
-    let out_dir = dir.path().join("out");
-    let stdout = run_ok(&[
-        "evaluate",
-        "--slam",
-        s(&slam),
-        "--gt",
-        s(&gt),
-        "--descriptors",
-        &format!("hand={}", s(&desc)),
-        "--metric",
-        "euclidean",
-        "--json",
-        s(&json),
-        "--out",
-        s(&out_dir),
-    ]);
+    let desc = run.npy("d.npy", &desc);
+    let run = run.with_descriptor_file("hand", desc);
+    let json = run.join("out.json");
+    let out_dir = run.join("out");
+    let stdout = run
+        .command("evaluate")
+        .flag("--metric", "euclidean")
+        .json(&json)
+        .out(&out_dir)
+        .ok();
     assert!(stdout.contains("submaps: 4"), "{stdout}");
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
@@ -278,21 +268,12 @@ fn the_same_through_the_command_line() {
     assert_eq!(lines.len(), 7);
     assert!(out_dir.join("curve_time.csv").exists());
     // the rules can be chosen, including a custom combined rule
-    let stdout = run_ok(&[
-        "evaluate",
-        "--slam",
-        s(&slam),
-        "--gt",
-        s(&gt),
-        "--descriptors",
-        &format!("hand={}", s(&desc)),
-        "--metric",
-        "euclidean",
-        "--rules",
-        "comb:2,10,2,vpr",
-        "--json",
-        s(&json),
-    ]);
+    let stdout = run
+        .command("evaluate")
+        .flag("--metric", "euclidean")
+        .flag("--rules", "comb:2,10,2,vpr")
+        .json(&json)
+        .ok();
     assert!(stdout.contains("comb:2,10,2"), "{stdout}");
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();

@@ -12,7 +12,7 @@ use rand_chacha::ChaCha8Rng;
 use submerge_core::input::descriptors::read_descriptor_file;
 use submerge_describe::hdc::{Basis, ImageFeatures, aggregate};
 
-use crate::util::{python_imports, run_err, run_ok, s, stderr};
+use crate::util::{Cli, TestDir, python_imports, run_err, run_ok, s, stderr};
 
 /// Random local features of one image: `k` keypoints in a 640 x 480 image, `d`-D.
 fn random_image(rng: &mut ChaCha8Rng, k: usize, d: usize) -> ImageFeatures {
@@ -89,7 +89,7 @@ fn read_rows(path: &Path) -> Vec<Vec<f64>> {
 
 #[test]
 fn local_feature_files_give_the_library_s_aggregation() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let (folder, images) = feature_folder(dir.path(), 1);
     let (out, basis) = (dir.path().join("hdc.npz"), dir.path().join("basis.npz"));
     let printed = run_ok(&[
@@ -156,7 +156,7 @@ fn equals_a_numpy_reimplementation() {
     if !python_imports("numpy", "pip install numpy") {
         return;
     }
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let (folder, _) = feature_folder(dir.path(), 2);
     let (out, basis) = (dir.path().join("hdc.npz"), dir.path().join("basis.npz"));
     run_ok(&[
@@ -204,7 +204,7 @@ fn equals_a_numpy_reimplementation() {
 
 #[test]
 fn one_archive_for_all_images_equals_one_file_per_image() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let (folder, images) = feature_folder(dir.path(), 3);
     let archive = dir.path().join("all.npz");
     {
@@ -284,7 +284,7 @@ fn one_archive_for_all_images_equals_one_file_per_image() {
 fn a_blank_image_s_zero_row_is_read_back_by_evaluate_and_vpr_eval_with_a_warning() {
     // Ten images 10 s apart on a loop: the last revisits the first; image 5 has a single
     // feature, so its descriptor is all zeros.
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let d = dir.path();
     let mut rng = ChaCha8Rng::seed_from_u64(9);
     let folder = d.join("features");
@@ -320,22 +320,14 @@ fn a_blank_image_s_zero_row_is_read_back_by_evaluate_and_vpr_eval_with_a_warning
     );
     let file = read_descriptor_file(&out).unwrap();
     assert_eq!(file.matrix.zero_rows(), 1);
-    let spec = format!("hdc={}", s(&out));
     let warning = "1 descriptor row is all zeros (blank images?): their cosine similarity to every frame is 0";
     let json = d.join("e.json");
-    let run = |args: &[&str]| crate::util::run_ok_with_stderr(args).1;
-    let said = run(&[
-        "evaluate",
-        "--slam",
-        s(&slam),
-        "--gt",
-        s(&gt),
-        "--descriptors",
-        &spec,
-        "--json",
-        s(&json),
-        "-q",
-    ]);
+    let said = Cli::run("evaluate", &slam, &gt)
+        .method("hdc", &out)
+        .json(&json)
+        .quiet()
+        .ok_with_stderr()
+        .1;
     let e: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     assert!(
@@ -343,17 +335,11 @@ fn a_blank_image_s_zero_row_is_read_back_by_evaluate_and_vpr_eval_with_a_warning
         "{e}"
     );
     assert_eq!(said.matches(warning).count(), 1, "{said}");
-    let said = run(&[
-        "vpr-eval",
-        "--slam",
-        s(&slam),
-        "--gt",
-        s(&gt),
-        "--descriptors",
-        &spec,
-        "--json",
-        s(&json),
-    ]);
+    let said = Cli::run("vpr-eval", &slam, &gt)
+        .method("hdc", &out)
+        .json(&json)
+        .ok_with_stderr()
+        .1;
     assert!(
         said.contains(&format!("warning: {}: {warning}", out.display())),
         "{said}"
@@ -363,7 +349,7 @@ fn a_blank_image_s_zero_row_is_read_back_by_evaluate_and_vpr_eval_with_a_warning
 
 #[test]
 fn the_output_is_byte_identical_on_one_and_two_threads() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let (folder, _) = feature_folder(dir.path(), 4);
     let out = dir.path().join("t.npz");
     let outputs = crate::util::output_on_threads(
@@ -404,7 +390,7 @@ fn fails_with(dir: &Path, input: &Path, extra: &[&str], expected: &str) {
 
 #[test]
 fn bad_local_features_get_one_clear_line() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let mut rng = ChaCha8Rng::seed_from_u64(5);
     let good = random_image(&mut rng, 10, 8);
     let case = |name: &str, f: &dyn Fn(&mut NpzWriter<std::fs::File>)| -> PathBuf {
@@ -489,7 +475,7 @@ fn bad_local_features_get_one_clear_line() {
     let empty = dir.path().join("empty");
     std::fs::create_dir_all(&empty).unwrap();
     fails_with(dir.path(), &empty, &[], "found none");
-    let h5 = crate::util::write(dir.path(), "f.h5", "");
+    let h5 = dir.write("f.h5", "");
     fails_with(
         dir.path(),
         &h5,
@@ -567,7 +553,7 @@ fn textured(seed: u64, shift: u32) -> image::GrayImage {
 
 #[test]
 fn orb_features_of_images_place_a_shifted_view_nearest_its_scene() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let images = dir.path().join("img");
     std::fs::create_dir_all(&images).unwrap();
     textured(1, 0).save(images.join("0.png")).unwrap();
@@ -599,7 +585,7 @@ fn orb_hdc_on_corridor_against_the_published_methods() {
     let Some((query, refs, gt)) = crate::util::corridor() else {
         return;
     };
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let (q, r) = (dir.path().join("q.npz"), dir.path().join("r.npz"));
     for (images, out) in [(&query, &q), (&refs, &r)] {
         run_ok(&[

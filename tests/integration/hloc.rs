@@ -9,7 +9,7 @@ use submerge_core::input::descriptors::read_descriptor_file;
 use submerge_core::input::hloc::LocalFeatureFile;
 use submerge_core::timestamp::Nanos;
 
-use crate::util::{Cli, python_imports, run_python_script, s, simulated};
+use crate::util::{Cli, TestDir, python_imports, run_python_script, simulated};
 
 fn fixture(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -72,7 +72,7 @@ fn local_features_are_transposed_to_one_row_per_keypoint() {
 
 #[test]
 fn truncated_and_foreign_files_get_one_line() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let bytes = std::fs::read(fixture("global.h5")).unwrap();
     for (name, cut) in [("half.h5", bytes.len() / 2), ("tail.h5", bytes.len() - 100)] {
         let p = dir.path().join(name);
@@ -87,19 +87,13 @@ fn truncated_and_foreign_files_get_one_line() {
     let slam = crate::util::write(&run, "slam.txt", "0 0 0 0 0 0 0 1 0\n1 0 0 0 0 0 0 1 1\n");
     let gt = crate::util::write(&run, "gt.txt", "0 0 0 0 0 0 0 1\n1 0 0 0 0 0 0 1\n");
     let npy = crate::util::write(&run, "not.h5", "\u{93}NUMPY");
-    Cli::new("evaluate")
-        .path("--slam", &slam)
-        .path("--gt", &gt)
-        .arg("--descriptors")
-        .arg(format!("x={}", fixture("local.h5").display()))
-        .path("--json", &out)
+    Cli::run("evaluate", &slam, &gt)
+        .method("x", &fixture("local.h5"))
+        .json(&out)
         .fails_with("these are local features", &out);
-    Cli::new("evaluate")
-        .path("--slam", &slam)
-        .path("--gt", &gt)
-        .arg("--descriptors")
-        .arg(format!("x={}", npy.display()))
-        .path("--json", &out)
+    Cli::run("evaluate", &slam, &gt)
+        .method("x", &npy)
+        .json(&out)
         .fails_with("not.h5", &out);
 }
 
@@ -130,7 +124,7 @@ fn hostile_files_get_one_line_not_a_crash() {
     let flat = LocalFeatureFile::open(&hostile("descriptors-1d.h5")).unwrap();
     let e = flat.image(0).unwrap_err().to_string();
     one_line(e, "expected d x 0 descriptors as hloc stores them");
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let out = dir.path().join("hdc.npz");
     Cli::new("describe hdc")
         .path("--local-features", &hostile("descriptors-1d.h5"))
@@ -142,12 +136,9 @@ fn hostile_files_get_one_line_not_a_crash() {
 /// `evaluate --json` on a simulated session with `desc` as `sim-strong`.
 fn evaluate_json(session: &Path, desc: &Path) -> String {
     let json = session.join("out.json");
-    Cli::new("evaluate")
-        .path("--slam", &session.join("slam.txt"))
-        .path("--gt", &session.join("gt.txt"))
-        .arg("--descriptors")
-        .arg(format!("sim-strong={}", desc.display()))
-        .path("--json", &json)
+    Cli::session("evaluate", session)
+        .method("sim-strong", desc)
+        .json(&json)
         .ok();
     std::fs::read_to_string(json).unwrap()
 }
@@ -157,7 +148,7 @@ fn h5py_global_features_give_the_numbers_of_the_npy() {
     if !python_imports("h5py, numpy", "pip install h5py numpy") {
         return;
     }
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     simulated(dir.path(), 1, 4, 1.0, (20.0, 25.0));
     let session = dir.path().join("session-1");
     let npy = session.join("descriptors/sim-strong.npy");
@@ -178,11 +169,10 @@ fn h5py_global_features_give_the_numbers_of_the_npy() {
     // HDF5 2.0 (h5py >= 3.16) writes chunked datasets with libver="latest" in a layout
     // that the reader refuses with a hint; older HDF5 writes one it reads.
     let latest = h5.join("latest-gzip.h5");
-    let result = crate::util::submerge()
-        .args(["evaluate", "--slam", s(&session.join("slam.txt"))])
-        .args(["--gt", s(&session.join("gt.txt")), "--descriptors"])
-        .arg(format!("sim-strong={}", latest.display()))
-        .args(["--json", s(&dir.path().join("latest.json"))])
+    let result = Cli::session("evaluate", &session)
+        .method("sim-strong", &latest)
+        .json(&dir.path().join("latest.json"))
+        .command()
         .output()
         .unwrap();
     if !result.status.success() {
@@ -202,7 +192,7 @@ fn h5py_local_features_give_the_hdc_of_the_npz() {
     if !python_imports("h5py, numpy", "pip install h5py numpy") {
         return;
     }
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let (folder, _) = crate::hdc::feature_folder(dir.path(), 5);
     run_python_script(
         "make_hloc_files.py",

@@ -16,7 +16,7 @@ use submerge_core::progress::NoProgress;
 use submerge_core::rules::Rule;
 use submerge_core::run::LoadedRun;
 
-use crate::util::{python_imports, run_err, run_ok, s, stderr, write, write_npy_f64};
+use crate::util::{Cli, RunOnDisk, TestDir, python_imports, s, stderr};
 
 /// A run with known submap transforms: `slam[f] = truth[j]^-1 (gt[f])` for frame `f` of
 /// submap `j`.
@@ -337,7 +337,9 @@ fn a_planted_false_edge_shows_in_the_ate() {
     assert!(gt.joined_ate_rmse.unwrap() < 1e-6);
 }
 
-fn write_scenario(dir: &Path, sc: &Scenario) -> (String, String, String) {
+/// The scenario written to a temporary folder of its own: `slam.txt`, `gt.txt` and its
+/// descriptors as `place` (`desc.npy`).
+fn write_scenario(sc: &Scenario) -> RunOnDisk {
     let line = |t: submerge_core::timestamp::Nanos, p: &Pose| {
         let q = p.rotation.quaternion();
         let v = p.translation;
@@ -356,42 +358,27 @@ fn write_scenario(dir: &Path, sc: &Scenario) -> (String, String, String) {
         ));
         gt.push_str(&format!("{}\n", line(sc.times[f], &sc.gt[f])));
     }
-    let slam = write(dir, "slam.txt", &slam);
-    let gt = write(dir, "gt.txt", &gt);
-    let d = write_npy_f64(dir, "desc.npy", &sc.descriptors);
-    (s(&slam).into(), s(&gt).into(), format!("place={}", s(&d)))
+    let run = TestDir::new().into_run(&slam, &gt);
+    let d = run.npy("desc.npy", &sc.descriptors);
+    run.with_descriptor_file("place", d)
 }
 
 #[test]
 fn the_command_writes_what_the_spec_names_and_agrees_with_evo() {
-    let dir = tempfile::tempdir().unwrap();
     let sc = scenario(4, 150);
-    let (slam, gt, desc) = write_scenario(dir.path(), &sc);
-    let out = dir.path().join("joined");
-    let stdout = run_ok(&[
-        "join",
-        "--slam",
-        &slam,
-        "--gt",
-        &gt,
-        "--descriptors",
-        &desc,
-        "--rule",
-        "comb1",
-        "--threshold",
-        "0.1",
-        "--out",
-        s(&out),
-        "--json",
-        s(&dir.path().join("j.json")),
-        "-q",
-    ]);
+    let run = write_scenario(&sc);
+    let out = run.join("joined");
+    let stdout = run
+        .command("join")
+        .flag("--rule", "comb1")
+        .flag("--threshold", "0.1")
+        .out(&out)
+        .json(&run.join("j.json"))
+        .quiet()
+        .ok();
     assert!(stdout.contains("largest component"), "{stdout}");
     let text = std::fs::read_to_string(out.join("join.json")).unwrap();
-    assert_eq!(
-        text,
-        std::fs::read_to_string(dir.path().join("j.json")).unwrap()
-    );
+    assert_eq!(text, std::fs::read_to_string(run.join("j.json")).unwrap());
     let doc: serde_json::Value = serde_json::from_str(&text).unwrap();
     assert_eq!(doc["rule"], "comb1");
     assert_eq!(doc["threshold"], 0.1);
@@ -429,7 +416,7 @@ fn the_command_writes_what_the_spec_names_and_agrees_with_evo() {
     // evo's ATE of the largest component (`oracle`: a skip without evo, a failure under
     // SUBMERGE_REQUIRE_ORACLES).
     let largest = out.join("joined_0.tum");
-    let args = ["tum", gt.as_str(), s(&largest), "-as"];
+    let args = ["tum", s(&run.gt), s(&largest), "-as"];
     // The console script, else its entry point (pip may put scripts off the PATH); 127 is
     // a wrapper's "not found" (a pyenv shim of a version without evo).
     let evo = match std::process::Command::new("evo_ape").args(args).output() {
@@ -472,24 +459,14 @@ fn the_command_writes_what_the_spec_names_and_agrees_with_evo() {
 
 #[test]
 fn components_equal_the_reachability_of_evaluate() {
-    let dir = tempfile::tempdir().unwrap();
     let sc = scenario(5, 90);
-    let (slam, gt, desc) = write_scenario(dir.path(), &sc);
-    let json = dir.path().join("e.json");
-    run_ok(&[
-        "evaluate",
-        "--slam",
-        &slam,
-        "--gt",
-        &gt,
-        "--descriptors",
-        &desc,
-        "--rules",
-        "time,vpr,comb1,comb2",
-        "--json",
-        s(&json),
-        "-q",
-    ]);
+    let run = write_scenario(&sc);
+    let json = run.join("e.json");
+    run.command("evaluate")
+        .flag("--rules", "time,vpr,comb1,comb2")
+        .json(&json)
+        .quiet()
+        .ok();
     let eval: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     let weights: Vec<f64> = eval["submap_frames"]
@@ -517,25 +494,14 @@ fn components_equal_the_reachability_of_evaluate() {
             // parses floats exactly with its float_roundtrip feature; a time threshold is
             // taken to the nanosecond, so just above is one more nanosecond).
             let tau = Rule::parse_list(rule).unwrap()[0].just_above(t);
-            let out = dir.path().join(format!("j-{rule}-{t}"));
-            run_ok(&[
-                "join",
-                "--slam",
-                &slam,
-                "--gt",
-                &gt,
-                "--descriptors",
-                &desc,
-                "--rule",
-                rule,
-                "--threshold",
-                &tau.to_string(),
-                "--tradeoff-points",
-                "0",
-                "--out",
-                s(&out),
-                "-q",
-            ]);
+            let out = run.join(format!("j-{rule}-{t}"));
+            run.command("join")
+                .flag("--rule", rule)
+                .flag("--threshold", tau)
+                .flag("--tradeoff-points", 0)
+                .out(&out)
+                .quiet()
+                .ok();
             let doc: serde_json::Value =
                 serde_json::from_str(&std::fs::read_to_string(out.join("join.json")).unwrap())
                     .unwrap();
@@ -562,16 +528,15 @@ fn components_equal_the_reachability_of_evaluate() {
 
 #[test]
 fn bad_join_input_gets_one_line_and_no_output() {
-    let dir = tempfile::tempdir().unwrap();
     let sc = scenario(6, 150);
-    let (slam, gt, desc) = write_scenario(dir.path(), &sc);
-    let out = dir.path().join("out");
-    let o = s(&out);
+    let run = write_scenario(&sc);
+    let desc = run.specs().remove(0);
+    let out = run.join("out");
     let mut bad = sc.descriptors.clone();
     bad[77][3] = f64::NAN;
-    let nan = format!("nan={}", s(&write_npy_f64(dir.path(), "nan.npy", &bad)));
+    let nan = format!("nan={}", s(&run.npy("nan.npy", &bad)));
     let rows = &sc.descriptors[..sc.descriptors.len() - 1];
-    let short = format!("short={}", s(&write_npy_f64(dir.path(), "short.npy", rows)));
+    let short = format!("short={}", s(&run.npy("short.npy", rows)));
     let cases: Vec<(Vec<&str>, &str)> = vec![
         (
             vec![
@@ -638,50 +603,38 @@ fn bad_join_input_gets_one_line_and_no_output() {
         ),
     ];
     for (extra, expected) in cases {
-        let mut args = vec!["join", "--slam", &slam, "--gt", &gt, "--out", o, "-q"];
-        args.extend(extra.iter().copied());
-        crate::util::expect_one_line_error(&args, expected, &out);
+        Cli::run("join", &run.slam, &run.gt)
+            .out(&out)
+            .quiet()
+            .args_from(extra)
+            .fails_with(expected, &out);
     }
-    let e = stderr(&run_err(&[
-        "join",
-        "--slam",
-        &slam,
-        "--descriptors",
-        &desc,
-        "--rule",
-        "vpr",
-        "--threshold",
-        "0.1",
-        "--relative-pose",
-        "gt",
-        "--out",
-        o,
-        "-q",
-    ]));
+    let e = Cli::new("join")
+        .slam(&run.slam)
+        .descriptors(run.specs())
+        .flag("--rule", "vpr")
+        .flag("--threshold", "0.1")
+        .flag("--relative-pose", "gt")
+        .out(&out)
+        .quiet()
+        .err_text();
     assert!(e.contains("needs the ground truth"), "{e}");
     assert!(!out.exists());
 }
 
 #[test]
 fn without_ground_truth_and_with_one_submap() {
-    let dir = tempfile::tempdir().unwrap();
     let sc = scenario(7, 2000);
-    let (slam, _, desc) = write_scenario(dir.path(), &sc);
-    let out = dir.path().join("one");
-    run_ok(&[
-        "join",
-        "--slam",
-        &slam,
-        "--descriptors",
-        &desc,
-        "--rule",
-        "vpr",
-        "--threshold",
-        "0.1",
-        "--out",
-        s(&out),
-        "-q",
-    ]);
+    let run = write_scenario(&sc);
+    let out = run.join("one");
+    Cli::new("join")
+        .slam(&run.slam)
+        .descriptors(run.specs())
+        .flag("--rule", "vpr")
+        .flag("--threshold", "0.1")
+        .out(&out)
+        .quiet()
+        .ok();
     let doc: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("join.json")).unwrap()).unwrap();
     assert_eq!(doc["components"].as_array().unwrap().len(), 1);
@@ -692,7 +645,7 @@ fn without_ground_truth_and_with_one_submap() {
     // The joined trajectory of one submap is that submap.
     let joined = std::fs::read_to_string(out.join("joined_0.tum")).unwrap();
     let first = joined.lines().find(|l| !l.starts_with('#')).unwrap();
-    let slam_text = std::fs::read_to_string(&slam).unwrap();
+    let slam_text = std::fs::read_to_string(&run.slam).unwrap();
     let slam_first = slam_text.lines().next().unwrap();
     let numbers =
         |l: &str| -> Vec<f64> { l.split_whitespace().map(|x| x.parse().unwrap()).collect() };
@@ -705,30 +658,18 @@ fn without_ground_truth_and_with_one_submap() {
 
 #[test]
 fn join_outputs_are_byte_identical_across_threads_and_stale_files_go() {
-    let dir = tempfile::tempdir().unwrap();
     let sc = scenario(8, 80);
-    let (slam, gt, desc) = write_scenario(dir.path(), &sc);
+    let on_disk = write_scenario(&sc);
     let run = |threads: &str, out: &Path, tau: &str| {
-        run_ok(&[
-            "--threads",
-            threads,
-            "join",
-            "--slam",
-            &slam,
-            "--gt",
-            &gt,
-            "--descriptors",
-            &desc,
-            "--rule",
-            "comb2",
-            "--threshold",
-            tau,
-            "--out",
-            s(out),
-            "-q",
-        ]);
+        on_disk
+            .fill(Cli::new("--threads").arg(threads).arg("join"))
+            .flag("--rule", "comb2")
+            .flag("--threshold", tau)
+            .out(out)
+            .quiet()
+            .ok();
     };
-    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    let (a, b) = (on_disk.join("a"), on_disk.join("b"));
     run("1", &a, "0.001");
     run("2", &b, "0.001");
     let names: Vec<_> = std::fs::read_dir(&a)

@@ -10,7 +10,7 @@ use ndarray::{Array2, Axis};
 use submerge_describe::images::{GreyImage, read_grey};
 use submerge_describe::orb::{brief, fast, filters, orientation};
 
-use crate::util::shared_data;
+use crate::util::{TestDir, shared_data};
 
 const SCRIPT: &str = r#"
 import sys, numpy as np, cv2
@@ -69,7 +69,7 @@ fn textured(seed: u64) -> GreyImage {
 }
 
 fn compare(img: &GreyImage, label: &str) {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     ndarray_npy::write_npy(dir.path().join("img.npy"), &to_array(img)).unwrap();
     let script = dir.path().join("opencv.py");
     std::fs::write(&script, SCRIPT).unwrap();
@@ -186,7 +186,7 @@ fn write_images(dir: &Path, n: usize, seed: u64) {
 #[test]
 fn vocabulary_train_and_describe_orb_bow_write_what_they_promise() {
     use crate::util::{run_ok, s};
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let images = dir.path().join("images");
     write_images(&images, 6, 3);
     let voc = dir.path().join("voc.txt");
@@ -361,9 +361,9 @@ fn read_bow(path: &Path) -> Vec<Vec<(u32, f64)>> {
 
 #[test]
 fn evaluate_and_join_take_orb_bow_descriptors() {
-    use crate::util::{run_ok, s, write};
+    use crate::util::{Cli, run_ok, s};
     use submerge_core::descriptors::bow::l1_score;
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let images = dir.path().join("images");
     // Twelve frames: two passes over six places (shifted views), in four submaps.
     write_images(&images, 6, 5);
@@ -408,24 +408,15 @@ fn evaluate_and_join_take_orb_bow_descriptors() {
         slam.push_str(&format!("{t} {x} 0 0 0 0 0 1 {label}\n"));
         gt.push_str(&format!("{t} {x} 0 0 0 0 0 1\n"));
     }
-    let slam = write(dir.path(), "slam.txt", &slam);
-    let gt = write(dir.path(), "gt.txt", &gt);
+    let slam = dir.write("slam.txt", &slam);
+    let gt = dir.write("gt.txt", &gt);
     let json = dir.path().join("e.json");
-    let desc = format!("orb={}", s(&npz));
-    run_ok(&[
-        "evaluate",
-        "--slam",
-        s(&slam),
-        "--gt",
-        s(&gt),
-        "--descriptors",
-        &desc,
-        "--rules",
-        "vpr",
-        "--json",
-        s(&json),
-        "-q",
-    ]);
+    Cli::run("evaluate", &slam, &gt)
+        .method("orb", &npz)
+        .flag("--rules", "vpr")
+        .json(&json)
+        .quiet()
+        .ok();
     let doc: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     let got: Vec<f64> = doc["results"][0]["curve"]
@@ -460,22 +451,13 @@ fn evaluate_and_join_take_orb_bow_descriptors() {
     assert!(got[0].abs() < 1e-12, "{}", got[0]);
     // join takes them too.
     let out = dir.path().join("joined");
-    run_ok(&[
-        "join",
-        "--slam",
-        s(&slam),
-        "--gt",
-        s(&gt),
-        "--descriptors",
-        &desc,
-        "--rule",
-        "vpr",
-        "--threshold",
-        "0.5",
-        "--out",
-        s(&out),
-        "-q",
-    ]);
+    Cli::run("join", &slam, &gt)
+        .method("orb", &npz)
+        .flag("--rule", "vpr")
+        .flag("--threshold", "0.5")
+        .out(&out)
+        .quiet()
+        .ok();
     let j: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("join.json")).unwrap()).unwrap();
     assert!(!j["edges"].as_array().unwrap().is_empty());
@@ -487,7 +469,7 @@ fn orb_bow_on_corridor_against_the_published_methods() {
     let Some((query, refs, gt)) = crate::util::corridor() else {
         return;
     };
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let voc = dir.path().join("voc.txt");
     run_ok(&[
         "vocabulary",

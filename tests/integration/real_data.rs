@@ -14,7 +14,7 @@ use submerge_core::rules::Rule;
 use submerge_core::timestamp::Nanos;
 
 use crate::literal::{Case, assert_equals_literal, literal_curve_from, literal_matrices};
-use crate::util::{run_ok, s, shared_data, write, write_npy_f64};
+use crate::util::{Cli, TestDir, s, shared_data, write};
 
 #[test]
 fn kitti_00_poses_and_times() {
@@ -186,7 +186,7 @@ fn kitti_00_through_the_command_line_with_per_submap_files() {
         return;
     };
     let poses = shared_data("kitti-00/poses.txt").unwrap();
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     // one TUM file per submap, as ORB-SLAM3's per-map writer would give
     let mut files: std::collections::BTreeMap<i64, String> = Default::default();
     for (k, &l) in case.labels.iter().enumerate() {
@@ -202,21 +202,15 @@ fn kitti_00_through_the_command_line_with_per_submap_files() {
             text,
         );
     }
-    let desc = write_npy_f64(dir.path(), "place.npy", &case.descriptors);
-    let place = format!("place={}", s(&desc));
+    let desc = dir.npy("place.npy", &case.descriptors);
     let maps = dir.path().join("maps");
     let evaluate = |json: &std::path::Path, more: &[&str]| {
-        let mut args = vec!["evaluate", "--slam", s(&maps), "--gt", s(&poses)];
-        args.extend([
-            "--gt-format",
-            "kitti",
-            "--descriptors",
-            &place,
-            "--json",
-            s(json),
-        ]);
-        args.extend(more);
-        run_ok(&args);
+        Cli::run("evaluate", &maps, &poses)
+            .flag("--gt-format", "kitti")
+            .method("place", &desc)
+            .json(json)
+            .args_from(more)
+            .ok();
     };
     let json = dir.path().join("kitti.json");
     evaluate(&json, &[]);

@@ -11,7 +11,9 @@ use submerge_core::simulate::write::write_dataset;
 use submerge_core::simulate::{SimulationConfig, simulate_campus};
 use submerge_report::experiments::read_experiments;
 
-use crate::util::{run_err, run_ok, run_ok_with_stderr, s, shared_data, stderr, write};
+use crate::util::{
+    Cli, TestDir, run_err, run_ok, run_ok_with_stderr, s, shared_data, stderr, write,
+};
 
 fn small_config(seed: u64) -> SimulationConfig {
     let mut config = SimulationConfig::default();
@@ -24,7 +26,7 @@ fn small_config(seed: u64) -> SimulationConfig {
 
 #[test]
 fn simulated_sessions_read_back_with_what_was_generated() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let sessions = simulate_campus(&small_config(3));
     let truths = write_dataset(dir.path(), &sessions).unwrap();
     assert_eq!(truths.len(), 2);
@@ -59,9 +61,9 @@ fn simulated_sessions_read_back_with_what_was_generated() {
 
 #[test]
 fn simulation_is_deterministic_and_seeded() {
-    let a = tempfile::tempdir().unwrap();
-    let b = tempfile::tempdir().unwrap();
-    let c = tempfile::tempdir().unwrap();
+    let a = TestDir::new();
+    let b = TestDir::new();
+    let c = TestDir::new();
     write_dataset(a.path(), &simulate_campus(&small_config(9))).unwrap();
     write_dataset(b.path(), &simulate_campus(&small_config(9))).unwrap();
     write_dataset(c.path(), &simulate_campus(&small_config(10))).unwrap();
@@ -82,7 +84,7 @@ fn simulation_is_deterministic_and_seeded() {
 #[test]
 fn method_quality_orders_the_vpr_rule() {
     // the strong method must beat the weak one on average over sessions
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     crate::util::simulated(dir.path(), 3, 4, 1.0, (30.0, 40.0));
     let experiments = read_experiments(&dir.path().join("experiments.toml")).unwrap();
     let (mut strong, mut weak) = (0.0, 0.0);
@@ -103,7 +105,7 @@ fn method_quality_orders_the_vpr_rule() {
 
 #[test]
 fn report_numbers_equal_evaluate_json() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let data = dir.path().join("data");
     write_dataset(&data, &simulate_campus(&small_config(5))).unwrap();
     let out = dir.path().join("report");
@@ -129,25 +131,13 @@ fn report_numbers_equal_evaluate_json() {
     for name in ["session-1", "session-2"] {
         let session = data.join(name);
         let json = dir.path().join(format!("{name}.json"));
-        let mut args = vec![
-            "evaluate".to_string(),
-            "--slam".into(),
-            s(&session.join("slam.txt")).into(),
-            "--gt".into(),
-            s(&session.join("gt.txt")).into(),
-            "--json".into(),
-            s(&json).into(),
-            "--descriptors".into(),
-        ];
         // in the order of experiments.toml, as the report keeps it
-        for m in ["sim-strong", "sim-medium", "sim-weak"] {
-            args.push(format!(
-                "{m}={}",
-                s(&session.join(format!("descriptors/{m}.npy")))
-            ));
-        }
-        let args: Vec<&str> = args.iter().map(String::as_str).collect();
-        run_ok(&args);
+        let specs = ["sim-strong", "sim-medium", "sim-weak"]
+            .map(|m| format!("{m}={}", s(&session.join(format!("descriptors/{m}.npy")))));
+        Cli::session("evaluate", &session)
+            .json(&json)
+            .descriptors(specs)
+            .ok();
         let v: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
         for r in v["results"].as_array().unwrap() {
@@ -235,8 +225,8 @@ fn report_numbers_equal_evaluate_json() {
 
 #[test]
 fn experiments_file_errors() {
-    let dir = tempfile::tempdir().unwrap();
-    let p = write(dir.path(), "e.toml", "rules = [\"time\"]\nbogus = 3\n");
+    let dir = TestDir::new();
+    let p = dir.write("e.toml", "rules = [\"time\"]\nbogus = 3\n");
     let out = run_err(&[
         "report",
         "--config",
@@ -246,7 +236,7 @@ fn experiments_file_errors() {
     ]);
     let e = stderr(&out);
     assert!(e.contains("e.toml:2:") && e.contains("bogus"), "{e}");
-    let p = write(dir.path(), "f.toml", "rules = [\"time\"]\n");
+    let p = dir.write("f.toml", "rules = [\"time\"]\n");
     let e = stderr(&run_err(&["report", "--config", s(&p)]));
     assert!(e.contains("expected at least one [[dataset]]"), "{e}");
     let p = write(
@@ -280,7 +270,7 @@ fn simulate_from_kitti_ground_truth() {
     let Some(poses) = shared_data("kitti-00/poses.txt") else {
         return;
     };
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let stdout = run_ok(&[
         "simulate",
         "--from-gt",
@@ -313,7 +303,7 @@ fn simulate_from_kitti_ground_truth() {
 
 #[test]
 fn demo_writes_the_report() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let out = dir.path().join("demo");
     let (stdout, stderr) =
         run_ok_with_stderr(&["demo", "--sessions", "1", "--out", s(&out), "--quiet"]);

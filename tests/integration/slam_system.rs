@@ -6,7 +6,7 @@ use std::path::Path;
 
 use serde_json::Value;
 
-use crate::util::{Cli, run_ok, s, simulated, write};
+use crate::util::{Cli, TestDir, run_ok, s, simulated};
 
 /// The fenced blocks of the README that follow a `<!-- file: NAME -->` marker.
 fn readme_files() -> Vec<(String, String)> {
@@ -24,7 +24,7 @@ fn readme_files() -> Vec<(String, String)> {
 
 #[test]
 fn the_readme_orb_slam3_example_gives_what_it_says() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let files = readme_files();
     let names: Vec<&str> = files.iter().map(|(n, _)| n.as_str()).collect();
     assert_eq!(
@@ -52,14 +52,12 @@ fn the_readme_orb_slam3_example_gives_what_it_says() {
             gt.push_str(&format!("{sec}.{frac} {} 0 0 0 0 0 1\n", x0 + x));
         }
     }
-    let gt = write(dir.path(), "gt.txt", &gt);
+    let gt = dir.write("gt.txt", &gt);
     let json = dir.path().join("out.json");
-    let printed = Cli::new("evaluate")
-        .path("--slam", &dir.path().join("run"))
-        .path("--gt", &gt)
+    let printed = Cli::run("evaluate", &dir.path().join("run"), &gt)
         .path("--slam-merges", &dir.path().join("merges.txt"))
         .path("--slam-log", &dir.path().join("orbslam3.log"))
-        .path("--json", &json)
+        .json(&json)
         .ok();
     let readme =
         std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap();
@@ -91,7 +89,7 @@ fn the_readme_orb_slam3_example_gives_what_it_says() {
 
 #[test]
 fn the_report_shows_the_slam_systems_counts_and_marker() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     simulated(dir.path(), 2, 4, 1.0, (20.0, 25.0));
     let out = dir.path().join("report");
     run_ok(&[
@@ -131,25 +129,14 @@ fn the_report_shows_the_slam_systems_counts_and_marker() {
 
 #[test]
 fn bad_merges_and_logs_get_one_line() {
-    let dir = tempfile::tempdir().unwrap();
-    let slam = write(
-        dir.path(),
-        "slam.txt",
+    let run = TestDir::new().into_run(
         "0 0 0 0 0 0 0 1 3\n1 0 0 0 0 0 0 1 3\n5 0 0 0 0 0 0 1 8\n6 0 0 0 0 0 0 1 8\n",
-    );
-    let gt = write(
-        dir.path(),
-        "gt.txt",
         "0 0 0 0 0 0 0 1\n1 0 0 0 0 0 0 1\n5 0 0 0 0 0 0 1\n6 0 0 0 0 0 0 1\n",
     );
-    let out = dir.path().join("out.json");
+    let out = run.join("out.json");
     let evaluate = |flag: &str, name: &str, text: &str| {
-        let p = write(dir.path(), name, text);
-        Cli::new("evaluate")
-            .path("--slam", &slam)
-            .path("--gt", &gt)
-            .path(flag, &p)
-            .path("--json", &out)
+        let p = run.write(name, text);
+        run.command("evaluate").path(flag, &p).json(&out)
     };
     evaluate("--slam-merges", "twice.txt", "3 8\n8 8\n3 3\n").fails_with(
         "twice.txt:3: submap 3 is listed twice (first on line 1)",
@@ -167,19 +154,13 @@ fn bad_merges_and_logs_get_one_line() {
         .fails_with("three.txt:1: expected SUBMAP MAP", &out);
     evaluate("--slam-log", "gt-as-log.txt", "0 0 0 0 0 0 0 1\n")
         .fails_with("expected ORB-SLAM3's console output", &out);
-    Cli::new("evaluate")
-        .path("--slam", &slam)
-        .path("--gt", &gt)
-        .path("--slam-log", &dir.path().join("missing.log"))
-        .path("--json", &out)
+    run.command("evaluate")
+        .path("--slam-log", &run.join("missing.log"))
+        .json(&out)
         .fails_with("missing.log", &out);
     // A merges file that lists only the submap that moved is enough.
-    let p = write(dir.path(), "moved.txt", "3 8\n");
-    let printed = Cli::new("evaluate")
-        .path("--slam", &slam)
-        .path("--gt", &gt)
-        .path("--slam-merges", &p)
-        .ok();
+    let p = run.write("moved.txt", "3 8\n");
+    let printed = run.command("evaluate").path("--slam-merges", &p).ok();
     assert!(
         printed.contains(
             "SLAM's own merging: coverage 1.0000, precision 1.0000 (1 map from 2 submaps)"

@@ -19,10 +19,7 @@ use submerge_core::sweep::CurvePoint;
 use submerge_core::timestamp::Nanos;
 
 use crate::literal::{Case, assert_equals_literal, literal_curve};
-use crate::util::{
-    evaluate_args, expect_one_line_error, run_ok, run_ok_with_stderr, s, shared_data, write,
-    write_npy_f64,
-};
+use crate::util::{Cli, RunOnDisk, TestDir, shared_data, write, write_npy_f64};
 
 /// Frame `k` of a grid run is at `k / 10` s after the clock's offset.
 const STEP: Nanos = Nanos(100_000_000);
@@ -204,11 +201,14 @@ fn write_run(dir: &Path, run: &GridRun, clock: Clock) -> (PathBuf, PathBuf) {
 fn evaluate_with(root: &Path, run: &GridRun, clock: Clock) -> serde_json::Value {
     let dir = root.join(format!("{clock:?}").replace(['(', ')', ',', ' '], "_"));
     let (slam, gt) = write_run(&dir, run, clock);
-    let desc = format!("d={}", s(&write_npy_f64(&dir, "d.npy", &run.descriptors)));
+    let desc = write_npy_f64(&dir, "d.npy", &run.descriptors);
     let json = dir.join("e.json");
-    let mut args = evaluate_args(&slam, &gt, &desc);
-    args.extend(["--rules", RULES, "--json", s(&json), "-q"]);
-    run_ok(&args);
+    Cli::run("evaluate", &slam, &gt)
+        .method("d", &desc)
+        .flag("--rules", RULES)
+        .json(&json)
+        .quiet()
+        .ok();
     serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap()
 }
 
@@ -229,7 +229,7 @@ fn curve_points(result: &serde_json::Value) -> Vec<CurvePoint> {
 /// The run in every way of writing its clock gives byte-identical `results`, equal to the
 /// literal implementation; every distinct gap is one threshold of the time rule.
 fn same_results_whatever_the_clock(run: &GridRun, label: &str) {
-    let root = tempfile::tempdir().unwrap();
+    let root = TestDir::new();
     let clocks = [
         Clock::Seconds(0),
         Clock::Seconds(1000),
@@ -314,7 +314,7 @@ fn v102_folder(dir: &Path) -> Option<(PathBuf, PathBuf)> {
 
 #[test]
 fn repeated_stamps_of_a_real_estimate_are_skipped_with_one_warning() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let Some((maps, gt)) = v102_folder(dir.path()) else {
         return;
     };
@@ -338,37 +338,31 @@ fn repeated_stamps_of_a_real_estimate_are_skipped_with_one_warning() {
         assert_eq!(stderr.matches(warning).count(), 1, "{stderr}");
         assert!(stderr.contains("map_1.txt:30:"), "{stderr}");
     };
-    let json = dir.path().join("e.json");
-    let args = ["--slam", s(&maps), "--gt", s(&gt)];
-    let (_, e) = run_ok_with_stderr(
-        &[
-            &["evaluate"][..],
-            &args,
-            &["--rules", "time", "--json", s(&json), "-q"],
-        ]
-        .concat(),
-    );
+    let json = dir.join("e.json");
+    let (_, e) = Cli::run("evaluate", &maps, &gt)
+        .flag("--rules", "time")
+        .json(&json)
+        .quiet()
+        .ok_with_stderr();
     once(&e);
-    let out = dir.path().join("joined");
-    let (_, e) = run_ok_with_stderr(
-        &[
-            &["join"][..],
-            &args,
-            &["--rule", "time", "--threshold", "1", "--out", s(&out), "-q"],
-        ]
-        .concat(),
-    );
+    let out = dir.join("joined");
+    let (_, e) = Cli::run("join", &maps, &gt)
+        .flag("--rule", "time")
+        .flag("--threshold", 1)
+        .out(&out)
+        .quiet()
+        .ok_with_stderr();
     once(&e);
-    let desc = write_npy_f64(dir.path(), "d.npy", &vec![vec![1.0, 0.5]; 803]);
-    let spec = format!("d={}", s(&desc));
-    let (_, e) =
-        run_ok_with_stderr(&[&["vpr-eval"][..], &args, &["--descriptors", &spec]].concat());
+    let desc = dir.npy("d.npy", &vec![vec![1.0, 0.5]; 803]);
+    let (_, e) = Cli::run("vpr-eval", &maps, &gt)
+        .method("d", &desc)
+        .ok_with_stderr();
     once(&e);
 }
 
 #[test]
 fn repeated_stamps_in_a_folder_keep_the_smaller_submap_id() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let maps = dir.path().join("maps");
     write(
         &maps,
@@ -391,25 +385,27 @@ fn repeated_stamps_in_a_folder_keep_the_smaller_submap_id() {
     );
 }
 
-/// A small grid run in seconds at 1.3e9 s: (dir, trajectory, ground truth, descriptors).
-fn small_run() -> (tempfile::TempDir, PathBuf, PathBuf, String) {
-    let dir = tempfile::tempdir().unwrap();
+/// A small grid run in seconds at 1.3e9 s, in a folder of its own, its descriptors `d`.
+fn small_run() -> RunOnDisk {
+    let dir = TestDir::new();
     let run = grid_run(loop_poses(600), 6, 1);
     let (slam, gt) = write_run(dir.path(), &run, Clock::Seconds(1_300_000_000));
-    let desc = write_npy_f64(dir.path(), "d.npy", &run.descriptors);
-    let spec = format!("d={}", s(&desc));
-    (dir, slam, gt, spec)
+    let desc = dir.npy("d.npy", &run.descriptors);
+    RunOnDisk::of_files(dir.path(), slam, gt)
+        .with_descriptor_file("d", desc)
+        .keeping(dir)
 }
 
 #[test]
 fn image_lists_of_another_clock_are_refused_and_partial_ones_warned_about() {
-    let (dir, slam, gt, spec) = small_run();
-    let json = dir.path().join("never.json");
-    let list = |name: &str, times: Vec<String>| write(dir.path(), name, &times.concat());
+    let run = small_run();
+    let json = run.join("never.json");
+    let list = |name: &str, times: Vec<String>| run.write(name, &times.concat());
     let refused = |times: &Path, expected: &str| {
-        let mut args = evaluate_args(&slam, &gt, &spec);
-        args.extend(["--frame-times", s(times), "--json", s(&json)]);
-        expect_one_line_error(&args, expected, &json);
+        run.command("evaluate")
+            .path("--frame-times", times)
+            .json(&json)
+            .fails_with(expected, &json);
     };
     // KITTI-style times from 0: another clock.
     let kitti = list(
@@ -430,9 +426,10 @@ fn image_lists_of_another_clock_are_refused_and_partial_ones_warned_about() {
     // Only the first 100 images: a warning with both ranges, and the fraction of those.
     let part = (0..100).map(|k| seconds_text(k, 1_300_000_000) + "\n");
     let part = list("part.txt", part.collect());
-    let mut args = evaluate_args(&slam, &gt, &spec);
-    args.extend(["--frame-times", s(&part)]);
-    let (out, e) = run_ok_with_stderr(&args);
+    let (out, e) = run
+        .command("evaluate")
+        .path("--frame-times", &part)
+        .ok_with_stderr();
     assert!(
         e.contains("part.txt: no image timestamp within 1 ms in this list for ")
             && e.contains("(images 1300000000 .. 1300000009.9 s, trajectory 1300000000 .. "),
@@ -442,14 +439,16 @@ fn image_lists_of_another_clock_are_refused_and_partial_ones_warned_about() {
 }
 
 /// A grid run of `steps` steps in two submaps on a relative nanosecond clock, with ground
-/// truth in seconds: (dir, trajectory, ground truth, descriptors).
-fn relative_ns_run(steps: usize) -> (tempfile::TempDir, PathBuf, PathBuf, String) {
-    let dir = tempfile::tempdir().unwrap();
+/// truth in seconds, in a folder of its own, its descriptors `d`.
+fn relative_ns_run(steps: usize) -> RunOnDisk {
+    let dir = TestDir::new();
     let run = grid_run(loop_poses(steps), 2, 2);
     let (maps, _) = write_run(dir.path(), &run, Clock::Nanoseconds(0, false));
-    let (_, gt) = write_run(&dir.path().join("s"), &run, Clock::Seconds(0));
-    let desc = write_npy_f64(dir.path(), "d.npy", &run.descriptors);
-    (dir, maps, gt, format!("d={}", s(&desc)))
+    let (_, gt) = write_run(&dir.join("s"), &run, Clock::Seconds(0));
+    let desc = dir.npy("d.npy", &run.descriptors);
+    RunOnDisk::of_files(dir.path(), maps, gt)
+        .with_descriptor_file("d", desc)
+        .keeping(dir)
 }
 
 #[test]
@@ -457,48 +456,32 @@ fn nanoseconds_below_1e10_read_as_seconds_name_both_clocks() {
     // A relative nanosecond clock over less than 10 s stays below 1e10 and is read as
     // seconds. Under 4 s, one frame meets the ground truth: the message names both clocks
     // and the flag; from 4 s on, the stamps are beyond any clock in seconds.
-    let (dir, maps, gt, spec) = relative_ns_run(38);
-    let json = dir.path().join("e.json");
-    let mut args = evaluate_args(&maps, &gt, &spec);
-    args.extend(["--json", s(&json)]);
-    expect_one_line_error(
-        &args,
+    let run = relative_ns_run(38);
+    let json = run.join("e.json");
+    let evaluate = run.command("evaluate").json(&json);
+    evaluate.fails_with(
         "maps: the run has 1 submap with ground truth: at least two",
         &json,
     );
-    let e = crate::util::stderr(&crate::util::run_err(&args));
+    let e = evaluate.err_text();
     assert!(
         e.contains(
             "(1 of 36 frames have ground truth: trajectory 0 .. 3700000000 s, ground truth 0 .. 3.7 s"
         ) && e.contains("--slam-time-unit"),
         "{e}"
     );
-    run_ok(&[&args[..], &["--slam-time-unit", "ns", "-q"]].concat());
+    evaluate.clone().flag("--slam-time-unit", "ns").quiet().ok();
     // vpr-eval --slam takes the same flag; its time window must be a number of seconds.
-    let vpr = [
-        "vpr-eval",
-        "--slam",
-        s(&maps),
-        "--gt",
-        s(&gt),
-        "--descriptors",
-        &spec,
-    ];
-    let ns = ["--slam-time-unit", "ns"];
-    run_ok(&[&vpr[..], &ns, &["--exclude-window", "1"]].concat());
-    let e = crate::util::stderr(&crate::util::run_err(
-        &[&vpr[..], &ns, &["--exclude-window", "NaN"]].concat(),
-    ));
+    let vpr = run.command("vpr-eval").flag("--slam-time-unit", "ns");
+    vpr.clone().flag("--exclude-window", 1).ok();
+    let e = vpr.flag("--exclude-window", "NaN").err_text();
     assert!(
         e.contains("exclude window: expected a non-negative number of seconds, found NaN"),
         "{e}"
     );
-    let (dir, maps, gt, spec) = relative_ns_run(98);
-    let json = dir.path().join("e.json");
-    let mut args = evaluate_args(&maps, &gt, &spec);
-    args.extend(["--json", s(&json)]);
-    expect_one_line_error(
-        &args,
+    let run = relative_ns_run(98);
+    let json = run.join("e.json");
+    run.command("evaluate").json(&json).fails_with(
         "s is out of range (timestamps are limited to 4e9 s from 0); no timestamp exceeds 1e10, \
          so they are read as seconds: nanoseconds need --slam-time-unit ns",
         &json,
@@ -509,26 +492,19 @@ fn nanoseconds_below_1e10_read_as_seconds_name_both_clocks() {
 fn join_without_ground_truth_says_false_edges_are_unknown_and_writes_exact_stamps() {
     // ORB-SLAM3's nanosecond files, 1403715572.212143183 s and on: 19 digits, more than a
     // double holds, so only the integers give the stamps back exactly.
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let run = grid_run(loop_poses(600), 6, 1);
     let (maps, _) = write_run(dir.path(), &run, Clock::Nanoseconds(1_403_715_572, true));
-    let desc = write_npy_f64(dir.path(), "d.npy", &run.descriptors);
-    let spec = format!("d={}", s(&desc));
-    let out = dir.path().join("joined");
-    let printed = run_ok(&[
-        "join",
-        "--slam",
-        s(&maps),
-        "--descriptors",
-        &spec,
-        "--rule",
-        "comb1",
-        "--threshold",
-        "0.05",
-        "--out",
-        s(&out),
-        "-q",
-    ]);
+    let desc = dir.npy("d.npy", &run.descriptors);
+    let out = dir.join("joined");
+    let printed = Cli::new("join")
+        .slam(&maps)
+        .method("d", &desc)
+        .flag("--rule", "comb1")
+        .flag("--threshold", "0.05")
+        .out(&out)
+        .quiet()
+        .ok();
     assert!(!printed.contains("false"), "{printed}");
     let doc: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("join.json")).unwrap()).unwrap();
@@ -563,21 +539,13 @@ fn join_without_ground_truth_says_false_edges_are_unknown_and_writes_exact_stamp
 
 #[test]
 fn a_missing_file_is_named_once() {
-    let dir = tempfile::tempdir().unwrap();
-    let json = dir.path().join("e.json");
-    let missing = dir.path().join("missing.txt");
-    let args = [
-        "evaluate",
-        "--slam",
-        s(&missing),
-        "--gt",
-        s(&missing),
-        "--descriptors",
-        "d=x.npy",
-        "--json",
-        s(&json),
-    ];
-    expect_one_line_error(&args, "missing.txt: cannot read: No such file", &json);
-    let e = crate::util::stderr(&crate::util::run_err(&args));
+    let dir = TestDir::new();
+    let json = dir.join("e.json");
+    let missing = dir.join("missing.txt");
+    let evaluate = Cli::run("evaluate", &missing, &missing)
+        .descriptors(["d=x.npy"])
+        .json(&json);
+    evaluate.fails_with("missing.txt: cannot read: No such file", &json);
+    let e = evaluate.err_text();
     assert_eq!(e.matches("No such file").count(), 1, "{e}");
 }

@@ -10,6 +10,7 @@ use submerge_core::sweep::{Curve, transfer};
 
 use crate::literal::{Point, literal_curve_from, literal_matrices, literal_state_at};
 use crate::random_cases::random_case;
+use crate::util::TestDir;
 
 /// The literal operating point: the largest coverage among the points with precision at
 /// least `target`, and the largest threshold among them (`None`: `-inf`, also when none).
@@ -176,14 +177,9 @@ fn read_json(path: &std::path::Path) -> serde_json::Value {
 fn simulated_report(
     sessions: usize,
     seed: u64,
-) -> (
-    tempfile::TempDir,
-    std::path::PathBuf,
-    std::path::PathBuf,
-    String,
-) {
+) -> (TestDir, std::path::PathBuf, std::path::PathBuf, String) {
     use crate::util::{run_ok, s, simulated};
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let data = dir.path().join("data");
     simulated(&data, sessions, seed, 2.0, (15.0, 20.0));
     let out = dir.path().join("report");
@@ -288,7 +284,7 @@ fn report_tables_follow_the_curves_of_its_results() {
 #[test]
 fn target_precision_is_read_and_checked() {
     use crate::util::{expect_one_line_error, run_ok, s, simulated};
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let data = dir.path().join("data");
     simulated(&data, 2, 12, 2.0, (15.0, 20.0));
     let text = std::fs::read_to_string(data.join("experiments.toml")).unwrap();
@@ -314,7 +310,7 @@ fn target_precision_is_read_and_checked() {
 /// the summary's, and one clear line for each mistake.
 #[test]
 fn join_takes_its_threshold_from_a_summary() {
-    use crate::util::{expect_one_line_error, run_ok_with_stderr, s};
+    use crate::util::{Cli, s};
     let (dir, data, report, _) = simulated_report(2, 13);
     let config = data.join("experiments.toml");
     let summary_path = report.join("summary.json");
@@ -327,29 +323,16 @@ fn join_takes_its_threshold_from_a_summary() {
         .unwrap()
         .clone();
     let session = data.join("session-1");
-    let descriptors = format!(
-        "sim-strong={}",
-        s(&session.join("descriptors/sim-strong.npy"))
-    );
-    let (slam, gt) = (session.join("slam.txt"), session.join("gt.txt"));
+    let descriptors = session.join("descriptors/sim-strong.npy");
+    let slam = session.join("slam.txt");
     let join = |rule: &str, extra: &[&str], out: &std::path::Path| {
-        let mut args = vec![
-            "join",
-            "--slam",
-            s(&slam),
-            "--gt",
-            s(&gt),
-            "--descriptors",
-            &descriptors,
-            "--rule",
-            rule,
-            "--tradeoff-points",
-            "6",
-            "--out",
-            s(out),
-        ];
-        args.extend_from_slice(extra);
-        let (stdout, _) = run_ok_with_stderr(&args);
+        let (stdout, _) = Cli::session("join", &session)
+            .method("sim-strong", &descriptors)
+            .flag("--rule", rule)
+            .flag("--tradeoff-points", 6)
+            .out(out)
+            .args_from(extra)
+            .ok_with_stderr();
         (read_json(&out.join("join.json")), stdout)
     };
     // the coverage of the join's components, with the submaps' weights of the report
@@ -473,18 +456,11 @@ fn join_takes_its_threshold_from_a_summary() {
         assert!((time["threshold"].as_f64().unwrap() - tau - 1e-9).abs() < 1e-12);
     }
     // mistakes
-    let base = |out: &std::path::Path| -> Vec<String> {
-        [
-            "join",
-            "--slam",
-            s(&slam),
-            "--descriptors",
-            &descriptors,
-            "--out",
-            s(out),
-        ]
-        .map(String::from)
-        .to_vec()
+    let base = |out: &std::path::Path| {
+        Cli::new("join")
+            .slam(&slam)
+            .method("sim-strong", &descriptors)
+            .out(out)
     };
     let out = dir.path().join("bad");
     let cases: [(&[&str], &str); 7] = [
@@ -540,75 +516,60 @@ fn join_takes_its_threshold_from_a_summary() {
         ),
     ];
     for (extra, expected) in cases {
-        let mut args = base(&out);
-        args.extend(extra.iter().map(|a| a.to_string()));
-        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let cli = base(&out).args_from(extra);
         if expected == "--threshold-from" {
             // clap's own refusal of the pair
-            let e = crate::util::stderr(&crate::util::run_err(&args));
+            let e = cli.err_text();
             assert!(e.contains("cannot be used with"), "{e}");
             continue;
         }
-        expect_one_line_error(&args, expected, &out);
+        cli.fails_with(expected, &out);
     }
     // a summary of euclidean distances, joined with cosine ones
     let mut euclidean = summary.clone();
     euclidean["parameters"]["metric"] = "euclidean".into();
     let euclidean_path = dir.path().join("euclidean.json");
     std::fs::write(&euclidean_path, euclidean.to_string()).unwrap();
-    let mut args = base(&out);
-    args.extend(["--rule", "vpr", "--threshold-from", s(&euclidean_path)].map(String::from));
-    let args: Vec<&str> = args.iter().map(String::as_str).collect();
-    expect_one_line_error(&args, "its thresholds are euclidean distances", &out);
+    base(&out)
+        .flag("--rule", "vpr")
+        .path("--threshold-from", &euclidean_path)
+        .fails_with("its thresholds are euclidean distances", &out);
     // a rule without its descriptors is said before the (missing) summary is read
     let bare = dir.path().join("bare");
-    let args = [
-        "join",
-        "--slam",
-        s(&slam),
-        "--rule",
-        "vpr",
-        "--threshold-from",
-        "missing.json",
-        "--out",
-        s(&bare),
-    ];
-    expect_one_line_error(&args, "needs descriptors", &bare);
+    Cli::new("join")
+        .slam(&slam)
+        .flag("--rule", "vpr")
+        .flag("--threshold-from", "missing.json")
+        .out(&bare)
+        .fails_with("needs descriptors", &bare);
     // a summary with no transfer (one dataset), and one from before transfers
     let one = dir.path().join("one.json");
     std::fs::write(&one, "{\"datasets\": [\"a\"], \"transfer\": []}").unwrap();
-    let mut args = base(&out);
-    args.extend(["--rule", "vpr", "--threshold-from", s(&one)].map(String::from));
-    let args: Vec<&str> = args.iter().map(String::as_str).collect();
-    expect_one_line_error(&args, "transfer needs two or more", &out);
+    base(&out)
+        .flag("--rule", "vpr")
+        .path("--threshold-from", &one)
+        .fails_with("transfer needs two or more", &out);
     let old = dir.path().join("old.json");
     std::fs::write(&old, "{\"datasets\": [\"a\", \"b\"], \"table\": []}").unwrap();
-    let mut args = base(&out);
-    args.extend(["--rule", "vpr", "--threshold-from", s(&old)].map(String::from));
-    let args: Vec<&str> = args.iter().map(String::as_str).collect();
-    expect_one_line_error(&args, "has no \"transfer\"", &out);
+    base(&out)
+        .flag("--rule", "vpr")
+        .path("--threshold-from", &old)
+        .fails_with("has no \"transfer\"", &out);
 }
 
 /// `evaluate --json` has the operating points of every curve, keyed "1", "0.95", "0.9" in
 /// that order, and the table a C@100P block.
 #[test]
 fn evaluate_gives_the_operating_points() {
-    use crate::util::{run_ok, s, simulated};
-    let dir = tempfile::tempdir().unwrap();
+    use crate::util::{Cli, simulated};
+    let dir = TestDir::new();
     simulated(dir.path(), 1, 14, 2.0, (15.0, 20.0));
-    let session = dir.path().join("session-1");
-    let json = dir.path().join("r.json");
-    let stdout = run_ok(&[
-        "evaluate",
-        "--slam",
-        s(&session.join("slam.txt")),
-        "--gt",
-        s(&session.join("gt.txt")),
-        "--descriptors",
-        &format!("w={}", s(&session.join("descriptors/sim-weak.npy"))),
-        "--json",
-        s(&json),
-    ]);
+    let session = dir.join("session-1");
+    let json = dir.join("r.json");
+    let stdout = Cli::session("evaluate", &session)
+        .method("w", &session.join("descriptors/sim-weak.npy"))
+        .json(&json)
+        .ok();
     assert!(
         stdout.contains("\nC@100P (the largest coverage at precision 1)\nrule"),
         "{stdout}"

@@ -66,19 +66,6 @@ pub fn submerge() -> Command {
     Command::new(env!("CARGO_BIN_EXE_submerge"))
 }
 
-/// `evaluate --slam SLAM --gt GT --descriptors DESC`.
-pub fn evaluate_args<'a>(slam: &'a Path, gt: &'a Path, desc: &'a str) -> Vec<&'a str> {
-    vec![
-        "evaluate",
-        "--slam",
-        s(slam),
-        "--gt",
-        s(gt),
-        "--descriptors",
-        desc,
-    ]
-}
-
 /// Runs submerge with `args`, asserting success; returns stdout.
 pub fn run_ok(args: &[&str]) -> String {
     let out = submerge().args(args).output().unwrap();

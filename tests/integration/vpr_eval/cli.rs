@@ -3,11 +3,11 @@
 
 use ndarray::Array2;
 
-use crate::util::{run_err, run_ok, s, stderr, write, write_npy_f64};
+use crate::util::{Cli, TestDir, run_err, run_ok, s, stderr, write};
 
 #[test]
 fn command_line_layouts_distances_json_and_plot() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let d = dir.path();
     // 4 queries x 3 references, VPR-Bench layout
     let s_qd = Array2::from_shape_vec(
@@ -114,7 +114,7 @@ fn command_line_layouts_distances_json_and_plot() {
 
 #[test]
 fn descriptors_give_cosine_similarities() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let d = dir.path();
     let db = Array2::from_shape_vec((3, 2), vec![1.0f32, 0.0, 0.0, 1.0, 1.0, 1.0]).unwrap();
     let q = Array2::from_shape_vec((2, 2), vec![2.0f32, 0.1, 0.1, 3.0]).unwrap();
@@ -164,29 +164,19 @@ fn descriptors_give_cosine_similarities() {
 
 #[test]
 fn one_sequence_against_itself_through_the_command_line() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     crate::util::simulated(dir.path(), 1, 2, 1.0, (70.0, 70.0));
     let sd = dir.path().join("session-1");
     let json = dir.path().join("seq.json");
     let png = dir.path().join("seq.svg");
     let strong = format!("strong={}", s(&sd.join("descriptors/sim-strong.npy")));
     let weak = format!("weak={}", s(&sd.join("descriptors/sim-weak.npy")));
-    let stdout = run_ok(&[
-        "vpr-eval",
-        "--slam",
-        s(&sd.join("slam.txt")),
-        "--gt",
-        s(&sd.join("gt.txt")),
-        "--descriptors",
-        &strong,
-        &weak,
-        "--exclude-window",
-        "30",
-        "--json",
-        s(&json),
-        "--plot",
-        s(&png),
-    ]);
+    let stdout = Cli::session("vpr-eval", &sd)
+        .descriptors([&strong, &weak])
+        .flag("--exclude-window", 30)
+        .json(&json)
+        .path("--plot", &png)
+        .ok();
     assert!(
         stdout.contains("strong") && stdout.contains("weak"),
         "{stdout}"
@@ -201,30 +191,19 @@ fn one_sequence_against_itself_through_the_command_line() {
     assert!(v["r_at_100p"].as_f64().unwrap() <= 1.0);
     assert!(std::fs::read_to_string(&png).unwrap().contains("<svg"));
     // a window longer than the run leaves no decision
-    let out = run_err(&[
-        "vpr-eval",
-        "--slam",
-        s(&sd.join("slam.txt")),
-        "--gt",
-        s(&sd.join("gt.txt")),
-        "--descriptors",
-        &strong,
-        "--exclude-window",
-        "100000",
-    ]);
-    assert!(
-        stderr(&out).contains("recall is undefined"),
-        "{}",
-        stderr(&out)
-    );
+    let e = Cli::session("vpr-eval", &sd)
+        .descriptors([&strong])
+        .flag("--exclude-window", 100000)
+        .err_text();
+    assert!(e.contains("recall is undefined"), "{e}");
 }
 
 #[test]
 fn precision_and_recall_at_a_threshold_are_printed_too() {
     // Queries x references, GT query i -> reference i; at S >= 0.3 three decisions, two
     // true: precision 2/3, recall 1.
-    let dir = tempfile::tempdir().unwrap();
-    let sim = write_npy_f64(dir.path(), "s.npy", &[vec![0.9, 0.2], vec![0.4, 0.6]]);
+    let dir = TestDir::new();
+    let sim = dir.npy("s.npy", &[vec![0.9, 0.2], vec![0.4, 0.6]]);
     let gt = write(
         dir.path(),
         "gt.csv",

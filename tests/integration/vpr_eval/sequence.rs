@@ -12,7 +12,7 @@ use submerge_core::vpr_eval::VprEvalOptions;
 use submerge_core::vpr_eval::sequence::evaluate_sequence;
 use submerge_core::vpr_eval::{Mode, Thresholds, evaluate_matrix};
 
-use crate::util::{run_ok, s};
+use crate::util::{Cli, TestDir};
 
 struct Seq {
     times: Vec<submerge_core::timestamp::Nanos>,
@@ -370,7 +370,7 @@ fn two_sequences_database_and_queries() {
     use submerge_core::progress::NoProgress;
     use submerge_core::run::{LoadedRun, RunFiles};
     use submerge_core::vpr_eval::sequence::two_sequences;
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     crate::util::simulated(dir.path(), 2, 6, 0.25, (80.0, 80.0));
     let load = |name: &str| {
         let sd = dir.path().join(name);
@@ -417,23 +417,16 @@ fn two_sequences_database_and_queries() {
     let json = dir.path().join("two.json");
     let s1 = dir.path().join("session-1");
     let s2 = dir.path().join("session-2");
-    run_ok(&[
-        "vpr-eval",
-        "--slam",
-        s(&s1.join("slam.txt")),
-        "--gt",
-        s(&s1.join("gt.txt")),
-        "--descriptors",
-        &format!("m={}", s(&s1.join("descriptors/sim-medium.npy"))),
-        "--query-slam",
-        s(&s2.join("slam.txt")),
-        "--query-gt",
-        s(&s2.join("gt.txt")),
-        "--query-descriptors",
-        s(&s2.join("descriptors/sim-medium.npy")),
-        "--json",
-        s(&json),
-    ]);
+    Cli::session("vpr-eval", &s1)
+        .method("m", &s1.join("descriptors/sim-medium.npy"))
+        .path("--query-slam", &s2.join("slam.txt"))
+        .path("--query-gt", &s2.join("gt.txt"))
+        .path(
+            "--query-descriptors",
+            &s2.join("descriptors/sim-medium.npy"),
+        )
+        .json(&json)
+        .ok();
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     assert_eq!(v["auc"].as_f64().unwrap(), r.auc);
