@@ -13,11 +13,11 @@ use submerge_core::input::npy::npy_bytes;
 use submerge_core::input::trajectory::read_multimap;
 use submerge_core::timestamp::Nanos;
 
-use crate::util::write;
+use crate::util::{TestDir, write};
 
 #[test]
 fn tum_submap_in_any_order_with_commas_and_comments() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let p = write(
         dir.path(),
         "slam.txt",
@@ -37,7 +37,7 @@ fn tum_submap_in_any_order_with_commas_and_comments() {
 
 #[test]
 fn tum_submap_errors_name_the_line() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let p = write(dir.path(), "a.txt", "1 0 0 0 0 0 0 1 0\n2 0 0 0 0 0 0 1\n");
     let e = read_multimap(&p, None).unwrap_err().to_string();
     assert!(
@@ -80,7 +80,7 @@ fn tum_submap_errors_name_the_line() {
 
 #[test]
 fn folder_of_orbslam3_euroc_files_in_nanoseconds() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let maps = dir.path().join("maps");
     // ORB-SLAM3's EuRoC writer: 1e9*t with six decimals, then x y z qx qy qz qw
     write(
@@ -131,7 +131,7 @@ fn folder_of_orbslam3_euroc_files_in_nanoseconds() {
 
 #[test]
 fn nclt_ground_truth_with_nan_rows_and_rpy() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     // groundtruth_<date>.csv: utime,x,y,z,roll,pitch,yaw; no header, a NaN row
     let p = write(
         dir.path(),
@@ -155,7 +155,7 @@ fn nclt_ground_truth_with_nan_rows_and_rpy() {
 
 #[test]
 fn newer_college_ground_truth() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let p = write(
         dir.path(),
         "registered_poses.csv",
@@ -182,7 +182,7 @@ fn newer_college_ground_truth() {
 
 #[test]
 fn format_detection_and_explicit_formats() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let tum = write(
         dir.path(),
         "gt.txt",
@@ -291,7 +291,7 @@ fn write_half_npy(path: &Path, rows: usize, cols: usize, values: &[f32]) {
 
 #[test]
 fn descriptors_npy_orders_and_types() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let c = Array2::from_shape_fn((3, 2), |(i, j)| (10 * i + j) as f32);
     let f = Array2::from_shape_fn((3, 2).f(), |(i, j)| (10 * i + j) as f64);
     ndarray_npy::write_npy(dir.path().join("c.npy"), &c).unwrap();
@@ -348,7 +348,7 @@ fn descriptors_npy_orders_and_types() {
 
 #[test]
 fn descriptors_npz_matched_by_timestamp() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let p = dir.path().join("d.npz");
     let mut npz = NpzWriter::new(std::fs::File::create(&p).unwrap());
     // rows in another order than the frames, timestamps in ns, one extra image
@@ -436,7 +436,7 @@ fn descriptors_npz_matched_by_timestamp() {
 
 #[test]
 fn frame_time_lists() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let ns = write(
         dir.path(),
         "MH01.txt",

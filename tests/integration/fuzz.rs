@@ -18,6 +18,8 @@ use submerge_core::vpr_eval::Layout;
 use submerge_core::vpr_eval::ground_truth::read_vpr_ground_truth;
 use submerge_report::experiments::read_experiments;
 
+use crate::util::TestDir;
+
 fn cases() -> usize {
     std::env::var("SUBMERGE_FUZZ_CASES")
         .ok()
@@ -197,7 +199,7 @@ fn bow_seed() -> Vec<u8> {
 
 #[test]
 fn trajectory_readers_never_panic() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let seeds = vec![
         b"0 0 0 0 0 0 0 1 0\n1 1 0 0 0 0 0 1 0\n2 2 0 0 0 0 0 1 1\n".to_vec(),
         b"# t x y z qx qy qz qw map\n1403636579763555584,0,0,0,0,0,0,1,3\n".to_vec(),
@@ -210,7 +212,7 @@ fn trajectory_readers_never_panic() {
 
 #[test]
 fn ground_truth_readers_never_panic() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let tum = b"0 0 0 0 0 0 0 1\n0.1 1 0 0 0 0 0 1\n".to_vec();
     let euroc = b"#timestamp,p_x,p_y,p_z,q_w,q_x,q_y,q_z,v_x,v_y,v_z,b_w_x,b_w_y,b_w_z,b_a_x,b_a_y,b_a_z\n1403636579758555392,4.688,-1.786,0.783,0.534,-0.153,-0.827,-0.082,-0.027,0.033,-0.801,-0.003,0.020,0.077,-0.025,0.136,0.075\n".to_vec();
     let kitti = b"1 0 0 0 0 1 0 0 0 0 1 0\n1 0 0 1 0 1 0 0 0 0 1 2\n".to_vec();
@@ -247,7 +249,7 @@ fn ground_truth_readers_never_panic() {
 
 #[test]
 fn descriptor_readers_never_panic() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let mut seeds = npy_seeds();
     seeds.push(npz_seed());
     seeds.push(bow_seed());
@@ -271,7 +273,7 @@ fn descriptor_readers_never_panic() {
 fn vocabulary_and_image_readers_never_panic() {
     use submerge_describe::bow::Vocabulary;
     use submerge_describe::images::{read_grey, read_image_list};
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let node = |parent: usize, leaf: u8, w: f64| {
         let bytes: Vec<String> = (0..32)
             .map(|k| ((k * 37 + parent * 11) % 256).to_string())
@@ -319,7 +321,7 @@ fn vocabulary_and_image_readers_never_panic() {
 
 #[test]
 fn text_list_readers_never_panic() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let times = vec![
         b"0.0\n0.5\n1.0\n".to_vec(),
         b"1403636579763555584 1403636579763555584.png\n".to_vec(),
@@ -387,7 +389,7 @@ fn local_feature_seeds() -> Vec<Vec<u8>> {
 fn local_feature_and_basis_readers_never_panic() {
     use submerge_describe::hdc::{Basis, HdcParams, aggregate};
     use submerge_describe::local_features::LocalFeatureSource;
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let params = HdcParams::new(16, 2, 3, 1);
     fuzz(
         dir.path(),
@@ -418,7 +420,7 @@ fn local_feature_and_basis_readers_never_panic() {
 fn slam_merges_and_log_readers_never_panic() {
     use submerge_core::input::slam_log::read_slam_log;
     use submerge_core::input::slam_merges::read_slam_merges;
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let merges = vec![b"# submap map\n0 2\n1 2\n3 3\n-4 7\n".to_vec()];
     fuzz(dir.path(), "merges.txt", &merges, 70, |p| {
         if let Ok(m) = read_slam_merges(p) {
@@ -437,7 +439,7 @@ fn slam_merges_and_log_readers_never_panic() {
 #[test]
 fn hloc_readers_never_panic() {
     use submerge_core::input::hloc::LocalFeatureFile;
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/hloc");
     let seeds: Vec<Vec<u8>> = [
         "global.h5",

@@ -18,7 +18,7 @@ fn model(name: &str) -> PathBuf {
 #[test]
 fn without_the_feature_the_command_says_how_to_build_it() {
     use crate::util::{run_err, s, stderr};
-    let dir = tempfile::tempdir().unwrap();
+    let dir = crate::util::TestDir::new();
     let out = dir.path().join("d.npz");
     let e = stderr(&run_err(&[
         "describe",
@@ -110,7 +110,7 @@ mod with_tract {
         if !python_imports("numpy, onnxruntime", "pip install numpy onnxruntime") {
             return None;
         }
-        let dir = tempfile::tempdir().unwrap();
+        let dir = crate::util::TestDir::new();
         let pixels = images(dir.path(), 7, w, h);
         let out = dir.path().join("d.npz");
         let m = model(name);
@@ -170,7 +170,7 @@ mod with_tract {
     /// The largest difference between the descriptors of two export styles of one model
     /// (the same weights) on the same 5 images.
     fn between_export_styles(a: &str, b: &str, w: u32, h: u32) -> f64 {
-        let dir = tempfile::tempdir().unwrap();
+        let dir = crate::util::TestDir::new();
         images(dir.path(), 5, w, h);
         let img = dir.path().join("img");
         let mut described = vec![];
@@ -224,7 +224,7 @@ mod with_tract {
 
     #[test]
     fn a_dynamo_export_without_its_data_file_names_the_missing_file() {
-        let dir = tempfile::tempdir().unwrap();
+        let dir = crate::util::TestDir::new();
         images(dir.path(), 1, 56, 40);
         let alone = dir.path().join("gem_cnn_dynamo.onnx");
         std::fs::copy(model("gem_cnn_dynamo.onnx"), &alone).unwrap();
@@ -247,7 +247,7 @@ mod with_tract {
 
     #[test]
     fn batching_and_threads_do_not_change_the_descriptors() {
-        let dir = tempfile::tempdir().unwrap();
+        let dir = crate::util::TestDir::new();
         images(dir.path(), 5, 64, 48);
         let (a, b) = (dir.path().join("a.npz"), dir.path().join("b.npz"));
         describe(dir.path(), &a, &["--batch", "1"]);
@@ -278,7 +278,7 @@ mod with_tract {
 
     #[test]
     fn images_of_another_size_are_resized_to_the_model_s() {
-        let dir = tempfile::tempdir().unwrap();
+        let dir = crate::util::TestDir::new();
         images(dir.path(), 3, 96, 72);
         let out = dir.path().join("d.npy");
         let printed = describe(dir.path(), &out, &[]);
@@ -299,7 +299,7 @@ mod with_tract {
 
     #[test]
     fn wrong_models_and_flags_get_one_clear_line() {
-        let dir = tempfile::tempdir().unwrap();
+        let dir = crate::util::TestDir::new();
         images(dir.path(), 2, 64, 48);
         let img = dir.path().join("img");
         let out = dir.path().join("never.npz");

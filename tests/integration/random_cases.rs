@@ -19,6 +19,7 @@ use submerge_core::timestamp::Nanos;
 use crate::literal::{
     Case, assert_equals_literal, literal_curve, literal_matrices, literal_slam_merging,
 };
+use crate::util::TestDir;
 
 /// A random run of `m` submaps with up to `max_frames` frames each.
 pub fn random_case(seed: u64, max_submaps: usize, max_frames: usize, dim: usize) -> Case {
@@ -478,7 +479,7 @@ fn many_bands_of_tiles_and_mapped_files_equal_brute_force() {
     let times: Vec<Nanos> = (0..n).map(|k| Nanos::from_millis(k as i64 * 500)).collect();
     let labels: Vec<i64> = (0..n).map(|k| ((k / 50) % 37) as i64).collect();
     let submaps = Submaps::new(&times, &labels);
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let path = dir.path().join("d.npy");
     let data: Vec<u8> = rows
         .iter()

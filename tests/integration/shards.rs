@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::util::{Cli, RunOnDisk, run_ok_with_stderr, s};
+use crate::util::{Cli, RunOnDisk, TestDir, run_ok_with_stderr, s};
 use crate::vpr_eval::benchmark_cli::Bench;
 
 /// Runs `cli` as `count` shards into `dir`, returning the partial files (in reverse order,
@@ -125,7 +125,7 @@ fn run(dir: &Path, n: usize) -> RunOnDisk {
 
 #[test]
 fn evaluate_shards_merge_into_the_whole_document() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let r = run(dir.path(), 6000);
     for metric in ["cosine", "euclidean"] {
         let cli = r.command("evaluate").flag("--metric", metric);
@@ -148,7 +148,7 @@ fn evaluate_shards_merge_into_the_whole_document() {
 
 #[test]
 fn vpr_eval_benchmark_shards_merge_into_the_whole_document() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     // 3001 database rows: shards that end inside the blocks of the pass
     let b = Bench::new(dir.path(), 3001, 150, 32, false, 11);
     let forms: [&[&str]; 4] = [
@@ -193,7 +193,7 @@ fn stages(timings: &Path) -> Vec<String> {
 
 #[test]
 fn a_benchmark_merge_keeps_every_warning_and_reads_no_descriptors() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let b = Bench::new(dir.path(), 400, 30, 16, false, 4);
     // all-zero rows in both files, and a query without any positive
     for (file, zero) in [("db.npy", [3usize, 250]), ("queries.npy", [2, 17])] {
@@ -242,7 +242,7 @@ fn a_benchmark_merge_keeps_every_warning_and_reads_no_descriptors() {
 
 #[test]
 fn a_benchmark_shard_checks_the_database_rows_it_reads() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let b = Bench::new(dir.path(), 500, 40, 16, false, 6);
     let read = |f: &str| -> ndarray::Array2<f64> { ndarray_npy::read_npy(b.path(f)).unwrap() };
     let (mut db_pos, mut q_pos) = (read("db_pos.npy"), read("q_pos.npy"));
@@ -277,7 +277,7 @@ fn a_benchmark_shard_checks_the_database_rows_it_reads() {
 
 #[test]
 fn partials_that_are_not_one_whole_run_are_refused_in_one_line() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let b = Bench::new(dir.path(), 500, 40, 16, false, 3);
     let cli = bench_cli(&b);
     let parts = shards(&cli, 3, &b.path("good"));
@@ -347,7 +347,7 @@ fn partials_that_are_not_one_whole_run_are_refused_in_one_line() {
 
 #[test]
 fn shard_flags_are_checked() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let b = Bench::new(dir.path(), 50, 10, 8, false, 2);
     let part = b.path("x.part");
     let cli = bench_cli(&b);
@@ -371,7 +371,7 @@ fn shard_flags_are_checked() {
 
 #[test]
 fn vpr_eval_matrix_shards_merge_into_the_whole_document() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let b = Bench::new(dir.path(), 301, 40, 16, false, 8);
     let mut db: ndarray::Array2<f32> = ndarray_npy::read_npy(b.path("db.npy")).unwrap();
     db.row_mut(7).fill(0.0);
@@ -434,7 +434,7 @@ fn vpr_eval_matrix_shards_merge_into_the_whole_document() {
 
 #[test]
 fn report_shards_merge_into_the_whole_folder() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     crate::util::simulated(dir.path(), 3, 4, 1.0, (10.0, 12.0));
     let config = dir.path().join("experiments.toml");
     let cli = Cli::new("report").path("--config", &config);
@@ -458,7 +458,7 @@ fn report_shards_merge_into_the_whole_folder() {
 
 #[test]
 fn vpr_eval_sequence_shards_merge_into_the_whole_document() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let r = run(dir.path(), 3000);
     let forms: [&[&str]; 3] = [
         &[],
@@ -486,7 +486,7 @@ fn vpr_eval_sequence_shards_merge_into_the_whole_document() {
 
 #[test]
 fn a_partial_of_another_build_is_named_as_such() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let b = Bench::new(dir.path(), 40, 5, 8, false, 4);
     let parts = shards(&bench_cli(&b), 1, &b.path("p"));
     let bytes = std::fs::read(&parts[0]).unwrap();

@@ -10,7 +10,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use submerge_core::input::npy::{npy_bytes, npz_bytes};
 
-use crate::util::{Cli, output_on_threads, python_imports, s, write};
+use crate::util::{Cli, TestDir, output_on_threads, python_imports, s, write};
 
 /// A benchmark on disk: `db.npy`, `queries.npy` (float32) and the positions as `.npy`.
 pub(crate) struct Bench {
@@ -123,7 +123,7 @@ fn text(points: &[[f64; 2]], image_paths: bool) -> String {
 
 #[test]
 fn every_layout_of_the_positions_gives_the_same_document() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let b = Bench::new(dir.path(), 300, 40, 24, true, 7);
     let json = b.path("out.json");
     let run = |flags: &[&str]| -> Vec<u8> {
@@ -214,7 +214,7 @@ fn every_layout_of_the_positions_gives_the_same_document() {
 
 #[test]
 fn the_thread_count_changes_no_byte_and_the_table_gives_percent() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let b = Bench::new(dir.path(), 700, 150, 300, false, 3);
     let (json, npz) = (b.path("out.json"), b.path("pred.npz"));
     let (dbp, qp) = (b.path("db_pos.npy"), b.path("q_pos.npy"));
@@ -286,7 +286,7 @@ fn recall_and_predictions_equal_faiss_and_scikit_learn() {
         return;
     }
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("bench/vpr_benchmark_faiss.py");
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     // float positions, integer positions (many at exactly the radius), image path lists
     for (k, integer) in [false, true, true].into_iter().enumerate() {
         let b = Bench::new(dir.path(), 2500, 300, 64, integer, 20 + k as u64);
@@ -373,7 +373,7 @@ fn recall_and_predictions_equal_faiss_and_scikit_learn() {
 
 #[test]
 fn bad_input_gets_one_line_and_writes_nothing() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let b = Bench::new(dir.path(), 200, 30, 8, false, 1);
     let json = b.path("out.json");
     let (dbp, qp) = (b.path("db_pos.npy"), b.path("q_pos.npy"));
@@ -563,7 +563,7 @@ fn corridor_with_positions_equals_its_ground_truth_matrix() {
     let Some((query, refs, gt)) = crate::util::corridor() else {
         return;
     };
-    let dir = tempfile::tempdir().unwrap();
+    let dir = TestDir::new();
     let d = dir.path();
     let (q, r) = (d.join("q.npz"), d.join("r.npz"));
     for (images, out) in [(&query, &q), (&refs, &r)] {
