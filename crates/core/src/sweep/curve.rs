@@ -72,8 +72,7 @@ pub struct Edge {
 ///
 /// ```
 /// use submerge_core::rules::Activation;
-/// use submerge_core::sweep::curve::Edge;
-/// use submerge_core::sweep::sweep;
+/// use submerge_core::sweep::{Edge, sweep};
 ///
 /// let edges = [
 ///     Edge { activation: Activation::Distance(0.2), a: 0, b: 2 },

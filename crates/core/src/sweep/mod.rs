@@ -21,7 +21,7 @@ pub mod transfer;
 pub(crate) mod union_find;
 
 pub use auc::auc;
-pub use curve::{Curve, CurvePoint, sweep};
+pub use curve::{Curve, CurvePoint, Edge, sweep};
 pub use metrics::{Weighted, weighted_metrics};
 pub use operating::{AtPrecision, PRECISION_KEYS, PRECISION_LEVELS, State};
 pub use slam_merging::{SlamMerging, slam_merging};
