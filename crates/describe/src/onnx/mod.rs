@@ -137,104 +137,142 @@ fn input_axes(fact: &InferenceFact) -> Option<Vec<Option<usize>>> {
     )
 }
 
+/// The model's one input, checked to be float32 `N x 3 x H x W`: its axes (`None` where
+/// dynamic).
+fn checked_input(
+    path: &Path,
+    model: &InferenceModel,
+) -> Result<(InferenceFact, Vec<Option<usize>>)> {
+    let inputs = model.inputs.len();
+    if inputs != 1 {
+        return Err(Error::file(
+            path,
+            format!("expected a model with one input (the images), found {inputs}"),
+        ));
+    }
+    let fact = model
+        .input_fact(0)
+        .map_err(|e| model_error(path, "cannot read the model's input", e))?
+        .clone();
+    let wrong = |why: &str| wrong_input(path, &fact, why);
+    let axes = input_axes(&fact).unwrap_or_else(|| vec![None; 4]);
+    if axes.len() != 4 {
+        return Err(wrong(&format!("it has {} axes", axes.len())));
+    }
+    if let Some(c) = axes[1]
+        && c != 3
+    {
+        return Err(wrong(&format!("it has {c} channels")));
+    }
+    if let Some(t) = fact.datum_type.concretize()
+        && t != f32::datum_type()
+    {
+        return Err(wrong(&format!("its element type is {t:?}, not float32")));
+    }
+    Ok((fact, axes))
+}
+
+/// Why the input of shape `fact` is not what a model of images needs.
+fn wrong_input(path: &Path, fact: &InferenceFact, why: &str) -> Error {
+    let shape_text = format!("{:?}", fact.shape).replace('\n', " ");
+    Error::file(
+        path,
+        format!(
+            "the model's input has shape {shape_text}; expected N x 3 x H x W (batch, RGB channels, height, width): {why}"
+        ),
+    )
+}
+
+/// The input's height and width: `size` where given (equal to the model's where it fixes
+/// them), else the model's.
+fn input_size(
+    path: &Path,
+    params: &OnnxParams,
+    fact: &InferenceFact,
+    axes: &[Option<usize>],
+) -> Result<(usize, usize)> {
+    let wrong = |why: &str| wrong_input(path, fact, why);
+    let size = match (params.size, axes[2], axes[3]) {
+        (Some((h, w)), Some(mh), Some(mw)) if (h, w) != (mh, mw) => {
+            return Err(wrong(&format!(
+                "`size` {h} {w} differs from the model's fixed {mh} x {mw}"
+            )));
+        }
+        (Some(s), _, _) => s,
+        (None, Some(h), Some(w)) => (h, w),
+        (None, _, _) => {
+            return Err(Error::file(
+                path,
+                "the model's input height and width are dynamic; give them with `size` H W",
+            ));
+        }
+    };
+    if size.0 == 0 || size.1 == 0 {
+        return Err(Error::parameter(
+            "size",
+            "expected a positive height and width",
+        ));
+    }
+    Ok(size)
+}
+
+/// The model typed for `batch x 3 x H x W` and optimised, with the length of its
+/// descriptors (its first output, `batch x D`).
+fn prepared(
+    path: &Path,
+    model: InferenceModel,
+    batch: usize,
+    size: (usize, usize),
+) -> Result<(Arc<TypedRunnableModel>, usize)> {
+    let typed = model
+        .with_input_fact(0, f32::fact([batch, 3, size.0, size.1]).into())
+        .and_then(|m| m.into_optimized())
+        .map_err(|e| {
+            model_error(
+                path,
+                &format!(
+                    "cannot prepare the model for {batch} x 3 x {} x {}",
+                    size.0, size.1
+                ),
+                e,
+            )
+        })?;
+    let outputs = typed.outputs.len();
+    if outputs == 0 {
+        return Err(Error::file(path, "the model has no output"));
+    }
+    let out_fact = typed
+        .output_fact(0)
+        .map_err(|e| model_error(path, "cannot read the model's output", e))?;
+    let out_shape: Option<Vec<usize>> = out_fact.shape.as_concrete().map(|s| s.to_vec());
+    let dims = match out_shape.as_deref() {
+        Some([b, rest @ ..]) if *b == batch && !rest.is_empty() => rest.iter().product(),
+        _ => {
+            return Err(Error::file(
+                path,
+                format!(
+                    "expected the model's first output to be {batch} x D (one descriptor per image), found {:?}",
+                    out_fact.shape
+                ),
+            ));
+        }
+    };
+    let plan = typed
+        .into_runnable()
+        .map_err(|e| model_error(path, "cannot prepare the model", e))?;
+    Ok((plan, dims))
+}
+
 impl OnnxModel {
     /// Loads and checks a model: one float input of `N x 3 x H x W`.
     pub fn load(path: &Path, params: &OnnxParams) -> Result<Self> {
         let model = onnx_reader()
             .model_for_path(path)
             .map_err(|e| model_error(path, read_failure(path, &e), e))?;
-        let inputs = model.inputs.len();
-        if inputs != 1 {
-            return Err(Error::file(
-                path,
-                format!("expected a model with one input (the images), found {inputs}"),
-            ));
-        }
-        let fact = model
-            .input_fact(0)
-            .map_err(|e| model_error(path, "cannot read the model's input", e))?
-            .clone();
-        let shape_text = format!("{:?}", fact.shape).replace('\n', " ");
-        let wrong = |why: &str| {
-            Error::file(
-                path,
-                format!(
-                    "the model's input has shape {shape_text}; expected N x 3 x H x W (batch, RGB channels, height, width): {why}"
-                ),
-            )
-        };
-        let axes = input_axes(&fact).unwrap_or_else(|| vec![None; 4]);
-        if axes.len() != 4 {
-            return Err(wrong(&format!("it has {} axes", axes.len())));
-        }
-        if let Some(c) = axes[1]
-            && c != 3
-        {
-            return Err(wrong(&format!("it has {c} channels")));
-        }
-        if let Some(t) = fact.datum_type.concretize()
-            && t != f32::datum_type()
-        {
-            return Err(wrong(&format!("its element type is {t:?}, not float32")));
-        }
-        let size = match (params.size, axes[2], axes[3]) {
-            (Some((h, w)), Some(mh), Some(mw)) if (h, w) != (mh, mw) => {
-                return Err(wrong(&format!(
-                    "`size` {h} {w} differs from the model's fixed {mh} x {mw}"
-                )));
-            }
-            (Some(s), _, _) => s,
-            (None, Some(h), Some(w)) => (h, w),
-            (None, _, _) => {
-                return Err(Error::file(
-                    path,
-                    "the model's input height and width are dynamic; give them with `size` H W",
-                ));
-            }
-        };
-        if size.0 == 0 || size.1 == 0 {
-            return Err(Error::parameter(
-                "size",
-                "expected a positive height and width",
-            ));
-        }
+        let (fact, axes) = checked_input(path, &model)?;
+        let size = input_size(path, params, &fact, &axes)?;
         let batch = axes[0].unwrap_or(params.batch.max(1));
-        let typed = model
-            .with_input_fact(0, f32::fact([batch, 3, size.0, size.1]).into())
-            .and_then(|m| m.into_optimized())
-            .map_err(|e| {
-                model_error(
-                    path,
-                    &format!(
-                        "cannot prepare the model for {batch} x 3 x {} x {}",
-                        size.0, size.1
-                    ),
-                    e,
-                )
-            })?;
-        let outputs = typed.outputs.len();
-        if outputs == 0 {
-            return Err(Error::file(path, "the model has no output"));
-        }
-        let out_fact = typed
-            .output_fact(0)
-            .map_err(|e| model_error(path, "cannot read the model's output", e))?;
-        let out_shape: Option<Vec<usize>> = out_fact.shape.as_concrete().map(|s| s.to_vec());
-        let dims = match out_shape.as_deref() {
-            Some([b, rest @ ..]) if *b == batch && !rest.is_empty() => rest.iter().product(),
-            _ => {
-                return Err(Error::file(
-                    path,
-                    format!(
-                        "expected the model's first output to be {batch} x D (one descriptor per image), found {:?}",
-                        out_fact.shape
-                    ),
-                ));
-            }
-        };
-        let plan = typed
-            .into_runnable()
-            .map_err(|e| model_error(path, "cannot prepare the model", e))?;
+        let (plan, dims) = prepared(path, model, batch, size)?;
         Ok(OnnxModel {
             plan,
             batch,
