@@ -353,3 +353,28 @@ fn the_numpy_baseline_gives_the_same_auc_as_evaluate() {
         }
     }
 }
+
+#[test]
+fn a_missing_numpy_script_is_named_before_any_work() {
+    let dir = TestDir::new();
+    let script = dir.join("nowhere/numpy_baseline.py");
+    let out = Cli::new("bench")
+        .flag("--frames", 500)
+        .flag("--dim", 8)
+        .arg("--numpy")
+        .path("--numpy-script", &script)
+        .path("--dir", &dir.join("inputs"))
+        .err();
+    let e = stderr(&out);
+    assert!(
+        e.contains(
+            "nowhere/numpy_baseline.py: the NumPy baseline script (--numpy-script) is not a file"
+        ),
+        "{e}"
+    );
+    assert_eq!(e.trim_end().lines().count(), 1, "{e}");
+    assert!(
+        !dir.join("inputs").exists(),
+        "inputs were generated before the check"
+    );
+}

@@ -144,3 +144,49 @@ fn the_core_has_no_presentation_dependencies() {
     }
     assert!(tree.contains("ndarray"), "{tree}");
 }
+
+/// The library sources of every crate, each cut at its first test module.
+fn library_sources() -> Vec<(PathBuf, String)> {
+    let mut files = Vec::new();
+    for krate in ["core", "report", "describe", "cli", "python"] {
+        rust_files(&root().join("crates").join(krate).join("src"), &mut files);
+    }
+    files
+        .into_iter()
+        .map(|f| {
+            let text = std::fs::read_to_string(&f).unwrap();
+            let library = text.split("#[cfg(test)]").next().unwrap_or("").to_string();
+            (f, library)
+        })
+        .collect()
+}
+
+#[test]
+fn errors_keep_their_type_in_library_code() {
+    let mut invalid = Vec::new();
+    let mut strings = Vec::new();
+    for (file, text) in library_sources() {
+        for (n, line) in text.lines().enumerate() {
+            let place = format!("{}:{}", file.display(), n + 1);
+            if line.contains("Error::Invalid(") && !line.trim_start().starts_with("//") {
+                invalid.push(place.clone());
+            }
+            let compact: String = line.chars().filter(|c| !c.is_whitespace()).collect();
+            // `Result<T, String>` and `std::result::Result<T, String>`, not `Result<String>`
+            if compact.contains("Result<") && compact.contains(",String>") {
+                strings.push(place);
+            }
+        }
+    }
+    assert!(
+        invalid.len() < 20,
+        "{} uses of Error::Invalid:\n{}",
+        invalid.len(),
+        invalid.join("\n")
+    );
+    assert!(
+        strings.is_empty(),
+        "errors as strings:\n{}",
+        strings.join("\n")
+    );
+}
