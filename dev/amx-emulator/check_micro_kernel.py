@@ -21,7 +21,7 @@ ROOT = os.path.dirname(os.path.dirname(HERE))
 sys.path.insert(0, HERE)
 from amxemu import assemble, missing, run  # noqa: E402
 
-SYMBOL = "submerge_core::distances::amx::micro_kernel"
+SYMBOL = "submerge_core::kernels::amx::micro_kernel"
 BUILD_CMD = "cargo test --release -p submerge-core --lib --no-run"
 
 

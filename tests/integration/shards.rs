@@ -457,6 +457,32 @@ fn report_shards_merge_into_the_whole_folder() {
 }
 
 #[test]
+fn a_report_request_refuses_an_experiments_file_changed_since() {
+    use submerge_core::partials::run_shard;
+    use submerge_core::progress::NoProgress;
+    use submerge_core::shards::Shard;
+    let dir = TestDir::new();
+    crate::util::simulated(dir.path(), 2, 4, 1.0, (10.0, 12.0));
+    let config = dir.path().join("experiments.toml");
+    let request = submerge_report::build::report_request(&config, "t").unwrap();
+    // unchanged: the shard runs
+    run_shard(request.clone(), Shard::new(0, 2).unwrap(), &NoProgress).unwrap();
+    // a dataset dropped after the request was made (as between a notebook and its workers)
+    let text = std::fs::read_to_string(&config).unwrap();
+    let second = text
+        .find("[[dataset]]")
+        .and_then(|a| text[a + 1..].find("[[dataset]]").map(|b| a + 1 + b));
+    std::fs::write(&config, &text[..second.unwrap()]).unwrap();
+    let e = run_shard(request, Shard::new(1, 2).unwrap(), &NoProgress)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("experiments.toml: has changed since the report's request was made"),
+        "{e}"
+    );
+}
+
+#[test]
 fn vpr_eval_sequence_shards_merge_into_the_whole_document() {
     let dir = TestDir::new();
     let r = run(dir.path(), 3000);

@@ -112,10 +112,12 @@ pub struct EvaluatedReport {
 /// The request of a sharded `report`: `config` read now, so that every shard and the
 /// merge evaluate what it held (the merge checks that it has not changed since).
 pub fn report_request(config: &Path, title: &str) -> Result<Request> {
+    let config_digest = submerge_core::partials::fingerprint::digest(config, None)?;
     Ok(Request::Report {
         config: config.to_path_buf(),
         title: title.to_string(),
         experiments: Box::new(super::experiments::read_experiments(config)?),
+        config_digest,
     })
 }
 

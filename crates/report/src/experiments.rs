@@ -98,6 +98,7 @@ pub fn read_experiments(path: &Path) -> Result<Experiments> {
     let text = read_text(path)?;
     let file = parse(path, &text)?;
     let bad = |what: String| Error::file(path, what);
+    let options = options_of(&file, path)?;
     let target_precision = file
         .target_precision
         .unwrap_or(super::transfer::DEFAULT_TARGET_PRECISION);
@@ -106,6 +107,7 @@ pub fn read_experiments(path: &Path) -> Result<Experiments> {
             "target_precision: expected a number in (0, 1], found {target_precision}"
         )));
     }
+    let datasets = datasets_of(&file, path)?;
     if let Some(m) = &file.matrices
         && !file
             .datasets
@@ -117,8 +119,8 @@ pub fn read_experiments(path: &Path) -> Result<Experiments> {
         )));
     }
     Ok(Experiments {
-        options: options_of(&file, path)?,
-        datasets: datasets_of(&file, path)?,
+        options,
+        datasets,
         matrices: file.matrices.clone(),
         target_precision,
     })
@@ -274,5 +276,8 @@ mod tests {
             let e = read(&format!("{text}{one}"));
             assert!(e.contains(expected), "{text}: {e}");
         }
+        // the datasets are checked before the descriptor `matrices` names
+        let e = read("matrices = \"x\"\n");
+        assert!(e.contains("expected at least one [[dataset]]"), "{e}");
     }
 }

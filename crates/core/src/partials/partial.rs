@@ -51,6 +51,9 @@ pub enum Request {
         title: String,
         /// What `config` holds, as read when the request was made.
         experiments: Box<Experiments>,
+        /// `config` as it was when the request was made (hashed before it was read): a
+        /// shard or a merge refuses a file that has changed since.
+        config_digest: Vec<Digest>,
     },
 }
 
@@ -154,6 +157,22 @@ impl Fingerprint {
         let paths = request.inputs()?;
         let reads = request.partial_reads(shard, &paths);
         let inputs = digests(paths.iter().map(PathBuf::as_path), &reads)?;
+        if let Request::Report {
+            config,
+            config_digest,
+            ..
+        } = &request
+        {
+            let now = &inputs[..config_digest.len().min(inputs.len())];
+            if let Some(what) = inputs_difference(config_digest, now) {
+                return Err(Error::file(
+                    config,
+                    format!(
+                        "has changed since the report's request was made ({what}); its datasets were read then: make the request again"
+                    ),
+                ));
+            }
+        }
         Ok(Fingerprint {
             version: VERSION.to_string(),
             request,
