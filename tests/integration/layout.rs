@@ -8,6 +8,9 @@ use std::path::{Path, PathBuf};
 /// `crate::` path, outside comments and test modules, with where it does.
 type Graph = BTreeMap<String, BTreeMap<String, String>>;
 
+/// The crates of the workspace, by their folder in `crates/`.
+const CRATES: [&str; 5] = ["core", "report", "describe", "cli", "python"];
+
 fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
     for entry in std::fs::read_dir(dir).unwrap() {
         let p = entry.unwrap().path();
@@ -19,6 +22,15 @@ fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
     }
 }
 
+/// The lines of `file` before its test module (test modules come last in every file).
+fn library_lines(file: &Path) -> Vec<String> {
+    let text = std::fs::read_to_string(file).unwrap();
+    text.lines()
+        .take_while(|l| !l.trim_start().starts_with("#[cfg(test)]"))
+        .map(str::to_string)
+        .collect()
+}
+
 /// The module graph of the crate whose sources are in `src`.
 fn graph(src: &Path) -> Graph {
     let mut files = Vec::new();
@@ -28,13 +40,9 @@ fn graph(src: &Path) -> Graph {
         let rel = file.strip_prefix(src).unwrap();
         let top = rel.iter().next().unwrap().to_str().unwrap();
         let top = top.trim_end_matches(".rs").to_string();
-        let text = std::fs::read_to_string(&file).unwrap();
         let edges = g.entry(top.clone()).or_default();
-        for (n, line) in text.lines().enumerate() {
+        for (n, line) in library_lines(&file).iter().enumerate() {
             let line = line.trim();
-            if line.starts_with("#[cfg(test)]") {
-                break; // test modules come last in every file
-            }
             if line.starts_with("//") {
                 continue;
             }
@@ -94,7 +102,7 @@ fn root() -> PathBuf {
 
 #[test]
 fn no_module_imports_a_module_that_imports_it_back() {
-    for krate in ["core", "report", "describe", "cli", "python"] {
+    for krate in CRATES {
         let g = graph(&root().join("crates").join(krate).join("src"));
         if let Some(c) = cycle(&g) {
             let steps: Vec<String> = c
@@ -145,28 +153,21 @@ fn the_core_has_no_presentation_dependencies() {
     assert!(tree.contains("ndarray"), "{tree}");
 }
 
-/// The library sources of every crate, each cut at its first test module.
-fn library_sources() -> Vec<(PathBuf, String)> {
+/// The source files of every crate.
+fn crate_sources() -> Vec<PathBuf> {
     let mut files = Vec::new();
-    for krate in ["core", "report", "describe", "cli", "python"] {
+    for krate in CRATES {
         rust_files(&root().join("crates").join(krate).join("src"), &mut files);
     }
     files
-        .into_iter()
-        .map(|f| {
-            let text = std::fs::read_to_string(&f).unwrap();
-            let library = text.split("#[cfg(test)]").next().unwrap_or("").to_string();
-            (f, library)
-        })
-        .collect()
 }
 
 #[test]
 fn errors_keep_their_type_in_library_code() {
     let mut invalid = Vec::new();
     let mut strings = Vec::new();
-    for (file, text) in library_sources() {
-        for (n, line) in text.lines().enumerate() {
+    for file in crate_sources() {
+        for (n, line) in library_lines(&file).iter().enumerate() {
             let place = format!("{}:{}", file.display(), n + 1);
             if line.contains("Error::Invalid(") && !line.trim_start().starts_with("//") {
                 invalid.push(place.clone());
